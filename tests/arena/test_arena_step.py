@@ -1,0 +1,165 @@
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from gutopt import constants
+from gutopt.arena import Arena, random_initial_poses, threshold_unicycle
+
+DT = constants.DT
+
+
+def one_robot(pose=(0.0, 0.0, 0.0)):
+    return Arena(1, initial_conditions=np.array(pose, dtype=float).reshape(3, 1))
+
+
+def test_straight_line_is_forward_euler():
+    arena = one_robot()
+    for _ in range(10):
+        arena.get_poses()
+        arena.set_velocities([0], [[0.1], [0.0]])
+        arena.step()
+    pose = arena.get_poses()[:, 0]
+    assert pose[0] == pytest.approx(10 * DT * 0.1, abs=1e-15)
+    assert pose[1] == 0.0 and pose[2] == 0.0
+    assert arena.time == pytest.approx(10 * DT)
+
+
+def test_euler_uses_the_old_heading_and_wraps():
+    arena = one_robot((0.0, 0.0, math.pi - 0.01))
+    arena.get_poses()
+    arena.set_velocities([0], [[0.1], [1.0]])  # within the wheel limits
+    arena.step()
+    x, y, th = arena.get_poses()[:, 0]
+    th0 = math.pi - 0.01
+    assert x == pytest.approx(DT * 0.1 * math.cos(th0), abs=1e-15)
+    assert y == pytest.approx(DT * 0.1 * math.sin(th0), abs=1e-15)
+    # pi - 0.01 + 0.033 wraps to -pi + 0.023
+    assert th == pytest.approx(th0 + DT * 1.0 - 2 * math.pi, abs=1e-12)
+
+
+def test_wheel_thresholding_matches_the_wheel_model():
+    r, L, phimax = constants.WHEEL_RADIUS, constants.BASE_LENGTH, constants.MAX_WHEEL_SPEED
+    dxu = np.array([[0.3, 0.2, 0.05, -0.1], [0.0, 2.0, 0.5, -10.0]])
+    applied, exceeded = threshold_unicycle(dxu)
+    for k in range(dxu.shape[1]):
+        v, w = dxu[:, k]
+        pl = np.clip((2 * v - L * w) / (2 * r), -phimax, phimax)
+        pr = np.clip((2 * v + L * w) / (2 * r), -phimax, phimax)
+        assert applied[0, k] == pytest.approx(r * (pl + pr) / 2)
+        assert applied[1, k] == pytest.approx(r * (pr - pl) / L)
+    assert exceeded.tolist() == [True, True, False, True]
+    assert applied[0, 0] == pytest.approx(constants.MAX_LINEAR_SPEED)
+
+
+def test_actuator_violation_is_counted_and_clipped():
+    arena = one_robot()
+    arena.get_poses()
+    arena.set_velocities([0], [[0.5], [0.0]])
+    assert arena.step().actuator == 1
+    assert arena.get_poses()[0, 0] == pytest.approx(DT * constants.MAX_LINEAR_SPEED)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        report = arena.call_at_scripts_end()
+    assert report.actuator_violations == 1 and report.accepted
+    assert any("actuator" in str(w.message) for w in caught)
+
+
+def test_collisions_use_the_offset_centre_rule():
+    # Facing each other 0.30 m apart, closing at 2 x 0.1 m/s: offset centres are
+    # 0.05 m closer than the centres, so the rule fires once centres are < 0.185 m apart.
+    arena = Arena(2, initial_conditions=[[-0.15, 0.15], [0.0, 0.0], [0.0, math.pi]])
+    first_collision_gap = None
+    for _ in range(40):
+        poses = arena.get_poses()
+        arena.set_velocities([0, 1], [[0.1, 0.1], [0.0, 0.0]])
+        if arena.step().collisions and first_collision_gap is None:
+            first_collision_gap = poses[0, 1] - poses[0, 0]
+    assert first_collision_gap is not None
+    assert (
+        constants.COLLISION_DISTANCE + 2 * constants.COLLISION_OFFSET - 0.2 * DT - 1e-9
+        < (first_collision_gap)
+        < constants.COLLISION_DISTANCE + 2 * constants.COLLISION_OFFSET
+    )
+    assert arena.report().collisions > 0
+    with pytest.raises(RuntimeError, match="reject"):
+        arena.call_at_scripts_end(strict=True)
+
+
+def test_boundary_violation_is_counted():
+    arena = one_robot((1.55, 0.0, 0.0))
+    outside_steps = 0
+    for _ in range(30):
+        arena.get_poses()
+        arena.set_velocities([0], [[0.1], [0.0]])
+        outside_steps += arena.step().boundary
+    # x passes 1.6 after ceil(0.05 / 0.0033) = 16 steps; every later pre-step check counts it.
+    assert outside_steps == 30 - 16
+    assert arena.report().boundary_violations == outside_steps
+
+
+def test_set_velocities_on_a_subset_keeps_the_others():
+    arena = Arena(3, initial_conditions=[[-1, 0, 1], [0, 0, 0], [0, 0, 0]])
+    arena.get_poses()
+    arena.set_velocities([0, 1, 2], [[0.1, 0.1, 0.1], [0, 0, 0]])
+    arena.step()
+    arena.get_poses()
+    arena.set_velocities([1], [[0.0], [0.0]])
+    arena.step()
+    x = arena.get_poses()[0]
+    assert x[0] == pytest.approx(-1 + 2 * DT * 0.1)
+    assert x[1] == pytest.approx(DT * 0.1)
+
+
+@pytest.mark.parametrize(
+    ("ids", "vel", "match"),
+    [
+        ([0], [[np.nan], [0.0]], "NaN"),
+        ([0], [[np.inf], [0.0]], "NaN or inf"),
+        ([0], [0.1, 0.0], "shape"),
+        ([3], [[0.1], [0.0]], "ids"),
+        ([0, 0], [[0.1, 0.1], [0.0, 0.0]], "repeat"),
+        ([0.5], [[0.1], [0.0]], "integers"),
+    ],
+)
+def test_bad_velocities_raise(ids, vel, match):
+    arena = one_robot()
+    arena.get_poses()
+    with pytest.raises(ValueError, match=match):
+        arena.set_velocities(ids, vel)
+
+
+@pytest.mark.parametrize(
+    ("poses", "match"),
+    [
+        ([[2.0], [0.0], [0.0]], "outside"),
+        ([[0.0, 0.05], [0.0, 0.0], [0.0, 0.0]], "overlap"),
+        ([[np.nan], [0.0], [0.0]], "NaN"),
+        ([[0.0], [0.0]], "shape"),
+    ],
+)
+def test_bad_initial_conditions_raise(poses, match):
+    n = np.asarray(poses).shape[1]
+    with pytest.raises(ValueError, match=match):
+        Arena(n, initial_conditions=poses)
+
+
+def test_call_discipline_matches_the_robotarium():
+    arena = one_robot()
+    with pytest.raises(RuntimeError, match="get_poses"):
+        arena.step()
+    arena.get_poses()
+    with pytest.raises(RuntimeError, match="once"):
+        arena.get_poses()
+
+
+def test_random_initial_poses_are_valid_and_seeded():
+    a = random_initial_poses(20, np.random.default_rng(3))
+    b = random_initial_poses(20, np.random.default_rng(3))
+    np.testing.assert_array_equal(a, b)
+    d = np.hypot(*(a[:2, :, None] - a[:2, None, :]))
+    assert d[np.triu_indices(20, 1)].min() >= 0.3
+    Arena(20, rng=np.random.default_rng(3))  # validates: inside, no overlap
+    with pytest.raises(ValueError, match="rng"):
+        Arena(2)
