@@ -1,0 +1,110 @@
+"""LP backend: HiGHS through ``highspy`` (see :mod:`gutopt.games.lp`).
+
+Builds the row-wise sparse model from the dense ``G``/``A`` and runs the dual simplex
+with presolve off (the game LPs are tiny and dense; presolve only adds overhead).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import highspy
+import numpy as np
+
+from gutopt.games.lp import FEASIBILITY_TOL, INFEASIBLE, OPTIMAL, UNBOUNDED, LPSolution
+
+_STATUS = {
+    highspy.HighsModelStatus.kOptimal: OPTIMAL,
+    highspy.HighsModelStatus.kInfeasible: INFEASIBLE,
+    highspy.HighsModelStatus.kUnbounded: UNBOUNDED,
+}
+_INF = highspy.kHighsInf
+_LOCAL = threading.local()
+
+
+def _solver() -> highspy.Highs:
+    """Return the calling thread's HiGHS instance, created once with the module's options.
+
+    Reusing one instance saves its construction (about 50 us, a fifth of a 2x2 solve);
+    ``passModel`` replaces the model and discards the previous basis, so every solve starts
+    cold and its answer does not depend on earlier solves.
+    """
+    solver = getattr(_LOCAL, "solver", None)
+    if solver is None:
+        solver = highspy.Highs()
+        solver.setOptionValue("output_flag", False)
+        solver.setOptionValue("presolve", "off")
+        solver.setOptionValue("solver", "simplex")
+        solver.setOptionValue("primal_feasibility_tolerance", FEASIBILITY_TOL)
+        solver.setOptionValue("dual_feasibility_tolerance", FEASIBILITY_TOL)
+        _LOCAL.solver = solver
+    return solver
+
+
+def _model(
+    c: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+) -> highspy.HighsLp:
+    """Assemble the HiGHS LP: rows ``[G; A]`` with bounds ``(-inf, h]`` and ``[b, b]``."""
+    M = np.vstack([G, A])
+    rows, cols = np.nonzero(M)
+    lp = highspy.HighsLp()
+    lp.num_col_ = c.shape[0]
+    lp.num_row_ = M.shape[0]
+    lp.col_cost_ = c
+    lp.col_lower_ = np.where(np.isfinite(lb), lb, -_INF)
+    lp.col_upper_ = np.where(np.isfinite(ub), ub, _INF)
+    lp.row_lower_ = np.concatenate([np.full(G.shape[0], -_INF), b])
+    lp.row_upper_ = np.concatenate([h, b])
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
+    lp.a_matrix_.num_col_ = c.shape[0]
+    lp.a_matrix_.num_row_ = M.shape[0]
+    start = np.zeros(M.shape[0] + 1, dtype=np.int32)
+    np.cumsum(np.bincount(rows, minlength=M.shape[0]), out=start[1:])
+    lp.a_matrix_.start_ = start
+    lp.a_matrix_.index_ = cols.astype(np.int32)
+    lp.a_matrix_.value_ = M[rows, cols]
+    return lp
+
+
+def solve(
+    c: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+) -> LPSolution:
+    """Solve the LP with HiGHS' dual simplex (arguments: see ``solve_lp``)."""
+    start = time.perf_counter()
+    solver = _solver()
+    solver.clearSolver()
+    solver.passModel(_model(c, G, h, A, b, lb, ub))
+    run_status = solver.run()
+    model_status = solver.getModelStatus()
+    status = _STATUS.get(model_status)
+    if run_status != highspy.HighsStatus.kOk and status is None:
+        status = f"error: {solver.modelStatusToString(model_status)} (run status {run_status})"
+    elif status is None:
+        status = f"error: {solver.modelStatusToString(model_status)}"
+    n_ineq = G.shape[0]
+    if status == OPTIMAL:
+        sol = solver.getSolution()
+        x = np.asarray(sol.col_value, dtype=float)
+        row_dual = -np.asarray(sol.row_dual, dtype=float)
+        z, y = row_dual[:n_ineq], row_dual[n_ineq:]
+        objective = float(c @ x)
+    else:
+        x = np.full(c.shape[0], np.nan)
+        z = np.full(n_ineq, np.nan)
+        y = np.full(A.shape[0], np.nan)
+        objective = float("nan")
+    elapsed = time.perf_counter() - start
+    return LPSolution(x, z, y, objective, status, elapsed, "highspy")

@@ -1,0 +1,151 @@
+"""Input validation shared by the game solvers (payoff matrices, strategies, labels)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+
+def as_payoff_matrix(value: ArrayLike, name: str) -> np.ndarray:
+    """Return ``value`` as a finite, non-empty 2-D float array (a copy).
+
+    Parameters
+    ----------
+    value : array_like
+        Candidate payoff matrix (payoff units, rows = row player's strategies).
+    name : str
+        Argument name used in error messages.
+
+    Returns
+    -------
+    numpy.ndarray
+        Float64 array of shape ``(m, n)`` with ``m, n >= 1``.
+
+    Raises
+    ------
+    ValueError
+        If the value is not numeric, not 2-D, empty, or contains NaN/inf.
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a numeric 2-D array, got {value!r}") from exc
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must be a 2-D array (m x n), got ndim={arr.ndim}")
+    if arr.shape[0] == 0 or arr.shape[1] == 0:
+        raise ValueError(f"{name} must be non-empty, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got NaN or inf entries")
+    return arr
+
+
+def as_payoff_pair(
+    A: ArrayLike, B: ArrayLike, names: tuple[str, str] = ("A", "B")
+) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a bimatrix game: two finite payoff matrices of one shape.
+
+    Parameters
+    ----------
+    A, B : array_like
+        Row and column player's payoff matrices, both ``m x n``.
+    names : tuple of str
+        Argument names used in error messages.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The validated float copies ``(A, B)``.
+
+    Raises
+    ------
+    ValueError
+        If either matrix is invalid or the shapes differ.
+    """
+    a = as_payoff_matrix(A, names[0])
+    b = as_payoff_matrix(B, names[1])
+    if a.shape != b.shape:
+        raise ValueError(
+            f"{names[0]} and {names[1]} must have the same shape, got {a.shape} and {b.shape}"
+        )
+    return a, b
+
+
+def as_mixed_strategy(value: ArrayLike, size: int, name: str) -> np.ndarray:
+    """Return ``value`` as a finite 1-D float array of length ``size`` (no simplex check).
+
+    Parameters
+    ----------
+    value : array_like
+        Candidate probability vector.
+    size : int
+        Expected length (number of pure strategies).
+    name : str
+        Argument name used in error messages.
+
+    Returns
+    -------
+    numpy.ndarray
+        Float64 vector of shape ``(size,)``.
+
+    Raises
+    ------
+    ValueError
+        If the value is not a finite vector of the expected length.
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a numeric vector, got {value!r}") from exc
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got NaN or inf entries")
+    return arr
+
+
+def as_labels(
+    labels: Sequence[str] | None, size: int, default_prefix: str, name: str
+) -> tuple[str, ...]:
+    """Validate strategy labels: ``size`` unique non-empty strings, or defaults.
+
+    Parameters
+    ----------
+    labels : sequence of str or None
+        Labels in strategy order; ``None`` gives ``default_labels(size, default_prefix)``.
+    size : int
+        Number of strategies.
+    default_prefix : str
+        Prefix of the default labels.
+    name : str
+        Argument name used in error messages.
+
+    Returns
+    -------
+    tuple of str
+        The labels.
+
+    Raises
+    ------
+    ValueError
+        On wrong count, non-string, empty or duplicate labels.
+    """
+    if labels is None:
+        return default_labels(size, default_prefix)
+    if isinstance(labels, str):
+        raise ValueError(f"{name} must be a sequence of strings, got the string {labels!r}")
+    out = tuple(labels)
+    if len(out) != size:
+        raise ValueError(f"{name} must have {size} entries, got {len(out)}")
+    for lab in out:
+        if not isinstance(lab, str) or not lab:
+            raise ValueError(f"{name} entries must be non-empty strings, got {lab!r}")
+    if len(set(out)) != len(out):
+        raise ValueError(f"{name} must be unique, got {out}")
+    return out
+
+
+def default_labels(size: int, prefix: str) -> tuple[str, ...]:
+    """Return the default labels ``(prefix0, prefix1, ...)`` for ``size`` strategies."""
+    return tuple(f"{prefix}{i}" for i in range(size))

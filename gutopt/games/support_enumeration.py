@@ -1,0 +1,219 @@
+"""All Nash equilibria of a bimatrix game by support enumeration, one LP per support pair."""
+
+from __future__ import annotations
+
+import math
+import time
+from itertools import combinations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from gutopt.games._strategies import clean_distribution
+from gutopt.games._validation import as_payoff_pair
+from gutopt.games.certificates import certificate_tol, nash_regrets
+from gutopt.games.equilibrium import Equilibrium
+from gutopt.games.lp import INFEASIBLE, SolverError, resolve_backend, solve_lp
+
+#: Default cap on the number of support pairs, ``C(m + n, m) - 1`` (one LP each).
+MAX_SUPPORT_PAIRS = 100_000
+#: Minimum probability on a support (of the LP's max-min objective) for the support to count
+#: as exact; below it the LP's point is an equilibrium on a smaller support (degenerate game).
+SUPPORT_TOL = 1e-9
+#: Condition number above which a support pair's indifference equations count as singular.
+SINGULAR_COND = 1e10
+
+
+def _support_lp(
+    Ma: np.ndarray, Mb: np.ndarray, rows: tuple[int, ...], cols: tuple[int, ...], backend: str
+) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Solve the support-pair LP for row set ``I`` and column set ``J`` (``|I| = |J| = k``).
+
+    Variables ``(x_I, y_J, u, v, t)``; ``x`` and ``y`` vanish off ``I`` and ``J``::
+
+        maximise t
+        s.t. (M_a y)_i = u (i in I),   (M_a y)_i <= u (i not in I),   sum y = 1, y_J >= t
+             (x^T M_b)_j = v (j in J), (x^T M_b)_j <= v (j not in J), sum x = 1, x_I >= t
+             0 <= t <= 1
+
+    Returns ``(x, y, t)`` in full length, or ``None`` if infeasible.
+    """
+    m, n = Ma.shape
+    k = len(rows)
+    rows_out = [i for i in range(m) if i not in rows]
+    cols_out = [j for j in range(n) if j not in cols]
+    nv = 2 * k + 3
+    ix, iy, iu, iv, it = slice(0, k), slice(k, 2 * k), 2 * k, 2 * k + 1, 2 * k + 2
+    cols_l = list(cols)
+    rows_l = list(rows)
+    # equalities: k row-indifference, k column-indifference, two simplex rows
+    A_eq = np.zeros((2 * k + 2, nv))
+    A_eq[:k, iy] = Ma[np.ix_(rows_l, cols_l)]
+    A_eq[:k, iu] = -1.0
+    A_eq[k : 2 * k, ix] = Mb[np.ix_(rows_l, cols_l)].T
+    A_eq[k : 2 * k, iv] = -1.0
+    A_eq[2 * k, ix] = 1.0
+    A_eq[2 * k + 1, iy] = 1.0
+    b_eq = np.zeros(2 * k + 2)
+    b_eq[2 * k :] = 1.0
+    # inequalities: off-support rows/columns are no better, and x_I, y_J >= t
+    G = np.zeros((len(rows_out) + len(cols_out) + 2 * k, nv))
+    r = len(rows_out)
+    G[:r, iy] = Ma[np.ix_(rows_out, cols_l)]
+    G[:r, iu] = -1.0
+    G[r : r + len(cols_out), ix] = Mb[np.ix_(rows_l, cols_out)].T
+    G[r : r + len(cols_out), iv] = -1.0
+    r += len(cols_out)
+    G[r : r + 2 * k, : 2 * k] = -np.eye(2 * k)
+    G[r : r + 2 * k, it] = 1.0
+    c = np.zeros(nv)
+    c[it] = -1.0
+    lb = np.zeros(nv)
+    lb[iu] = lb[iv] = -np.inf
+    ub = np.ones(nv)
+    ub[iu] = ub[iv] = np.inf
+    sol = solve_lp(c, G, np.zeros(G.shape[0]), A_eq, b_eq, lb, ub, backend=backend)
+    if sol.status == INFEASIBLE:
+        return None
+    if not sol.success:
+        raise SolverError(
+            f"support LP for rows {rows}, columns {cols} failed: status {sol.status!r}"
+        )
+    x = np.zeros(m)
+    y = np.zeros(n)
+    x[list(rows)] = sol.x[ix]
+    y[cols_l] = sol.x[iy]
+    return x, y, float(sol.x[it])
+
+
+def _indifference_singular(M: np.ndarray) -> bool:
+    """Whether ``[[M, -1], [1^T, 0]] (p, w) = (0, 1)`` fails to have a unique solution."""
+    k = M.shape[0]
+    K = np.zeros((k + 1, k + 1))
+    K[:k, :k] = M
+    K[:k, k] = -1.0
+    K[k, :k] = 1.0
+    return bool(np.linalg.cond(K) > SINGULAR_COND)
+
+
+def _best_response_count(payoffs: np.ndarray, tol: float) -> int:
+    return int(np.count_nonzero(payoffs >= payoffs.max() - tol))
+
+
+def nash_equilibria(
+    A: ArrayLike,
+    B: ArrayLike,
+    *,
+    backend: str = "auto",
+    max_support_pairs: int = MAX_SUPPORT_PAIRS,
+) -> list[Equilibrium]:
+    """Nash equilibria of the bimatrix game ``(A, B)`` by support enumeration.
+
+    For every support size ``k`` and every pair of row set ``I`` and column set ``J`` with
+    ``|I| = |J| = k``, one LP (see :func:`_support_lp`) asks for ``x`` on ``I`` and ``y`` on
+    ``J`` that make every strategy of ``I`` (``J``) a best response to ``y`` (``x``) while
+    maximising the smallest support probability ``t``. Pure pairs (``k = 1``) are checked
+    directly. Payoffs are scaled to ``max|.| = 1`` per player first.
+
+    - **Nondegenerate game**: every equilibrium has equal-size exact supports, the LP of
+      its support pair has ``t > 0`` and a unique point, so the list is complete.
+    - **Degenerate game** (a mixed strategy with more pure best responses than its support
+      size): an LP may be feasible only with ``t = 0`` (the point lives on a smaller,
+      unequal support) or the indifference equations may be singular (a continuum). Such
+      points are still verified equilibria and are returned with ``degenerate=True``. The
+      list then holds at least one equilibrium (every game has an extreme equilibrium whose
+      supports fit an equal-size pair), deduplicated, but continua are represented only by
+      some of their extreme points and other equilibria may be missing.
+
+    Parameters
+    ----------
+    A, B : array_like
+        Row and column payoff matrices, shape ``(m, n)`` (payoff units); both maximise.
+    backend : str
+        LP backend: ``"auto"``, ``"highspy"`` or ``"scipy"``.
+    max_support_pairs : int
+        Refuse games with more support pairs than this (there are ``C(m+n, m) - 1``).
+
+    Returns
+    -------
+    list of Equilibrium
+        In enumeration order: support size, then row support, then column support
+        (lexicographic). Each passed :func:`~gutopt.games.is_nash` at its ``tol``.
+
+    Raises
+    ------
+    ValueError
+        On invalid or mismatched payoffs, or a game larger than ``max_support_pairs``.
+    SolverError
+        If an LP fails (other than infeasible) or an answer fails its certificate.
+    """
+    start = time.perf_counter()
+    a, b = as_payoff_pair(A, B)
+    backend = resolve_backend(backend)
+    m, n = a.shape
+    n_pairs = math.comb(m + n, m) - 1
+    if n_pairs > max_support_pairs:
+        raise ValueError(
+            f"a {m}x{n} game has {n_pairs} support pairs, more than max_support_pairs="
+            f"{max_support_pairs}; raise the cap or use solve_zero_sum/correlated_equilibrium"
+        )
+    sa = float(np.max(np.abs(a))) or 1.0
+    sb = float(np.max(np.abs(b))) or 1.0
+    Ma, Mb = a / sa, b / sb
+    tol = certificate_tol(a, b)
+    found: list[tuple[np.ndarray, np.ndarray, bool]] = []
+
+    def add(x: np.ndarray, y: np.ndarray, degenerate: bool) -> None:
+        x, y = clean_distribution(x), clean_distribution(y)
+        row_regret, col_regret = nash_regrets(a, b, x, y)
+        if not (row_regret <= tol and col_regret <= tol):  # NaN fails too
+            raise SolverError(
+                f"support enumeration answer failed its certificate: x={x}, y={y}, regrets "
+                f"({row_regret:.3g}, {col_regret:.3g}) > tolerance {tol:.3g}"
+            )
+        supp_x, supp_y = np.count_nonzero(x), np.count_nonzero(y)
+        degenerate = (
+            degenerate
+            or _best_response_count(a @ y, tol) > supp_y
+            or _best_response_count(x @ b, tol) > supp_x
+        )
+        for k, (x0, y0, d0) in enumerate(found):
+            if np.allclose(x, x0, rtol=0, atol=1e-9) and np.allclose(y, y0, rtol=0, atol=1e-9):
+                found[k] = (x0, y0, d0 or degenerate)
+                return
+        found.append((x, y, degenerate))
+
+    for i in range(m):
+        for j in range(n):
+            if a[i, j] >= a[:, j].max() - tol and b[i, j] >= b[i, :].max() - tol:
+                add(np.eye(m)[i], np.eye(n)[j], False)
+    for k in range(2, min(m, n) + 1):
+        for rows in combinations(range(m), k):
+            for cols in combinations(range(n), k):
+                res = _support_lp(Ma, Mb, rows, cols, backend)
+                if res is None:
+                    continue
+                x, y, t = res
+                singular = t > SUPPORT_TOL and (
+                    _indifference_singular(Ma[np.ix_(rows, cols)])
+                    or _indifference_singular(Mb[np.ix_(rows, cols)].T)
+                )
+                add(x, y, t <= SUPPORT_TOL or singular)
+    if not found:
+        raise SolverError(f"support enumeration found no equilibrium of the {m}x{n} game")
+    elapsed = time.perf_counter() - start
+    return [
+        Equilibrium(
+            row_strategy=x,
+            col_strategy=y,
+            row_value=float(x @ a @ y),
+            col_value=float(x @ b @ y),
+            status="optimal",
+            solve_time=elapsed,
+            method="support-enumeration",
+            degenerate=deg,
+            tol=tol,
+            backend=backend,
+        )
+        for x, y, deg in found
+    ]

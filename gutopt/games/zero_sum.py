@@ -1,0 +1,101 @@
+"""Zero-sum matrix games: the value and both optimal strategies from one LP and its duals."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from gutopt.games._strategies import clean_distribution, first_occurrences
+from gutopt.games._validation import as_payoff_matrix
+from gutopt.games.certificates import certificate_tol, nash_regrets
+from gutopt.games.equilibrium import Equilibrium
+from gutopt.games.lp import SolverError, solve_lp
+
+
+def solve_zero_sum(A: ArrayLike, *, backend: str = "auto") -> Equilibrium:
+    """Solve the zero-sum game with row payoff ``A`` (row maximises, column minimises ``A``).
+
+    The row player's maximin LP, on ``M = A / max|A|`` (scale-free tolerances)::
+
+        maximise  v   over x in R^m, v in R
+        s.t.      M^T x >= v 1,   1^T x = 1,   x >= 0
+
+    Its duals on the ``n`` rows ``M^T x >= v 1`` are the column player's minimax strategy
+    (LP duality), so one LP gives both strategies. The answer is verified before it is
+    returned: the value must equal the row strategy's worst case ``min_j (x^T A)_j`` and
+    the column strategy's worst case ``max_i (A y)_i`` within ``tol``.
+
+    Ties: exactly equal rows (columns) are merged before solving and the merged strategy's
+    probability goes to the first of them, so equal strategies never split their mass and
+    the earlier label wins. Other non-unique optima (e.g. weakly dominated strategies
+    that are still optimal) get the simplex method's basic solution, deterministic for a
+    given backend.
+
+    Parameters
+    ----------
+    A : array_like
+        Row player's payoff, shape ``(m, n)`` (payoff units); the column player receives ``-A``.
+    backend : str
+        LP backend: ``"auto"``, ``"highspy"`` or ``"scipy"`` (see :mod:`gutopt.games.lp`).
+
+    Returns
+    -------
+    Equilibrium
+        ``row_value`` is the game value ``x^T A y``, ``col_value = -row_value``. When several
+        optimal strategies exist, the one returned is the simplex method's basic solution
+        (deterministic for a given backend).
+
+    Raises
+    ------
+    ValueError
+        If ``A`` is empty, not 2-D or not finite.
+    SolverError
+        If HiGHS does not report an optimal solution or the answer fails its certificate.
+    """
+    start = time.perf_counter()
+    a = as_payoff_matrix(A, "A")
+    rows = first_occurrences(a)
+    cols = first_occurrences(a.T)
+    sub = a[np.ix_(rows, cols)]
+    m, n = sub.shape
+    scale = float(np.max(np.abs(sub)))
+    M = sub / scale if scale > 0 else sub
+    c = np.zeros(m + 1)
+    c[-1] = -1.0
+    G = np.hstack([-M.T, np.ones((n, 1))])
+    A_eq = np.zeros((1, m + 1))
+    A_eq[0, :m] = 1.0
+    lb = np.zeros(m + 1)
+    lb[-1] = -np.inf
+    sol = solve_lp(c, G, np.zeros(n), A_eq, np.ones(1), lb, None, backend=backend)
+    if not sol.success:
+        raise SolverError(f"zero-sum LP ({m}x{n}) failed: HiGHS status {sol.status!r}")
+    x = np.zeros(a.shape[0])
+    y = np.zeros(a.shape[1])
+    x[rows] = clean_distribution(sol.x[:m])
+    y[cols] = clean_distribution(sol.z)
+    value = float(x @ a @ y)
+    tol = certificate_tol(a)
+    row_regret, col_regret = nash_regrets(a, -a, x, y)
+    lp_value = -sol.objective * (scale if scale > 0 else 1.0)
+    # written as "not <=" so that a NaN anywhere fails the certificate
+    if not (row_regret <= tol and col_regret <= tol and abs(lp_value - value) <= tol):
+        raise SolverError(
+            f"zero-sum LP ({m}x{n}) answer failed its certificate: value {value:.12g}, "
+            f"LP value {lp_value:.12g}, row worst case {float((x @ a).min()):.12g}, column worst "
+            f"case {float((a @ y).max()):.12g}, tolerance {tol:.3g}"
+        )
+    return Equilibrium(
+        row_strategy=x,
+        col_strategy=y,
+        row_value=value,
+        col_value=-value,
+        status=sol.status,
+        solve_time=time.perf_counter() - start,
+        method="zero-sum-lp",
+        degenerate=False,
+        tol=tol,
+        backend=sol.backend,
+    )

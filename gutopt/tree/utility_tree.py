@@ -1,0 +1,252 @@
+"""The Game-theoretic Utility Tree (GUT): level-wise equilibria and conditional probabilities."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any, TypeVar
+
+from gutopt.games import Equilibrium, MatrixGame
+from gutopt.games.lp import resolve_backend
+from gutopt.games.matrix_game import SELECTIONS
+from gutopt.tree.decision import Decision, LevelEquilibrium, Outcome, PathProbability
+from gutopt.tree.node import GameNode
+
+T = TypeVar("T")
+
+#: Decision rules of :class:`UtilityTree`.
+RULES = ("path", "greedy")
+
+
+class UtilityTree:
+    """A GUT of any depth and branching, rooted at ``root``.
+
+    Each node is a matrix game between the team (rows) and its adversary (columns), solved
+    for an equilibrium (zero-sum: the LP of :func:`~gutopt.games.solve_zero_sum`; general-sum:
+    :meth:`~gutopt.games.MatrixGame.solve` with ``selection``). The conditional-probability
+    module gives every root-to-leaf path ``P(path) = prod_k p_team_k(s_k) * p_adv_k(a_k)``,
+    the level-``k`` strategies being those of the node hanging under the level-``k-1``
+    outcome, so the path probabilities sum to 1.
+
+    Parameters
+    ----------
+    root : GameNode
+        The level-0 game.
+    rule : str
+        ``"path"`` (default): choose the team path with the highest marginal probability
+        (summed over the adversary's choices). ``"greedy"``: the paper's Algorithm 1, level by
+        level the team's most probable strategy, descending under the adversary's most
+        probable response where children depend on it.
+    tie_tol : float
+        Probabilities within ``tie_tol`` count as tied (absorbs LP round-off). Ties go to the
+        first candidate in depth-first label order: earlier team strategy first, then earlier
+        adversary strategy, at the shallowest level where the candidates differ. Within a
+        node, exactly equal payoff rows (columns) never split their probability: the first
+        label gets all of it (see :func:`~gutopt.games.solve_zero_sum`), so an indifferent
+        team also picks its first label.
+    selection : str
+        Equilibrium selection for general-sum nodes (see :meth:`MatrixGame.solve`).
+    backend : str
+        LP backend: ``"auto"``, ``"highspy"`` or ``"scipy"``.
+
+    Raises
+    ------
+    ValueError
+        If ``root`` is not a ``GameNode`` or an option is invalid. Node labels and child
+        keys are validated by :class:`GameNode` itself.
+
+    Notes
+    -----
+    Every node reachable under some outcome is evaluated once per :meth:`decide` call (a node
+    object shared by several outcomes is solved once), including nodes under outcomes of
+    probability 0, so the full path table is always available.
+    """
+
+    def __init__(
+        self,
+        root: GameNode,
+        *,
+        rule: str = "path",
+        tie_tol: float = 1e-9,
+        selection: str = "row",
+        backend: str = "auto",
+    ) -> None:
+        if not isinstance(root, GameNode):
+            raise ValueError(f"root must be a GameNode, got {type(root).__name__}")
+        if rule not in RULES:
+            raise ValueError(f"rule must be one of {RULES}, got {rule!r}")
+        if not (tie_tol >= 0 and tie_tol < 1):
+            raise ValueError(f"tie_tol must be in [0, 1), got {tie_tol!r}")
+        if selection not in SELECTIONS:
+            raise ValueError(f"selection must be one of {SELECTIONS}, got {selection!r}")
+        self._root = root
+        self._rule = rule
+        self._tie_tol = float(tie_tol)
+        self._selection = selection
+        self._backend = resolve_backend(backend)
+        self._nodes = _collect(root)
+        self._depth = _depth(root)
+
+    @property
+    def root(self) -> GameNode:
+        """The level-0 node."""
+        return self._root
+
+    @property
+    def nodes(self) -> tuple[GameNode, ...]:
+        """Distinct nodes of the tree, breadth-first from the root."""
+        return self._nodes
+
+    @property
+    def depth(self) -> int:
+        """Number of levels on the longest root-to-leaf path."""
+        return self._depth
+
+    @property
+    def rule(self) -> str:
+        """Decision rule (``"path"`` or ``"greedy"``)."""
+        return self._rule
+
+    def decide(self, state: Any = None) -> Decision:
+        """Evaluate every node at ``state``, build the path table and choose the team path.
+
+        Parameters
+        ----------
+        state : Any
+            Passed to every callable payoff (e.g. a pose snapshot); unused by fixed payoffs.
+
+        Returns
+        -------
+        Decision
+            The chosen team path, its marginal probability, the most probable adversary
+            response along it, the full path table and each evaluated node's equilibrium.
+
+        Raises
+        ------
+        ValueError
+            If a callable payoff returns an invalid game (names the node).
+        SolverError
+            If an equilibrium LP fails.
+        """
+        start = time.perf_counter()
+        solved: dict[int, tuple[MatrixGame, Equilibrium]] = {}
+        levels: dict[tuple[Outcome, ...], LevelEquilibrium] = {}
+        paths: list[PathProbability] = []
+
+        def evaluate(node: GameNode, context: tuple[Outcome, ...]) -> LevelEquilibrium:
+            level = levels.get(context)
+            if level is None:
+                if id(node) not in solved:
+                    game = node.game(state)
+                    solved[id(node)] = (
+                        game,
+                        game.solve(self._selection, backend=self._backend),
+                    )
+                game, eq = solved[id(node)]
+                level = LevelEquilibrium(node.name, len(context), context, game, eq)
+                levels[context] = level
+            return level
+
+        def visit(
+            node: GameNode,
+            context: tuple[Outcome, ...],
+            prefix: tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]],
+            prob: float,
+        ) -> None:
+            level = evaluate(node, context)
+            x, y = level.equilibrium.row_strategy, level.equilibrium.col_strategy
+            team, adv, names = prefix
+            for i, s in enumerate(node.team_strategies):
+                for j, a in enumerate(node.adversary_strategies):
+                    p = prob * float(x[i]) * float(y[j])
+                    child, key = node.child(s, a)
+                    step = ((*team, s), (*adv, a), (*names, node.name))
+                    if child is None:
+                        paths.append(PathProbability(*step, probability=p))
+                    else:
+                        outcome: Outcome = (s, a) if isinstance(key, tuple) else (s, None)
+                        visit(child, (*context, outcome), step, p)
+
+        visit(self._root, (), ((), (), ()), 1.0)
+
+        marginals: dict[tuple[str, ...], float] = {}
+        for p in paths:
+            marginals[p.team] = marginals.get(p.team, 0.0) + p.probability
+        if self._rule == "path":
+            team_path = _first_max(list(marginals), list(marginals.values()), self._tie_tol)
+        else:
+            team_path = self._greedy(levels)
+        along = [p for p in paths if p.team == team_path]
+        best = _first_max(along, [p.probability for p in along], self._tie_tol)
+        chosen = _levels_along(self._root, best, levels)
+        return Decision(
+            team_path=team_path,
+            probability=marginals[team_path],
+            adversary_path=best.adversary,
+            paths=tuple(paths),
+            equilibria=tuple(levels.values()),
+            team_marginals=marginals,
+            chosen=chosen,
+            rule=self._rule,
+            solve_time=time.perf_counter() - start,
+        )
+
+    def _greedy(self, levels: dict[tuple[Outcome, ...], LevelEquilibrium]) -> tuple[str, ...]:
+        """Team path of the paper's Algorithm 1: argmax level by level (ties: first label)."""
+        node: GameNode | None = self._root
+        context: tuple[Outcome, ...] = ()
+        team: list[str] = []
+        while node is not None:
+            eq = levels[context].equilibrium
+            i = _first_max(list(range(len(eq.row_strategy))), list(eq.row_strategy), self._tie_tol)
+            j = _first_max(list(range(len(eq.col_strategy))), list(eq.col_strategy), self._tie_tol)
+            s, a = node.team_strategies[i], node.adversary_strategies[j]
+            team.append(s)
+            node, key = node.child(s, a)
+            context = (*context, (s, a) if isinstance(key, tuple) else (s, None))
+        return tuple(team)
+
+    def __repr__(self) -> str:
+        return (
+            f"UtilityTree(root={self._root.name!r}, nodes={len(self._nodes)}, depth={self._depth}, "
+            f"rule={self._rule!r})"
+        )
+
+
+def _first_max(items: Sequence[T], values: Sequence[float], tol: float) -> T:
+    """Return the first item whose value is within ``tol`` of the maximum."""
+    top = max(values)
+    for item, v in zip(items, values, strict=True):
+        if v >= top - tol:
+            return item
+    raise AssertionError("unreachable: max() is attained")
+
+
+def _levels_along(
+    root: GameNode, path: PathProbability, levels: dict[tuple[Outcome, ...], LevelEquilibrium]
+) -> tuple[LevelEquilibrium, ...]:
+    out = []
+    node: GameNode | None = root
+    context: tuple[Outcome, ...] = ()
+    for s, a in zip(path.team, path.adversary, strict=True):
+        assert node is not None
+        out.append(levels[context])
+        node, key = node.child(s, a)
+        context = (*context, (s, a) if isinstance(key, tuple) else (s, None))
+    return tuple(out)
+
+
+def _collect(root: GameNode) -> tuple[GameNode, ...]:
+    seen: dict[int, GameNode] = {id(root): root}
+    queue = [root]
+    while queue:
+        node = queue.pop(0)
+        for child in node.children.values():
+            if id(child) not in seen:
+                seen[id(child)] = child
+                queue.append(child)
+    return tuple(seen.values())
+
+
+def _depth(node: GameNode) -> int:
+    return 1 + max((_depth(c) for c in node.children.values()), default=0)

@@ -1,0 +1,127 @@
+"""Bad input raises ValueError naming the problem; solver failures raise SolverError."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import gutopt.games.zero_sum as zero_sum_module
+from gutopt.games import (
+    LPSolution,
+    SolverError,
+    correlated_equilibrium,
+    is_nash,
+    nash_equilibria,
+    solve_lp,
+    solve_zero_sum,
+)
+
+BAD_MATRICES = [
+    (np.zeros((0, 2)), "non-empty"),
+    (np.zeros((2, 0)), "non-empty"),
+    (np.array([1.0, 2.0]), "2-D"),
+    (np.array([[1.0, np.nan]]), "finite"),
+    (np.array([[1.0, np.inf]]), "finite"),
+    ([["a", "b"]], "numeric"),
+]
+
+
+@pytest.mark.parametrize(("A", "match"), BAD_MATRICES)
+def test_zero_sum_bad_payoff(A, match):
+    with pytest.raises(ValueError, match=f"A must .*{match}"):
+        solve_zero_sum(A)
+
+
+@pytest.mark.parametrize(("A", "match"), BAD_MATRICES)
+def test_bimatrix_bad_payoff(A, match):
+    with pytest.raises(ValueError, match=match):
+        nash_equilibria(A, A)
+    with pytest.raises(ValueError, match=match):
+        correlated_equilibrium(A, A)
+
+
+def test_mismatched_shapes():
+    with pytest.raises(ValueError, match=r"same shape, got \(2, 2\) and \(2, 3\)"):
+        nash_equilibria(np.zeros((2, 2)), np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="same shape"):
+        is_nash(np.zeros((2, 2)), np.zeros((3, 2)), [1, 0], [1, 0])
+
+
+def test_unknown_names():
+    with pytest.raises(ValueError, match="backend must be one of"):
+        solve_zero_sum(np.eye(2), backend="glpk")
+    with pytest.raises(ValueError, match="objective must be one of"):
+        correlated_equilibrium(np.eye(2), np.eye(2), "utilitarian")
+    with pytest.raises(ValueError, match=r"objective weight matrix must have shape \(2, 2\)"):
+        correlated_equilibrium(np.eye(2), np.eye(2), np.ones((3, 3)))
+
+
+def test_support_pair_cap():
+    with pytest.raises(ValueError, match="support pairs"):
+        nash_equilibria(np.zeros((12, 12)), np.zeros((12, 12)), max_support_pairs=1000)
+
+
+def test_is_nash_checks():
+    A = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    assert is_nash(A, -A, [0.5, 0.5], [0.5, 0.5])
+    assert not is_nash(A, -A, [1.0, 0.0], [0.5, 0.5])  # column player deviates
+    assert not is_nash(A, -A, [0.6, 0.6], [0.5, 0.5])  # not a distribution
+    assert not is_nash(A, -A, [1.5, -0.5], [0.5, 0.5])
+    with pytest.raises(ValueError, match=r"x must have shape \(2,\)"):
+        is_nash(A, -A, [1.0], [0.5, 0.5])
+    with pytest.raises(ValueError, match="y must be finite"):
+        is_nash(A, -A, [0.5, 0.5], [np.nan, 0.5])
+    with pytest.raises(ValueError, match="tol"):
+        is_nash(A, -A, [0.5, 0.5], [0.5, 0.5], tol=-1.0)
+
+
+def _failed(status):
+    def fake(c, G=None, h=None, A=None, b=None, lb=None, ub=None, *, backend="auto"):
+        n = len(c)
+        nan = np.full(n, np.nan)
+        z = np.full(len(h), np.nan)
+        return LPSolution(nan, z, np.full(1, np.nan), np.nan, status, 0.0, "x")
+
+    return fake
+
+
+def test_solver_failure_raises(monkeypatch):
+    monkeypatch.setattr(zero_sum_module, "solve_lp", _failed("error: Time limit reached"))
+    with pytest.raises(SolverError, match="Time limit reached"):
+        solve_zero_sum(np.eye(2))
+
+
+def test_wrong_answer_fails_certificate(monkeypatch):
+    # An "optimal" answer that is not an equilibrium must be rejected, not returned.
+    def garbage(c, G=None, h=None, A=None, b=None, lb=None, ub=None, *, backend="auto"):
+        x = np.array([1.0, 0.0, 0.5])  # row 0 pure, claimed value 0.5
+        return LPSolution(x, np.array([0.5, 0.5]), np.zeros(1), -0.5, "optimal", 0.0, "x")
+
+    monkeypatch.setattr(zero_sum_module, "solve_lp", garbage)
+    with pytest.raises(SolverError, match="certificate"):
+        solve_zero_sum(np.array([[1.0, -1.0], [-1.0, 1.0]]))
+
+
+def test_nan_answer_fails_certificate(monkeypatch):
+    def nan_answer(c, G=None, h=None, A=None, b=None, lb=None, ub=None, *, backend="auto"):
+        return LPSolution(
+            np.full(3, np.nan), np.full(2, np.nan), np.zeros(1), np.nan, "optimal", 0.0, "x"
+        )
+
+    monkeypatch.setattr(zero_sum_module, "solve_lp", nan_answer)
+    with pytest.raises(SolverError, match="certificate"):
+        solve_zero_sum(np.array([[1.0, -1.0], [-1.0, 1.0]]))
+
+
+def test_solve_lp_shapes_and_status():
+    # min -x0 - x1 s.t. x0 + x1 <= 1, x >= 0  -> objective -1, dual z = 1
+    sol = solve_lp(np.array([-1.0, -1.0]), np.ones((1, 2)), np.ones(1), lb=np.zeros(2))
+    assert sol.success and sol.objective == pytest.approx(-1.0)
+    assert sol.z == pytest.approx([1.0])
+    infeasible = solve_lp(np.zeros(1), np.ones((1, 1)), -np.ones(1), lb=np.zeros(1), ub=np.ones(1))
+    assert infeasible.status == "infeasible" and not infeasible.success
+    assert np.all(np.isnan(infeasible.x))
+    unbounded = solve_lp(np.array([-1.0]), lb=np.zeros(1))
+    assert unbounded.status in ("unbounded", "error: Primal unbounded or infeasible")
+    with pytest.raises(ValueError, match="inconsistent LP shapes"):
+        solve_lp(np.zeros(2), np.ones((1, 3)), np.ones(1))
