@@ -1,0 +1,759 @@
+"""Evader policies: reactive approaches with random perturbations, and the random waypoint.
+
+Every policy maps (evader pose, pursuer poses, time, box, ``numpy.random.Generator``) to a
+desired planar velocity (m/s) whose norm never exceeds the evader's top speed ``v_e``. All
+randomness comes from the generator passed in, so the same seed and the same sequence of
+calls give the same trajectory. Policies keep internal state (goal, event clocks, mode):
+call ``reset()`` before reusing one in a new episode; time must not go backwards.
+
+Approaches (the GUT's level-1 evader strategies)
+------------------------------------------------
+- ``infiltrate``: head for a goal point (a fixed one, or random goals drawn in the box, a new
+  one each time the current one is reached). The bearings of the pursuers within
+  ``sensing_range`` split the circle around the evader into angular gaps. If the gap that
+  contains the goal bearing is at least ``min_gap`` wide, the evader heads for the goal,
+  but never closer than ``gap_clearance`` (or half the gap) to the gap's edges; otherwise it
+  slips through the middle of the widest gap.
+- ``escape``: of ``n_headings`` evenly spaced headings, take the one whose look-ahead point
+  (``lookahead`` seconds at top speed) maximises ``min_i |point - pursuer_i| + wall_weight *
+  min(clearance, wall_influence)``, where ``clearance`` is the point's signed distance to the
+  box shrunk by ``wall_margin`` (negative outside, and then weighted ten times more). The
+  wall term makes it slide along walls and leave corners instead of pinning itself there.
+
+Perturbations (the GUT's level-2 evader strategies)
+---------------------------------------------------
+Events arrive as a Poisson process (rate per second). At each event a value is drawn and
+applied for ``hold`` seconds: ``change_direction`` turns the heading by an angle drawn
+uniformly in ``[-max_turn, max_turn]``; ``change_speed`` scales the speed by a factor drawn
+uniformly in ``[min_speed_factor, 1]``.
+
+Both approaches finally pass through a wall slide: within ``wall_influence`` of the box
+shrunk by ``wall_margin`` the outward component of the heading is scaled down linearly to
+zero at the margin, and the heading renormalised.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from gutopt import constants
+from gutopt.geometry import Box
+from gutopt.pursuit._validation import (
+    as_array,
+    check_choice,
+    check_positive,
+    check_speed,
+    shrunk,
+)
+
+#: Evader level-1 strategies, in the order the GUT lists them.
+APPROACHES: tuple[str, ...] = ("infiltrate", "escape")
+#: Evader level-2 strategies, in the order the GUT lists them.
+PERTURBATIONS: tuple[str, ...] = ("change_direction", "change_speed")
+#: Default evader top speed (m/s).
+DEFAULT_EVADER_SPEED: float = 0.12
+
+
+@dataclass(frozen=True)
+class InfiltrateSettings:
+    """Parameters of the ``infiltrate`` approach.
+
+    Parameters
+    ----------
+    goal : tuple of float or None
+        Fixed goal point (m). ``None``: random goals, uniform in the box shrunk by
+        ``goal_margin``, a new one each time the current one is reached.
+    goal_radius : float
+        The goal counts as reached within this distance (m), > 0.
+    goal_margin : float
+        Random goals keep this far from the walls (m), >= 0.
+    sensing_range : float
+        Only pursuers closer than this shape the gaps (m), > 0 (``inf`` allowed).
+    min_gap : float
+        Narrowest gap (rad) the evader still heads through towards its goal, in (0, 2 pi].
+    gap_clearance : float
+        Angular clearance (rad) kept from the gap's edges (capped at half the gap), >= 0.
+    """
+
+    goal: tuple[float, float] | None = None
+    goal_radius: float = 0.15
+    goal_margin: float = 0.3
+    sensing_range: float = 1.0
+    min_gap: float = math.pi / 3.0
+    gap_clearance: float = math.pi / 6.0
+
+    def __post_init__(self) -> None:
+        if self.goal is not None:
+            object.__setattr__(self, "goal", tuple(as_array(self.goal, "goal", (2,)).tolist()))
+        check_positive(self.goal_radius, "goal_radius", "m")
+        check_positive(self.goal_margin, "goal_margin", "m", allow_zero=True)
+        if not (float(self.sensing_range) > 0.0):
+            raise ValueError(f"sensing_range must be > 0 (m), got {self.sensing_range}")
+        if not (0.0 < float(self.min_gap) <= 2.0 * math.pi):
+            raise ValueError(f"min_gap must be in (0, 2 pi] rad, got {self.min_gap}")
+        check_positive(self.gap_clearance, "gap_clearance", "rad", allow_zero=True)
+
+
+@dataclass(frozen=True)
+class EscapeSettings:
+    """Parameters of the ``escape`` approach.
+
+    Parameters
+    ----------
+    n_headings : int
+        Number of candidate headings, >= 4.
+    lookahead : float
+        Look-ahead time of the candidate points (s), > 0.
+    wall_weight : float
+        Weight of the wall clearance against the pursuer clearance (m/m), >= 0.
+    """
+
+    n_headings: int = 32
+    lookahead: float = 1.5
+    wall_weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n_headings, bool) or int(self.n_headings) != self.n_headings:
+            raise ValueError(f"n_headings must be an integer, got {self.n_headings!r}")
+        if self.n_headings < 4:
+            raise ValueError(f"n_headings must be >= 4, got {self.n_headings}")
+        check_positive(self.lookahead, "lookahead", "s")
+        check_positive(self.wall_weight, "wall_weight", "m/m", allow_zero=True)
+
+
+@dataclass(frozen=True)
+class PerturbationSettings:
+    """Random perturbations, see the module notes.
+
+    Parameters
+    ----------
+    direction_rate : float
+        Poisson rate of direction changes (1/s), >= 0.
+    max_turn : float
+        Largest heading change (rad), in [0, pi]; the expected absolute turn is half of it.
+    speed_rate : float
+        Poisson rate of speed changes (1/s), >= 0.
+    min_speed_factor : float
+        Smallest speed factor, in [0, 1]; the expected factor is ``(1 + min) / 2``.
+    hold : float
+        How long each perturbation lasts (s), > 0.
+    """
+
+    direction_rate: float = 0.5
+    max_turn: float = math.pi / 2.0
+    speed_rate: float = 0.5
+    min_speed_factor: float = 0.3
+    hold: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_positive(self.direction_rate, "direction_rate", "1/s", allow_zero=True)
+        check_positive(self.speed_rate, "speed_rate", "1/s", allow_zero=True)
+        check_positive(self.hold, "hold", "s")
+        if not (0.0 <= float(self.max_turn) <= math.pi):
+            raise ValueError(f"max_turn must be in [0, pi] rad, got {self.max_turn}")
+        if not (0.0 <= float(self.min_speed_factor) <= 1.0):
+            raise ValueError(f"min_speed_factor must be in [0, 1], got {self.min_speed_factor}")
+
+    @property
+    def expected_turn(self) -> float:
+        """Expected absolute heading change of one event (rad)."""
+        return self.max_turn / 2.0
+
+    @property
+    def expected_speed_factor(self) -> float:
+        """Expected speed factor of one event (dimensionless)."""
+        return (1.0 + self.min_speed_factor) / 2.0
+
+
+@dataclass(frozen=True)
+class EvaderSettings:
+    """Everything a reactive evader needs.
+
+    Parameters
+    ----------
+    speed : float
+        Top speed ``v_e`` (m/s), in (0, 0.2].
+    wall_margin : float
+        The evader keeps its centre this far inside the box (m), >= 0.
+    wall_influence : float
+        Width of the band inside the margin where walls bend the heading (m), > 0.
+    infiltrate, escape, perturbation :
+        Parameters of the approaches and perturbations.
+    switch_rate : float
+        Poisson rate (1/s) at which :class:`SwitchingEvader` changes its mode, >= 0.
+    """
+
+    speed: float = DEFAULT_EVADER_SPEED
+    wall_margin: float = 0.1
+    wall_influence: float = 0.3
+    infiltrate: InfiltrateSettings = field(default_factory=InfiltrateSettings)
+    escape: EscapeSettings = field(default_factory=EscapeSettings)
+    perturbation: PerturbationSettings = field(default_factory=PerturbationSettings)
+    switch_rate: float = 0.1
+
+    def __post_init__(self) -> None:
+        check_speed(self.speed, "speed")
+        check_positive(self.wall_margin, "wall_margin", "m", allow_zero=True)
+        check_positive(self.wall_influence, "wall_influence", "m")
+        check_positive(self.switch_rate, "switch_rate", "1/s", allow_zero=True)
+        for name, kind in (
+            ("infiltrate", InfiltrateSettings),
+            ("escape", EscapeSettings),
+            ("perturbation", PerturbationSettings),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"{name} must be a {kind.__name__}")
+
+
+@dataclass(frozen=True)
+class EvaderMode:
+    """The evader's current strategy pair, for logs.
+
+    Attributes
+    ----------
+    approach : str
+        ``"infiltrate"``, ``"escape"`` (or ``"random_waypoint"``).
+    perturbation : str
+        ``"change_direction"``, ``"change_speed"`` (or ``"none"``).
+    """
+
+    approach: str
+    perturbation: str
+
+
+# --------------------------------------------------------------------------- directions
+
+
+def _inner(box: Box, margin: float) -> Box:
+    return shrunk(box, margin)
+
+
+def _unit(angle: float) -> NDArray[np.float64]:
+    return np.array([math.cos(angle), math.sin(angle)])
+
+
+def slide_off_walls(
+    position: NDArray[np.float64],
+    direction: NDArray[np.float64],
+    box: Box,
+    margin: float,
+    influence: float,
+) -> NDArray[np.float64]:
+    """Bend a unit heading off the walls (see the module notes).
+
+    Parameters
+    ----------
+    position : numpy.ndarray, shape (2,)
+        Evader position (m).
+    direction : numpy.ndarray, shape (2,)
+        Unit heading vector.
+    box : Box
+        The arena (m).
+    margin, influence : float
+        Wall margin and width of the influence band (m).
+
+    Returns
+    -------
+    numpy.ndarray, shape (2,)
+        A unit vector, or the inward direction if the heading pointed straight into a wall
+        on which the evader already sits.
+    """
+    inner = _inner(box, margin)
+    d = inner.wall_distances(position)  # [xmin, xmax, ymin, ymax], negative outside
+    scale = np.minimum(np.maximum(d / influence, 0.0), 1.0)
+    out = direction.astype(float).copy()
+    if out[0] < 0.0:
+        out[0] *= scale[0]
+    elif out[0] > 0.0:
+        out[0] *= scale[1]
+    if out[1] < 0.0:
+        out[1] *= scale[2]
+    elif out[1] > 0.0:
+        out[1] *= scale[3]
+    norm = math.hypot(out[0], out[1])
+    if norm > 1e-9:
+        return out / norm
+    inward = inner.clip(position) - position
+    if math.hypot(*inward) > 1e-12:
+        return inward / math.hypot(*inward)
+    centre = np.array([(box.xmin + box.xmax) / 2.0, (box.ymin + box.ymax) / 2.0]) - position
+    n = math.hypot(*centre)
+    return centre / n if n > 1e-12 else np.array([1.0, 0.0])
+
+
+def angular_gaps(
+    evader_position: ArrayLike, pursuer_positions: ArrayLike, sensing_range: float = math.inf
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Angular gaps between the pursuers as seen from the evader.
+
+    Parameters
+    ----------
+    evader_position : array_like, shape (2,)
+        Evader position (m).
+    pursuer_positions : array_like, shape (2, N)
+        Pursuer positions (m), N >= 0.
+    sensing_range : float
+        Only pursuers closer than this count (m).
+
+    Returns
+    -------
+    starts, widths : numpy.ndarray, shape (K,)
+        Gap ``k`` runs counter-clockwise from bearing ``starts[k]`` (rad, a pursuer's
+        bearing, ascending) over ``widths[k]`` (rad); the widths sum to ``2 pi``. Empty when
+        no pursuer is within range.
+    """
+    e = np.asarray(evader_position, dtype=float)
+    p = np.asarray(pursuer_positions, dtype=float).reshape(2, -1)
+    rel = p - e[:, None]
+    near = np.hypot(rel[0], rel[1]) < sensing_range
+    b = np.sort(np.arctan2(rel[1, near], rel[0, near]))
+    return b, np.diff(np.append(b, b[:1] + 2.0 * np.pi))
+
+
+def widest_gap_direction(
+    evader_position: ArrayLike, pursuer_positions: ArrayLike, sensing_range: float = math.inf
+) -> NDArray[np.float64] | None:
+    """Return the unit bisector of the widest angular gap, ``None`` if no pursuer is in range.
+
+    Exact ties go to the gap with the smallest starting bearing.
+    """
+    starts, widths = angular_gaps(evader_position, pursuer_positions, sensing_range)
+    if starts.size == 0:
+        return None
+    k = int(np.argmax(widths))
+    return _unit(float(starts[k] + widths[k] / 2.0))
+
+
+def infiltrate_direction(
+    evader_position: ArrayLike,
+    pursuer_positions: ArrayLike,
+    goal: ArrayLike,
+    settings: InfiltrateSettings = InfiltrateSettings(),
+) -> NDArray[np.float64]:
+    """Return the unit heading of the ``infiltrate`` approach, before the wall slide.
+
+    Parameters
+    ----------
+    evader_position : array_like, shape (2,)
+        Evader position (m).
+    pursuer_positions : array_like, shape (2, N)
+        Pursuer positions (m), N >= 0.
+    goal : array_like, shape (2,)
+        The goal point (m).
+    settings : InfiltrateSettings
+        Gap rule parameters.
+
+    Returns
+    -------
+    numpy.ndarray, shape (2,)
+        Unit heading (the goal bearing clamped into its gap, or the widest gap's bisector);
+        ``[1, 0]`` if the evader sits exactly on its goal and no pursuer is near.
+    """
+    e = np.asarray(evader_position, dtype=float)
+    g = np.asarray(goal, dtype=float) - e
+    goal_bearing = math.atan2(g[1], g[0])
+    starts, widths = angular_gaps(e, pursuer_positions, settings.sensing_range)
+    if starts.size == 0:
+        return _unit(goal_bearing)
+    offsets = np.mod(goal_bearing - starts, 2.0 * np.pi)
+    inside = np.flatnonzero(offsets < widths)
+    j = int(inside[0]) if inside.size else int(np.argmax(widths))
+    if widths[j] >= settings.min_gap:
+        c = min(settings.gap_clearance, widths[j] / 2.0)
+        return _unit(float(starts[j] + np.clip(offsets[j], c, widths[j] - c)))
+    k = int(np.argmax(widths))
+    return _unit(float(starts[k] + widths[k] / 2.0))
+
+
+def escape_direction(
+    evader_position: ArrayLike,
+    pursuer_positions: ArrayLike,
+    box: Box,
+    speed: float,
+    settings: EscapeSettings = EscapeSettings(),
+    wall_margin: float = 0.1,
+    wall_influence: float = 0.3,
+) -> NDArray[np.float64]:
+    """Return the unit heading of the ``escape`` approach (see the module notes).
+
+    Parameters
+    ----------
+    evader_position : array_like, shape (2,)
+        Evader position (m).
+    pursuer_positions : array_like, shape (2, N)
+        Pursuer positions (m), N >= 0.
+    box : Box
+        The arena (m).
+    speed : float
+        Evader speed used for the look-ahead points (m/s).
+    settings : EscapeSettings
+        Candidate headings, look-ahead, wall weight.
+    wall_margin, wall_influence : float
+        Wall margin and the clearance (m) beyond which walls stop mattering.
+
+    Returns
+    -------
+    numpy.ndarray, shape (2,)
+        Unit heading; exact score ties go to the lowest candidate angle from 0.
+    """
+    e = np.asarray(evader_position, dtype=float)
+    p = np.asarray(pursuer_positions, dtype=float).reshape(2, -1)
+    angles = 2.0 * np.pi * np.arange(settings.n_headings) / settings.n_headings
+    units = np.vstack((np.cos(angles), np.sin(angles)))
+    pts = e[:, None] + speed * settings.lookahead * units
+    if p.shape[1]:
+        diff = pts[:, :, None] - p[:, None, :]
+        clear = np.hypot(diff[0], diff[1]).min(axis=1)
+    else:
+        clear = np.zeros(angles.size)
+    inner = _inner(box, wall_margin)
+    wall = np.minimum(
+        np.minimum(pts[0] - inner.xmin, inner.xmax - pts[0]),
+        np.minimum(pts[1] - inner.ymin, inner.ymax - pts[1]),
+    )
+    w = settings.wall_weight
+    score = clear + w * np.minimum(wall, wall_influence) + 10.0 * w * np.minimum(wall, 0.0)
+    return units[:, int(np.argmax(score))].copy()
+
+
+# ------------------------------------------------------------------------------ policies
+
+
+@runtime_checkable
+class EvaderPolicy(Protocol):
+    """What the closed loop needs from an evader."""
+
+    @property
+    def mode(self) -> EvaderMode:
+        """The current strategy pair."""
+        ...
+
+    def reset(self) -> None:
+        """Forget all internal state (goal, clocks, mode) before a new episode."""
+        ...
+
+    def velocity(
+        self,
+        evader_pose: ArrayLike,
+        pursuer_poses: ArrayLike,
+        time: float,
+        box: Box,
+        rng: np.random.Generator,
+    ) -> NDArray[np.float64]:
+        """Desired planar velocity (m/s), shape (2,), norm <= the top speed."""
+        ...
+
+
+def _check_call(
+    evader_pose: ArrayLike,
+    pursuer_poses: ArrayLike,
+    time: float,
+    box: Box,
+    rng: np.random.Generator,
+    last_time: float | None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    e = as_array(evader_pose, "evader_pose", (3,))
+    p = as_array(pursuer_poses, "pursuer_poses", (3, None))
+    t = float(time)
+    if not math.isfinite(t):
+        raise ValueError(f"time must be finite (s), got {time}")
+    if last_time is not None and t < last_time:
+        raise ValueError(f"time went backwards ({t} s < {last_time} s); call reset() first")
+    if not isinstance(box, Box):
+        raise ValueError(f"box must be a gutopt.geometry.Box, got {type(box).__name__}")
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    return e, p, t
+
+
+class _Perturbation:
+    """Poisson clock and current value of one perturbation kind."""
+
+    def __init__(self, kind: str, settings: PerturbationSettings) -> None:
+        self.kind = kind
+        self.settings = settings
+        self.rate = settings.direction_rate if kind == "change_direction" else settings.speed_rate
+        self.restart()
+
+    def restart(self) -> None:
+        self.next_event: float | None = None
+        self.until = -math.inf
+        self.value = 0.0
+
+    def _draw(self, rng: np.random.Generator) -> float:
+        s = self.settings
+        if self.kind == "change_direction":
+            return float(rng.uniform(-s.max_turn, s.max_turn))
+        return float(rng.uniform(s.min_speed_factor, 1.0))
+
+    def update(self, time: float, rng: np.random.Generator) -> tuple[float, float]:
+        """Return ``(turn (rad), speed factor)`` at ``time`` (s)."""
+        if self.rate > 0.0:
+            if self.next_event is None:
+                self.next_event = time + float(rng.exponential(1.0 / self.rate))
+            while time >= self.next_event:
+                self.value = self._draw(rng)
+                self.until = self.next_event + self.settings.hold
+                self.next_event += float(rng.exponential(1.0 / self.rate))
+        if time >= self.until:
+            return 0.0, 1.0
+        if self.kind == "change_direction":
+            return self.value, 1.0
+        return 0.0, self.value
+
+
+class ReactiveEvader:
+    """An evader with a fixed (approach, perturbation) mode.
+
+    Parameters
+    ----------
+    approach : str
+        ``"infiltrate"`` or ``"escape"``.
+    perturbation : str
+        ``"change_direction"`` or ``"change_speed"``.
+    settings : EvaderSettings
+        Speed and all behaviour parameters.
+    """
+
+    def __init__(
+        self,
+        approach: str = "escape",
+        perturbation: str = "change_direction",
+        settings: EvaderSettings | None = None,
+    ) -> None:
+        self.settings = settings if settings is not None else EvaderSettings()
+        if not isinstance(self.settings, EvaderSettings):
+            raise ValueError(f"settings must be EvaderSettings, got {type(settings).__name__}")
+        self._mode = EvaderMode(
+            check_choice(approach, "approach", APPROACHES),
+            check_choice(perturbation, "perturbation", PERTURBATIONS),
+        )
+        self._initial_mode = self._mode
+        self.reset()
+
+    @property
+    def mode(self) -> EvaderMode:
+        """The current strategy pair."""
+        return self._mode
+
+    @property
+    def goal(self) -> NDArray[np.float64] | None:
+        """The current infiltration goal (m), ``None`` before the first infiltrate step."""
+        return None if self._goal is None else self._goal.copy()
+
+    def reset(self) -> None:
+        """Forget goal, clocks and time."""
+        self._mode = self._initial_mode
+        self._goal: NDArray[np.float64] | None = None
+        self._last_time: float | None = None
+        self._perturbations = {
+            k: _Perturbation(k, self.settings.perturbation) for k in PERTURBATIONS
+        }
+
+    def _update_mode(self, time: float, rng: np.random.Generator) -> None:
+        """Update the mode at ``time`` (s); a fixed mode never changes (hook for subclasses)."""
+
+    def _set_mode(self, mode: EvaderMode) -> None:
+        if mode.perturbation != self._mode.perturbation:
+            self._perturbations[mode.perturbation].restart()
+        self._mode = mode
+
+    def _goal_for(self, e: NDArray[np.float64], box: Box, rng: np.random.Generator) -> NDArray:
+        s = self.settings.infiltrate
+        if s.goal is not None:
+            self._goal = box.clip(np.array(s.goal))
+            return self._goal
+        if self._goal is None or math.dist(e, self._goal) <= s.goal_radius:
+            region = _inner(box, min(s.goal_margin, 0.49 * min(box.width, box.height)))
+            self._goal = np.array(
+                [rng.uniform(region.xmin, region.xmax), rng.uniform(region.ymin, region.ymax)]
+            )
+        return self._goal
+
+    def velocity(
+        self,
+        evader_pose: ArrayLike,
+        pursuer_poses: ArrayLike,
+        time: float,
+        box: Box,
+        rng: np.random.Generator,
+    ) -> NDArray[np.float64]:
+        """Desired velocity (m/s), shape (2,), norm <= ``settings.speed``.
+
+        Parameters
+        ----------
+        evader_pose : array_like, shape (3,)
+            Evader pose x (m), y (m), theta (rad).
+        pursuer_poses : array_like, shape (3, N)
+            Pursuer poses, N >= 0.
+        time : float
+            Current time (s), non-decreasing between calls.
+        box : Box
+            The arena (m).
+        rng : numpy.random.Generator
+            Source of every random draw.
+        """
+        e, p, t = _check_call(evader_pose, pursuer_poses, time, box, rng, self._last_time)
+        self._last_time = t
+        self._update_mode(t, rng)
+        s = self.settings
+        ex, pxy = e[:2], p[:2]
+        if self._mode.approach == "infiltrate":
+            direction = infiltrate_direction(ex, pxy, self._goal_for(ex, box, rng), s.infiltrate)
+        else:
+            direction = escape_direction(
+                ex, pxy, box, s.speed, s.escape, s.wall_margin, s.wall_influence
+            )
+        turn, factor = self._perturbations[self._mode.perturbation].update(t, rng)
+        if turn:
+            c, sn = math.cos(turn), math.sin(turn)
+            direction = np.array(
+                [c * direction[0] - sn * direction[1], sn * direction[0] + c * direction[1]]
+            )
+        direction = slide_off_walls(ex, direction, box, s.wall_margin, s.wall_influence)
+        return s.speed * factor * direction
+
+
+class SwitchingEvader(ReactiveEvader):
+    """The default evader: switches between the four (approach, perturbation) pairs.
+
+    Switches arrive as a Poisson process of rate ``settings.switch_rate`` (1/s); each switch
+    draws uniformly among the three other pairs. The first mode is ``initial_mode`` or, if
+    ``None``, drawn uniformly at the first call.
+
+    Parameters
+    ----------
+    settings : EvaderSettings
+        Speed, behaviour parameters and the switch rate.
+    initial_mode : EvaderMode or None
+        Mode at the start of an episode.
+    """
+
+    def __init__(
+        self, settings: EvaderSettings | None = None, initial_mode: EvaderMode | None = None
+    ) -> None:
+        self._pairs = [EvaderMode(a, b) for a in APPROACHES for b in PERTURBATIONS]
+        if initial_mode is not None and initial_mode not in self._pairs:
+            raise ValueError(f"initial_mode must be one of {self._pairs}, got {initial_mode!r}")
+        self._requested = initial_mode
+        start = initial_mode if initial_mode is not None else self._pairs[0]
+        super().__init__(start.approach, start.perturbation, settings)
+
+    def reset(self) -> None:
+        """Forget goal, clocks, time and mode."""
+        super().reset()
+        self._next_switch: float | None = None
+
+    def _update_mode(self, time: float, rng: np.random.Generator) -> None:
+        rate = self.settings.switch_rate
+        if self._next_switch is None:
+            if self._requested is None:
+                self._set_mode(self._pairs[int(rng.integers(len(self._pairs)))])
+            self._next_switch = time + float(rng.exponential(1.0 / rate)) if rate > 0 else math.inf
+        while time >= self._next_switch:
+            others = [m for m in self._pairs if m != self._mode]
+            self._set_mode(others[int(rng.integers(len(others)))])
+            self._next_switch += float(rng.exponential(1.0 / rate))
+
+
+@dataclass(frozen=True)
+class RandomWaypointSettings:
+    """The original scripts' evader, made seedable and arena-aware.
+
+    Parameters
+    ----------
+    speed : float
+        Top speed (m/s), in (0, 0.2] (the scripts used 0.1).
+    region : Box
+        Waypoints are drawn uniformly here, intersected with the box shrunk by ``margin``
+        (m). The scripts drew y in [-1.4, 1.4] on a 2 m tall arena; the default keeps their
+        x range and clips y to [-0.9, 0.9].
+    period : float
+        A new waypoint every ``period`` seconds (s); default 20 control steps.
+    gain : float
+        Proportional gain from waypoint error to velocity (1/s), > 0.
+    margin : float
+        Wall margin of the waypoints (m), >= 0.
+    """
+
+    speed: float = DEFAULT_EVADER_SPEED
+    region: Box = field(default_factory=lambda: Box(-1.4, 1.4, -0.9, 0.9))
+    period: float = 20 * constants.DT
+    gain: float = 1.0
+    margin: float = 0.1
+
+    def __post_init__(self) -> None:
+        check_speed(self.speed, "speed")
+        if not isinstance(self.region, Box):
+            raise ValueError(f"region must be a Box, got {type(self.region).__name__}")
+        check_positive(self.period, "period", "s")
+        check_positive(self.gain, "gain", "1/s")
+        check_positive(self.margin, "margin", "m", allow_zero=True)
+
+
+class RandomWaypointEvader:
+    """Random-waypoint evader of the original scripts (no reaction to the pursuers).
+
+    Parameters
+    ----------
+    settings : RandomWaypointSettings
+        Speed, waypoint region and period.
+    """
+
+    def __init__(self, settings: RandomWaypointSettings | None = None) -> None:
+        self.settings = settings if settings is not None else RandomWaypointSettings()
+        if not isinstance(self.settings, RandomWaypointSettings):
+            raise ValueError(
+                f"settings must be RandomWaypointSettings, got {type(settings).__name__}"
+            )
+        self.reset()
+
+    @property
+    def mode(self) -> EvaderMode:
+        """Always ``EvaderMode("random_waypoint", "none")``."""
+        return EvaderMode("random_waypoint", "none")
+
+    @property
+    def waypoint(self) -> NDArray[np.float64] | None:
+        """The current waypoint (m)."""
+        return None if self._waypoint is None else self._waypoint.copy()
+
+    def reset(self) -> None:
+        """Forget the waypoint and the clock."""
+        self._waypoint: NDArray[np.float64] | None = None
+        self._next_change = -math.inf
+        self._last_time: float | None = None
+
+    def velocity(
+        self,
+        evader_pose: ArrayLike,
+        pursuer_poses: ArrayLike,
+        time: float,
+        box: Box,
+        rng: np.random.Generator,
+    ) -> NDArray[np.float64]:
+        """Desired velocity (m/s) towards the current waypoint, norm <= ``settings.speed``.
+
+        Parameters are those of :meth:`ReactiveEvader.velocity`; the pursuers are ignored.
+        """
+        e, _, t = _check_call(evader_pose, pursuer_poses, time, box, rng, self._last_time)
+        self._last_time = t
+        s = self.settings
+        if self._waypoint is None or t >= self._next_change - 1e-9:
+            inner = _inner(box, s.margin)
+            lo = np.maximum([s.region.xmin, s.region.ymin], [inner.xmin, inner.ymin])
+            hi = np.minimum([s.region.xmax, s.region.ymax], [inner.xmax, inner.ymax])
+            hi = np.maximum(lo, hi)
+            first = self._waypoint is None
+            self._waypoint = rng.uniform(lo, hi)
+            self._next_change = (t if first else self._next_change) + s.period
+            while self._next_change <= t + 1e-9:
+                self._next_change += s.period
+        v = s.gain * (self._waypoint - e[:2])
+        n = math.hypot(v[0], v[1])
+        return v * (s.speed / n) if n > s.speed else v

@@ -1,0 +1,121 @@
+"""A validated snapshot of a pursuit-evasion situation, the input of every decision."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gutopt.geometry import ARENA, Box
+from gutopt.pursuit._validation import as_array, check_speed
+
+#: How far (m) a robot centre may lie outside ``box`` and still be accepted. It absorbs the
+#: overshoot of one forward-Euler step at full speed (0.2 m/s * 0.033 s = 0.0066 m) with room.
+BOX_TOLERANCE: float = 0.02
+
+
+def _frozen(arr: NDArray[np.float64]) -> NDArray[np.float64]:
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class PursuitState:
+    """Snapshot of the pursuers and the evader at one decision instant.
+
+    Parameters
+    ----------
+    pursuers : array_like, shape (3, N)
+        Pursuer poses, one column per pursuer: x (m), y (m), theta (rad). N >= 1.
+    evader : array_like, shape (3,)
+        Evader pose: x (m), y (m), theta (rad).
+    evader_velocity : array_like, shape (2,)
+        The evader's planar velocity (m/s) as estimated by the closed loop.
+    pursuer_speed : float
+        The pursuers' top speed (m/s), ``speed_ratio * evader_speed``, in (0, 0.2].
+    evader_speed : float
+        The evader's top speed ``v_e`` (m/s), in (0, 0.2].
+    box : Box, optional
+        The arena (m). Every robot centre must lie inside it (up to ``BOX_TOLERANCE``).
+    time : float, optional
+        Time since the start of the episode (s), >= 0. The formation radius schedule runs on it.
+
+    Raises
+    ------
+    ValueError
+        On wrong shapes, non-finite values, robots outside the box, or speeds out of range.
+
+    Notes
+    -----
+    The arrays are stored as read-only float64 copies, so a snapshot can be cached by identity.
+    """
+
+    pursuers: NDArray[np.float64]
+    evader: NDArray[np.float64]
+    evader_velocity: NDArray[np.float64]
+    pursuer_speed: float
+    evader_speed: float
+    box: Box = field(default=ARENA)
+    time: float = 0.0
+
+    def __post_init__(self) -> None:
+        pursuers = as_array(self.pursuers, "pursuers", (3, None))
+        if pursuers.shape[1] < 1:
+            raise ValueError("pursuers must hold at least one pose column, got shape (3, 0)")
+        evader = as_array(self.evader, "evader", (3,))
+        velocity = as_array(self.evader_velocity, "evader_velocity", (2,))
+        if not isinstance(self.box, Box):
+            raise ValueError(f"box must be a gutopt.geometry.Box, got {type(self.box).__name__}")
+        time = float(self.time)
+        if not (math.isfinite(time) and time >= 0.0):
+            raise ValueError(f"time must be a finite non-negative number of seconds, got {time}")
+        loose = Box(
+            self.box.xmin - BOX_TOLERANCE,
+            self.box.xmax + BOX_TOLERANCE,
+            self.box.ymin - BOX_TOLERANCE,
+            self.box.ymax + BOX_TOLERANCE,
+        )
+        outside = np.flatnonzero(~loose.contains(pursuers[:2]))
+        if outside.size:
+            raise ValueError(
+                f"pursuers {outside.tolist()} lie outside the box {self.box.as_array().tolist()}: "
+                f"positions {pursuers[:2, outside].T.tolist()}"
+            )
+        if not bool(loose.contains(evader[:2])):
+            raise ValueError(
+                f"evader at {evader[:2].tolist()} lies outside the box "
+                f"{self.box.as_array().tolist()}"
+            )
+        object.__setattr__(self, "pursuers", _frozen(pursuers))
+        object.__setattr__(self, "evader", _frozen(evader))
+        object.__setattr__(self, "evader_velocity", _frozen(velocity))
+        object.__setattr__(self, "pursuer_speed", check_speed(self.pursuer_speed, "pursuer_speed"))
+        object.__setattr__(self, "evader_speed", check_speed(self.evader_speed, "evader_speed"))
+        object.__setattr__(self, "time", time)
+
+    @property
+    def n_pursuers(self) -> int:
+        """Number of pursuers N."""
+        return int(self.pursuers.shape[1])
+
+    @property
+    def pursuer_positions(self) -> NDArray[np.float64]:
+        """Pursuer positions (m), shape (2, N)."""
+        return self.pursuers[:2]
+
+    @property
+    def evader_position(self) -> NDArray[np.float64]:
+        """Evader position (m), shape (2,)."""
+        return self.evader[:2]
+
+    @property
+    def speed_ratio(self) -> float:
+        """``pursuer_speed / evader_speed`` (dimensionless)."""
+        return self.pursuer_speed / self.evader_speed
+
+    @property
+    def distances(self) -> NDArray[np.float64]:
+        """Pursuer-to-evader distances (m), shape (N,)."""
+        return np.hypot(*(self.pursuer_positions - self.evader_position[:, None]))
