@@ -1,0 +1,210 @@
+"""Per-call cost of the safety filter against the Robotarium's cvxopt solve and cold OSQP.
+
+Run ``python benchmarks/bench_safety.py`` (``--quick`` for a short run).  For each robot
+count a closed-loop single-integrator trajectory (random goals, redrawn every 100 steps,
+dt = 0.033 s) is recorded once with the filter; every method then filters the same
+sequence of (nominal, positions):
+
+* ``safety``: :class:`safety.SingleIntegratorBarrier`, persistent OSQP workspace;
+* ``cvxopt``: the same QP (all pair rows, one-sided, H = 2I) assembled with numpy and solved
+  by cvxopt with the Robotarium's options (reltol = feastol = 1e-2, maxiters = 50), written
+  here from REFERENCE.md section 3;
+* ``osqp cold``: the same filter, but its OSQP workspace is set up from scratch at every
+  call (same assembly, settings and polishing; no persistence, no warm start);
+* ``daqp full``: the full QP solved by daqp (dual active set), the reference optimum.
+
+Times are medians of the per-call wall time, assembly included; ``x`` columns are ratios
+to ``safety``; deviations are max-abs differences from the reference optimum [m/s].
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import qpsolvers
+from cvxopt import matrix, solvers
+
+import safety.engine
+from safety import SingleIntegratorBarrier
+from safety.backends import OSQPBackend, make_backend
+
+ARENA = (-1.6, 1.6, -1.0, 1.0)
+DT = 0.033
+GAMMA = 100.0
+LIMIT = 0.2
+
+
+def robotarium_rows(x, ds, octagon):
+    """Dense one-sided rows A v <= b exactly as REFERENCE.md section 3 lists them."""
+    n = x.shape[1]
+    i, j = np.triu_indices(n, 1)
+    k = i.size
+    A = np.zeros((k + 4 * n + (8 * n if octagon else 0), 2 * n))
+    b = np.zeros(A.shape[0])
+    e = x[:, i] - x[:, j]
+    r = np.arange(k)
+    A[r, 2 * i], A[r, 2 * i + 1] = -2 * e[0], -2 * e[1]
+    A[r, 2 * j], A[r, 2 * j + 1] = 2 * e[0], 2 * e[1]
+    b[:k] = GAMMA * ((e**2).sum(0) - ds**2) ** 3
+    c, box = 0.4 * GAMMA, ARENA
+    robots = np.arange(n)
+    o = k + 4 * robots
+    A[o, 2 * robots + 1], b[o] = 1, c * (box[3] - ds / 2 - x[1]) ** 3
+    A[o + 1, 2 * robots + 1], b[o + 1] = -1, c * (x[1] - box[2] - ds / 2) ** 3
+    A[o + 2, 2 * robots], b[o + 2] = 1, c * (box[1] - ds / 2 - x[0]) ** 3
+    A[o + 3, 2 * robots], b[o + 3] = -1, c * (x[0] - box[0] - ds / 2) ** 3
+    if octagon:
+        for face in range(8):
+            o = k + 4 * n + 8 * robots + face
+            A[o, 2 * robots] = np.cos(face * np.pi / 4)
+            A[o, 2 * robots + 1] = np.sin(face * np.pi / 4)
+            b[o] = LIMIT * np.cos(np.pi / 8)
+    return A, b
+
+
+def prescaled(dx):
+    return dx * np.minimum(1.0, LIMIT / np.maximum(np.linalg.norm(dx, axis=0), 1e-12))
+
+
+class ColdOSQP(OSQPBackend):
+    """Baseline (b): every update rebuilds the OSQP workspace from scratch."""
+
+    def update(self, q, A_data, lower, upper):
+        if A_data is not None and A_data is not self._A.data:
+            self._A.data[:] = A_data
+        self.setup(self._P, q, self._A, lower, upper)
+
+    def warm_start(self, x, y):
+        pass
+
+
+def cold_backend(solver, settings):
+    return ColdOSQP(settings) if solver == "osqp" else make_backend(solver, settings)
+
+
+def record(n, steps, rng, barrier):
+    """Closed-loop single-integrator run; returns the (nominal, positions) sequence."""
+    x = np.empty((2, n))
+    placed = 0
+    while placed < n:
+        p = rng.uniform([-1.45, -0.85], [1.45, 0.85])
+        if placed == 0 or np.min(np.linalg.norm(x[:, :placed] - p[:, None], axis=0)) > 0.25:
+            x[:, placed] = p
+            placed += 1
+    seq = []
+    for t in range(steps):
+        if t % 100 == 0:
+            goals = rng.uniform([-1.4, -0.8], [1.4, 0.8], size=(n, 2)).T
+        dx = prescaled(goals - x)
+        seq.append((dx.copy(), x.copy()))
+        x = x + DT * barrier(dx, x)
+    return seq
+
+
+def time_calls(fn, seq):
+    out, ts = [], []
+    for dx, x in seq:
+        t0 = time.perf_counter()
+        v = fn(dx, x)
+        ts.append(time.perf_counter() - t0)
+        out.append(np.asarray(v, dtype=float).reshape(-1) if v.ndim == 1 else v.T.ravel())
+    return np.array(ts), out
+
+
+def bench_one(n, mode, ds, steps, seed):
+    octagon = mode != "prescale"
+
+    def make():
+        return SingleIntegratorBarrier(safety_radius=ds, speed_limit=mode)
+
+    def exact(dx, x):
+        A, b = robotarium_rows(x, ds, octagon)
+        v = dx if octagon else prescaled(dx)
+        return qpsolvers.solve_qp(np.eye(2 * n), -v.T.ravel(), A, b, solver="daqp")
+
+    def robotarium_cvxopt(dx, x):
+        A, b = robotarium_rows(x, ds, octagon)
+        v = dx if octagon else prescaled(dx)
+        H, f = matrix(2 * np.eye(2 * n)), matrix(-2 * v.T.ravel())
+        return np.array(solvers.qp(H, f, matrix(A), matrix(b))["x"]).ravel()
+
+    ours, reports = make(), []
+    original = safety.engine.make_backend
+    safety.engine.make_backend = cold_backend  # the engine creates its backends up front
+    try:
+        cold = make()
+    finally:
+        safety.engine.make_backend = original
+    assert isinstance(cold._engine._backend, ColdOSQP)
+
+    def osqp_cold(dx, x):
+        return cold(dx, x)
+
+    def ours_call(dx, x):
+        out = ours(dx, x)
+        reports.append(ours.last_report)
+        return out
+
+    seq = record(n, steps, np.random.default_rng(seed + n), make())
+    t_exact, v_exact = time_calls(exact, seq)
+    t_ours, v_ours = time_calls(ours_call, seq)
+    t_cvx, v_cvx = time_calls(robotarium_cvxopt, seq)
+    t_cold, v_cold = time_calls(osqp_cold, seq)
+
+    def dev(vs):
+        return max(np.abs(a - b).max() for a, b in zip(vs, v_exact, strict=True))
+
+    return {
+        "n": n,
+        "ours": t_ours,
+        "cvxopt": t_cvx,
+        "cold": t_cold,
+        "exact": t_exact,
+        "dev_ours": dev(v_ours),
+        "dev_cvx": dev(v_cvx),
+        "dev_cold": dev(v_cold),
+        "kept": float(np.median([r.num_pairs_kept for r in reports])),
+        "fallbacks": sum(r.fallback_used for r in reports),
+    }
+
+
+def print_row(r):
+    med = {k: np.median(r[k]) * 1e6 for k in ("ours", "cvxopt", "cold", "exact")}
+    n = r["n"]
+    print(
+        f"{n:>3} {med['ours']:>7.0f}us {med['cvxopt']:>7.0f}us "
+        f"{med['cvxopt'] / med['ours']:>5.1f}x {med['cold']:>8.0f}us "
+        f"{med['cold'] / med['ours']:>4.1f}x {med['exact']:>8.0f}us "
+        f"{r['dev_ours']:>11.1e} {r['dev_cvx']:>11.1e} {r['dev_cold']:>9.1e} "
+        f"{r['kept']:>4.0f}/{n * (n - 1) // 2:<4} {r['fallbacks']:>6}"
+    )
+    t = r["ours"] * 1e6
+    p90 = np.percentile(t, 90)
+    print(f"    safety mean {t.mean():.0f}us, p90 {p90:.0f}us, max {t.max():.0f}us")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short trajectories, N = 5 and 20")
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args()
+    counts = (5, 20) if args.quick else (5, 10, 20, 50)
+    steps = 60 if args.quick else 300
+    solvers.options.update(show_progress=False, reltol=1e-2, feastol=1e-2, maxiters=50)
+    for mode, ds in (("octagon", 0.15), ("prescale", 0.17)):
+        print(f"\nspeed_limit={mode!r}, Ds={ds} m, gamma={GAMMA}, box=arena, {steps} steps per N")
+        header = (
+            f"{'N':>3} {'safety':>9} {'cvxopt':>9} {'x':>6} {'osqp cold':>10} {'x':>5} "
+            f"{'daqp full':>10} {'dev safety':>11} {'dev cvxopt':>11} {'dev cold':>9} "
+            f"{'kept':>9} {'fallbk':>6}"
+        )
+        print(header)
+        print("-" * len(header))
+        for n in counts:
+            print_row(bench_one(n, mode, ds, steps, args.seed))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,314 @@
+"""OSQP (1.x API) with a persistent workspace: in-place updates, warm starts, polishing.
+
+One :class:`OSQPBackend` holds one OSQP workspace per sparsity pattern.  Between
+:meth:`OSQPBackend.setup` calls only values change (``update(q, l, u, Ax)``), so OSQP keeps
+its symbolic factorisation and scaling, and each solve starts from the previous primal and
+dual iterate (``warm_starting``).
+
+Accuracy: ADMM runs to ``eps_abs``/``eps_rel`` and is then polished (active-set refinement,
+exact to about 1e-9).  An answer counts as exact when polishing succeeded and both the
+primal and the dual residual are below ``feasibility_tol`` (an approximate KKT certificate).
+Otherwise -- polishing needs ADMM to have identified the active set, which degenerate jams
+of many robots can delay for thousands of iterations -- the same QP is
+handed to an exact active-set solver through qpsolvers (``refine_solver``, daqp by default)
+and OSQP is warm-started from that answer; the refiner is also tried when ADMM hits its
+iteration cap.  Without a refiner, a solved-but-uncertified answer is resumed with 100x
+tighter tolerances (bounded by ``max_iter``) and polished again.
+
+Speed: the public ``osqp.OSQP.update``/``solve`` wrappers cost about 25 us per call in
+Python (clamping copies, a results namespace).  When the wrapped pybind11 solver object
+exposes ``update_data_vec``/``update_data_mat``/``solve``/``info``/``solution`` (osqp 1.x),
+they are called directly; otherwise the public API is used.  Both paths give identical
+answers (tested).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from safety.backends.base import QPResult, QPStatus
+from safety.backends.qpsolvers_backend import QPSolversBackend
+from safety.settings import SolverSettings
+
+__all__ = ["OSQPBackend"]
+
+_STATUS = {
+    int(osqp.SolverStatus.OSQP_SOLVED): QPStatus.SOLVED,
+    int(osqp.SolverStatus.OSQP_SOLVED_INACCURATE): QPStatus.INACCURATE,
+    int(osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE): QPStatus.INFEASIBLE,
+    int(osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE): QPStatus.INFEASIBLE,
+    int(osqp.SolverStatus.OSQP_MAX_ITER_REACHED): QPStatus.MAX_ITER,
+    int(osqp.SolverStatus.OSQP_TIME_LIMIT_REACHED): QPStatus.MAX_ITER,
+}
+_POLISH_SUCCESS = 1
+_POLISH_NO_ACTIVE_SET = 2
+_REFINE_FACTOR = 1e-2
+_FAST_API = ("update_data_vec", "update_data_mat", "solve", "info", "solution")
+
+
+class OSQPBackend:
+    """Persistent OSQP workspace for a fixed sparsity pattern.
+
+    Parameters
+    ----------
+    settings : SolverSettings
+        Tolerances, iteration cap, polishing, refiner and extra OSQP options
+        (``solver_options``).
+    fast_path : bool, optional
+        Call the pybind11 solver object directly when available (default True).
+    """
+
+    name = "osqp"
+
+    def __init__(self, settings: SolverSettings, *, fast_path: bool = True) -> None:
+        self._settings = settings
+        self._want_fast = fast_path
+        self._solver: osqp.OSQP | None = None
+        self._raw: Any = None
+        self._infinity = 1e30
+        self._P: sp.csc_matrix | None = None
+        self._A: sp.csc_matrix | None = None
+        self._q = np.zeros(0)
+        self._lower = np.zeros(0)
+        self._upper = np.zeros(0)
+        self._lo_buf = np.zeros(0)
+        self._hi_buf = np.zeros(0)
+        self._options: dict[str, Any] = {
+            "verbose": False,
+            "eps_abs": settings.eps_abs,
+            "eps_rel": settings.eps_rel,
+            "eps_prim_inf": 1e-6,
+            "eps_dual_inf": 1e-6,
+            "max_iter": settings.max_iter,
+            "polishing": settings.polish,
+            "polish_refine_iter": 5,
+            "check_termination": settings.check_termination,
+            "warm_starting": True,
+        }
+        if settings.time_limit is not None:
+            self._options["time_limit"] = settings.time_limit
+        self._options.update(settings.solver_options)
+        self._check_options()
+        self._error = ""
+        refine = settings.refine_solver
+        self._refiner = QPSolversBackend(refine) if refine is not None and settings.polish else None
+
+    def _check_options(self) -> None:
+        """Raise ValueError now, not in the control loop, if OSQP rejects the options."""
+        one = sp.csc_matrix(np.ones((1, 1)))
+        try:
+            probe = osqp.OSQP(algebra="builtin")
+            probe.setup(one, np.zeros(1), one, -np.ones(1), np.ones(1), **self._options)
+        except (osqp.OSQPException, ValueError, TypeError, AssertionError) as exc:
+            raise ValueError(f"OSQP rejected the settings {self._options!r}: {exc!r}") from exc
+
+    @property
+    def uses_fast_path(self) -> bool:
+        """Whether the pybind11 solver object is called directly."""
+        return self._raw is not None
+
+    def setup(
+        self,
+        P: sp.csc_matrix,
+        q: NDArray[np.float64],
+        A: sp.csc_matrix,
+        lower: NDArray[np.float64],
+        upper: NDArray[np.float64],
+    ) -> None:
+        """Build a new workspace (new pattern); the next solve starts cold.
+
+        Parameters
+        ----------
+        P : scipy.sparse.csc_matrix
+            Cost matrix (upper triangle used).
+        q : numpy.ndarray
+            Linear cost.
+        A : scipy.sparse.csc_matrix
+            Constraint matrix; kept by reference, its ``data`` may be updated in place.
+        lower, upper : numpy.ndarray
+            Row bounds (``l <= u`` required).
+        """
+        solver = osqp.OSQP(algebra="builtin")
+        try:
+            solver.setup(P, q, A, lower, upper, **self._options)
+        except (osqp.OSQPException, ValueError, RuntimeError) as exc:
+            self._solver, self._raw, self._error = None, None, f"osqp setup error: {exc!r}"
+            return
+        self._error = ""
+        self._solver = solver
+        self._P, self._A, self._q = P, A, q
+        self._lower, self._upper = lower, upper
+        self._infinity = float(solver.constant("OSQP_INFTY"))
+        self._lo_buf = np.empty(A.shape[0])
+        self._hi_buf = np.empty(A.shape[0])
+        raw = getattr(solver, "_solver", None)
+        fast = self._want_fast and raw is not None and all(hasattr(raw, a) for a in _FAST_API)
+        self._raw = raw if fast else None
+
+    def update(
+        self,
+        q: NDArray[np.float64],
+        A_data: NDArray[np.float64] | None,
+        lower: NDArray[np.float64],
+        upper: NDArray[np.float64],
+    ) -> None:
+        """Replace values in place (the pattern of ``A`` must not change).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Linear cost.
+        A_data : numpy.ndarray or None
+            New CSC data of ``A`` in the setup pattern's order, or None if unchanged.
+        lower, upper : numpy.ndarray
+            Row bounds (``l <= u`` required; checked by the caller).
+        """
+        assert self._A is not None
+        self._q, self._lower, self._upper = q, lower, upper
+        if self._solver is None:
+            return
+        if A_data is not None and A_data is not self._A.data:
+            self._A.data[:] = A_data
+        raw = self._raw
+        if raw is None:
+            if A_data is None:
+                self._solver.update(q=q, l=lower, u=upper)
+            else:
+                self._solver.update(q=q, l=lower, u=upper, Ax=self._A.data)
+            return
+        inf = self._infinity
+        np.maximum(lower, -inf, out=self._lo_buf)
+        np.minimum(upper, inf, out=self._hi_buf)
+        raw.update_data_vec(q=q, l=self._lo_buf, u=self._hi_buf)
+        if A_data is not None:
+            raw.update_data_mat(P_x=None, P_i=None, A_x=self._A.data, A_i=None)
+
+    def warm_start(self, x: NDArray[np.float64] | None, y: NDArray[np.float64] | None) -> None:
+        """Set the next starting iterate (None keeps OSQP's own for that part).
+
+        Parameters
+        ----------
+        x : numpy.ndarray or None
+            Primal start.
+        y : numpy.ndarray or None
+            Dual start (one entry per row).
+        """
+        if self._solver is not None and (x is not None or y is not None):
+            self._solver.warm_start(x=x, y=y)
+
+    def _run(self) -> tuple[Any, NDArray[np.float64], NDArray[np.float64]]:
+        """One OSQP solve; returns (info, x, y) with copies of the iterates."""
+        raw = self._raw
+        if raw is None:
+            assert self._solver is not None
+            res = self._solver.solve(raise_error=False)
+            return res.info, np.array(res.x), np.array(res.y)
+        raw.solve()
+        sol = raw.solution
+        return raw.info, np.array(sol.x), np.array(sol.y)
+
+    def solve(self) -> QPResult:
+        """Solve and polish; refine exactly if polishing fails.
+
+        Returns
+        -------
+        QPResult
+            The answer.  ``primal_residual`` is OSQP's primal residual ``||A x - z||_inf``
+            with ``z`` in ``[l, u]``, an upper bound on the row violation.  Solver
+            exceptions are reported as ``QPStatus.FAILED``.
+        """
+        if self._solver is None:
+            return QPResult(None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, self._error)
+        t0 = time.perf_counter()
+        try:
+            info, x, y = self._run()
+            iterations = int(info.iter)
+            solve_time = float(info.solve_time + info.polish_time)
+            status = _STATUS.get(int(info.status_val), QPStatus.FAILED)
+            residual = float(info.prim_res)
+            polished = self._certified(info)
+            raw_status = str(info.status)
+            unfinished = status is QPStatus.MAX_ITER or (
+                status.usable and self._settings.polish and not polished
+            )
+            if unfinished:
+                refined = self._refine(tighten=status.usable)
+                if refined is not None:
+                    return QPResult(
+                        refined.x,
+                        refined.y,
+                        QPStatus.SOLVED,
+                        iterations + refined.iterations,
+                        solve_time + refined.solve_time,
+                        refined.primal_residual,
+                        True,
+                        f"{raw_status}; refined ({refined.raw_status})",
+                    )
+        except (osqp.OSQPException, ValueError, RuntimeError) as exc:
+            return QPResult(
+                None,
+                None,
+                QPStatus.FAILED,
+                0,
+                time.perf_counter() - t0,
+                np.inf,
+                False,
+                f"osqp error: {exc!r}",
+            )
+        if status.usable and not (np.isfinite(x).all() and np.isfinite(residual)):
+            status = QPStatus.FAILED
+        if not status.usable:
+            return QPResult(None, None, status, iterations, solve_time, np.inf, False, raw_status)
+        return QPResult(x, y, status, iterations, solve_time, residual, polished, raw_status)
+
+    def _certified(self, info: Any) -> bool:
+        """Polished with primal and dual residuals below ``feasibility_tol`` (near-exact KKT)."""
+        tol = self._settings.feasibility_tol
+        return (
+            int(info.status_polish) in (_POLISH_SUCCESS, _POLISH_NO_ACTIVE_SET)
+            and float(info.prim_res) <= tol
+            and float(info.dual_res) <= tol
+        )
+
+    def _refine(self, tighten: bool) -> QPResult | None:
+        """Exact answer after a failed polish or an iteration cap, or None.
+
+        The refiner solves the same QP when configured; otherwise, if ``tighten``, OSQP
+        resumes with tighter tolerances.
+        """
+        assert self._solver is not None and self._A is not None and self._P is not None
+        if self._refiner is not None:
+            self._refiner.setup(self._P, self._q, self._A, self._lower, self._upper)
+            res = self._refiner.solve()
+            if res.x is not None and res.y is not None:
+                self._solver.warm_start(x=res.x, y=res.y)
+                return res
+            return None
+        if not tighten:
+            return None
+        s = self._settings
+        self._solver.update_settings(
+            eps_abs=s.eps_abs * _REFINE_FACTOR, eps_rel=s.eps_rel * _REFINE_FACTOR
+        )
+        try:
+            info, x, y = self._run()
+        finally:
+            self._solver.update_settings(eps_abs=s.eps_abs, eps_rel=s.eps_rel)
+        if not self._certified(info) or not np.isfinite(x).all():
+            return None
+        return QPResult(
+            x,
+            y,
+            QPStatus.SOLVED,
+            int(info.iter),
+            float(info.solve_time + info.polish_time),
+            float(info.prim_res),
+            True,
+            "osqp tightened",
+        )

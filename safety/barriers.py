@@ -1,0 +1,273 @@
+"""Public barrier certificates: single integrators and unicycles (via projection points).
+
+Both are small facades over :class:`safety.engine.BarrierEngine`: they validate inputs,
+map unicycles to their projection points, and expose the last :class:`FilterReport`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from safety._validation import as_finite_array, check_same_count, positive_float
+from safety.engine import BarrierEngine
+from safety.report import FilterReport
+from safety.settings import BarrierSettings, SolverSettings, SpeedLimitMode
+from safety.transforms import _heading, _projection_points, _si_to_uni, _uni_to_si
+
+__all__ = ["SingleIntegratorBarrier", "UnicycleBarrier"]
+
+_ARENA = (-1.6, 1.6, -1.0, 1.0)
+
+
+class SingleIntegratorBarrier:
+    """Barrier certificate for single integrators, the Robotarium's rows solved exactly.
+
+    ``barrier(dxi, x)`` returns the velocities closest to ``dxi`` (least squares) that
+    satisfy the pair, boundary and speed rows of :mod:`safety.settings`.
+
+    Parameters
+    ----------
+    safety_radius : float, optional
+        Minimum centre distance ``Ds`` [m].
+    barrier_gain : float, optional
+        ``gamma`` [1/(m^4 s)].
+    boundary : tuple of 4 floats or None, optional
+        ``(xmin, xmax, ymin, ymax)`` [m]; None disables the boundary rows.
+    boundary_gain : float or None, optional
+        ``c`` [1/(m^2 s)]; None means ``0.4 * barrier_gain``.
+    magnitude_limit : float or array_like, optional
+        Speed limit [m/s], scalar or one per robot (then the robot count is fixed).
+    speed_limit : {"prescale", "octagon", "both"}, optional
+        How the limit is applied (see :class:`BarrierSettings`).  Only ``"octagon"`` and
+        ``"both"`` guarantee ``||v_i|| <= limit_i`` for the answer.
+    solver : str, optional
+        ``"osqp"`` (persistent workspace) or any qpsolvers name (``"daqp"``, ...).
+    num_robots : int or None, optional
+        Pin the robot count.  Unpinned (default), a call with a new count rebuilds the
+        workspace transparently; pinned, it raises ``ValueError``.
+    solver_settings : SolverSettings or None, optional
+        Tolerances, screening and fallback settings.
+
+    Raises
+    ------
+    ValueError
+        On invalid settings or an unknown solver.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> barrier = SingleIntegratorBarrier()
+    >>> x = np.array([[0.0, 0.3], [0.0, 0.0]])
+    >>> dxi = barrier(np.array([[0.1, -0.1], [0.0, 0.0]]), x)
+    >>> bool(dxi[0, 0] < 0.1)
+    True
+    """
+
+    def __init__(
+        self,
+        safety_radius: float = 0.17,
+        barrier_gain: float = 100.0,
+        boundary: tuple[float, float, float, float] | None = _ARENA,
+        boundary_gain: float | None = None,
+        magnitude_limit: float | ArrayLike = 0.2,
+        speed_limit: SpeedLimitMode = "prescale",
+        solver: str = "osqp",
+        *,
+        num_robots: int | None = None,
+        solver_settings: SolverSettings | None = None,
+    ) -> None:
+        settings = BarrierSettings(
+            safety_radius=safety_radius,
+            barrier_gain=barrier_gain,
+            boundary=None if boundary is None else tuple(boundary),  # type: ignore[arg-type]
+            boundary_gain=boundary_gain,
+            magnitude_limit=magnitude_limit,  # type: ignore[arg-type]
+            speed_limit=speed_limit,
+        )
+        self._engine = BarrierEngine(
+            settings, solver, solver_settings or SolverSettings(), num_robots
+        )
+
+    @property
+    def settings(self) -> BarrierSettings:
+        """The validated physical settings."""
+        return self._engine.settings
+
+    @property
+    def solver_settings(self) -> SolverSettings:
+        """The numerical settings."""
+        return self._engine.solver_settings
+
+    @property
+    def last_report(self) -> FilterReport | None:
+        """Report of the most recent call (None before the first)."""
+        return self._engine.last_report
+
+    @property
+    def num_robots(self) -> int | None:
+        """Robot count of the current workspace (None before the first call)."""
+        return self._engine.num_robots
+
+    def __call__(self, dxi: ArrayLike, x: ArrayLike) -> NDArray[np.float64]:
+        """Return safe single-integrator velocities.
+
+        Parameters
+        ----------
+        dxi : array_like, shape (2, N)
+            Nominal velocities [m/s], one column per robot.
+        x : array_like, shape (2, N) or (3, N)
+            Positions [m] (a third row, e.g. headings, is ignored).
+
+        Returns
+        -------
+        numpy.ndarray, shape (2, N)
+            Safe velocities [m/s] (a new array; the inputs are not modified).
+
+        Raises
+        ------
+        ValueError
+            On wrong shapes, NaN/inf entries, mismatched robot counts, or a robot count
+            different from the pinned one.
+        """
+        t0 = time.perf_counter()
+        v = as_finite_array(dxi, "dxi", 2)
+        p = as_finite_array(x, "x", (2, 3))
+        check_same_count(v, "dxi", p, "x")
+        return self._engine.filter(v, p[:2], t0)
+
+
+class UnicycleBarrier:
+    """Barrier certificate for unicycles through the point ``d`` ahead of each robot.
+
+    The unicycle commands are mapped to projection point velocities, filtered by the
+    single-integrator certificate with radius ``point_safety_radius`` and the boundary
+    margin ``point_safety_radius / 2`` on the projection points, and mapped back.  The
+    speed limit applies to the projection point's velocity, which also bounds ``|v|``
+    (``v`` is its heading component) and ``|omega| <= limit / d``.
+
+    Parameters
+    ----------
+    safety_radius : float, optional
+        Minimum distance between robot centres ``Ds`` [m].
+    barrier_gain : float, optional
+        ``gamma`` [1/(m^4 s)] (Robotarium v2: 150).
+    projection_distance : float, optional
+        ``d`` [m] (Robotarium v2: 0.03).
+    boundary : tuple of 4 floats or None, optional
+        Box ``(xmin, xmax, ymin, ymax)`` [m] for the projection points.
+    boundary_gain : float or None, optional
+        ``c`` [1/(m^2 s)]; None means ``0.4 * barrier_gain``.
+    magnitude_limit : float or array_like, optional
+        Speed limit of each projection point [m/s], scalar or one per robot.
+    speed_limit : {"prescale", "octagon", "both"}, optional
+        As for :class:`SingleIntegratorBarrier` (Robotarium v2 uses ``"octagon"``).
+    solver : str, optional
+        ``"osqp"`` or a qpsolvers name.
+    point_safety_radius : float or None, optional
+        Radius [m] kept between projection points.  None means ``Ds + 2 d``, which
+        guarantees centre distances ``>= Ds`` (as Robotarium v2; v1 used ``Ds + d``).
+    angular_limit : float or None, optional
+        Clip ``omega`` to this [rad/s] after the filter (Robotarium v1: pi).  Clipping
+        can break the guarantee; None (default) does not clip.
+    num_robots : int or None, optional
+        Pin the robot count (see :class:`SingleIntegratorBarrier`).
+    solver_settings : SolverSettings or None, optional
+        Numerical settings.
+
+    Raises
+    ------
+    ValueError
+        On invalid settings or an unknown solver.
+    """
+
+    def __init__(
+        self,
+        safety_radius: float = 0.12,
+        barrier_gain: float = 150.0,
+        projection_distance: float = 0.03,
+        boundary: Sequence[float] | None = _ARENA,
+        boundary_gain: float | None = None,
+        magnitude_limit: float | ArrayLike = 0.2,
+        speed_limit: SpeedLimitMode = "octagon",
+        solver: str = "osqp",
+        *,
+        point_safety_radius: float | None = None,
+        angular_limit: float | None = None,
+        num_robots: int | None = None,
+        solver_settings: SolverSettings | None = None,
+    ) -> None:
+        self.safety_radius = positive_float(safety_radius, "safety_radius")
+        self.projection_distance = positive_float(projection_distance, "projection_distance")
+        radius = (
+            self.safety_radius + 2.0 * self.projection_distance
+            if point_safety_radius is None
+            else positive_float(point_safety_radius, "point_safety_radius")
+        )
+        self.angular_limit = (
+            None if angular_limit is None else positive_float(angular_limit, "angular_limit")
+        )
+        settings = BarrierSettings(
+            safety_radius=radius,
+            barrier_gain=barrier_gain,
+            boundary=None if boundary is None else tuple(boundary),  # type: ignore[arg-type]
+            boundary_gain=boundary_gain,
+            magnitude_limit=magnitude_limit,  # type: ignore[arg-type]
+            speed_limit=speed_limit,
+        )
+        self._engine = BarrierEngine(
+            settings, solver, solver_settings or SolverSettings(), num_robots
+        )
+
+    @property
+    def settings(self) -> BarrierSettings:
+        """Settings of the inner point certificate (``safety_radius`` = point radius)."""
+        return self._engine.settings
+
+    @property
+    def solver_settings(self) -> SolverSettings:
+        """The numerical settings."""
+        return self._engine.solver_settings
+
+    @property
+    def last_report(self) -> FilterReport | None:
+        """Report of the most recent call (corrections in projection point velocity)."""
+        return self._engine.last_report
+
+    @property
+    def num_robots(self) -> int | None:
+        """Robot count of the current workspace (None before the first call)."""
+        return self._engine.num_robots
+
+    def __call__(self, dxu: ArrayLike, x: ArrayLike) -> NDArray[np.float64]:
+        """Return safe unicycle commands.
+
+        Parameters
+        ----------
+        dxu : array_like, shape (2, N)
+            Nominal commands ``(v [m/s], omega [rad/s])``, one column per robot.
+        x : array_like, shape (3, N)
+            Poses ``(x [m], y [m], theta [rad])``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2, N)
+            Safe commands ``(v [m/s], omega [rad/s])``.
+
+        Raises
+        ------
+        ValueError
+            On wrong shapes, NaN/inf entries, mismatched robot counts, or a robot count
+            different from the pinned one.
+        """
+        t0 = time.perf_counter()
+        u = as_finite_array(dxu, "dxu", 2)
+        poses = as_finite_array(x, "x", 3)
+        check_same_count(u, "dxu", poses, "x")
+        d = self.projection_distance
+        h = _heading(poses)
+        safe = self._engine.filter(_uni_to_si(u, h, d), _projection_points(poses, h, d), t0)
+        return _si_to_uni(safe, h, d, self.angular_limit)

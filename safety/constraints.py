@@ -1,0 +1,211 @@
+"""Assembly of ``l <= A v <= u``: a fixed sparsity pattern whose values are updated in place.
+
+Row order (see :mod:`safety.settings` for the row definitions):
+
+1. ``K`` kept pair rows, in the Robotarium's ``i < j`` order;
+2. if the boundary or the octagon is on, two axis rows per robot, ``v_ix`` then ``v_iy``
+   (boundary and octagon faces k = 0, 2, 4, 6 merged into one two-sided row each);
+3. if the octagon is on, two diagonal rows per robot, ``(v_ix + v_iy)/sqrt(2)`` then
+   ``(-v_ix + v_iy)/sqrt(2)``, each within ``+-m_i cos(pi/8)`` (faces k = 1, 3, 5, 7).
+
+Only the pair coefficients and the bounds change between calls; they are written straight
+into the CSC ``data`` array and the ``l``/``u`` vectors, which a persistent solver workspace
+then receives without any sparse-matrix construction.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from safety.pairs import pair_indices
+
+__all__ = ["OCTAGON_FACE", "ConstraintLayout", "boundary_bounds"]
+
+OCTAGON_FACE = float(np.cos(np.pi / 8.0))
+"""Inradius of the unit-circumradius octagon: face offset ``m cos(pi/8)`` per unit limit."""
+
+_S = float(np.sqrt(0.5))
+
+
+def boundary_bounds(
+    points: NDArray[np.float64],
+    low_corner: NDArray[np.float64],
+    high_corner: NDArray[np.float64],
+    gain: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Lower and upper bounds of the boundary rows, interleaved ``[x0, y0, x1, y1, ...]``.
+
+    Parameters
+    ----------
+    points : numpy.ndarray, shape (2, N)
+        Point positions [m].
+    low_corner, high_corner : numpy.ndarray, shape (2,)
+        ``(xmin + r, ymin + r)`` and ``(xmax - r, ymax - r)`` [m]: the box shrunk by the
+        margin ``r`` (``Ds / 2`` on the Robotarium).
+    gain : float
+        Boundary gain ``c`` [1/(m^2 s)].
+
+    Returns
+    -------
+    lower, upper : numpy.ndarray, shape (2N,)
+        ``-c (p - low)^3`` and ``c (high - p)^3`` [m/s].  ``lower < upper`` always holds
+        when the shrunk box is non-empty (``a^3 + b^3 > 0`` for ``a + b > 0``).
+    """
+    pts = points.T
+    lo_gap = pts - low_corner
+    hi_gap = high_corner - pts
+    lower = lo_gap * lo_gap
+    lower *= lo_gap
+    lower *= -gain
+    upper = hi_gap * hi_gap
+    upper *= hi_gap
+    upper *= gain
+    return lower.ravel(), upper.ravel()
+
+
+class ConstraintLayout:
+    """Sparsity pattern and in-place values of ``l <= A v <= u`` for one robot count.
+
+    Parameters
+    ----------
+    num_robots : int
+        Number of robots N (>= 1).
+    pair_index : numpy.ndarray of int
+        Sorted positions, in :func:`safety.pairs.pair_indices` order, of the kept pairs.
+    robot_rows : bool
+        Include the two axis rows per robot (needed for the boundary or the octagon).
+    octagon : bool
+        Include the two diagonal octagon rows per robot.
+
+    Attributes
+    ----------
+    A : scipy.sparse.csc_matrix
+        The constraint matrix; its ``data`` array is overwritten by :meth:`set_pairs`.
+    lower, upper : numpy.ndarray
+        Row bounds ``l`` and ``u`` (``-inf``/``+inf`` where absent).
+    """
+
+    def __init__(
+        self, num_robots: int, pair_index: NDArray[np.intp], *, robot_rows: bool, octagon: bool
+    ) -> None:
+        n = int(num_robots)
+        all_i, all_j = pair_indices(n)
+        self.num_robots = n
+        self.pair_index = np.asarray(pair_index, dtype=np.intp)
+        self.octagon = bool(octagon)
+        self.robot_rows = bool(robot_rows or octagon)
+        i, j = all_i[self.pair_index], all_j[self.pair_index]
+        k = len(self.pair_index)
+        self.num_pairs = k
+        self.axis_start = k
+        self.diag_start = k + (2 * n if self.robot_rows else 0)
+        self.num_rows = self.diag_start + (2 * n if self.octagon else 0)
+
+        pr = np.arange(k)
+        rows = [pr, pr, pr, pr]
+        cols = [2 * i, 2 * i + 1, 2 * j, 2 * j + 1]
+        vals = [np.zeros(k)] * 4
+        robots = np.arange(n)
+        if self.robot_rows:
+            rows += [self.axis_start + 2 * robots, self.axis_start + 2 * robots + 1]
+            cols += [2 * robots, 2 * robots + 1]
+            vals += [np.ones(n), np.ones(n)]
+        if self.octagon:
+            plus, minus = self.diag_start + 2 * robots, self.diag_start + 2 * robots + 1
+            rows += [plus, plus, minus, minus]
+            cols += [2 * robots, 2 * robots + 1, 2 * robots, 2 * robots + 1]
+            vals += [np.full(n, _S), np.full(n, _S), np.full(n, -_S), np.full(n, _S)]
+        row = np.concatenate(rows)
+        col = np.concatenate(cols)
+        # Tag every entry with its input position to learn where CSC conversion puts it.
+        tags = np.arange(1, row.size + 1, dtype=np.float64)
+        tagged = sp.csc_matrix((tags, (row, col)), shape=(self.num_rows, 2 * n))
+        tagged.sort_indices()
+        where = np.empty(row.size, dtype=np.intp)
+        where[tagged.data.astype(np.intp) - 1] = np.arange(row.size)
+        # Pair coefficients in data order: data[pos] = coef * e_all.ravel()[src], where
+        # e_all is the 2xP array of all pairs' differences (x row first, then y row).
+        total = all_i.size
+        self._pair_pos = where[: 4 * k]
+        src_x, src_y = self.pair_index, total + self.pair_index
+        self._pair_src = np.concatenate([src_x, src_y, src_x, src_y])
+        self._pair_coef = np.repeat([-2.0, -2.0, 2.0, 2.0], k)
+        self._pair_buf = np.empty(4 * k)
+        data = np.empty(row.size)
+        data[where] = np.concatenate(vals)
+        self.A = sp.csc_matrix((data, tagged.indices, tagged.indptr), shape=tagged.shape)
+        self.lower = np.full(self.num_rows, -np.inf)
+        self.upper = np.full(self.num_rows, np.inf)
+
+    def set_pairs(self, e_all: NDArray[np.float64], rhs_all: NDArray[np.float64]) -> None:
+        """Write the kept pairs' coefficients and right sides in place.
+
+        Parameters
+        ----------
+        e_all : numpy.ndarray, shape (2, P)
+            ``p_i - p_j`` [m] for all pairs.
+        rhs_all : numpy.ndarray, shape (P,)
+            ``gamma h^3`` [m^2/s] for all pairs.
+        """
+        if self.num_pairs == 0:
+            return
+        buf = self._pair_buf
+        e_all.take(self._pair_src, out=buf)
+        buf *= self._pair_coef
+        self.A.data[self._pair_pos] = buf
+        rhs_all.take(self.pair_index, out=self.upper[: self.num_pairs])
+
+    def set_robot_rows(
+        self,
+        axis_lower: NDArray[np.float64],
+        axis_upper: NDArray[np.float64],
+        face: NDArray[np.float64] | None,
+    ) -> None:
+        """Write the bounds of the per-robot rows in place.
+
+        Parameters
+        ----------
+        axis_lower, axis_upper : numpy.ndarray, shape (2N,)
+            Bounds of the axis rows, interleaved ``[x0, y0, x1, ...]`` [m/s].
+        face : numpy.ndarray, shape (N,), or None
+            Octagon face offsets ``m_i cos(pi/8)`` [m/s] (needed with the octagon).
+        """
+        if self.robot_rows:
+            a, b = self.axis_start, self.diag_start
+            self.lower[a:b] = axis_lower
+            self.upper[a:b] = axis_upper
+        if self.octagon and face is not None:
+            both = np.repeat(face, 2)
+            self.upper[self.diag_start :] = both
+            self.lower[self.diag_start :] = -both
+
+    def map_duals(self, old: ConstraintLayout, y_old: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Carry row multipliers over from another layout of the same robot count.
+
+        Parameters
+        ----------
+        old : ConstraintLayout
+            The previous layout.
+        y_old : numpy.ndarray, shape (old.num_rows,)
+            Its multipliers.
+
+        Returns
+        -------
+        numpy.ndarray, shape (num_rows,)
+            Multipliers for this layout (zero for rows that did not exist).
+        """
+        y = np.zeros(self.num_rows)
+        if old.num_robots != self.num_robots or y_old.shape != (old.num_rows,):
+            return y
+        _, new_at, old_at = np.intersect1d(
+            self.pair_index, old.pair_index, assume_unique=True, return_indices=True
+        )
+        y[new_at] = y_old[old_at]
+        if self.robot_rows and old.robot_rows:
+            n2 = 2 * self.num_robots
+            y[self.axis_start : self.axis_start + n2] = y_old[old.axis_start : old.axis_start + n2]
+        if self.octagon and old.octagon:
+            y[self.diag_start :] = y_old[old.diag_start :]
+        return y

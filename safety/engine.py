@@ -1,0 +1,403 @@
+"""The filter itself: screening, in-place assembly, persistent solve, fallback, report.
+
+:class:`BarrierEngine` works on points and single-integrator velocities only; the public
+barriers in :mod:`safety.barriers` validate inputs and map unicycles to projection points.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from safety.backends import (
+    QPBackend,
+    QPResult,
+    QPSolversBackend,
+    QPStatus,
+    make_backend,
+    max_row_violation,
+)
+from safety.constraints import OCTAGON_FACE, ConstraintLayout, boundary_bounds
+from safety.fallback import solve_relaxed
+from safety.pairs import binding_candidates, pair_indices, pair_lhs, pair_terms, with_margin
+from safety.report import Fallback, FilterReport
+from safety.settings import BarrierSettings, SolverSettings
+
+__all__ = ["BarrierEngine"]
+
+_RELAXED_TOL_FACTOR = 100.0  # the relaxed answer is accepted with 100x feasibility_tol
+_MODERATE_PENALTY = 100.0  # slack weight of the last relaxed attempt (well scaled for ADMM)
+_SHRINK_INTERVAL = 50  # calls between checks whether the kept pair set became too large
+_SHRINK_SLACK = 8  # ... it is rebuilt when larger than 1.5x the fresh set plus this
+
+
+class BarrierEngine:
+    """Stateful barrier-certificate QP for a varying set of points.
+
+    Parameters
+    ----------
+    settings : BarrierSettings
+        Rows and gains.
+    solver : str
+        Backend name (see :func:`safety.backends.make_backend`).
+    solver_settings : SolverSettings
+        Numerical settings.
+    num_robots : int or None
+        Pin the robot count: calls with another count raise ``ValueError``.  ``None`` (the
+        default) rebuilds the workspace transparently whenever the count changes.
+
+    Raises
+    ------
+    ValueError
+        On an unknown solver, or a pinned count that contradicts a per-robot speed limit.
+    """
+
+    def __init__(
+        self,
+        settings: BarrierSettings,
+        solver: str,
+        solver_settings: SolverSettings,
+        num_robots: int | None = None,
+    ) -> None:
+        # Backends are created (and their options validated) here, never in the loop; a
+        # backend object survives robot-count changes (setup() builds a new workspace).
+        self._backend: QPBackend = make_backend(solver, solver_settings)
+        self._relaxed_chain = self._make_relaxed_chain(solver, solver_settings)
+        fixed = settings.fixed_robot_count
+        if num_robots is not None:
+            if isinstance(num_robots, bool) or not isinstance(num_robots, int | np.integer):
+                raise ValueError(f"num_robots must be an integer or None, got {num_robots!r}")
+            if num_robots < 0:
+                raise ValueError(f"num_robots must be >= 0, got {num_robots}")
+            if fixed is not None and fixed != num_robots:
+                raise ValueError(
+                    f"num_robots = {num_robots} contradicts magnitude_limit with {fixed} entries"
+                )
+        self.settings = settings
+        self.solver = solver
+        self.solver_settings = solver_settings
+        self.pinned = int(num_robots) if num_robots is not None else fixed
+        self.last_report: FilterReport | None = None
+        self._verify = solver_settings.prune_pairs and not settings.octagon
+        self._corners: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        if settings.boundary is not None:
+            xmin, xmax, ymin, ymax = settings.boundary
+            r = 0.5 * settings.safety_radius
+            self._corners = (np.array([xmin + r, ymin + r]), np.array([xmax - r, ymax - r]))
+        self._n: int | None = None
+        if self.pinned is not None:
+            self._reset(self.pinned)
+
+    @property
+    def num_robots(self) -> int | None:
+        """Robot count the current workspace was built for (None before the first call)."""
+        return self._n
+
+    def _reset(self, n: int) -> None:
+        s = self.settings
+        self._n = n
+        self._i, self._j = pair_indices(n)
+        self._limits = s.limits(n)
+        self._face = self._limits * OCTAGON_FACE if s.octagon else None
+        self._face2 = np.repeat(self._face, 2) if self._face is not None else None
+        self._speed_sum = self._limits[self._i] + self._limits[self._j]
+        self._layout: ConstraintLayout | None = None
+        self._backend_layout: ConstraintLayout | None = None
+        self._kept = np.zeros(self._i.size, dtype=bool)
+        self._calls_since_rebuild = 0
+        self._P = sp.identity(2 * n, format="csc")
+        self._x_prev: NDArray[np.float64] | None = None
+        self._y_prev: NDArray[np.float64] | None = None
+        self._stale_iterate = False
+
+    # -- per-call pieces -------------------------------------------------------------
+    def _prescale(self, nominal: NDArray[np.float64]) -> NDArray[np.float64]:
+        norms = np.hypot(nominal[0], nominal[1])
+        over = norms > self._limits
+        if not over.any():
+            return nominal
+        factor = np.ones_like(norms)
+        factor[over] = self._limits[over] / norms[over]
+        return nominal * factor
+
+    def _choose_pairs(
+        self,
+        dist: NDArray[np.float64],
+        rhs: NDArray[np.float64],
+        extra: NDArray[np.bool_] | None = None,
+    ) -> bool:
+        """Make the kept set contain every pair that may bind (and ``extra``); True if rebuilt.
+
+        Candidates use ``S_ij = m_i + m_j`` (see :mod:`safety.pairs`).  The set only grows
+        between rebuilds; a rebuild takes the candidates within ``screen_margin``, and every
+        ``_SHRINK_INTERVAL`` calls an oversized set is rebuilt smaller.
+        """
+        prune = self.solver_settings.prune_pairs
+        if not prune:
+            need = np.ones(dist.size, dtype=bool)
+        else:
+            need = binding_candidates(dist, rhs, self._speed_sum)
+            if extra is not None:
+                need |= extra
+        if self._layout is not None and not (need & ~self._kept).any():
+            self._calls_since_rebuild += 1
+            if not prune or self._calls_since_rebuild < _SHRINK_INTERVAL:
+                return False
+            self._calls_since_rebuild = 0
+            fresh = self._with_margin(need, dist)
+            if self._kept.sum() <= 1.5 * fresh.sum() + _SHRINK_SLACK:
+                return False
+            need = fresh
+        elif prune:
+            need = self._with_margin(need, dist)
+        self._calls_since_rebuild = 0
+        self._kept = need
+        old = self._layout
+        self._layout = ConstraintLayout(
+            self._n or 0,
+            np.flatnonzero(need),
+            robot_rows=self.settings.boundary is not None or self.settings.octagon,
+            octagon=self.settings.octagon,
+        )
+        if old is not None and self._y_prev is not None:
+            self._y_prev = self._layout.map_duals(old, self._y_prev)
+        else:
+            self._y_prev = None
+        return True
+
+    def _with_margin(self, need: NDArray[np.bool_], dist: NDArray[np.float64]) -> NDArray[np.bool_]:
+        s = self.settings
+        margin = self.solver_settings.screen_margin
+        return need | with_margin(dist, self._speed_sum, s.safety_radius, s.barrier_gain, margin)
+
+    def _fill(
+        self,
+        e: NDArray[np.float64],
+        rhs: NDArray[np.float64],
+        box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+    ) -> None:
+        """Write this call's values into the current layout."""
+        layout = self._layout
+        assert layout is not None
+        layout.set_pairs(e, rhs)
+        if layout.robot_rows:
+            if self._face2 is None:
+                assert box is not None
+                ax_lo, ax_hi = box
+            elif box is None:
+                ax_lo, ax_hi = -self._face2, self._face2
+            else:
+                ax_lo, ax_hi = np.maximum(box[0], -self._face2), np.minimum(box[1], self._face2)
+            layout.set_robot_rows(ax_lo, ax_hi, self._face)
+
+    def _solve_exact(self, v_nom: NDArray[np.float64]) -> QPResult:
+        layout = self._layout
+        assert layout is not None
+        if layout.num_rows == 0:
+            return QPResult(v_nom, None, QPStatus.SKIPPED, 0, 0.0, 0.0, True, "no rows")
+        lower, upper = layout.lower, layout.upper
+        if (lower > upper).any():
+            return QPResult(None, None, QPStatus.INFEASIBLE, 0, 0.0, np.inf, False, "l > u")
+        av = layout.A @ v_nom
+        if (av <= upper).all() and (av >= lower).all():
+            # The unconstrained minimiser is feasible, hence the optimum: no solve needed.
+            self._stale_iterate = True
+            return QPResult(
+                v_nom,
+                np.zeros(layout.num_rows),
+                QPStatus.SOLVED,
+                0,
+                0.0,
+                0.0,
+                True,
+                "nominal feasible",
+            )
+        backend, q = self._backend, -v_nom
+        if self._backend_layout is not layout:
+            backend.setup(self._P, q, layout.A, lower, upper)
+            self._backend_layout = layout
+            if self._x_prev is not None:
+                backend.warm_start(self._x_prev, self._y_prev)
+        else:
+            backend.update(q, layout.A.data if layout.num_pairs else None, lower, upper)
+            if self._stale_iterate and self._x_prev is not None:
+                y = self._y_prev if self._y_prev is not None else np.zeros(layout.num_rows)
+                backend.warm_start(self._x_prev, y)
+        self._stale_iterate = False
+        result = backend.solve()
+        if result.status is QPStatus.FAILED:
+            self._backend_layout = None  # start from a fresh workspace next time
+        return result
+
+    def _accepted(self, res: QPResult) -> bool:
+        """Whether the exact QP's answer may be returned."""
+        return (
+            res.status.usable
+            and res.x is not None
+            and res.primal_residual <= self.solver_settings.feasibility_tol
+        )
+
+    @staticmethod
+    def _make_relaxed_chain(solver: str, ss: SolverSettings) -> list[tuple[QPBackend, float]]:
+        """Return the (backend, slack weight) attempts of the relaxed QP (`safety.fallback`)."""
+        chain: list[tuple[QPBackend, float]] = []
+        rho = ss.slack_penalty
+        if ss.refine_solver is not None and ss.refine_solver != solver:
+            chain.append((QPSolversBackend(ss.refine_solver), rho))  # its default options
+        own = make_backend(solver, ss)
+        chain.append((own, rho))
+        if rho > _MODERATE_PENALTY:
+            chain.append((own, _MODERATE_PENALTY))
+        return chain
+
+    def _violation(
+        self, v: NDArray[np.float64], e: NDArray[np.float64], rhs: NDArray[np.float64]
+    ) -> float:
+        """Violation of every exact-QP row (dropped pairs included) by ``v``."""
+        layout = self._layout
+        assert layout is not None
+        worst = 0.0
+        if rhs.size:
+            lhs = pair_lhs(e, self._i, self._j, v.reshape(-1, 2).T)
+            worst = float(max(0.0, np.max(lhs - rhs)))
+        if layout.num_rows > layout.num_pairs:
+            rows = slice(layout.num_pairs, None)
+            worst = max(
+                worst,
+                max_row_violation(layout.A[rows], v, layout.lower[rows], layout.upper[rows]),
+            )
+        return worst
+
+    def _empty(self, t_start: float) -> NDArray[np.float64]:
+        self.last_report = FilterReport(
+            QPStatus.SKIPPED,
+            Fallback.NONE,
+            self.solver,
+            0,
+            0.0,
+            time.perf_counter() - t_start,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0.0,
+            0.0,
+            False,
+        )
+        return np.zeros((2, 0))
+
+    # -- the call ------------------------------------------------------------------
+    def filter(
+        self, nominal: NDArray[np.float64], points: NDArray[np.float64], t_start: float
+    ) -> NDArray[np.float64]:
+        """Filter validated single-integrator velocities of validated points.
+
+        Parameters
+        ----------
+        nominal : numpy.ndarray, shape (2, N)
+            Nominal point velocities [m/s] (finite).
+        points : numpy.ndarray, shape (2, N)
+            Point positions [m] (finite).
+        t_start : float
+            ``time.perf_counter()`` at the start of the public call (for the report).
+
+        Returns
+        -------
+        numpy.ndarray, shape (2, N)
+            Safe velocities [m/s]; sets :attr:`last_report`.
+
+        Raises
+        ------
+        ValueError
+            If N differs from a pinned robot count (or from a per-robot limit's length).
+        """
+        n = points.shape[1]
+        if n != self._n:
+            if self.pinned is not None:
+                raise ValueError(
+                    f"this barrier was built for {self.pinned} robots (pinned) but got {n}"
+                )
+            self._reset(n)
+        s, ss = self.settings, self.solver_settings
+        if n == 0:
+            return self._empty(t_start)
+        v_nom = self._prescale(nominal) if s.prescale else nominal
+        v_flat = v_nom.T.ravel()
+        e, dist, rhs = pair_terms(points, self._i, self._j, s.safety_radius, s.barrier_gain)
+        box = None
+        if self._corners is not None:
+            box = boundary_bounds(points, *self._corners, s.effective_boundary_gain)
+        rebuilt = self._choose_pairs(dist, rhs)
+        iterations, solve_time = 0, 0.0
+        for attempt in range(3):
+            self._fill(e, rhs, box)
+            res = self._solve_exact(v_flat)
+            iterations += res.iterations
+            solve_time += res.solve_time
+            if not (self._verify and self._accepted(res)):
+                break
+            # Prescale only: the answer is not speed-limited, so the screening is checked at
+            # the answer; missed pairs are added (finally: all pairs) and the QP re-solved.
+            assert res.x is not None
+            lhs = pair_lhs(e, self._i, self._j, res.x.reshape(-1, 2).T)
+            missed = ~self._kept & (lhs > rhs + ss.feasibility_tol)
+            if not missed.any():
+                break
+            if attempt == 1:
+                missed = np.ones_like(missed)
+            rebuilt = self._choose_pairs(dist, rhs, extra=missed) or rebuilt
+        layout = self._layout
+        assert layout is not None
+
+        fallback = Fallback.NONE
+        if self._accepted(res):
+            assert res.x is not None
+            v = res.x
+            violation = res.primal_residual
+            y = res.y
+            active = 0 if y is None else int(np.count_nonzero(np.abs(y) > ss.active_tol))
+            self._x_prev, self._y_prev = v, y
+        else:
+            active = 0
+            self._stale_iterate = True
+            relaxed = solve_relaxed(
+                self._relaxed_chain,
+                v_flat,
+                (self._i, self._j, e, rhs),
+                self._kept,
+                box,
+                self._face,
+                _RELAXED_TOL_FACTOR * ss.feasibility_tol,
+            )
+            iterations += relaxed.iterations
+            solve_time += relaxed.solve_time
+            if relaxed.x is not None:
+                fallback, v = Fallback.RELAXED, relaxed.x
+            else:
+                fallback, v = Fallback.BRAKE, np.zeros(2 * n)
+            violation = self._violation(v, e, rhs)
+            self._x_prev, self._y_prev = v, None
+        out = v.reshape(n, 2).T.copy()
+        diff = out - nominal
+        correction = float(np.sqrt((diff * diff).sum(axis=0)).max()) if n else 0.0
+        self.last_report = FilterReport(
+            status=res.status,
+            fallback=fallback,
+            solver=self.solver,
+            iterations=iterations,
+            solve_time=solve_time,
+            total_time=time.perf_counter() - t_start,
+            num_robots=n,
+            num_rows=layout.num_rows,
+            num_pairs=int(self._i.size),
+            num_pairs_kept=layout.num_pairs,
+            num_active=active,
+            max_correction=correction,
+            max_violation=violation,
+            workspace_rebuilt=rebuilt,
+        )
+        return out

@@ -1,0 +1,88 @@
+"""What one filter call did: :class:`FilterReport`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from safety.backends.base import QPStatus
+
+__all__ = ["Fallback", "FilterReport"]
+
+
+class Fallback(str, Enum):
+    """Which answer was returned.
+
+    The chain is: the exact QP; if it is infeasible, fails or its answer violates a row by
+    more than ``feasibility_tol``, the relaxed QP ``min ||v - v_nom||^2 + rho ||s||^2`` with
+    slack ``s >= 0`` on the pair and boundary rows (speed rows stay hard; see
+    :mod:`safety.fallback`), accepted with a row violation of its own of at most
+    ``100 * feasibility_tol``; if that fails too, zero velocity for every robot.  The
+    filter never raises for a numerical reason and never returns NaN.
+    """
+
+    NONE = "none"
+    """The exact QP's answer."""
+    RELAXED = "relaxed"
+    """The slack-relaxed QP's answer (barrier rows may be violated, minimally)."""
+    BRAKE = "brake"
+    """All velocities zero."""
+
+
+@dataclass(frozen=True)
+class FilterReport:
+    """Diagnostics of one barrier call (``barrier.last_report``).
+
+    Attributes
+    ----------
+    status : QPStatus
+        Outcome of the exact QP (``SKIPPED`` when there were no rows).
+    fallback : Fallback
+        Which answer was returned.
+    solver : str
+        Backend name.
+    iterations : int
+        Solver iterations in this call, all attempts together (0 if not reported).
+    solve_time : float
+        Time inside the solver(s) [s].
+    total_time : float
+        Wall time of the whole call, validation and assembly included [s].
+    num_robots : int
+        N.
+    num_rows : int
+        Rows of the exact QP actually solved (two-sided rows, after screening).
+    num_pairs : int
+        All pairs, N(N-1)/2.
+    num_pairs_kept : int
+        Pairs whose rows were kept by the screening (the others provably cannot bind).
+    num_active : int
+        Rows of the exact QP with a nonzero multiplier at its answer (0 after a fallback).
+    max_correction : float
+        ``max_i ||dx_i - dx_nominal_i||`` [m/s] between returned and nominal single-integrator
+        velocities (for the unicycle barrier: of the projection points).
+    max_violation : float
+        Largest violation of the exact QP's rows by the returned velocities (row units:
+        m^2/s for pairs, m/s for the rest); at most ``feasibility_tol`` without a fallback.
+    workspace_rebuilt : bool
+        Whether a new sparsity pattern had to be set up in this call.
+    """
+
+    status: QPStatus
+    fallback: Fallback
+    solver: str
+    iterations: int
+    solve_time: float
+    total_time: float
+    num_robots: int
+    num_rows: int
+    num_pairs: int
+    num_pairs_kept: int
+    num_active: int
+    max_correction: float
+    max_violation: float
+    workspace_rebuilt: bool
+
+    @property
+    def fallback_used(self) -> bool:
+        """Whether the exact QP's answer was replaced."""
+        return self.fallback is not Fallback.NONE

@@ -1,0 +1,245 @@
+"""Settings of the barrier certificates and of their QP solvers (validated dataclasses).
+
+Notation used across the package (documented once here):
+
+* ``v`` in R^{2N}: stacked single-integrator velocities ``[v1x, v1y, v2x, v2y, ...]`` [m/s];
+* cost ``1/2 v^T P v + q^T v`` with ``P = I`` and ``q = -v_nominal`` (the Robotarium's
+  ``||v - v_nominal||^2`` scaled by 1/2; same minimiser);
+* constraints ``l <= A v <= u`` (two-sided rows, ``l``/``u`` may be -inf/+inf).
+
+Rows, for points ``p_i`` [m], safety radius ``Ds`` [m], gain ``gamma`` [1/(m^4 s)],
+boundary gain ``c`` [1/(m^2 s)] and box ``[xmin, xmax, ymin, ymax]`` [m]:
+
+* pair ``i < j``: ``h_ij = ||p_i - p_j||^2 - Ds^2`` [m^2] and
+  ``-2 (p_i - p_j)^T v_i + 2 (p_i - p_j)^T v_j <= gamma h_ij^3`` [m^2/s];
+* boundary, per robot: ``c (x - xmin - Ds/2)^3 >= -v_x``, ``v_x <= c (xmax - Ds/2 - x)^3``
+  and the same in ``y`` [m/s] (one two-sided row per axis);
+* speed (octagon), per robot with limit ``m_i`` [m/s]: ``n_k^T v_i <= m_i cos(pi/8)``,
+  ``n_k = (cos k pi/4, sin k pi/4)``, k = 0..7 (four two-sided rows; the axis ones are merged
+  with the boundary rows).  The octagon lies inside the disc of radius ``m_i``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+import qpsolvers
+from numpy.typing import ArrayLike, NDArray
+
+from safety._validation import positive_float
+
+__all__ = ["SPEED_LIMIT_MODES", "BarrierSettings", "SolverSettings", "SpeedLimitMode"]
+
+SpeedLimitMode = Literal["prescale", "octagon", "both"]
+SPEED_LIMIT_MODES: tuple[str, ...] = ("prescale", "octagon", "both")
+
+
+def _limit_tuple(value: float | ArrayLike) -> float | tuple[float, ...]:
+    arr = np.asarray(value, dtype=np.float64) if not isinstance(value, int | float) else None
+    if arr is None or arr.ndim == 0:
+        return positive_float(float(value if arr is None else arr), "magnitude_limit")
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(
+            f"magnitude_limit must be a positive scalar or a 1-D array with one entry per "
+            f"robot, got shape {arr.shape}"
+        )
+    if not (np.isfinite(arr).all() and (arr > 0).all()):
+        raise ValueError(f"magnitude_limit entries must be finite and positive, got {arr.tolist()}")
+    return tuple(float(a) for a in arr)
+
+
+@dataclass(frozen=True)
+class BarrierSettings:
+    """Physical parameters of a barrier certificate (the Robotarium's knobs).
+
+    Attributes
+    ----------
+    safety_radius : float
+        ``Ds`` [m]: the minimum distance kept between the filtered points (robot centres
+        for the single integrator, projection points for the unicycle).
+    barrier_gain : float
+        ``gamma`` [1/(m^4 s)] of the pair rows ``... <= gamma h^3``.  Larger lets robots
+        approach faster.
+    boundary : tuple of 4 floats or None
+        Box ``(xmin, xmax, ymin, ymax)`` [m] the points are kept in (with margin
+        ``Ds / 2``); ``None`` disables the boundary rows.
+    boundary_gain : float or None
+        ``c`` [1/(m^2 s)] of the boundary rows; ``None`` means ``0.4 * barrier_gain`` as on
+        the Robotarium.
+    magnitude_limit : float or tuple of float
+        Speed limit per robot [m/s]: a scalar for all robots or one entry per robot (an
+        array input is stored as a tuple; it fixes the robot count).
+    speed_limit : {"prescale", "octagon", "both"}
+        ``"prescale"`` (Robotarium v1): scale each nominal velocity to norm <= limit before
+        the QP; the QP answer itself is not speed-limited.  ``"octagon"`` (Robotarium v2):
+        hard octagon rows, so every answer satisfies ``||v_i|| <= limit_i``.  ``"both"``:
+        prescale and octagon rows.
+    """
+
+    safety_radius: float = 0.17
+    barrier_gain: float = 100.0
+    boundary: tuple[float, float, float, float] | None = (-1.6, 1.6, -1.0, 1.0)
+    boundary_gain: float | None = None
+    magnitude_limit: float | tuple[float, ...] = 0.2
+    speed_limit: SpeedLimitMode = "prescale"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "safety_radius", positive_float(self.safety_radius, "safety_radius")
+        )
+        object.__setattr__(self, "barrier_gain", positive_float(self.barrier_gain, "barrier_gain"))
+        if self.boundary_gain is not None:
+            object.__setattr__(
+                self, "boundary_gain", positive_float(self.boundary_gain, "boundary_gain")
+            )
+        object.__setattr__(self, "magnitude_limit", _limit_tuple(self.magnitude_limit))
+        if self.speed_limit not in SPEED_LIMIT_MODES:
+            raise ValueError(
+                f"speed_limit must be one of {SPEED_LIMIT_MODES}, got {self.speed_limit!r}"
+            )
+        if self.boundary is not None:
+            box = np.asarray(self.boundary, dtype=np.float64).ravel()
+            if box.size != 4 or not np.isfinite(box).all():
+                raise ValueError(
+                    f"boundary must be 4 finite numbers (xmin, xmax, ymin, ymax) [m], "
+                    f"got {self.boundary!r}"
+                )
+            xmin, xmax, ymin, ymax = (float(b) for b in box)
+            if xmax - xmin <= self.safety_radius or ymax - ymin <= self.safety_radius:
+                raise ValueError(
+                    f"boundary {self.boundary!r} leaves no room for a robot: each side must be "
+                    f"longer than safety_radius = {self.safety_radius} m"
+                )
+            object.__setattr__(self, "boundary", (xmin, xmax, ymin, ymax))
+
+    @property
+    def effective_boundary_gain(self) -> float:
+        """Boundary gain ``c`` [1/(m^2 s)] actually used (``0.4 * gamma`` by default)."""
+        return 0.4 * self.barrier_gain if self.boundary_gain is None else float(self.boundary_gain)
+
+    @property
+    def prescale(self) -> bool:
+        """Whether nominal velocities are scaled to the speed limit before the QP."""
+        return self.speed_limit in ("prescale", "both")
+
+    @property
+    def octagon(self) -> bool:
+        """Whether the QP carries the hard octagon speed rows."""
+        return self.speed_limit in ("octagon", "both")
+
+    @property
+    def fixed_robot_count(self) -> int | None:
+        """Robot count implied by a per-robot ``magnitude_limit`` (None for a scalar)."""
+        return len(self.magnitude_limit) if isinstance(self.magnitude_limit, tuple) else None
+
+    def limits(self, num_robots: int) -> NDArray[np.float64]:
+        """Per-robot speed limits [m/s] as an array of length ``num_robots``.
+
+        Parameters
+        ----------
+        num_robots : int
+            Number of robots N.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N,)
+            Speed limit of each robot [m/s].
+
+        Raises
+        ------
+        ValueError
+            If a per-robot limit was given for a different number of robots.
+        """
+        if isinstance(self.magnitude_limit, tuple):
+            if len(self.magnitude_limit) != num_robots:
+                raise ValueError(
+                    f"magnitude_limit has {len(self.magnitude_limit)} entries but the call has "
+                    f"{num_robots} robots"
+                )
+            return np.array(self.magnitude_limit, dtype=np.float64)
+        return np.full(num_robots, float(self.magnitude_limit))
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Numerical settings of the QP solve, the pair screening and the fallbacks.
+
+    Attributes
+    ----------
+    eps_abs, eps_rel : float
+        OSQP absolute / relative termination tolerances (row units).  With polishing the
+        answer is exact to about 1e-9; without, its error is of order ``eps``.
+    max_iter : int
+        OSQP iteration cap per solve (a capped solve goes to the fallback).
+    polish : bool
+        Run OSQP's polishing step (active-set refinement) after ADMM.
+    check_termination : int
+        OSQP checks convergence every this many iterations (small helps warm starts).
+    time_limit : float or None
+        Optional OSQP wall-time cap per solve [s].
+    prune_pairs : bool
+        Leave out pairs that provably cannot bind (see ``safety.pairs``).  ``False`` keeps
+        all N(N-1)/2 pair rows and one sparsity pattern per robot count.
+    screen_margin : float
+        Hysteresis [m] of the pair screening: when the kept set must grow, pairs up to this
+        much farther than the binding threshold are included too, so that the workspace is
+        rebuilt rarely.
+    feasibility_tol : float
+        Largest row violation (row units) an answer may have to be accepted; otherwise the
+        fallback runs.
+    slack_penalty : float
+        Weight ``rho`` of the relaxed fallback problem ``||v - v_nominal||^2 + rho ||s||^2``
+        (dimensionless relative to the velocity cost).
+    active_tol : float
+        A row counts as active in the report when its multiplier exceeds this.
+    refine_solver : str or None
+        Exact qpsolvers backend used when OSQP's polishing fails (``"daqp"``; None, or a
+        solver that is not installed, resumes OSQP with tighter tolerances instead).
+    solver_options : Mapping
+        Extra keyword arguments for the backend: OSQP settings (``rho``, ``alpha``, ...) for
+        ``"osqp"``, solver options for a qpsolvers backend.
+    """
+
+    eps_abs: float = 1e-5
+    eps_rel: float = 1e-5
+    max_iter: int = 4000
+    polish: bool = True
+    check_termination: int = 5
+    time_limit: float | None = None
+    prune_pairs: bool = True
+    screen_margin: float = 0.05
+    feasibility_tol: float = 1e-6
+    slack_penalty: float = 1e6
+    active_tol: float = 1e-9
+    refine_solver: str | None = "daqp"
+    solver_options: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("eps_abs", "eps_rel", "feasibility_tol", "slack_penalty", "active_tol"):
+            object.__setattr__(self, name, positive_float(getattr(self, name), name))
+        object.__setattr__(
+            self,
+            "screen_margin",
+            positive_float(self.screen_margin, "screen_margin", allow_zero=True),
+        )
+        for name in ("max_iter", "check_termination"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+            object.__setattr__(self, name, int(value))
+        if self.time_limit is not None:
+            object.__setattr__(self, "time_limit", positive_float(self.time_limit, "time_limit"))
+        if self.refine_solver is not None:
+            if not isinstance(self.refine_solver, str):
+                raise ValueError(
+                    f"refine_solver must be a string or None, got {self.refine_solver!r}"
+                )
+            if self.refine_solver not in qpsolvers.available_solvers:
+                object.__setattr__(self, "refine_solver", None)
+        if not isinstance(self.solver_options, Mapping):
+            raise ValueError(
+                f"solver_options must be a mapping, got {type(self.solver_options).__name__}"
+            )

@@ -1,0 +1,120 @@
+"""OSQP backend: the fast path equals the public API, refinement is exact, workspace persists."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from safety import SingleIntegratorBarrier, SolverSettings, available_solvers
+from safety.backends import OSQPBackend, QPSolversBackend, QPStatus, make_backend
+from safety.constraints import ConstraintLayout
+from safety.pairs import pair_indices, pair_terms
+from tests.safety._reference import (
+    ARENA,
+    max_violation,
+    random_points,
+    reference_solve,
+    robotarium_rows,
+)
+
+
+def _problem(rng, n=12):
+    pts = random_points(rng, n, 0.17, "cluster")
+    i, j = pair_indices(n)
+    e, _, rhs = pair_terms(pts, i, j, 0.17, 100.0)
+    layout = ConstraintLayout(n, np.arange(i.size), robot_rows=True, octagon=True)
+    layout.set_pairs(e, rhs)
+    face = np.full(n, 0.2 * np.cos(np.pi / 8))
+    layout.set_robot_rows(-np.repeat(face, 2), np.repeat(face, 2), face)
+    v = 0.2 * (pts.mean(axis=1, keepdims=True) - pts)
+    return pts, layout, v
+
+
+def test_fast_path_equals_public_api():
+    rng = np.random.default_rng(0)
+    pts, layout, v = _problem(rng)
+    fast, slow = OSQPBackend(SolverSettings()), OSQPBackend(SolverSettings(), fast_path=False)
+    P = sp.identity(v.size, format="csc")
+    A_slow = layout.A.copy()
+    fast.setup(P, -v.T.ravel(), layout.A, layout.lower, layout.upper)
+    slow.setup(P, -v.T.ravel(), A_slow, layout.lower.copy(), layout.upper.copy())
+    assert fast.uses_fast_path and not slow.uses_fast_path
+    for _ in range(5):  # move, update in place, solve warm
+        pts = pts + rng.normal(scale=0.003, size=pts.shape)
+        i, j = pair_indices(pts.shape[1])
+        e, _, rhs = pair_terms(pts, i, j, 0.17, 100.0)
+        layout.set_pairs(e, rhs)
+        q = -(v + rng.normal(scale=0.01, size=v.shape)).T.ravel()
+        fast.update(q, layout.A.data, layout.lower, layout.upper)
+        slow.update(q, layout.A.data.copy(), layout.lower.copy(), layout.upper.copy())
+        a, b = fast.solve(), slow.solve()
+        assert a.status is b.status is QPStatus.SOLVED
+        assert np.array_equal(a.x, b.x)
+        assert a.iterations == b.iterations
+
+
+@pytest.mark.parametrize(
+    "refine, options",
+    [("daqp", {"polishing": False}), (None, {"polishing": False}), (None, {})],
+)
+def test_refinement_reaches_the_exact_optimum_in_a_jam(refine, options, monkeypatch):
+    if refine is not None:
+        pytest.importorskip(refine)
+    # With OSQP's own polishing switched off the answer is never certified, so every call
+    # goes through the refinement (daqp, or OSQP resumed with tighter tolerances).
+    calls = []
+    original = OSQPBackend._refine
+
+    def spy(self, tighten):
+        calls.append(tighten)
+        return original(self, tighten)
+
+    monkeypatch.setattr(OSQPBackend, "_refine", spy)
+    rng = np.random.default_rng(11)
+    n, ds = 50, 0.17
+    pts = random_points(rng, n, ds, "cluster", margin=0.002)
+    dx = 0.2 * (pts.mean(axis=1, keepdims=True) - pts)
+    settings = SolverSettings(
+        eps_abs=1e-3, eps_rel=1e-3, refine_solver=refine, solver_options=options
+    )
+    barrier = SingleIntegratorBarrier(
+        safety_radius=ds, speed_limit="octagon", solver_settings=settings
+    )
+    out = barrier(dx, pts)
+    A, b = robotarium_rows(pts, ds, 100.0, ARENA, np.full(n, 0.2))
+    if options:
+        assert calls
+    if refine is None and options:
+        # No refiner and no polishing: an uncertified ADMM answer may only be returned as
+        # the exact one if it really satisfies every row; otherwise a fallback is reported.
+        if not barrier.last_report.fallback_used:
+            assert max_violation(A, b, out) <= 1e-6
+        else:
+            assert np.all(np.linalg.norm(out, axis=0) <= 0.2 + 1e-6)
+        return
+    assert not barrier.last_report.fallback_used
+    assert np.abs(out - reference_solve(dx, A, b)).max() <= 1e-4
+
+
+def test_qpsolvers_backend_rejects_unknown_solver():
+    with pytest.raises(ValueError, match="not available"):
+        QPSolversBackend("no-such-solver")
+    assert "osqp" in available_solvers()
+    assert isinstance(make_backend("osqp", SolverSettings()), OSQPBackend)
+
+
+def test_workspace_persists_between_calls():
+    rng = np.random.default_rng(1)
+    pts = random_points(rng, 10, 0.17, "cluster")
+    barrier = SingleIntegratorBarrier()
+    dx = 0.2 * (pts.mean(axis=1, keepdims=True) - pts)
+    barrier(dx, pts)
+    backend = barrier._engine._backend
+    rebuilt = []
+    for _ in range(10):
+        pts = pts + 0.001 * dx
+        barrier(dx, pts)
+        rebuilt.append(barrier.last_report.workspace_rebuilt)
+        assert barrier._engine._backend is backend
+    assert not any(rebuilt)

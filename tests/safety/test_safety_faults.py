@@ -1,0 +1,236 @@
+"""Faults: infeasible QPs and solver failures fall back, bad input raises ValueError."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import safety.engine
+from safety import (
+    Fallback,
+    QPStatus,
+    SingleIntegratorBarrier,
+    SolverSettings,
+    UnicycleBarrier,
+)
+from safety.backends import QPResult
+
+
+def test_robot_outside_the_box_is_infeasible_and_relaxed_within_speed_limits():
+    # Octagon mode: the wall row asks for v_x <= -c (0.2 + 0.085)^3 * ... beyond the limit.
+    pts = np.array([[1.9, 0.0], [0.0, 0.0]])
+    barrier = SingleIntegratorBarrier(speed_limit="octagon")
+    out = barrier(np.zeros((2, 2)), pts)
+    r = barrier.last_report
+    assert r.status is QPStatus.INFEASIBLE
+    assert r.fallback is Fallback.RELAXED and r.fallback_used
+    assert np.isfinite(out).all()
+    assert np.all(np.linalg.norm(out, axis=0) <= 0.2 + 1e-6)
+    assert out[0, 0] < -0.18  # heads back into the arena as fast as allowed
+    assert r.max_violation > 0
+    # the next call (robot still outside) works again from a clean state
+    out2 = barrier(np.zeros((2, 2)), pts + 0.033 * out)
+    assert np.isfinite(out2).all()
+
+
+def test_jammed_pair_with_no_room_is_relaxed():
+    # Two overlapping robots pinned against the wall in prescale-free octagon mode with a
+    # tiny speed limit: separation faster than the limit allows is required.
+    pts = np.array([[1.45, 1.5], [0.0, 0.0]])
+    barrier = SingleIntegratorBarrier(speed_limit="octagon", magnitude_limit=0.001)
+    out = barrier(np.zeros((2, 2)), pts)
+    assert barrier.last_report.fallback is Fallback.RELAXED
+    assert np.all(np.linalg.norm(out, axis=0) <= 0.001 + 1e-9)
+
+
+class _Failing:
+    name = "failing"
+
+    def __init__(self, *args):
+        pass
+
+    def setup(self, *args):
+        pass
+
+    def update(self, *args):
+        pass
+
+    def warm_start(self, *args):
+        pass
+
+    def solve(self):
+        return QPResult(None, None, QPStatus.FAILED, 3, 1e-6, np.inf, False, "mock failure")
+
+
+def test_solver_failure_falls_back_to_relaxed_then_brake(monkeypatch):
+    pts = np.array([[0.0, 0.2], [0.0, 0.0]])
+    dx = np.array([[0.2, -0.2], [0.0, 0.0]])
+    real = safety.engine.make_backend
+    calls = []
+
+    def first_fails(solver, settings):  # the engine creates its exact-QP backend first
+        calls.append(solver)
+        return _Failing() if len(calls) == 1 else real(solver, settings)
+
+    monkeypatch.setattr(safety.engine, "make_backend", first_fails)
+    barrier = SingleIntegratorBarrier()
+    out = barrier(dx, pts)
+    assert barrier.last_report.status is QPStatus.FAILED
+    assert barrier.last_report.fallback is Fallback.RELAXED
+    assert np.isfinite(out).all()
+
+    monkeypatch.setattr(safety.engine, "make_backend", lambda s, st: _Failing())
+    monkeypatch.setattr(safety.engine, "QPSolversBackend", _Failing)
+    braking = SingleIntegratorBarrier()
+    out = braking(dx, pts)
+    assert braking.last_report.fallback is Fallback.BRAKE
+    assert np.array_equal(out, np.zeros((2, 2)))
+    # exact QP, then the relaxed QP on the refiner, on the solver, and on the solver with
+    # the moderate slack weight: 3 iterations each
+    assert braking.last_report.iterations == 12
+    assert braking.last_report.max_violation == 0.0  # standing still is safe here
+
+
+def test_iteration_cap_reaches_the_brake_without_raising():
+    settings = SolverSettings(max_iter=1, refine_solver=None, polish=False)
+    barrier = UnicycleBarrier(solver_settings=settings)
+    poses = np.array([[0.0, 0.2], [0.0, 0.0], [0.0, np.pi]])
+    out = barrier(np.array([[0.2, 0.2], [0.0, 0.0]]), poses)
+    r = barrier.last_report
+    assert r.status is QPStatus.MAX_ITER
+    assert r.fallback is Fallback.BRAKE
+    assert np.array_equal(out, np.zeros((2, 2)))
+
+
+def test_solver_exception_is_reported_not_raised(monkeypatch):
+    barrier = SingleIntegratorBarrier()
+    pts = np.array([[0.0, 0.2], [0.0, 0.0]])
+    dx = np.array([[0.2, -0.2], [0.0, 0.0]])
+    barrier(dx, pts)
+    backend = barrier._engine._backend
+
+    def boom(*args, **kwargs):
+        raise ValueError("numerical trouble")
+
+    monkeypatch.setattr(backend, "_run", boom)
+    out = barrier(dx * 0.9, pts)
+    assert barrier.last_report.status is QPStatus.FAILED
+    assert barrier.last_report.fallback is Fallback.RELAXED
+    assert np.isfinite(out).all()
+
+
+@pytest.mark.parametrize(
+    "dxi, x, message",
+    [
+        (np.array([[np.nan, 0.0], [0.0, 0.0]]), np.zeros((2, 2)), "dxi contains a non-finite"),
+        (np.zeros((2, 2)), np.array([[np.inf, 0.0], [0.0, 0.0]]), "x contains a non-finite"),
+        (np.zeros((3, 2)), np.zeros((2, 2)), "dxi must be a 2xN"),
+        (np.zeros(4), np.zeros((2, 2)), "dxi must be a 2xN"),
+        (np.zeros((2, 2)), np.zeros((4, 2)), "x must be a 2xN or 3xN"),
+        (np.zeros((2, 3)), np.zeros((2, 2)), "dxi has 3 columns"),
+        ("fast", np.zeros((2, 2)), "dxi must be a numeric array"),
+    ],
+)
+def test_invalid_input_raises_value_error_naming_it(dxi, x, message):
+    with pytest.raises(ValueError, match=message):
+        SingleIntegratorBarrier()(dxi, x)
+
+
+def test_unicycle_invalid_input():
+    barrier = UnicycleBarrier()
+    with pytest.raises(ValueError, match="x must be a 3xN"):
+        barrier(np.zeros((2, 2)), np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="dxu contains a non-finite"):
+        barrier(np.array([[0.0, np.nan], [0.0, 0.0]]), np.zeros((3, 2)))
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"safety_radius": -0.1}, "safety_radius"),
+        ({"barrier_gain": 0.0}, "barrier_gain"),
+        ({"boundary": (0.0, 0.1, -1.0, 1.0)}, "leaves no room"),
+        ({"boundary": (0.0, 1.0, np.nan, 1.0)}, "boundary must be 4 finite"),
+        ({"boundary_gain": -1.0}, "boundary_gain"),
+        ({"magnitude_limit": -0.2}, "magnitude_limit"),
+        ({"magnitude_limit": [[0.2, 0.2]]}, "magnitude_limit"),
+        ({"speed_limit": "circle"}, "speed_limit must be one of"),
+        ({"solver": "gurobi-dreams"}, "unknown solver 'gurobi-dreams'"),
+        ({"num_robots": -1}, "num_robots"),
+        ({"num_robots": 3, "magnitude_limit": [0.1, 0.2]}, "contradicts"),
+    ],
+)
+def test_invalid_settings_raise_value_error(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        SingleIntegratorBarrier(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"eps_abs": 0.0}, "eps_abs"),
+        ({"max_iter": 0}, "max_iter"),
+        ({"max_iter": 2.5}, "max_iter"),
+        ({"screen_margin": -1.0}, "screen_margin"),
+        ({"solver_options": [1, 2]}, "solver_options"),
+    ],
+)
+def test_invalid_solver_settings_raise_value_error(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        SolverSettings(**kwargs)
+
+
+def test_per_robot_limit_fixes_the_robot_count():
+    barrier = SingleIntegratorBarrier(magnitude_limit=[0.1, 0.2, 0.3])
+    with pytest.raises(ValueError, match="pinned"):
+        barrier(np.zeros((2, 2)), np.zeros((2, 2)))
+
+
+@pytest.mark.parametrize(
+    "solver, options",
+    [
+        ("osqp", {"no_such_option": 1}),
+        ("osqp", {"solver_type": "indirect"}),
+        ("daqp", {"no_such_option": 1}),
+    ],
+)
+def test_bad_solver_options_raise_at_construction(solver, options):
+    import qpsolvers
+
+    if solver != "osqp" and solver not in qpsolvers.available_solvers:
+        pytest.skip(f"{solver} not installed")
+    with pytest.raises(ValueError, match="rejected"):
+        SingleIntegratorBarrier(
+            solver=solver, solver_settings=SolverSettings(solver_options=options)
+        )
+
+
+def test_osqp_setup_error_in_the_loop_falls_back(monkeypatch):
+    import osqp
+
+    barrier = SingleIntegratorBarrier()
+    pts = np.array([[0.0, 0.2], [0.0, 0.0]])
+    dx = np.array([[0.2, -0.2], [0.0, 0.0]])
+
+    def broken_setup(self, *args, **kwargs):
+        raise osqp.OSQPException(7)
+
+    monkeypatch.setattr(osqp.OSQP, "setup", broken_setup)
+    out = barrier(dx, pts)  # first call sets up: fails, reported, relaxed on the refiner
+    assert barrier.last_report.status is QPStatus.FAILED
+    assert barrier.last_report.fallback is not Fallback.NONE
+    assert np.isfinite(out).all()
+    monkeypatch.undo()
+    barrier(dx, pts)  # the workspace is rebuilt cleanly afterwards
+    assert barrier.last_report.fallback is Fallback.NONE
+
+
+def test_relaxed_fallback_works_without_the_exact_refiner():
+    # OSQP alone on the badly scaled relaxed QP: the moderate-weight attempt rescues it.
+    pts = np.array([[1.9, 0.0], [0.0, 0.0]])
+    barrier = SingleIntegratorBarrier(
+        speed_limit="octagon", solver_settings=SolverSettings(refine_solver=None)
+    )
+    out = barrier(np.zeros((2, 2)), pts)
+    assert barrier.last_report.fallback is Fallback.RELAXED
+    assert out[0, 0] < -0.18 and np.linalg.norm(out[:, 0]) <= 0.2 + 1e-6
