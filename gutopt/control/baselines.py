@@ -1,0 +1,80 @@
+"""The paper's baselines: every pursuer runs constant bearing (CB) or pure pursuit (PP).
+
+Each pursuer targets the evader itself, independently (no consensus graph, no shared
+state, unlike the authors' scripts). The references go through the same tracking and
+safety layers as the GUT's, so a comparison isolates the decision layer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gutopt.control.base import TACTIC_BOX, PursuitCommand
+from gutopt.geometry import Box
+from gutopt.pursuit import PursuitState, tactic_command
+
+__all__ = ["CBPursuit", "PPPursuit"]
+
+
+class _EvaderChase:
+    """Every pursuer applies one tactic with the evader as its target."""
+
+    name = ""
+    tactic = ""
+
+    def __init__(self, tactic_box: Box = TACTIC_BOX) -> None:
+        self.tactic_box = tactic_box
+
+    def reset(self) -> None:
+        """Nothing to forget: the baselines are memoryless."""
+
+    def command(self, state: PursuitState) -> PursuitCommand:
+        """Steer every pursuer at the evader by this controller's tactic.
+
+        Parameters
+        ----------
+        state : PursuitState
+            Current snapshot.
+
+        Returns
+        -------
+        PursuitCommand
+        """
+        n = state.n_pursuers
+        target = np.repeat(state.evader_position.reshape(2, 1), n, axis=1)
+        velocity = np.repeat(np.asarray(state.evader_velocity).reshape(2, 1), n, axis=1)
+        cmd = tactic_command(
+            self.tactic,
+            state.pursuer_positions,
+            target,
+            velocity,
+            state.pursuer_speed,
+            box=self.tactic_box,
+        )
+        return PursuitCommand(cmd.reference_points, cmd, None)
+
+
+class CBPursuit(_EvaderChase):
+    """Constant bearing: each pursuer steers at its intercept point with the evader.
+
+    Parameters
+    ----------
+    tactic_box : Box
+        Intercept points outside this box (m) fall back to pure pursuit.
+    """
+
+    name = "cb"
+    tactic = "cb"
+
+
+class PPPursuit(_EvaderChase):
+    """Pure pursuit: each pursuer steers at the evader along the line of sight.
+
+    Parameters
+    ----------
+    tactic_box : Box
+        Unused by PP; kept for a uniform constructor.
+    """
+
+    name = "pp"
+    tactic = "pp"

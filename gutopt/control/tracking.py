@@ -1,0 +1,94 @@
+"""Tracking layers: from reference points to unicycle commands (v, omega)."""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from safety import projection_points, si_to_uni
+
+__all__ = ["ProportionalTracker", "Tracker", "clip_speeds"]
+
+
+class Tracker(Protocol):
+    """What the closed loop needs from a tracking layer."""
+
+    name: str
+
+    def reset(self) -> None:
+        """Forget all state (warm starts) before a new episode."""
+        ...
+
+    def track(
+        self,
+        poses: NDArray[np.float64],
+        references: NDArray[np.float64],
+        max_speed: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """Unicycle commands, shape (2, N), driving each robot towards its reference.
+
+        Parameters
+        ----------
+        poses : numpy.ndarray, shape (3, N)
+            Robot poses (m, m, rad).
+        references : numpy.ndarray, shape (2, N)
+            Reference points (m).
+        max_speed : numpy.ndarray, shape (N,)
+            Each robot's linear speed limit (m/s), to be respected by the commands.
+        """
+        ...
+
+
+def clip_speeds(dxi: ArrayLike, max_speed: ArrayLike) -> NDArray[np.float64]:
+    """Scale each column of ``dxi`` (2 x N, m/s) down to norm at most ``max_speed`` (m/s)."""
+    v = np.array(dxi, dtype=float)
+    norms = np.hypot(v[0], v[1])
+    limit = np.broadcast_to(np.asarray(max_speed, dtype=float), norms.shape)
+    scale = np.ones_like(norms)
+    over = norms > limit
+    scale[over] = limit[over] / norms[over]
+    return v * scale
+
+
+class ProportionalTracker:
+    """The Robotarium's plain go-to-point law through a projection point.
+
+    ``dxi = gain * (reference - p)`` for the point ``p`` a distance ``projection_distance``
+    ahead of the robot, clipped to each robot's speed limit, then mapped to (v, omega) with
+    :func:`safety.si_to_uni` (the Robotarium's ``create_si_to_uni_mapping``). The speed limit
+    holds for the projection point and hence for ``|v|``.
+
+    Parameters
+    ----------
+    gain : float
+        Proportional gain (1/s).
+    projection_distance : float
+        Distance of the projection point ahead of the wheel axle (m).
+    """
+
+    name = "proportional"
+
+    def __init__(self, gain: float = 1.0, projection_distance: float = 0.05) -> None:
+        if not math.isfinite(gain) or gain <= 0.0:
+            raise ValueError(f"gain must be > 0 (1/s), got {gain}")
+        if not math.isfinite(projection_distance) or projection_distance <= 0.0:
+            raise ValueError(f"projection_distance must be > 0 m, got {projection_distance}")
+        self.gain = gain
+        self.projection_distance = projection_distance
+
+    def reset(self) -> None:
+        """Nothing to forget: the law is memoryless."""
+
+    def track(
+        self,
+        poses: NDArray[np.float64],
+        references: NDArray[np.float64],
+        max_speed: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """Unicycle commands (2 x N: m/s, rad/s) towards the references (see class doc)."""
+        points = projection_points(poses, self.projection_distance)
+        dxi = clip_speeds(self.gain * (np.asarray(references) - points), max_speed)
+        return si_to_uni(dxi, poses, self.projection_distance)

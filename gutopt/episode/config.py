@@ -1,0 +1,151 @@
+"""Validated configuration of one pursuit episode."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from gutopt import constants
+from gutopt.pursuit import APPROACHES, DEFAULT_EVADER_SPEED, PERTURBATIONS
+
+__all__ = ["CAPTURE_RULES", "EVADERS", "METHODS", "TRACKERS", "EpisodeConfig"]
+
+#: Pursuit methods: the GUT and the paper's two baselines.
+METHODS: tuple[str, ...] = ("gut", "cb", "pp")
+#: Tracking layers: per-robot MPC, or the Robotarium's plain si-to-uni law (ablation).
+TRACKERS: tuple[str, ...] = ("mpc", "proportional")
+#: Capture rules: every distance <= d ("all"), or the paper's literal sum <= d ("sum").
+CAPTURE_RULES: tuple[str, ...] = ("all", "sum")
+#: Evader policies: the random switcher, the scripts' random waypoints, or one fixed mode.
+EVADERS: tuple[str, ...] = (
+    "switching",
+    "waypoint",
+    *(f"{a}+{p}" for a in APPROACHES for p in PERTURBATIONS),
+)
+_INITIAL = ("paper", "random")
+
+
+def _choice(value: str, name: str, options: tuple[str, ...]) -> None:
+    if value not in options:
+        raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
+
+
+def _positive(value: float, name: str, unit: str) -> None:
+    if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a positive finite number ({unit}), got {value!r}")
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """One episode of the pursuit game.
+
+    Parameters
+    ----------
+    n_pursuers : int
+        Pursuers against one evader (the paper uses 1, 3 and 5).
+    speed_ratio : float
+        Vp : Ve, the pursuers' top speed over the evader's (the paper: 0.8, 1.05, 1.5).
+        ``speed_ratio * evader_speed`` must not exceed the robots' 0.2 m/s.
+    method : str
+        ``"gut"``, ``"cb"`` or ``"pp"`` (see :data:`METHODS`).
+    max_steps : int
+        Step limit (one step = 0.033 s); 5,000 steps is 165 s, the scripts' cap.
+    capture_distance : float
+        Capture threshold (m).
+    capture_rule : str
+        ``"all"``: every pursuer within ``capture_distance`` of the evader (the paper's
+        words); ``"sum"``: the sum of distances within it (the paper's formula, literally).
+    seed : int
+        Seed of every random draw of the episode (evader, random initial poses).
+    evader_speed : float
+        The evader's top speed v_e (m/s).
+    evader : str
+        Evader policy (see :data:`EVADERS`): ``"switching"`` (default: switches between the
+        four approach/perturbation pairs at random), ``"waypoint"`` (the scripts' random
+        waypoints), or a fixed ``"approach+perturbation"`` such as ``"escape+change_speed"``.
+    tracking : str
+        ``"mpc"`` (per-robot CasADi MPC) or ``"proportional"`` (see :data:`TRACKERS`).
+    mpc_horizon : int
+        MPC prediction horizon (steps).
+    decision_period : float
+        Time between GUT decisions (s).
+    velocity_time_constant : float
+        Time constant of the evader-velocity estimator (s); also the lag the GUT's payoff
+        model assumes for the CB tactic's estimate.
+    initial_poses : str
+        ``"paper"`` (the authors' poses for 1, 3 and 5 pursuers) or ``"random"``.
+    record_trajectory : bool
+        Keep every pose in the result (for plots and animations).
+    """
+
+    n_pursuers: int = 3
+    speed_ratio: float = 1.05
+    method: str = "gut"
+    max_steps: int = 5000
+    capture_distance: float = 0.3
+    capture_rule: str = "all"
+    seed: int = 0
+    evader_speed: float = DEFAULT_EVADER_SPEED
+    evader: str = "switching"
+    tracking: str = "mpc"
+    mpc_horizon: int = 20
+    decision_period: float = 1.0
+    velocity_time_constant: float = 0.25
+    initial_poses: str = "paper"
+    record_trajectory: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("n_pursuers", "max_steps", "mpc_horizon", "seed"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"{name} must be an integer, got {value!r}")
+        if not 1 <= self.n_pursuers <= 20:
+            raise ValueError(f"n_pursuers must be in [1, 20], got {self.n_pursuers}")
+        if self.max_steps < 1:
+            raise ValueError(f"max_steps must be >= 1, got {self.max_steps}")
+        if self.mpc_horizon < 2:
+            raise ValueError(f"mpc_horizon must be >= 2 steps, got {self.mpc_horizon}")
+        if self.seed < 0:
+            raise ValueError(f"seed must be >= 0, got {self.seed}")
+        _positive(self.speed_ratio, "speed_ratio", "Vp/Ve")
+        _positive(self.evader_speed, "evader_speed", "m/s")
+        _positive(self.capture_distance, "capture_distance", "m")
+        _positive(self.decision_period, "decision_period", "s")
+        if self.evader_speed > constants.MAX_LINEAR_SPEED:
+            raise ValueError(
+                f"evader_speed {self.evader_speed} m/s exceeds the robots' "
+                f"{constants.MAX_LINEAR_SPEED} m/s"
+            )
+        if self.pursuer_speed > constants.MAX_LINEAR_SPEED + 1e-12:
+            raise ValueError(
+                f"speed_ratio {self.speed_ratio} x evader_speed {self.evader_speed} m/s = "
+                f"{self.pursuer_speed:.4f} m/s exceeds the robots' {constants.MAX_LINEAR_SPEED} m/s"
+            )
+        if self.decision_period < constants.DT:
+            raise ValueError(
+                f"decision_period must be >= one control period {constants.DT} s, "
+                f"got {self.decision_period}"
+            )
+        if not math.isfinite(self.velocity_time_constant) or self.velocity_time_constant < 0:
+            raise ValueError(
+                f"velocity_time_constant must be >= 0 s, got {self.velocity_time_constant}"
+            )
+        _choice(self.method, "method", METHODS)
+        _choice(self.capture_rule, "capture_rule", CAPTURE_RULES)
+        _choice(self.evader, "evader", EVADERS)
+        _choice(self.tracking, "tracking", TRACKERS)
+        _choice(self.initial_poses, "initial_poses", _INITIAL)
+        if self.initial_poses == "paper" and self.n_pursuers not in (1, 3, 5):
+            raise ValueError(
+                f"the paper's initial poses exist for 1, 3 or 5 pursuers, not {self.n_pursuers}; "
+                "use initial_poses='random'"
+            )
+
+    @property
+    def pursuer_speed(self) -> float:
+        """The pursuers' top speed ``speed_ratio * evader_speed`` (m/s)."""
+        return self.speed_ratio * self.evader_speed
+
+    def as_dict(self) -> dict[str, object]:
+        """Return the fields as a plain dict (for CSV rows and logs)."""
+        return asdict(self)

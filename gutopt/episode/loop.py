@@ -1,0 +1,215 @@
+"""The closed loop of one pursuit episode.
+
+Per control step: read the poses, test capture, estimate the evader's velocity, let the
+controller (GUT, CB or PP) produce one reference per pursuer, track the references (MPC,
+speed-limited at ``speed_ratio * v_e``), let the evader policy choose its velocity, filter
+every robot's command together through the barrier certificate, and step the arena.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gutopt.arena import Arena
+from gutopt.control import PursuitController, Tracker, VelocityEstimator
+from gutopt.episode.config import EpisodeConfig
+from gutopt.episode.factory import make_barrier, make_controller, make_evader, make_tracker
+from gutopt.episode.result import EpisodeResult, StageTimings
+from gutopt.metrics import EnergyMeter, pairwise_min_distance
+from gutopt.pursuit import EvaderMode, EvaderPolicy, PursuitState
+from gutopt.scenarios import Scenario, default_scenario, random_scenario
+from safety import UnicycleBarrier, si_to_uni
+
+__all__ = ["PursuitEpisode", "run_episode"]
+
+#: Projection distance of the evader's own go-to-velocity mapping (m), the Robotarium's default.
+EVADER_PROJECTION_DISTANCE = 0.05
+
+
+def _scenario(config: EpisodeConfig, rng: np.random.Generator) -> Scenario:
+    if config.initial_poses == "paper":
+        return default_scenario(config.n_pursuers)
+    return random_scenario(config.n_pursuers, rng)
+
+
+class PursuitEpisode:
+    """One episode, steppable: build it, call :meth:`step` until it is done, read :meth:`result`.
+
+    Parameters
+    ----------
+    config : EpisodeConfig
+        What to run.
+    controller, tracker, evader : optional
+        Replace the components ``config`` would build (for research on new controllers);
+        they must follow :class:`~gutopt.control.PursuitController`,
+        :class:`~gutopt.control.Tracker` and :class:`~gutopt.pursuit.EvaderPolicy`.
+    barrier : safety.UnicycleBarrier, optional
+        Replace the default safety filter.
+
+    Notes
+    -----
+    Randomness: one :class:`numpy.random.SeedSequence` from ``config.seed`` is split into
+    independent streams for the initial poses and for the evader, so switching the initial
+    poses between "paper" and "random" leaves the evader's draws unchanged.
+    """
+
+    def __init__(
+        self,
+        config: EpisodeConfig,
+        *,
+        controller: PursuitController | None = None,
+        tracker: Tracker | None = None,
+        evader: EvaderPolicy | None = None,
+        barrier: UnicycleBarrier | None = None,
+    ) -> None:
+        self.config = config
+        pose_seed, evader_seed = np.random.SeedSequence(config.seed).spawn(2)
+        self.scenario = _scenario(config, np.random.default_rng(pose_seed))
+        self._rng = np.random.default_rng(evader_seed)
+        self.controller = controller if controller is not None else make_controller(config)
+        self.tracker = tracker if tracker is not None else make_tracker(config)
+        self.evader = evader if evader is not None else make_evader(config)
+        self.barrier = barrier if barrier is not None else make_barrier(config)
+        for part in (self.controller, self.tracker, self.evader):
+            part.reset()
+        n = config.n_pursuers
+        self.arena = Arena(n + 1, initial_conditions=self.scenario.poses())
+        self._ids = np.arange(n + 1)
+        self._pursuer_limits = np.full(n, config.pursuer_speed)
+        self._estimator = VelocityEstimator(config.velocity_time_constant, self.arena.dt)
+        self._poses = self.arena.get_poses()
+        self._estimator.update(self._poses[:2, n])
+        self._meter = EnergyMeter(self._poses, self.arena.dt)
+        self._min_distance = pairwise_min_distance(self._poses[:2])
+        self._trajectory: list[NDArray[np.float64]] | None = (
+            [self._poses.copy()] if config.record_trajectory else None
+        )
+        self._modes: list[tuple[float, EvaderMode]] = []
+        self._stage = dict.fromkeys(("decision", "tracking", "safety", "arena", "other"), 0.0)
+        self._fallbacks = 0
+        self._tracking_failures = 0
+        self._capture_time: float | None = None
+        self._wall = 0.0
+        self.done = self._check_capture()
+
+    @property
+    def distances(self) -> NDArray[np.float64]:
+        """Current pursuer-to-evader distances (m), shape (n_pursuers,)."""
+        n = self.config.n_pursuers
+        return np.hypot(*(self._poses[:2, :n] - self._poses[:2, n : n + 1]))
+
+    def _check_capture(self) -> bool:
+        d = self.distances
+        value = d.max() if self.config.capture_rule == "all" else d.sum()
+        if value <= self.config.capture_distance:
+            self._capture_time = self.arena.time
+            return True
+        return self.arena.iterations >= self.config.max_steps
+
+    def step(self) -> bool:
+        """Advance one control period; return whether the episode is over."""
+        if self.done:
+            return True
+        clock = time.perf_counter
+        t0 = clock()
+        cfg, n, poses = self.config, self.config.n_pursuers, self._poses
+        state = PursuitState(
+            poses[:, :n],
+            poses[:, n],
+            self._estimator.velocity,
+            pursuer_speed=cfg.pursuer_speed,
+            evader_speed=cfg.evader_speed,
+            box=self.arena.box,
+            time=self.arena.time,
+        )
+        command = self.controller.command(state)
+        t1 = clock()
+        dxu_pursuers = self.tracker.track(poses[:, :n], command.references, self._pursuer_limits)
+        self._tracking_failures += int(getattr(self.tracker, "last_failures", 0))
+        t2 = clock()
+        evader_velocity = self.evader.velocity(
+            poses[:, n], poses[:, :n], self.arena.time, self.arena.box, self._rng
+        )
+        mode = self.evader.mode
+        if not self._modes or self._modes[-1][1] != mode:
+            self._modes.append((self.arena.time, mode))
+        dxu_evader = si_to_uni(
+            evader_velocity.reshape(2, 1), poses[:, n : n + 1], EVADER_PROJECTION_DISTANCE
+        )
+        t3 = clock()
+        dxu = self.barrier(np.hstack((dxu_pursuers, dxu_evader)), poses)
+        self._fallbacks += int(self.barrier.last_report.fallback_used)
+        t4 = clock()
+        self.arena.set_velocities(self._ids, dxu)
+        self.arena.step()
+        self._poses = poses = self.arena.get_poses()
+        t5 = clock()
+        self._meter.update(poses, self.arena.applied_velocities)
+        self._estimator.update(poses[:2, n])
+        self._min_distance = min(self._min_distance, pairwise_min_distance(poses[:2]))
+        if self._trajectory is not None:
+            self._trajectory.append(poses.copy())
+        self.done = self._check_capture()
+        t6 = clock()
+        stage = self._stage
+        stage["decision"] += t1 - t0
+        stage["tracking"] += t2 - t1
+        stage["other"] += (t3 - t2) + (t6 - t5)
+        stage["safety"] += t4 - t3
+        stage["arena"] += t5 - t4
+        self._wall += t6 - t0
+        return self.done
+
+    def run(self) -> EpisodeResult:
+        """Step until capture or the step limit and return the result."""
+        while not self.step():
+            pass
+        return self.result()
+
+    def result(self) -> EpisodeResult:
+        """Return the metrics so far (final once :attr:`done`)."""
+        n = self.config.n_pursuers
+        report = self.arena.report()
+        energy = self._meter.results()
+        decisions = tuple(getattr(self.controller, "decisions", ()))
+        return EpisodeResult(
+            config=self.config,
+            captured=self._capture_time is not None,
+            capture_time=self._capture_time,
+            steps=self.arena.iterations,
+            pursuer_energy=energy[:n],
+            evader_energy=energy[n],
+            min_pair_distance=self._min_distance,
+            collisions=report.collisions,
+            boundary_violations=report.boundary_violations,
+            actuator_violations=report.actuator_violations,
+            safety_fallbacks=self._fallbacks,
+            tracking_failures=self._tracking_failures,
+            final_distances=tuple(float(d) for d in self.distances),
+            decisions=decisions,
+            evader_modes=tuple(self._modes),
+            timings=StageTimings(**self._stage),
+            wall_time=self._wall,
+            trajectory=None if self._trajectory is None else np.stack(self._trajectory),
+        )
+
+
+def run_episode(config: EpisodeConfig, **components: object) -> EpisodeResult:
+    """Run one episode to capture or the step limit.
+
+    Parameters
+    ----------
+    config : EpisodeConfig
+        What to run.
+    **components
+        Optional ``controller``, ``tracker``, ``evader`` or ``barrier`` replacing the
+        defaults (see :class:`PursuitEpisode`).
+
+    Returns
+    -------
+    EpisodeResult
+    """
+    return PursuitEpisode(config, **components).run()  # type: ignore[arg-type]

@@ -1,0 +1,84 @@
+"""Per-robot energy and distance accounting for an episode."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gutopt import constants
+
+__all__ = ["EnergyMeter", "RobotEnergy", "pairwise_min_distance"]
+
+
+@dataclass(frozen=True)
+class RobotEnergy:
+    """Energy figures of one robot over an episode.
+
+    Attributes
+    ----------
+    path_length : float
+        Distance travelled by the robot's centre (m).
+    actuation_energy : float
+        Integral of ``v**2 + (L * omega / 2)**2`` over time (m^2/s): proportional to the
+        wheels' kinetic effort, ``(r**2 / 2) * (phi_L**2 + phi_R**2)``.
+    """
+
+    path_length: float
+    actuation_energy: float
+
+
+class EnergyMeter:
+    """Accumulate path length and actuation energy for N robots.
+
+    Parameters
+    ----------
+    initial_poses : numpy.ndarray, shape (3, N)
+        Poses at the start (m, m, rad).
+    dt : float
+        Control period (s).
+    base_length : float
+        Wheel base L (m).
+    """
+
+    def __init__(
+        self,
+        initial_poses: NDArray[np.float64],
+        dt: float = constants.DT,
+        base_length: float = constants.BASE_LENGTH,
+    ) -> None:
+        self._last_xy = np.array(initial_poses[:2], dtype=float)
+        self._path = np.zeros(self._last_xy.shape[1])
+        self._energy = np.zeros(self._last_xy.shape[1])
+        self._dt = dt
+        self._half_base = base_length / 2.0
+
+    def update(self, poses: NDArray[np.float64], applied: NDArray[np.float64]) -> None:
+        """Add one step: the new poses (3 x N) and the applied (v, omega) that produced them."""
+        xy = poses[:2]
+        self._path += np.hypot(*(xy - self._last_xy))
+        self._last_xy = np.array(xy, dtype=float)
+        self._energy += self._dt * (applied[0] ** 2 + (self._half_base * applied[1]) ** 2)
+
+    def results(self) -> tuple[RobotEnergy, ...]:
+        """One :class:`RobotEnergy` per robot."""
+        return tuple(
+            RobotEnergy(float(p), float(e)) for p, e in zip(self._path, self._energy, strict=True)
+        )
+
+
+def pairwise_min_distance(xy: NDArray[np.float64]) -> float:
+    """Smallest distance between any two of the points (m); ``inf`` for fewer than two.
+
+    Parameters
+    ----------
+    xy : numpy.ndarray, shape (2, N)
+        Positions (m).
+    """
+    n = xy.shape[1]
+    if n < 2:
+        return float("inf")
+    diff = xy[:, :, None] - xy[:, None, :]
+    dist = np.hypot(diff[0], diff[1])
+    return float(dist[np.triu_indices(n, 1)].min())
