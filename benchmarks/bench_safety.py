@@ -13,6 +13,9 @@ sequence of (nominal, positions):
   call (same assembly, settings and polishing; no persistence, no warm start);
 * ``daqp full``: the full QP solved by daqp (dual active set), the reference optimum.
 
+A last table compares :class:`safety.UnicycleBarrier` (Robotarium v2 rows) without and with
+the exact wheel-speed rows (``wheel_limits=WheelLimits()``) on one recorded unicycle run.
+
 Times are medians of the per-call wall time, assembly included; ``x`` columns are ratios
 to ``safety``; deviations are max-abs differences from the reference optimum [m/s].
 """
@@ -27,7 +30,7 @@ import qpsolvers
 from cvxopt import matrix, solvers
 
 import safety.engine
-from safety import SingleIntegratorBarrier
+from safety import SingleIntegratorBarrier, UnicycleBarrier, WheelLimits, si_to_uni, wheel_speeds
 from safety.backends import OSQPBackend, make_backend
 
 ARENA = (-1.6, 1.6, -1.0, 1.0)
@@ -185,6 +188,50 @@ def print_row(r):
     print(f"    safety mean {t.mean():.0f}us, p90 {p90:.0f}us, max {t.max():.0f}us")
 
 
+def bench_wheels(n, steps, seed):
+    """Per-call time of UnicycleBarrier without and with wheel rows on the same sequence."""
+    rng = np.random.default_rng(seed + 1000 + n)
+    x = np.empty((3, n))
+    placed = 0
+    while placed < n:
+        p = rng.uniform([-1.4, -0.8], [1.4, 0.8])
+        if placed == 0 or np.min(np.linalg.norm(x[:2, :placed] - p[:, None], axis=0)) > 0.3:
+            x[:, placed] = [p[0], p[1], rng.uniform(-np.pi, np.pi)]
+            placed += 1
+    recorder, d, seq = UnicycleBarrier(wheel_limits=WheelLimits()), 0.03, []
+    for t in range(steps):
+        if t % 100 == 0:
+            goals = rng.uniform([-1.4, -0.8], [1.4, 0.8], size=(n, 2)).T
+        point = x[:2] + d * np.vstack([np.cos(x[2]), np.sin(x[2])])
+        dxu = si_to_uni(prescaled(goals - point), x, d)
+        seq.append((dxu, x.copy()))
+        u = recorder(dxu, x)  # executable by the wheels: plain Euler is the v2 step here
+        x = x + DT * np.vstack([u[0] * np.cos(x[2]), u[0] * np.sin(x[2]), u[1]])
+        x[2] = np.arctan2(np.sin(x[2]), np.cos(x[2]))
+    rows = []
+    for label, barrier in (
+        ("without wheel rows", UnicycleBarrier()),
+        ("with wheel rows", UnicycleBarrier(wheel_limits=WheelLimits())),
+    ):
+        fallbacks = []
+
+        def call(dxu, x, barrier=barrier, fallbacks=fallbacks):
+            out = barrier(dxu, x)
+            fallbacks.append(barrier.last_report.fallback_used)
+            return out
+
+        ts, outs = time_calls(call, seq)
+        phi = max(np.abs(wheel_speeds(o.reshape(-1, 2).T, WheelLimits())).max() for o in outs)
+        rows.append((label, ts, phi, sum(fallbacks)))
+    base = np.median(rows[0][1])
+    for label, ts, phi, fallbacks in rows:
+        med = np.median(ts)
+        print(
+            f"{n:>3} {label:<19} {med * 1e6:>7.0f}us {med / base:>5.2f}x "
+            f"{ts.mean() * 1e6:>7.0f}us {phi:>10.2f} {fallbacks:>6}"
+        )
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short trajectories, N = 5 and 20")
@@ -204,6 +251,14 @@ def main():
         print("-" * len(header))
         for n in counts:
             print_row(bench_one(n, mode, ds, steps, args.seed))
+    print(f"\nUnicycleBarrier (v2 rows), random goals redrawn every 100 steps, {steps} steps")
+    header = (
+        f"{'N':>3} {'rows':<19} {'median':>9} {'x':>6} {'mean':>9} {'max |phi|':>10} {'fallbk':>6}"
+    )
+    print(header)
+    print("-" * len(header))
+    for n in (6,) if args.quick else (6, 20):
+        bench_wheels(n, steps, args.seed)
 
 
 if __name__ == "__main__":

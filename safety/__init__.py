@@ -5,7 +5,8 @@ Stand-alone (imports nothing from gutopt).  Main entry points:
 * :class:`SingleIntegratorBarrier` -- ``barrier(dxi, x) -> dxi`` for 2xN velocities;
 * :class:`UnicycleBarrier` -- ``barrier(dxu, x) -> dxu`` for 2xN (v, omega) and 3xN poses;
 * :mod:`safety.robotarium` -- drop-in ``create_*_barrier_certificate_with_boundary``;
-* :mod:`safety.transforms` -- si <-> uni maps through the projection point.
+* :mod:`safety.transforms` -- si <-> uni maps through the projection point;
+* :class:`WheelLimits` -- optional exact wheel-speed rows of :class:`UnicycleBarrier`.
 
 Every call leaves a :class:`FilterReport` in ``barrier.last_report``.
 """
@@ -21,8 +22,9 @@ from safety.robotarium import (
     create_uni_barrier_certificate_with_boundary,
     create_unicycle_barrier_certificate_with_boundary,
 )
-from safety.settings import BarrierSettings, SolverSettings
+from safety.settings import BarrierSettings, SolverSettings, WheelLimits
 from safety.transforms import projection_points, si_to_uni, uni_to_si
+from safety.wheels import wheel_speeds
 
 __all__ = [
     "BarrierSettings",
@@ -32,6 +34,7 @@ __all__ = [
     "SingleIntegratorBarrier",
     "SolverSettings",
     "UnicycleBarrier",
+    "WheelLimits",
     "available_solvers",
     "create_si_barrier_certificate_with_boundary",
     "create_single_integrator_barrier_certificate_with_boundary",
@@ -40,4 +43,5 @@ __all__ = [
     "projection_points",
     "si_to_uni",
     "uni_to_si",
+    "wheel_speeds",
 ]

@@ -15,8 +15,9 @@ from numpy.typing import ArrayLike, NDArray
 from safety._validation import as_finite_array, check_same_count, positive_float
 from safety.engine import BarrierEngine
 from safety.report import FilterReport
-from safety.settings import BarrierSettings, SolverSettings, SpeedLimitMode
+from safety.settings import BarrierSettings, SolverSettings, SpeedLimitMode, WheelLimits
 from safety.transforms import _heading, _projection_points, _si_to_uni, _uni_to_si
+from safety.wheels import _wheel_map, _wheel_rows
 
 __all__ = ["SingleIntegratorBarrier", "UnicycleBarrier"]
 
@@ -149,6 +150,13 @@ class UnicycleBarrier:
     speed limit applies to the projection point's velocity, which also bounds ``|v|``
     (``v`` is its heading component) and ``|omega| <= limit / d``.
 
+    With ``wheel_limits``, the QP also carries the differential-drive wheel-speed polytope
+    ``|phi_L|, |phi_R| <= phi_max`` as exact rows (linear in the point velocity, with
+    heading-dependent coefficients; :mod:`safety.wheels`).  Every answer is then executable
+    by the wheels as is: no actuator-limit violation, no thresholding by the simulator, so
+    the safety guarantee holds for the motion the robot really performs.  The rows are
+    satisfied by standing still, so they never make a safe state infeasible.
+
     Parameters
     ----------
     safety_radius : float, optional
@@ -173,6 +181,12 @@ class UnicycleBarrier:
     angular_limit : float or None, optional
         Clip ``omega`` to this [rad/s] after the filter (Robotarium v1: pi).  Clipping
         can break the guarantee; None (default) does not clip.
+    wheel_limits : WheelLimits or None, optional
+        Add the wheel-speed rows (hard, also in the relaxed fallback).  Without a
+        fallback, every returned command has ``|phi| <= max_wheel_speed +
+        feasibility_tol`` [rad/s] (see :func:`safety.wheels.wheel_speeds`).  None (default)
+        keeps the Robotarium's rows.  (A later ``angular_limit`` clip keeps them: it moves
+        both wheel speeds towards ``v / r``.)
     num_robots : int or None, optional
         Pin the robot count (see :class:`SingleIntegratorBarrier`).
     solver_settings : SolverSettings or None, optional
@@ -197,11 +211,20 @@ class UnicycleBarrier:
         *,
         point_safety_radius: float | None = None,
         angular_limit: float | None = None,
+        wheel_limits: WheelLimits | None = None,
         num_robots: int | None = None,
         solver_settings: SolverSettings | None = None,
     ) -> None:
+        if wheel_limits is not None and not isinstance(wheel_limits, WheelLimits):
+            raise ValueError(
+                f"wheel_limits must be a WheelLimits or None, got {type(wheel_limits).__name__}"
+            )
+        self.wheel_limits = wheel_limits
         self.safety_radius = positive_float(safety_radius, "safety_radius")
         self.projection_distance = positive_float(projection_distance, "projection_distance")
+        self._wheel_map = (
+            None if wheel_limits is None else _wheel_map(self.projection_distance, wheel_limits)
+        )
         radius = (
             self.safety_radius + 2.0 * self.projection_distance
             if point_safety_radius is None
@@ -219,7 +242,11 @@ class UnicycleBarrier:
             speed_limit=speed_limit,
         )
         self._engine = BarrierEngine(
-            settings, solver, solver_settings or SolverSettings(), num_robots
+            settings,
+            solver,
+            solver_settings or SolverSettings(),
+            num_robots,
+            wheel_bound=None if wheel_limits is None else wheel_limits.max_wheel_speed,
         )
 
     @property
@@ -255,7 +282,8 @@ class UnicycleBarrier:
         Returns
         -------
         numpy.ndarray, shape (2, N)
-            Safe commands ``(v [m/s], omega [rad/s])``.
+            Safe commands ``(v [m/s], omega [rad/s])``; a nominal that satisfies every row
+            is returned bit for bit (``omega`` clipped if ``angular_limit`` is set).
 
         Raises
         ------
@@ -269,5 +297,14 @@ class UnicycleBarrier:
         check_same_count(u, "dxu", poses, "x")
         d = self.projection_distance
         h = _heading(poses)
-        safe = self._engine.filter(_uni_to_si(u, h, d), _projection_points(poses, h, d), t0)
-        return _si_to_uni(safe, h, d, self.angular_limit)
+        wheel_coef = None if self._wheel_map is None else _wheel_rows(h, self._wheel_map)
+        nominal = _uni_to_si(u, h, d)
+        safe = self._engine.filter(nominal, _projection_points(poses, h, d), t0, wheel_coef)
+        report = self._engine.last_report
+        assert report is not None
+        # The round trip u -> point velocity -> u is exact only up to rounding: a nominal
+        # that passed every row unchanged is returned bit for bit.
+        out = u.copy() if report.max_correction == 0.0 else _si_to_uni(safe, h, d, None)
+        if self.angular_limit is not None:
+            np.clip(out[1], -self.angular_limit, self.angular_limit, out=out[1])
+        return out

@@ -6,11 +6,14 @@ Row order (see :mod:`safety.settings` for the row definitions):
 2. if the boundary or the octagon is on, two axis rows per robot, ``v_ix`` then ``v_iy``
    (boundary and octagon faces k = 0, 2, 4, 6 merged into one two-sided row each);
 3. if the octagon is on, two diagonal rows per robot, ``(v_ix + v_iy)/sqrt(2)`` then
-   ``(-v_ix + v_iy)/sqrt(2)``, each within ``+-m_i cos(pi/8)`` (faces k = 1, 3, 5, 7).
+   ``(-v_ix + v_iy)/sqrt(2)``, each within ``+-m_i cos(pi/8)`` (faces k = 1, 3, 5, 7);
+4. if wheel limits are on (unicycles), two wheel rows per robot, ``phi_L`` then ``phi_R``
+   [rad/s] as linear functions of ``v_i`` (:mod:`safety.wheels`), each within
+   ``+-phi_max``.
 
-Only the pair coefficients and the bounds change between calls; they are written straight
-into the CSC ``data`` array and the ``l``/``u`` vectors, which a persistent solver workspace
-then receives without any sparse-matrix construction.
+Only the pair and wheel coefficients and the bounds change between calls; they are written
+straight into the CSC ``data`` array and the ``l``/``u`` vectors, which a persistent solver
+workspace then receives without any sparse-matrix construction.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from safety.pairs import pair_indices
+from safety.wheels import _wheel_entries
 
 __all__ = ["OCTAGON_FACE", "ConstraintLayout", "boundary_bounds"]
 
@@ -78,17 +82,27 @@ class ConstraintLayout:
         Include the two axis rows per robot (needed for the boundary or the octagon).
     octagon : bool
         Include the two diagonal octagon rows per robot.
+    wheel_bound : float or None
+        ``phi_max`` [rad/s]: include the two wheel rows per robot with this bound (their
+        coefficients are written by :meth:`set_wheels`); None leaves them out.
 
     Attributes
     ----------
     A : scipy.sparse.csc_matrix
-        The constraint matrix; its ``data`` array is overwritten by :meth:`set_pairs`.
+        The constraint matrix; its ``data`` array is overwritten by :meth:`set_pairs` and
+        :meth:`set_wheels`.
     lower, upper : numpy.ndarray
         Row bounds ``l`` and ``u`` (``-inf``/``+inf`` where absent).
     """
 
     def __init__(
-        self, num_robots: int, pair_index: NDArray[np.intp], *, robot_rows: bool, octagon: bool
+        self,
+        num_robots: int,
+        pair_index: NDArray[np.intp],
+        *,
+        robot_rows: bool,
+        octagon: bool,
+        wheel_bound: float | None = None,
     ) -> None:
         n = int(num_robots)
         all_i, all_j = pair_indices(n)
@@ -101,7 +115,10 @@ class ConstraintLayout:
         self.num_pairs = k
         self.axis_start = k
         self.diag_start = k + (2 * n if self.robot_rows else 0)
-        self.num_rows = self.diag_start + (2 * n if self.octagon else 0)
+        self.wheel_start = self.diag_start + (2 * n if self.octagon else 0)
+        self.wheels = wheel_bound is not None
+        self.num_wheel_rows = 2 * n if self.wheels else 0
+        self.num_rows = self.wheel_start + self.num_wheel_rows
 
         pr = np.arange(k)
         rows = [pr, pr, pr, pr]
@@ -117,6 +134,12 @@ class ConstraintLayout:
             rows += [plus, plus, minus, minus]
             cols += [2 * robots, 2 * robots + 1, 2 * robots, 2 * robots + 1]
             vals += [np.full(n, _S), np.full(n, _S), np.full(n, -_S), np.full(n, _S)]
+        if self.wheels:
+            # Fixed pattern: 4 entries per robot, also where a heading makes one exactly 0.
+            w_row, w_col = _wheel_entries(n)
+            rows.append(self.wheel_start + w_row)
+            cols.append(w_col)
+            vals.append(np.zeros(4 * n))
         row = np.concatenate(rows)
         col = np.concatenate(cols)
         # Tag every entry with its input position to learn where CSC conversion puts it.
@@ -133,11 +156,21 @@ class ConstraintLayout:
         self._pair_src = np.concatenate([src_x, src_y, src_x, src_y])
         self._pair_coef = np.repeat([-2.0, -2.0, 2.0, 2.0], k)
         self._pair_buf = np.empty(4 * k)
+        # Wheel coefficients in data order: data[pos] = coef.ravel() (the last 4N entries).
+        self._wheel_pos = where[row.size - 4 * n :] if self.wheels else where[:0]
         data = np.empty(row.size)
         data[where] = np.concatenate(vals)
         self.A = sp.csc_matrix((data, tagged.indices, tagged.indptr), shape=tagged.shape)
         self.lower = np.full(self.num_rows, -np.inf)
         self.upper = np.full(self.num_rows, np.inf)
+        if wheel_bound is not None:
+            self.lower[self.wheel_start :] = -wheel_bound
+            self.upper[self.wheel_start :] = wheel_bound
+
+    @property
+    def matrix_varies(self) -> bool:
+        """Whether some coefficients of ``A`` change between calls (pair or wheel rows)."""
+        return self.num_pairs > 0 or self.wheels
 
     def set_pairs(self, e_all: NDArray[np.float64], rhs_all: NDArray[np.float64]) -> None:
         """Write the kept pairs' coefficients and right sides in place.
@@ -178,8 +211,19 @@ class ConstraintLayout:
             self.upper[a:b] = axis_upper
         if self.octagon and face is not None:
             both = np.repeat(face, 2)
-            self.upper[self.diag_start :] = both
-            self.lower[self.diag_start :] = -both
+            self.upper[self.diag_start : self.wheel_start] = both
+            self.lower[self.diag_start : self.wheel_start] = -both
+
+    def set_wheels(self, coef: NDArray[np.float64]) -> None:
+        """Write the wheel rows' coefficients in place.
+
+        Parameters
+        ----------
+        coef : numpy.ndarray, shape (N, 2, 2)
+            ``[robot, (left, right), (ux, uy)]`` [rad/m], from
+            :func:`safety.wheels._wheel_rows`.
+        """
+        self.A.data[self._wheel_pos] = coef.ravel()
 
     def map_duals(self, old: ConstraintLayout, y_old: NDArray[np.float64]) -> NDArray[np.float64]:
         """Carry row multipliers over from another layout of the same robot count.
@@ -207,5 +251,8 @@ class ConstraintLayout:
             n2 = 2 * self.num_robots
             y[self.axis_start : self.axis_start + n2] = y_old[old.axis_start : old.axis_start + n2]
         if self.octagon and old.octagon:
-            y[self.diag_start :] = y_old[old.diag_start :]
+            n2 = 2 * self.num_robots
+            y[self.diag_start : self.diag_start + n2] = y_old[old.diag_start : old.diag_start + n2]
+        if self.wheels and old.wheels:
+            y[self.wheel_start :] = y_old[old.wheel_start :]
         return y

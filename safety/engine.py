@@ -1,7 +1,8 @@
 """The filter itself: screening, in-place assembly, persistent solve, fallback, report.
 
 :class:`BarrierEngine` works on points and single-integrator velocities only; the public
-barriers in :mod:`safety.barriers` validate inputs and map unicycles to projection points.
+barriers in :mod:`safety.barriers` validate inputs and map unicycles to projection points
+(and, with wheel limits, hand over the heading-dependent wheel-row coefficients).
 """
 
 from __future__ import annotations
@@ -48,6 +49,10 @@ class BarrierEngine:
     num_robots : int or None
         Pin the robot count: calls with another count raise ``ValueError``.  ``None`` (the
         default) rebuilds the workspace transparently whenever the count changes.
+    wheel_bound : float or None
+        ``phi_max`` [rad/s]: add two hard wheel rows per robot, ``|coef_i u_i| <= phi_max``,
+        whose coefficients every call passes as ``wheel_coef`` (see :mod:`safety.wheels`).
+        None (default) leaves them out.
 
     Raises
     ------
@@ -61,6 +66,7 @@ class BarrierEngine:
         solver: str,
         solver_settings: SolverSettings,
         num_robots: int | None = None,
+        wheel_bound: float | None = None,
     ) -> None:
         # Backends are created (and their options validated) here, never in the loop; a
         # backend object survives robot-count changes (setup() builds a new workspace).
@@ -80,7 +86,10 @@ class BarrierEngine:
         self.solver = solver
         self.solver_settings = solver_settings
         self.pinned = int(num_robots) if num_robots is not None else fixed
+        self.wheel_bound = wheel_bound
         self.last_report: FilterReport | None = None
+        # Screening bounds are computed without the wheel rows; those only shrink the
+        # feasible set, so the bounds (and the prescale check at the answer) stay valid.
         self._verify = solver_settings.prune_pairs and not settings.octagon
         self._corners: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         if settings.boundary is not None:
@@ -161,6 +170,7 @@ class BarrierEngine:
             np.flatnonzero(need),
             robot_rows=self.settings.boundary is not None or self.settings.octagon,
             octagon=self.settings.octagon,
+            wheel_bound=self.wheel_bound,
         )
         if old is not None and self._y_prev is not None:
             self._y_prev = self._layout.map_duals(old, self._y_prev)
@@ -178,11 +188,15 @@ class BarrierEngine:
         e: NDArray[np.float64],
         rhs: NDArray[np.float64],
         box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+        wheel_coef: NDArray[np.float64] | None,
     ) -> None:
         """Write this call's values into the current layout."""
         layout = self._layout
         assert layout is not None
         layout.set_pairs(e, rhs)
+        if layout.wheels:
+            assert wheel_coef is not None
+            layout.set_wheels(wheel_coef)
         if layout.robot_rows:
             if self._face2 is None:
                 assert box is not None
@@ -222,7 +236,7 @@ class BarrierEngine:
             if self._x_prev is not None:
                 backend.warm_start(self._x_prev, self._y_prev)
         else:
-            backend.update(q, layout.A.data if layout.num_pairs else None, lower, upper)
+            backend.update(q, layout.A.data if layout.matrix_varies else None, lower, upper)
             if self._stale_iterate and self._x_prev is not None:
                 y = self._y_prev if self._y_prev is not None else np.zeros(layout.num_rows)
                 backend.warm_start(self._x_prev, y)
@@ -287,12 +301,17 @@ class BarrierEngine:
             0.0,
             0.0,
             False,
+            0,
         )
         return np.zeros((2, 0))
 
     # -- the call ------------------------------------------------------------------
     def filter(
-        self, nominal: NDArray[np.float64], points: NDArray[np.float64], t_start: float
+        self,
+        nominal: NDArray[np.float64],
+        points: NDArray[np.float64],
+        t_start: float,
+        wheel_coef: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """Filter validated single-integrator velocities of validated points.
 
@@ -304,6 +323,9 @@ class BarrierEngine:
             Point positions [m] (finite).
         t_start : float
             ``time.perf_counter()`` at the start of the public call (for the report).
+        wheel_coef : numpy.ndarray, shape (N, 2, 2), or None
+            Wheel-row coefficients ``[robot, (left, right), (ux, uy)]`` [rad/m] of this call;
+            required when the engine has a ``wheel_bound``, ignored otherwise.
 
         Returns
         -------
@@ -333,8 +355,12 @@ class BarrierEngine:
             box = boundary_bounds(points, *self._corners, s.effective_boundary_gain)
         rebuilt = self._choose_pairs(dist, rhs)
         iterations, solve_time = 0, 0.0
+        wheels = None
+        if self.wheel_bound is not None:
+            assert wheel_coef is not None and wheel_coef.shape == (n, 2, 2)
+            wheels = (wheel_coef, self.wheel_bound)
         for attempt in range(3):
-            self._fill(e, rhs, box)
+            self._fill(e, rhs, box, wheel_coef)
             res = self._solve_exact(v_flat)
             iterations += res.iterations
             solve_time += res.solve_time
@@ -372,6 +398,7 @@ class BarrierEngine:
                 box,
                 self._face,
                 _RELAXED_TOL_FACTOR * ss.feasibility_tol,
+                wheels,
             )
             iterations += relaxed.iterations
             solve_time += relaxed.solve_time
@@ -399,5 +426,6 @@ class BarrierEngine:
             max_correction=correction,
             max_violation=violation,
             workspace_rebuilt=rebuilt,
+            num_wheel_rows=layout.num_wheel_rows,
         )
         return out

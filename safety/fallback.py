@@ -7,11 +7,13 @@ boundary axis row:
     s.t. pair rows            A_pair v - s_pair <= gamma h^3
          boundary rows        l_box - s_box <= v_axis <= u_box + s_box
          octagon rows (hard)  |n_k^T v_i| <= m_i cos(pi/8)
+         wheel rows (hard)    |c_iw^T v_i| <= phi_max   (unicycles with wheel limits)
          s >= 0.
 
-``v = 0`` with ``s = max(0, -rhs)`` is feasible, so the problem always has a unique
-solution; with a large ``rho`` it violates the barrier rows as little as possible while
-never exceeding a speed limit.  The heavy weight makes the problem badly scaled for ADMM,
+``v = 0`` with ``s = max(0, -rhs)`` is feasible (``v = 0`` satisfies the speed and wheel
+rows), so the problem always has a unique solution; with a large ``rho`` it violates the
+barrier rows as little as possible while never exceeding a speed or wheel limit: the slack
+relaxes the safety rows only.  The heavy weight makes the problem badly scaled for ADMM,
 so the exact active-set refiner (daqp) is tried first, the configured solver second, and
 the configured solver with the moderate weight ``min(rho, 100)`` third.  Braking (all
 zero) is the last resort.
@@ -27,6 +29,7 @@ from numpy.typing import NDArray
 
 from safety.backends.base import QPBackend, QPResult, QPStatus
 from safety.pairs import pair_lhs
+from safety.wheels import _wheel_entries
 
 __all__ = ["solve_relaxed"]
 
@@ -52,6 +55,7 @@ def _relaxed_problem(
     box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
     face: NDArray[np.float64] | None,
     penalty: float,
+    wheels: tuple[NDArray[np.float64], float] | None,
 ) -> tuple[
     sp.csc_matrix, NDArray[np.float64], sp.csc_matrix, NDArray[np.float64], NDArray[np.float64]
 ]:
@@ -84,6 +88,13 @@ def _relaxed_problem(
         blocks.append([diag, sp.csc_matrix((nv, ns))])
         lower += [-both, -both]
         upper += [both, both]
+    if wheels is not None:
+        coef, bound = wheels
+        w_row, w_col = _wheel_entries(n)
+        block = sp.csc_matrix((coef.ravel(), (w_row, w_col)), shape=(nv, nv))
+        blocks.append([block, sp.csc_matrix((nv, ns))])
+        lower.append(np.full(nv, -bound))
+        upper.append(np.full(nv, bound))
     if ns:
         blocks.append([sp.csc_matrix((ns, nv)), sp.identity(ns)])
         lower.append(np.zeros(ns))
@@ -108,6 +119,7 @@ def solve_relaxed(
     box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
     face: NDArray[np.float64] | None,
     tol: float,
+    wheels: tuple[NDArray[np.float64], float] | None = None,
 ) -> QPResult:
     """Solve the relaxed QP, trying each (backend, slack weight) in turn until one succeeds.
 
@@ -131,6 +143,9 @@ def solve_relaxed(
     tol : float
         Accepted row violation of the relaxed problem, and tolerance [m^2/s] for the
         check of dropped pairs.
+    wheels : tuple or None, optional
+        ``(coef, phi_max)``: wheel-row coefficients, shape (N, 2, 2) [rad/m], and the
+        wheel-speed bound [rad/s] (hard rows); None without wheel limits.
 
     Returns
     -------
@@ -145,7 +160,15 @@ def solve_relaxed(
         use = np.ones(i_all.size, dtype=bool) if kept is None else kept
         for _attempt in range(2):
             P, q, A, lower, upper = _relaxed_problem(
-                v_nom, i_all[use], j_all[use], e_all[:, use], rhs_all[use], box, face, penalty
+                v_nom,
+                i_all[use],
+                j_all[use],
+                e_all[:, use],
+                rhs_all[use],
+                box,
+                face,
+                penalty,
+                wheels,
             )
             backend.setup(P, q, A, lower, upper)
             res = backend.solve()

@@ -17,6 +17,11 @@ therefore holds for every velocity with ``||v_i|| <= m_i`` and ``||v_j|| <= m_j`
   (after two rounds with all pairs).  An answer that satisfies the dropped rows is feasible
   for the full QP and optimal for a relaxation of it, hence the full QP's optimum.
 
+* Wheel rows (unicycles with :class:`safety.settings.WheelLimits`) only shrink the feasible
+  set.  A pair implied by the octagon rows is still implied when more rows are added, and
+  an answer of the smaller QP that satisfies the dropped rows is still its optimum.  So the
+  bound (*), computed without the wheel rows, stays valid with them, in both modes.
+
 A pair inside the safety radius (``h < 0``) always fails (*) and is kept.
 """
 

@@ -15,8 +15,8 @@ class Fallback(str, Enum):
 
     The chain is: the exact QP; if it is infeasible, fails or its answer violates a row by
     more than ``feasibility_tol``, the relaxed QP ``min ||v - v_nom||^2 + rho ||s||^2`` with
-    slack ``s >= 0`` on the pair and boundary rows (speed rows stay hard; see
-    :mod:`safety.fallback`), accepted with a row violation of its own of at most
+    slack ``s >= 0`` on the pair and boundary rows (speed and wheel rows stay hard;
+    see :mod:`safety.fallback`), accepted with a row violation of its own of at most
     ``100 * feasibility_tol``; if that fails too, zero velocity for every robot.  The
     filter never raises for a numerical reason and never returns NaN.
     """
@@ -50,7 +50,8 @@ class FilterReport:
     num_robots : int
         N.
     num_rows : int
-        Rows of the exact QP actually solved (two-sided rows, after screening).
+        Rows of the exact QP actually solved (two-sided rows, after screening), wheel rows
+        included.
     num_pairs : int
         All pairs, N(N-1)/2.
     num_pairs_kept : int
@@ -62,9 +63,13 @@ class FilterReport:
         velocities (for the unicycle barrier: of the projection points).
     max_violation : float
         Largest violation of the exact QP's rows by the returned velocities (row units:
-        m^2/s for pairs, m/s for the rest); at most ``feasibility_tol`` without a fallback.
+        m^2/s for pairs, rad/s for wheel rows, m/s for the rest); at most
+        ``feasibility_tol`` without a fallback.
     workspace_rebuilt : bool
         Whether a new sparsity pattern had to be set up in this call.
+    num_wheel_rows : int
+        Wheel rows among ``num_rows``: two two-sided rows (left and right wheel) per robot
+        with :class:`safety.settings.WheelLimits`, else 0.  They are never screened out.
     """
 
     status: QPStatus
@@ -81,6 +86,7 @@ class FilterReport:
     max_correction: float
     max_violation: float
     workspace_rebuilt: bool
+    num_wheel_rows: int = 0
 
     @property
     def fallback_used(self) -> bool:

@@ -16,7 +16,10 @@ boundary gain ``c`` [1/(m^2 s)] and box ``[xmin, xmax, ymin, ymax]`` [m]:
   and the same in ``y`` [m/s] (one two-sided row per axis);
 * speed (octagon), per robot with limit ``m_i`` [m/s]: ``n_k^T v_i <= m_i cos(pi/8)``,
   ``n_k = (cos k pi/4, sin k pi/4)``, k = 0..7 (four two-sided rows; the axis ones are merged
-  with the boundary rows).  The octagon lies inside the disc of radius ``m_i``.
+  with the boundary rows).  The octagon lies inside the disc of radius ``m_i``;
+* wheels (unicycles only, optional, see :class:`WheelLimits` and :mod:`safety.wheels`), per
+  robot: ``-phi_max <= phi_L, phi_R <= phi_max`` [rad/s] with the wheel speeds written as
+  linear functions of the projection point velocity ``v_i`` (two two-sided rows).
 """
 
 from __future__ import annotations
@@ -31,7 +34,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from safety._validation import positive_float
 
-__all__ = ["SPEED_LIMIT_MODES", "BarrierSettings", "SolverSettings", "SpeedLimitMode"]
+__all__ = [
+    "SPEED_LIMIT_MODES",
+    "BarrierSettings",
+    "SolverSettings",
+    "SpeedLimitMode",
+    "WheelLimits",
+]
 
 SpeedLimitMode = Literal["prescale", "octagon", "both"]
 SPEED_LIMIT_MODES: tuple[str, ...] = ("prescale", "octagon", "both")
@@ -243,3 +252,45 @@ class SolverSettings:
             raise ValueError(
                 f"solver_options must be a mapping, got {type(self.solver_options).__name__}"
             )
+
+
+@dataclass(frozen=True)
+class WheelLimits:
+    """Differential-drive wheel model whose wheel-speed limits become hard QP rows.
+
+    A unicycle command ``(v, omega)`` drives the wheels at
+
+        phi_L = (2 v - L omega) / (2 r),   phi_R = (2 v + L omega) / (2 r)   [rad/s],
+
+    and the robot can execute it only if ``|phi_L| <= phi_max`` and ``|phi_R| <= phi_max``:
+    a diamond in the ``(v, omega)`` plane with vertices ``v = +-r phi_max`` and
+    ``omega = +-2 r phi_max / L``.  The defaults are the Robotarium v2 GRITSBot
+    (REFERENCE.md sections 1-2); v1 used ``base_length = 0.105``.
+
+    Attributes
+    ----------
+    wheel_radius : float
+        ``r`` [m].
+    base_length : float
+        ``L`` [m], the distance between the wheels.
+    max_wheel_speed : float
+        ``phi_max`` [rad/s], the largest wheel speed the robot accepts.
+    """
+
+    wheel_radius: float = 0.016
+    base_length: float = 0.11
+    max_wheel_speed: float = 12.5
+
+    def __post_init__(self) -> None:
+        for name in ("wheel_radius", "base_length", "max_wheel_speed"):
+            object.__setattr__(self, name, positive_float(getattr(self, name), name))
+
+    @property
+    def max_linear_speed(self) -> float:
+        """Largest ``|v|`` [m/s] the wheels allow (at ``omega = 0``): ``r phi_max``."""
+        return self.wheel_radius * self.max_wheel_speed
+
+    @property
+    def max_angular_speed(self) -> float:
+        """Largest ``|omega|`` [rad/s] the wheels allow (at ``v = 0``): ``2 r phi_max / L``."""
+        return 2.0 * self.wheel_radius * self.max_wheel_speed / self.base_length

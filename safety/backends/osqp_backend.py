@@ -20,10 +20,15 @@ Python (clamping copies, a results namespace).  When the wrapped pybind11 solver
 exposes ``update_data_vec``/``update_data_mat``/``solve``/``info``/``solution`` (osqp 1.x),
 they are called directly; otherwise the public API is used.  Both paths give identical
 answers (tested).
+
+Quiet: OSQP 1.x prints a polish notice to stdout even with ``verbose=False``; every solve
+with polishing on runs inside :data:`safety.backends._quiet.quiet_polish_notice`, which
+drops that one line and nothing else (``verbose=True`` in ``solver_options`` keeps it).
 """
 
 from __future__ import annotations
 
+import contextlib
 import time
 from typing import Any
 
@@ -32,6 +37,7 @@ import osqp
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from safety.backends._quiet import quiet_polish_notice
 from safety.backends.base import QPResult, QPStatus
 from safety.backends.qpsolvers_backend import QPSolversBackend
 from safety.settings import SolverSettings
@@ -95,6 +101,10 @@ class OSQPBackend:
             self._options["time_limit"] = settings.time_limit
         self._options.update(settings.solver_options)
         self._check_options()
+        quiet = self._options.get("polishing") and not self._options.get("verbose")
+        self._stdout_guard: contextlib.AbstractContextManager[Any] = (
+            quiet_polish_notice if quiet else contextlib.nullcontext()
+        )
         self._error = ""
         refine = settings.refine_solver
         self._refiner = QPSolversBackend(refine) if refine is not None and settings.polish else None
@@ -207,9 +217,11 @@ class OSQPBackend:
         raw = self._raw
         if raw is None:
             assert self._solver is not None
-            res = self._solver.solve(raise_error=False)
+            with self._stdout_guard:
+                res = self._solver.solve(raise_error=False)
             return res.info, np.array(res.x), np.array(res.y)
-        raw.solve()
+        with self._stdout_guard:
+            raw.solve()
         sol = raw.solution
         return raw.info, np.array(sol.x), np.array(sol.y)
 

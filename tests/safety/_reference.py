@@ -116,3 +116,27 @@ def random_nominal(rng, points, speed=0.3):
     random = rng.normal(size=(2, n))
     random /= np.linalg.norm(random, axis=0)
     return speed * rng.uniform(0.2, 1.0, size=n) * (0.6 * radial + 0.4 * random)
+
+
+def wheel_rows(poses, d, r=0.016, base=0.11, phi_max=12.5):
+    """Dense rows A u <= b of |2v +- L w| <= 2 r phi_max in point velocity u (4 per robot).
+
+    From REFERENCE.md sections 1-3: v = cos th ux + sin th uy, w = (-sin th ux + cos th uy)/d.
+    """
+    n = poses.shape[1]
+    rows = []
+    for k in range(n):
+        c, s = np.cos(poses[2, k]), np.sin(poses[2, k])
+        v_row, w_row = np.array([c, s]), np.array([-s, c]) / d
+        for combo in (2 * v_row + base * w_row, 2 * v_row - base * w_row):
+            for sign in (1.0, -1.0):
+                a = np.zeros(2 * n)
+                a[2 * k : 2 * k + 2] = sign * combo
+                rows.append(a)
+    return np.array(rows), np.full(len(rows), 2 * r * phi_max)
+
+
+def wheel_speeds_reference(dxu, r=0.016, base=0.11):
+    """(phiL, phiR) [rad/s] of 2xN commands, as REFERENCE.md section 2 writes them."""
+    v, w = dxu
+    return np.vstack([(2 * v - base * w) / (2 * r), (2 * v + base * w) / (2 * r)])

@@ -1,6 +1,9 @@
-"""OSQP backend: the fast path equals the public API, refinement is exact, workspace persists."""
+"""OSQP backend: fast path equals the public API, exact refinement, persistence, quiet stdout."""
 
 from __future__ import annotations
+
+import io
+import sys
 
 import numpy as np
 import pytest
@@ -8,6 +11,7 @@ import scipy.sparse as sp
 
 from safety import SingleIntegratorBarrier, SolverSettings, available_solvers
 from safety.backends import OSQPBackend, QPSolversBackend, QPStatus, make_backend
+from safety.backends._quiet import POLISH_NOTICE, quiet_polish_notice
 from safety.constraints import ConstraintLayout
 from safety.pairs import pair_indices, pair_terms
 from tests.safety._reference import (
@@ -118,3 +122,74 @@ def test_workspace_persists_between_calls():
         rebuilt.append(barrier.last_report.workspace_rebuilt)
         assert barrier._engine._backend is backend
     assert not any(rebuilt)
+
+
+def _no_active_row_problem():
+    """Box-constrained QP whose optimum (the origin) has no active row."""
+    eye = sp.identity(2, format="csc")
+    return eye, np.array([0.1, -0.2]), eye.copy(), -np.ones(2), np.ones(2)
+
+
+def test_osqp_polish_notice_is_kept_out_of_stdout(capfd):
+    import osqp
+
+    P, q, A, lower, upper = _no_active_row_problem()
+    control = osqp.OSQP()
+    control.setup(P, q, A, lower, upper, verbose=False, polishing=True)
+    control.solve(raise_error=False)
+    if POLISH_NOTICE not in capfd.readouterr().out:
+        pytest.skip("this OSQP version does not print the polish notice")
+    for fast in (True, False):
+        backend = OSQPBackend(SolverSettings(), fast_path=fast)
+        backend.setup(P, q, A, lower, upper)
+        assert backend.uses_fast_path is fast
+        res = backend.solve()
+        assert res.status is QPStatus.SOLVED
+        assert np.allclose(res.x, -q, atol=1e-6)
+    assert POLISH_NOTICE not in capfd.readouterr().out
+
+
+def test_polish_notice_does_not_reach_stdout_from_the_filter(capfd, monkeypatch):
+    # Re-filtering a filtered answer plus 1e-9 noise violates rows by less than eps_abs:
+    # ADMM then ends with a zero dual iterate, and OSQP's polish prints its notice.
+    notices = []
+    original = OSQPBackend._run
+
+    def spy(self):
+        info, x, y = original(self)
+        notices.append(int(info.status_polish) == 2)  # no active set found
+        return info, x, y
+
+    monkeypatch.setattr(OSQPBackend, "_run", spy)
+    rng = np.random.default_rng(5)
+    barrier = SingleIntegratorBarrier(speed_limit="octagon")
+    for _ in range(150):
+        pts = random_points(rng, int(rng.integers(2, 12)), 0.17, "cluster")
+        out = barrier(0.2 * (pts.mean(axis=1, keepdims=True) - pts), pts)
+        SingleIntegratorBarrier(speed_limit="octagon")(out + 1e-9 * rng.normal(size=out.shape), pts)
+    assert sum(notices) > 0  # the notice's condition really occurred
+    assert POLISH_NOTICE not in capfd.readouterr().out
+
+
+def test_quiet_guard_forwards_other_output_and_restores_stdout(capsys):
+    before = sys.stdout
+    with quiet_polish_notice:
+        assert sys.stdout is not before
+        print("from the loop")
+        sys.stdout.write(POLISH_NOTICE + " - no active set detected at optimal point\n")
+        with quiet_polish_notice:  # nested (or concurrent) solves share one stand-in
+            print("nested")
+        assert sys.stdout.encoding == before.encoding  # attributes are forwarded
+    assert sys.stdout is before
+    assert capsys.readouterr().out == "from the loop\nnested\n"
+    with pytest.raises(RuntimeError), quiet_polish_notice:
+        raise RuntimeError("solver trouble")
+    assert sys.stdout is before
+    other = io.StringIO()
+    with quiet_polish_notice:
+        sys.stdout = other  # replaced by someone else meanwhile: left alone
+    assert sys.stdout is other
+    sys.stdout = before
+    # verbose OSQP keeps all of its output
+    verbose = OSQPBackend(SolverSettings(solver_options={"verbose": True}))
+    assert verbose._stdout_guard is not quiet_polish_notice

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from safety import Fallback, UnicycleBarrier, projection_points, si_to_uni
+from safety import Fallback, UnicycleBarrier, WheelLimits, projection_points, si_to_uni
+from tests.safety._reference import wheel_speeds_reference
 
 DT, WHEEL_R, BASE_L, WHEEL_MAX = 0.033, 0.016, 0.11, 12.5
 DIAMETER = 0.11
@@ -40,29 +41,38 @@ def run(poses, goal_at, barrier, steps=STEPS):
     d = barrier.projection_distance
     n = poses.shape[1]
     iu = np.triu_indices(n, 1)
-    min_dist, worst_out, fallbacks = np.inf, -np.inf, 0
+    min_dist, worst_out, fallbacks, max_wheel = np.inf, -np.inf, 0, 0.0
     for t in range(steps):
         dxi = goal_at(t) - projection_points(poses, d)
         speed = np.linalg.norm(dxi, axis=0)
         dxi *= np.minimum(1.0, 0.2 / np.maximum(speed, 1e-12))
         safe = barrier(si_to_uni(dxi, poses, d), poses)
         fallbacks += barrier.last_report.fallback is not Fallback.NONE
+        max_wheel = max(max_wheel, np.abs(wheel_speeds_reference(safe, WHEEL_R, BASE_L)).max())
         poses = v2_step(poses, safe)
         gaps = np.linalg.norm(poses[:2, :, None] - poses[:2, None, :], axis=0)[iu]
         min_dist = min(min_dist, gaps.min())
         outside = np.maximum(np.abs(poses[0]) - ARENA[1], np.abs(poses[1]) - ARENA[3]).max()
         worst_out = max(worst_out, outside)
-    return poses, min_dist, worst_out, fallbacks
+    return poses, min_dist, worst_out, fallbacks, max_wheel
+
+
+def _antipodal(n=20):
+    ang = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    start = 0.85 * np.vstack([np.cos(ang), np.sin(ang)])
+    return np.vstack([start, ang + np.pi]), start
 
 
 def test_twenty_robots_swap_to_antipodal_points():
-    n = 20
-    ang = np.linspace(0, 2 * np.pi, n, endpoint=False)
-    start = 0.85 * np.vstack([np.cos(ang), np.sin(ang)])
-    poses = np.vstack([start, ang + np.pi])
+    poses, start = _antipodal()
     goals = -start
-    final, min_dist, worst_out, fallbacks = run(poses, lambda t: goals, UnicycleBarrier())
-    print(f"\nantipodal swap: minimum centre distance {min_dist:.4f} m, fallbacks {fallbacks}")
+    final, min_dist, worst_out, fallbacks, max_wheel = run(
+        poses, lambda t: goals, UnicycleBarrier()
+    )
+    print(
+        f"\nantipodal swap: minimum centre distance {min_dist:.4f} m, fallbacks {fallbacks}, "
+        f"largest commanded wheel speed {max_wheel:.2f} rad/s (thresholded by the step)"
+    )
     assert min_dist >= DIAMETER
     assert worst_out <= 0.0
     # the swap makes progress (the filter does not just freeze everybody)
@@ -87,10 +97,28 @@ def test_twenty_robots_random_goals_redrawn_every_200_steps():
             goals["now"] = rng.uniform([-1.5, -0.9], [1.5, 0.9], size=(n, 2)).T
         return goals["now"]
 
-    _, min_dist, worst_out, fallbacks = run(poses, goal_at, UnicycleBarrier())
+    _, min_dist, worst_out, fallbacks, _ = run(poses, goal_at, UnicycleBarrier())
     print(f"\nrandom goals: minimum centre distance {min_dist:.4f} m, fallbacks {fallbacks}")
     assert min_dist >= DIAMETER
     assert worst_out <= 0.0
+
+
+def test_wheel_limits_make_every_command_executable_in_the_swap():
+    """With the wheel rows the simulator's thresholding never acts: zero actuator-limit
+    violations, and the safety guarantee holds for the motion the robots really make."""
+    poses, start = _antipodal()
+    goals = -start
+    barrier = UnicycleBarrier(wheel_limits=WheelLimits(WHEEL_R, BASE_L, WHEEL_MAX))
+    final, min_dist, worst_out, fallbacks, max_wheel = run(poses, lambda t: goals, barrier)
+    print(
+        f"\nantipodal swap with wheel rows: minimum centre distance {min_dist:.4f} m, "
+        f"fallbacks {fallbacks}, largest commanded wheel speed {max_wheel:.6f} rad/s"
+    )
+    assert max_wheel <= WHEEL_MAX + 1e-6
+    assert min_dist >= DIAMETER
+    assert worst_out <= 0.0
+    assert fallbacks == 0
+    assert np.median(np.linalg.norm(final[:2] - start, axis=0)) > 0.5
 
 
 @pytest.mark.parametrize("limits", [[0.2, 0.2, 0.3], [0.1, 0.2, 0.3]])
