@@ -1,1 +1,39 @@
-"""mpc package (see README)."""
+"""mpc: per-robot model-predictive position tracking with CasADi, compiled once.
+
+Stand-alone (imports nothing from gutopt).  Main entry points:
+
+* :class:`UnicycleMPC` and :class:`SingleIntegratorMPC` -- ``solve(state, reference)``
+  for one robot, ``solve_many(states, references, ids)`` for a batch in one mapped call;
+* :class:`Reference` -- a fixed point, a point moving at constant velocity, or an explicit
+  trajectory over the horizon;
+* :class:`MPCSettings` and :class:`CostWeights` -- horizon, limits, weights and solver;
+* :class:`MPCSolution` and :class:`SolveStatus` -- the typed result of a solve;
+* :mod:`mpc.terminal` -- the DARE terminal costs.
+"""
+
+from __future__ import annotations
+
+from mpc.controller import SingleIntegratorMPC, TrackingMPC, UnicycleMPC
+from mpc.reference import Reference, as_reference
+from mpc.settings import CostWeights, MPCSettings
+from mpc.solution import MPCSolution, SolveStatus
+from mpc.terminal import (
+    single_integrator_terminal_cost,
+    unicycle_linearization,
+    unicycle_terminal_cost,
+)
+
+__all__ = [
+    "CostWeights",
+    "MPCSettings",
+    "MPCSolution",
+    "Reference",
+    "SingleIntegratorMPC",
+    "SolveStatus",
+    "TrackingMPC",
+    "UnicycleMPC",
+    "as_reference",
+    "single_integrator_terminal_cost",
+    "unicycle_linearization",
+    "unicycle_terminal_cost",
+]

@@ -1,0 +1,116 @@
+"""Optional C code generation of the solver, compiled once and cached on disk.
+
+Nothing here runs unless ``MPCSettings(codegen=True)``: the solver function is written
+out by ``casadi.CodeGenerator``, compiled into a shared library with the system C
+compiler (``$CC``, else ``gcc``/``cc``) and loaded with ``casadi.external``.  The library
+is cached under a key hashing the settings, the model and the CasADi version, in
+``settings.codegen_dir``, ``$MPC_CODEGEN_DIR`` or ``~/.cache/mpc-codegen``; concurrent
+builds are safe (each compiles to a private file and renames it into place).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+from mpc.settings import MPCSettings
+
+__all__ = ["cache_key", "compiled_function"]
+
+# Libraries the generated code of a conic plugin calls into (shipped with casadi).
+_QP_LIBRARIES = {"daqp": ["daqp"], "qrqp": [], "osqp": ["osqp"]}
+
+
+def cache_key(settings: MPCSettings, model_name: str) -> str:
+    """Hex digest identifying a compiled solver (settings, model, CasADi version)."""
+    fields = dataclasses.asdict(settings)
+    for name in ("codegen", "codegen_dir", "threads"):  # do not change the code
+        fields.pop(name)
+    text = repr((sorted(fields.items(), key=lambda item: item[0]), model_name, ca.__version__))
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _cache_dir(settings: MPCSettings) -> Path:
+    if settings.codegen_dir is not None:
+        return Path(settings.codegen_dir)
+    env = os.environ.get("MPC_CODEGEN_DIR")
+    return Path(env) if env else Path.home() / ".cache" / "mpc-codegen"
+
+
+def _compiler() -> str:
+    for candidate in (os.environ.get("CC"), "gcc", "cc"):
+        if candidate and shutil.which(candidate):
+            return candidate
+    raise RuntimeError("MPCSettings(codegen=True) needs a C compiler ($CC, gcc or cc); none found")
+
+
+def compiled_function(function: ca.Function, settings: MPCSettings, model_name: str) -> ca.Function:
+    """Return ``function`` compiled to C and loaded (building and caching it if needed).
+
+    Parameters
+    ----------
+    function : casadi.Function
+        The function to compile (it keeps its name, inputs and outputs).
+    settings : MPCSettings
+        Settings the function was built from (part of the cache key).
+    model_name : str
+        Name of the model (part of the cache key).
+
+    Raises
+    ------
+    ValueError
+        If the settings' solvers cannot be code-generated.
+    RuntimeError
+        If no compiler is found or compilation fails (the compiler output is included).
+    """
+    if settings.solver != "sqpmethod" or settings.qp_solver not in _QP_LIBRARIES:
+        raise ValueError(
+            "codegen=True supports solver='sqpmethod' with qp_solver in "
+            f"{sorted(_QP_LIBRARIES)}, got solver={settings.solver!r}, "
+            f"qp_solver={settings.qp_solver!r}"
+        )
+    directory = _cache_dir(settings)
+    directory.mkdir(parents=True, exist_ok=True)
+    library = directory / f"mpc_{model_name.lower()}_{cache_key(settings, model_name)}.so"
+    if not library.exists():
+        _build(function, settings, library)
+    return ca.external(function.name(), str(library))
+
+
+def _build(function: ca.Function, settings: MPCSettings, library: Path) -> None:
+    casadi_dir = Path(ca.__file__).parent
+    with tempfile.TemporaryDirectory(dir=library.parent) as work:
+        source = Path(work) / "mpc_generated.c"
+        generator = ca.CodeGenerator(source.name, {"with_header": False})
+        generator.add(function)
+        generator.generate(work + os.sep)
+        target = Path(work) / library.name
+        command = (
+            [
+                _compiler(),
+                "-O2",
+                "-fPIC",
+                "-shared",
+                str(source),
+                "-o",
+                str(target),
+                f"-I{casadi_dir / 'include'}",
+                f"-L{casadi_dir}",
+                f"-Wl,-rpath,{casadi_dir}",
+            ]
+            + [f"-l{name}" for name in _QP_LIBRARIES[settings.qp_solver]]
+            + ["-lm"]
+        )
+        result = subprocess.run(command, capture_output=True, text=True, check=False)
+        if result.returncode != 0:
+            raise RuntimeError(
+                f"compiling the MPC solver failed ({' '.join(command)}):\n{result.stderr[-4000:]}"
+            )
+        os.replace(target, library)

@@ -1,0 +1,372 @@
+"""Robot models: discrete dynamics, cost residuals, input constraints, initial guesses.
+
+A model supplies the symbolic pieces (CasADi SX) the transcription assembles into the
+optimal control problem, and the numeric pieces (NumPy, vectorised over robots) the
+controller needs without calling the solver: a rollout, a projection onto the input
+bounds and a nominal feedback for cold starts.
+
+Notation: state x (nx,), input u (2,), reference position r (2,), d = r - p the
+position error, N the horizon, dt the step.  Input rows of ``bounds`` arrays are per
+input component and robot: shape (2, M); constraint rows are per row and robot.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import cast
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from mpc.settings import MPCSettings
+
+__all__ = ["RobotModel", "SingleIntegratorModel", "UnicycleModel"]
+
+FloatArray = NDArray[np.float64]
+_NORM_EPS = 1e-4  # m, smoothing of |d| in the heading term (keeps it C^2 at d = 0)
+_WHEEL_MARGIN = 1e-9  # relative tightening of the wheel rows against rounding
+
+
+def _sinc_taylor(z: ca.SX) -> ca.SX:
+    """sin(z)/z to degree 4; relative error < z^6/5040 (< 1e-10 for |z| <= 0.06)."""
+    z2 = z * z
+    return 1.0 - z2 / 6.0 + z2 * z2 / 120.0
+
+
+class RobotModel(ABC):
+    """Common interface of the robot models (see the module docstring for notation)."""
+
+    #: Number of states.
+    nx: int
+    #: Number of inputs.
+    nu: int = 2
+
+    def __init__(self, settings: MPCSettings) -> None:
+        self.settings = settings
+
+    # ---- symbolic pieces -------------------------------------------------------------
+    @abstractmethod
+    def step(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        """Discrete dynamics x_{k+1} = F(x_k, u_k) over one step dt."""
+
+    @abstractmethod
+    def state_residual(self, x: ca.SX, r: ca.SX) -> ca.SX:
+        """Least-squares residual of the state part of the stage cost."""
+
+    @abstractmethod
+    def terminal_residual(self, x: ca.SX, r: ca.SX, factor: FloatArray) -> ca.SX:
+        """Residual whose squared norm is the terminal cost; ``factor`` = chol(P)^T."""
+
+    def input_residual(self, u: ca.SX, u_prev: ca.SX) -> ca.SX:
+        """Residual of the input part of the stage cost (effort and rate)."""
+        w = self.settings.weights
+        return ca.vertcat(
+            math.sqrt(w.speed) * u,
+            math.sqrt(w.speed_rate) * (u - u_prev),
+        )
+
+    @abstractmethod
+    def constraint_matrix(self) -> FloatArray:
+        """Rows G of the linear input constraints lbg <= G u <= ubg of one step."""
+
+    # ---- numeric pieces --------------------------------------------------------------
+    @abstractmethod
+    def input_bounds(
+        self, v_max: FloatArray, omega_max: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Per-robot (lbu, ubu, lbg, ubg), shapes (nu, M), (nu, M), (ng, M), (ng, M)."""
+
+    @abstractmethod
+    def rollout(self, x0: FloatArray, inputs: FloatArray) -> FloatArray:
+        """States (nx, N + 1, M) from x0 (nx, M) under inputs (nu, N, M)."""
+
+    @abstractmethod
+    def nominal_input(
+        self, x: FloatArray, r: FloatArray, v_max: FloatArray, omega_max: FloatArray
+    ) -> FloatArray:
+        """Return a simple feedback u (nu, M) towards r (2, M), for cold-start guesses."""
+
+    def solver_box(self, lbu: FloatArray, ubu: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Return the input box given to the solver (default: the box itself)."""
+        return lbu, ubu
+
+    def project(
+        self,
+        inputs: FloatArray,
+        lbu: FloatArray,
+        ubu: FloatArray,
+        lbg: FloatArray,
+        ubg: FloatArray,
+    ) -> FloatArray:
+        """Move inputs (nu, N, M) into the bounds: clip the box, then scale to the rows.
+
+        The box and the constraint rows are symmetric about zero input, so scaling an
+        input towards zero keeps it inside the box; the result satisfies every bound.
+        """
+        u = np.clip(inputs, lbu[:, None, :], ubu[:, None, :])
+        rows = np.einsum("gi,inm->gnm", self.constraint_matrix(), u)
+        cap = np.broadcast_to(ubg[:, None, :], rows.shape)
+        magnitude = np.abs(rows)
+        ratio = np.divide(cap, magnitude, out=np.ones_like(rows), where=magnitude > cap)
+        scale = np.min(ratio, axis=0, initial=1.0)
+        return cast(FloatArray, u * scale[None, :, :])
+
+    def initial_guess(
+        self, x0: FloatArray, references: FloatArray, v_max: FloatArray, omega_max: FloatArray
+    ) -> FloatArray:
+        """Cold-start inputs (nu, N, M): roll out :meth:`nominal_input` along the horizon.
+
+        ``references`` has shape (2, N + 1, M).
+        """
+        horizon = self.settings.horizon
+        guess = np.zeros((self.nu, horizon, x0.shape[1]))
+        x = x0.copy()
+        for k in range(horizon):
+            u = self.nominal_input(x, references[:, k, :], v_max, omega_max)
+            guess[:, k, :] = u
+            x = self.rollout(x, u[:, None, :])[:, 1, :]
+        return guess
+
+
+class UnicycleModel(RobotModel):
+    """Unicycle x = (x m, y m, theta rad), u = (v m/s, omega rad/s).
+
+    Continuous model: x' = v cos(theta), y' = v sin(theta), theta' = omega.
+    """
+
+    nx = 3
+
+    def step(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        """Discrete dynamics per ``settings.discretization`` (exact, rk4 or euler)."""
+        dt = self.settings.dt
+        method = self.settings.discretization
+        if method == "exact":
+            half = 0.5 * dt * u[1]
+            dist = dt * u[0] * _sinc_taylor(half)
+            mid = x[2] + half
+            return ca.vertcat(
+                x[0] + dist * ca.cos(mid), x[1] + dist * ca.sin(mid), x[2] + dt * u[1]
+            )
+        if method == "euler":
+            return x + dt * _unicycle_rhs(x, u)
+        k1 = _unicycle_rhs(x, u)
+        k2 = _unicycle_rhs(x + 0.5 * dt * k1, u)
+        k3 = _unicycle_rhs(x + 0.5 * dt * k2, u)
+        k4 = _unicycle_rhs(x + dt * k3, u)
+        return x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    def _heading_residual(self, x: ca.SX, d: ca.SX) -> ca.SX:
+        w = self.settings.weights
+        if w.heading == 0.0:
+            return ca.SX(0, 1)
+        # s ~ |d| (smooth), h the heading; |d - s h|^2 = 2 |d|^2 (1 - cos phi).
+        s = ca.sqrt(ca.sumsqr(d) + _NORM_EPS**2) - _NORM_EPS
+        h = ca.vertcat(ca.cos(x[2]), ca.sin(x[2]))
+        fade = s / ca.sqrt(s * s + w.heading_fade**2)
+        return math.sqrt(0.5 * w.heading) * fade * (d - s * h)
+
+    def state_residual(self, x: ca.SX, r: ca.SX) -> ca.SX:
+        """Position error and bearing alignment (see :class:`~mpc.settings.CostWeights`)."""
+        d = r - x[:2]
+        return ca.vertcat(
+            math.sqrt(self.settings.weights.position) * d, self._heading_residual(x, d)
+        )
+
+    def terminal_residual(self, x: ca.SX, r: ca.SX, factor: FloatArray) -> ca.SX:
+        """DARE cost of the position error in the robot frame, plus the heading term."""
+        d = r - x[:2]
+        c, s = ca.cos(x[2]), ca.sin(x[2])
+        body = ca.vertcat(c * d[0] + s * d[1], -s * d[0] + c * d[1])
+        return ca.vertcat(ca.mtimes(ca.DM(factor), body), self._heading_residual(x, d))
+
+    def input_residual(self, u: ca.SX, u_prev: ca.SX) -> ca.SX:
+        """Effort, rate and reverse-speed residuals."""
+        w = self.settings.weights
+        residual = [
+            math.sqrt(w.speed) * u[0],
+            math.sqrt(w.turn) * u[1],
+            math.sqrt(w.speed_rate) * (u[0] - u_prev[0]),
+            math.sqrt(w.turn_rate) * (u[1] - u_prev[1]),
+        ]
+        if w.reverse > 0.0:
+            residual.append(math.sqrt(w.reverse) * ca.fmin(u[0], 0.0))
+        return ca.vertcat(*residual)
+
+    def constraint_matrix(self) -> FloatArray:
+        """Wheel rows [2, L; 2, -L] (|2 v +- L omega| <= 2 r phi_max), or none."""
+        if not self.settings.wheel_limits:
+            return np.zeros((0, 2))
+        length = self.settings.base_length
+        return np.array([[2.0, length], [2.0, -length]])
+
+    def input_bounds(
+        self, v_max: FloatArray, omega_max: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Box |v| <= v_max, |omega| <= omega_max and the wheel rows.
+
+        The wheel rows are tightened by a relative 1e-9 (a 2e-10 m/s loss) so that wheel
+        speeds recomputed downstream never exceed phi_max by a rounding error.
+        """
+        s = self.settings
+        ubu = np.vstack([v_max, omega_max]).astype(float)
+        rows = self.constraint_matrix().shape[0]
+        cap = 2.0 * s.wheel_radius * s.wheel_speed_max * (1.0 - _WHEEL_MARGIN)
+        ubg = np.full((rows, v_max.size), cap)
+        return -ubu, ubu, -ubg, ubg
+
+    def solver_box(self, lbu: FloatArray, ubu: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Return the solver's box: bounds the wheel rows (nearly) imply are dropped.
+
+        A box bound within 0.1 % of the largest |v| or |omega| the wheel polytope allows
+        would cut a vertex of the polytope into a sliver and make the QPs degenerate; it
+        is dropped (set to inf) in the solver and enforced afterwards by :meth:`project`,
+        which moves the answer by at most 0.1 %.
+        """
+        s = self.settings
+        if not s.wheel_limits:
+            return lbu, ubu
+        caps = np.array([[s.wheel_speed_cap], [s.wheel_turn_cap]])
+        relaxed = np.where(ubu >= (1.0 - 1e-3) * caps, np.inf, ubu)
+        return -relaxed, relaxed
+
+    def project(
+        self,
+        inputs: FloatArray,
+        lbu: FloatArray,
+        ubu: FloatArray,
+        lbg: FloatArray,
+        ubg: FloatArray,
+    ) -> FloatArray:
+        """As :meth:`RobotModel.project`; with no wheel rows, only the box clip."""
+        if not self.settings.wheel_limits:
+            return cast(FloatArray, np.clip(inputs, lbu[:, None, :], ubu[:, None, :]))
+        return super().project(inputs, lbu, ubu, lbg, ubg)
+
+    def rollout(self, x0: FloatArray, inputs: FloatArray) -> FloatArray:
+        """NumPy twin of :meth:`step` (same discretisation), vectorised over robots."""
+        dt = self.settings.dt
+        method = self.settings.discretization
+        states = np.empty((3, inputs.shape[1] + 1, x0.shape[1]))
+        states[:, 0, :] = x0
+        x = x0.astype(float)
+        for k in range(inputs.shape[1]):
+            v, w = inputs[0, k], inputs[1, k]
+            if method == "exact":
+                half = 0.5 * dt * w
+                dist = dt * v * (1.0 - half**2 / 6.0 + half**4 / 120.0)
+                x = np.vstack(
+                    [
+                        x[0] + dist * np.cos(x[2] + half),
+                        x[1] + dist * np.sin(x[2] + half),
+                        x[2] + dt * w,
+                    ]
+                )
+            elif method == "euler":
+                x = x + dt * _unicycle_rhs_np(x, v, w)
+            else:
+                k1 = _unicycle_rhs_np(x, v, w)
+                k2 = _unicycle_rhs_np(x + 0.5 * dt * k1, v, w)
+                k3 = _unicycle_rhs_np(x + 0.5 * dt * k2, v, w)
+                k4 = _unicycle_rhs_np(x + dt * k3, v, w)
+                x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            states[:, k + 1, :] = x
+        return states
+
+    def nominal_input(
+        self, x: FloatArray, r: FloatArray, v_max: FloatArray, omega_max: FloatArray
+    ) -> FloatArray:
+        """Turn towards the bearing of r (ties at pi turn left) and drive when facing it."""
+        s = self.settings
+        d = r - x[:2]
+        dist = np.hypot(d[0], d[1])
+        error = np.arctan2(d[1], d[0]) - x[2]
+        error = np.arctan2(np.sin(error), np.cos(error))
+        error = np.where(np.abs(error) > np.pi - 1e-6, np.pi, error)  # break the tie
+        error = np.where(dist > 1e-9, error, 0.0)
+        w_cap = np.minimum(omega_max, s.wheel_turn_cap) if s.wheel_limits else omega_max
+        omega = np.clip(4.0 * error, -0.9 * w_cap, 0.9 * w_cap)
+        speed = np.minimum(v_max, 4.0 * dist) * np.maximum(np.cos(error), 0.0)
+        if s.wheel_limits:
+            # leave room in the wheel polytope for the turn
+            speed = np.minimum(speed, s.wheel_speed_cap - 0.5 * s.base_length * np.abs(omega))
+        return np.vstack([np.maximum(speed, 0.0), omega])
+
+
+class SingleIntegratorModel(RobotModel):
+    """Single integrator x = (x m, y m), u = (vx m/s, vy m/s), x' = u.
+
+    The speed disc |u| <= v_max is replaced by the inscribed regular polygon with
+    ``settings.speed_polygon_sides`` sides, so every returned input has |u| <= v_max.
+    """
+
+    nx = 2
+
+    def step(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        """Exact discretisation x_{k+1} = x_k + dt u_k."""
+        return x + self.settings.dt * u
+
+    def state_residual(self, x: ca.SX, r: ca.SX) -> ca.SX:
+        """Position error."""
+        return math.sqrt(self.settings.weights.position) * (r - x)
+
+    def terminal_residual(self, x: ca.SX, r: ca.SX, factor: FloatArray) -> ca.SX:
+        """DARE cost of the position error."""
+        return ca.mtimes(ca.DM(factor), r - x)
+
+    def constraint_matrix(self) -> FloatArray:
+        """Face normals of the speed polygon, one row per pair of opposite faces."""
+        pairs = self.settings.speed_polygon_sides // 2
+        angles = np.pi * np.arange(pairs) / pairs
+        return np.column_stack([np.cos(angles), np.sin(angles)])
+
+    def _face_distance(self, v_max: FloatArray) -> FloatArray:
+        # floored at the smallest normal double so that v_max = 0 gives no equality rows
+        distance = v_max * math.cos(math.pi / self.settings.speed_polygon_sides)
+        return cast(FloatArray, np.maximum(distance, np.finfo(float).tiny))
+
+    def input_bounds(
+        self, v_max: FloatArray, omega_max: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """No box; the polygon rows |n_i . u| <= v_max cos(pi / sides)."""
+        m = v_max.size
+        ubu = np.full((2, m), np.inf)
+        rows = self.constraint_matrix().shape[0]
+        ubg = np.broadcast_to(self._face_distance(v_max), (rows, m)).astype(float)
+        return -ubu, ubu, -ubg, ubg
+
+    def project(
+        self,
+        inputs: FloatArray,
+        lbu: FloatArray,
+        ubu: FloatArray,
+        lbg: FloatArray,
+        ubg: FloatArray,
+    ) -> FloatArray:
+        """As :meth:`RobotModel.project`; a robot with v_max = 0 gets exactly zero."""
+        u = super().project(inputs, lbu, ubu, lbg, ubg)
+        u[:, :, ubg[0] <= np.finfo(float).tiny] = 0.0
+        return u
+
+    def rollout(self, x0: FloatArray, inputs: FloatArray) -> FloatArray:
+        """x_k = x_0 + dt (u_0 + ... + u_{k-1})."""
+        steps = np.cumsum(inputs, axis=1) * self.settings.dt
+        return np.concatenate([x0[:, None, :], x0[:, None, :] + steps], axis=1)
+
+    def nominal_input(
+        self, x: FloatArray, r: FloatArray, v_max: FloatArray, omega_max: FloatArray
+    ) -> FloatArray:
+        """Proportional feedback 4 (r - x) 1/s, scaled into the speed polygon."""
+        u = 4.0 * (r - x)
+        rows = np.abs(self.constraint_matrix() @ u)
+        scale = np.minimum(1.0, self._face_distance(v_max) / np.maximum(rows.max(axis=0), 1e-12))
+        return cast(FloatArray, u * scale)
+
+
+def _unicycle_rhs(x: ca.SX, u: ca.SX) -> ca.SX:
+    return ca.vertcat(u[0] * ca.cos(x[2]), u[0] * ca.sin(x[2]), u[1])
+
+
+def _unicycle_rhs_np(x: FloatArray, v: FloatArray, w: FloatArray) -> FloatArray:
+    return np.vstack([v * np.cos(x[2]), v * np.sin(x[2]), w])

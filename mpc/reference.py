@@ -1,0 +1,124 @@
+"""Position references tracked by the MPC: a fixed point, a moving point, a trajectory."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["Reference", "as_reference"]
+
+ReferenceKind = Literal["point", "moving", "trajectory"]
+
+
+def _finite_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be numeric, got {value!r}") from error
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite, got {array!r}")
+    return array
+
+
+def _zeros2() -> NDArray[np.float64]:
+    zeros = np.zeros(2)
+    zeros.setflags(write=False)
+    return zeros
+
+
+def _vector2(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    array = _finite_array(value, name)
+    if array.shape != (2,):
+        raise ValueError(f"{name} must have shape (2,), got shape {array.shape}")
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """A planar position reference over the prediction horizon (world frame).
+
+    Build one with :meth:`point`, :meth:`moving` or :meth:`trajectory`.
+
+    Attributes
+    ----------
+    kind : {"point", "moving", "trajectory"}
+        Which constructor made it.
+    position : ndarray
+        ``(2,)`` position at prediction step 0 (point, moving), m; or the ``(2, K)``
+        positions at steps 0..K-1 (trajectory), m.
+    velocity : ndarray
+        ``(2,)`` constant velocity of a moving point, m/s (zero otherwise).
+    """
+
+    kind: ReferenceKind
+    position: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+
+    @classmethod
+    def point(cls, xy: ArrayLike) -> Reference:
+        """Make a fixed point ``xy`` (m), the same at every prediction step."""
+        return cls("point", _vector2(xy, "xy"), _zeros2())
+
+    @classmethod
+    def moving(cls, xy: ArrayLike, velocity: ArrayLike) -> Reference:
+        """Make a point at ``xy`` (m) now, moving with constant ``velocity`` (m/s).
+
+        Prediction step k is at ``xy + k * dt * velocity``.
+        """
+        return cls("moving", _vector2(xy, "xy"), _vector2(velocity, "velocity"))
+
+    @classmethod
+    def trajectory(cls, positions: ArrayLike) -> Reference:
+        """Make a trajectory from a ``(2, horizon + 1)`` array, column k at step k (m)."""
+        array = _finite_array(positions, "positions")
+        if array.ndim != 2 or array.shape[0] != 2 or array.shape[1] < 1:
+            raise ValueError(f"positions must have shape (2, horizon + 1), got shape {array.shape}")
+        array.setflags(write=False)
+        return cls("trajectory", array, _zeros2())
+
+    def positions(self, horizon: int, dt: float) -> NDArray[np.float64]:
+        """Return the positions at prediction steps 0..horizon, shape ``(2, horizon + 1)``, m.
+
+        Parameters
+        ----------
+        horizon : int
+            Number of prediction steps N.
+        dt : float
+            Step length, s.
+
+        Raises
+        ------
+        ValueError
+            If a trajectory's length is not ``horizon + 1``.
+        """
+        if self.kind == "trajectory":
+            if self.position.shape[1] != horizon + 1:
+                raise ValueError(
+                    f"trajectory reference must have shape (2, {horizon + 1}) for horizon "
+                    f"{horizon}, got shape {self.position.shape}"
+                )
+            return self.position
+        steps = np.arange(horizon + 1) * dt
+        return self.position[:, None] + self.velocity[:, None] * steps[None, :]
+
+
+def as_reference(value: Reference | ArrayLike, name: str = "reference") -> Reference:
+    """Return ``value`` as a :class:`Reference`; a plain length-2 array is a fixed point.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is neither a Reference nor a finite length-2 array.
+    """
+    if isinstance(value, Reference):
+        return value
+    array = _finite_array(value, name)
+    if array.shape != (2,):
+        raise ValueError(
+            f"{name} must be a Reference or a length-2 point, got an array of shape {array.shape}"
+        )
+    return Reference.point(array)

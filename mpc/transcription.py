@@ -1,0 +1,210 @@
+"""Transcription of the tracking OCP into one CasADi NLP, built once per settings.
+
+Single shooting: the decision variables are the inputs U = (u_0, ..., u_{N-1}) (nu N);
+the states are functions of U, so every iterate of the solver is a dynamically
+feasible plan.  The parameter vector is ``P = (x_0, r_0, ..., r_N, u_{-1})`` with
+x_0 the measured state, r_k the reference positions and u_{-1} the previous input (for
+the rate cost).  The cost is a sum of squares f(U) = |res(U, P)|^2; ``sqpmethod``
+gets its Gauss-Newton Hessian 2 J^T J (J = d res / d U, always positive semidefinite,
+so the QPs are convex), formed by a matrix product on J at run time rather than as an
+expanded symbolic expression, and takes full steps (no line search).  The input
+constraints are linear: lbx <= U <= ubx (box) and lbg <= (G u_k)_k <= ubg (wheel or
+speed-polygon rows), with all bounds solver inputs, so per-robot speed limits need no
+rebuild.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from mpc.models import RobotModel
+from mpc.settings import MPCSettings
+
+__all__ = ["Transcription", "transcribe"]
+
+# Options that silence a conic plugin (only keys the plugin knows).
+_QUIET_QP: dict[str, dict[str, Any]] = {
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+    "osqp": {"osqp": {"verbose": False}},
+    "qpoases": {"printLevel": "none"},
+    "proxqp": {},
+    "daqp": {},
+    "hpipm": {},
+}
+
+
+@dataclass(frozen=True)
+class Transcription:
+    """The compiled problem of one model and settings.
+
+    Attributes
+    ----------
+    solver : casadi.Function
+        ``nlpsol`` with inputs (x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) and outputs
+        (x, f, g, lam_x, lam_g, lam_p).
+    post : casadi.Function
+        (U, U_guess, P, lam_x, lam_g) -> (states (nx, N+1), f(U), f(U_guess),
+        stationarity = |grad f + G^T lam_g + lam_x|_inf).
+    fused : casadi.Function
+        ``solver`` then ``post`` in one function, for batches: inputs as ``solver``,
+        outputs (x, lam_x, lam_g, states, f, f(x0), stationarity).
+    n_inputs : int
+        Number of decision variables nu N.
+    n_rows : int
+        Number of constraint rows ng N.
+    n_params : int
+        Length of P.
+    """
+
+    solver: ca.Function
+    post: ca.Function
+    fused: ca.Function
+    n_inputs: int
+    n_rows: int
+    n_params: int
+
+
+def _factor(p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """F with F^T F = P for a symmetric positive semidefinite P."""
+    values, vectors = np.linalg.eigh(0.5 * (p + p.T))
+    return np.asarray(np.sqrt(np.clip(values, 0.0, None))[:, None] * vectors.T, dtype=float)
+
+
+def _nlpsol_options(settings: MPCSettings, hessian: ca.Function | None) -> dict[str, Any]:
+    tol = settings.tolerance
+    if settings.solver == "sqpmethod":
+        qp_options: dict[str, Any] = {"error_on_fail": False}
+        qp_options.update(_QUIET_QP.get(settings.qp_solver, {}))
+        options: dict[str, Any] = {
+            "qpsol": settings.qp_solver,
+            "qpsol_options": qp_options,
+            "hess_lag": hessian,
+            "max_iter": settings.max_iter,
+            # Full Gauss-Newton steps: each lands in the (linear) feasible set.  The line
+            # search only ever failed on steps at machine precision, where it leaves the
+            # multipliers half-updated (a false non-convergence).
+            "max_iter_ls": 0,
+            "tol_pr": tol,
+            "tol_du": tol,
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+        }
+    elif settings.solver == "ipopt":
+        options = {
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": settings.max_iter,
+            "ipopt.tol": tol,
+            "ipopt.bound_relax_factor": 0.0,  # never return inputs outside their bounds
+        }
+    else:
+        options = {}
+    options.update({"print_time": False, "error_on_fail": False})
+    options.update(settings.solver_options)
+    return options
+
+
+def transcribe(
+    model: RobotModel, settings: MPCSettings, terminal_cost: NDArray[np.float64]
+) -> Transcription:
+    """Build the NLP and its post-processing function (see the module docstring).
+
+    Parameters
+    ----------
+    model : RobotModel
+        Dynamics, residuals and constraint rows.
+    settings : MPCSettings
+        Horizon, solver and options.
+    terminal_cost : ndarray
+        (2, 2) terminal weight P, 1/m^2.
+    """
+    n, nx, nu = settings.horizon, model.nx, model.nu
+    g_rows = model.constraint_matrix()
+    factor = _factor(terminal_cost)
+
+    u = ca.SX.sym("u", nu * n)
+    p = ca.SX.sym("p", nx + 2 * (n + 1) + nu)
+    x0 = p[:nx]
+    ref = ca.reshape(p[nx : nx + 2 * (n + 1)], 2, n + 1)
+    u_prev = p[nx + 2 * (n + 1) :]
+
+    x = x0
+    states = [x]
+    residuals = []
+    rows = []
+    for k in range(n):
+        uk = u[k * nu : (k + 1) * nu]
+        if k > 0:
+            residuals.append(model.state_residual(x, ref[:, k]))
+        residuals.append(model.input_residual(uk, u_prev))
+        if g_rows.shape[0]:
+            rows.append(ca.mtimes(ca.DM(g_rows), uk))
+        u_prev = uk
+        x = model.step(x, uk)
+        states.append(x)
+    residuals.append(model.terminal_residual(x, ref[:, n], factor))
+
+    res = ca.vertcat(*residuals)
+    cost = ca.sumsqr(res)
+    g = ca.vertcat(*rows) if rows else ca.SX(0, 1)
+    nlp = {"x": u, "p": p, "f": cost, "g": g}
+
+    hessian = None
+    if settings.solver == "sqpmethod":
+        jac = ca.Function("mpc_res_jac", [u, p], [ca.jacobian(res, u)], {"cse": True})
+        um, pm = ca.MX.sym("x", u.shape[0]), ca.MX.sym("p", p.shape[0])
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
+        jm = jac(um, pm)
+        hessian = ca.Function(
+            "mpc_gn_hess",
+            [um, pm, lam_f, lam_g],
+            [2.0 * lam_f * ca.mtimes(jm.T, jm)],
+            ["x", "p", "lam_f", "lam_g"],
+            ["hess_gamma_x_x"],
+        )
+    solver = ca.nlpsol("mpc_solver", settings.solver, nlp, _nlpsol_options(settings, hessian))
+
+    u_guess = ca.SX.sym("u_guess", nu * n)
+    lam_x = ca.SX.sym("lam_x", nu * n)
+    lam_gs = ca.SX.sym("lam_g", g.shape[0])
+    f_fun = ca.Function("mpc_cost", [u, p], [cost])
+    grad = ca.gradient(cost, u) + lam_x
+    if g.shape[0]:
+        grad += ca.mtimes(ca.jacobian(g, u).T, lam_gs)
+    post = ca.Function(
+        "mpc_post",
+        [u, u_guess, p, lam_x, lam_gs],
+        [ca.horzcat(*states), cost, f_fun(u_guess, p), ca.norm_inf(grad)],
+        ["u", "u_guess", "p", "lam_x", "lam_g"],
+        ["states", "cost", "cost_guess", "stationarity"],
+        {"cse": True},
+    )
+    return Transcription(
+        solver=solver,
+        post=post,
+        fused=_fused(solver, post, nu * n, int(p.shape[0]), int(g.shape[0])),
+        n_inputs=nu * n,
+        n_rows=int(g.shape[0]),
+        n_params=int(p.shape[0]),
+    )
+
+
+def _fused(solver: ca.Function, post: ca.Function, n_u: int, n_p: int, n_g: int) -> ca.Function:
+    """One function for a batch: the solve followed by its post-processing."""
+    u0, p = ca.MX.sym("u0", n_u), ca.MX.sym("p", n_p)
+    lbx, ubx = ca.MX.sym("lbx", n_u), ca.MX.sym("ubx", n_u)
+    lbg, ubg = ca.MX.sym("lbg", n_g), ca.MX.sym("ubg", n_g)
+    lam_x0, lam_g0 = ca.MX.sym("lam_x0", n_u), ca.MX.sym("lam_g0", n_g)
+    out = solver(x0=u0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, lam_x0=lam_x0, lam_g0=lam_g0)
+    states, cost, cost_guess, stationarity = post(out["x"], u0, p, out["lam_x"], out["lam_g"])
+    return ca.Function(
+        "mpc_fused",
+        [u0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0],
+        [out["x"], out["lam_x"], out["lam_g"], states, cost, cost_guess, stationarity],
+    )

@@ -1,0 +1,136 @@
+"""Solver failures give a reported, finite, in-bounds fallback; bad input raises ValueError."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from mpc import CostWeights, MPCSettings, Reference, SolveStatus, UnicycleMPC, as_reference
+from tests.mpc._mpc_plant import WHEEL_SPEED_MAX, wheel_speeds
+
+
+class _Broken:
+    """Stands in for a CasADi function: raises, or returns NaN everywhere."""
+
+    def __init__(self, real: ca.Function, mode: str) -> None:
+        self.real, self.mode = real, mode
+
+    def __call__(self, *args):
+        if self.mode == "raise":
+            raise RuntimeError("solver crashed")
+        return [ca.DM(np.full(o.shape, np.nan)) for o in self.real(*args)]
+
+    def stats(self):
+        return {"iter_count": 0}
+
+    def map(self, m, *args):
+        return _Broken(self.real.map(m, *args), self.mode)
+
+
+@pytest.mark.parametrize("mode", ["raise", "nan"])
+def test_failed_solve_falls_back_to_shifted_plan_then_brake(mode):
+    mpc = UnicycleMPC()
+    x = np.array([0.0, 0.0, 0.0])
+    good = mpc.solve(x, [1.0, 0.0], v_max=0.18)
+    mpc._solver = _Broken(mpc._solver, mode)
+    mpc._fused = _Broken(mpc._fused, mode)
+    mpc._maps.clear()
+    shifted = mpc.solve(x, [1.0, 0.0], v_max=0.12)
+    assert shifted.status is SolveStatus.FALLBACK_SHIFTED and not shifted.solved
+    # the previous plan shifted by one step and projected onto the new, lower speed limit
+    expected = np.clip(np.column_stack([good.inputs[:, 1:], good.inputs[:, -1:]]), -0.12, 0.12)
+    np.testing.assert_allclose(shifted.inputs[0], expected[0], atol=1e-12)
+    assert np.all(np.isfinite(shifted.inputs)) and np.all(np.isfinite(shifted.predicted_states))
+    # a robot without a previous plan brakes
+    braked = mpc.solve_many(np.zeros((3, 2)), [[1.0, 0.0], [0.0, 1.0]], ids=["new", "other"])
+    for plan in braked:
+        assert plan.status is SolveStatus.FALLBACK_BRAKE
+        np.testing.assert_array_equal(plan.inputs, 0.0)
+        np.testing.assert_array_equal(plan.predicted_states, np.zeros((3, 21)))
+
+
+def test_iteration_limit_is_reported_and_still_feasible():
+    mpc = UnicycleMPC(MPCSettings(max_iter=1, tolerance=1e-8))
+    plan = mpc.solve([0.0, 0.0, np.pi / 2], [1.0, 0.0])
+    assert plan.status is SolveStatus.ITERATION_LIMIT and plan.solved
+    assert plan.stationarity > 1e-7
+    assert np.all(np.abs(plan.inputs[0]) <= 0.2 + 1e-12)
+    assert all(np.all(np.abs(wheel_speeds(u)) <= WHEEL_SPEED_MAX) for u in plan.inputs.T)
+    # with enough iterations the same problem converges, to a lower cost
+    full = UnicycleMPC(MPCSettings(tolerance=1e-8)).solve([0.0, 0.0, np.pi / 2], [1.0, 0.0])
+    assert full.status is SolveStatus.OPTIMAL and full.iterations > 1
+    assert full.cost < plan.cost - 1e-3
+
+
+@pytest.mark.parametrize(
+    ("state", "message"),
+    [([0.0, 0.0], "shape"), ([0.0, np.nan, 0.0], "finite"), ([[0.0, 0.0, 0.0]], "shape")],
+)
+def test_bad_state_raises(state, message):
+    with pytest.raises(ValueError, match=message):
+        UnicycleMPC(MPCSettings(horizon=5)).solve(state, [1.0, 0.0])
+
+
+def test_bad_batch_arguments_raise():
+    mpc = UnicycleMPC(MPCSettings(horizon=5))
+    states = np.zeros((3, 2))
+    with pytest.raises(ValueError, match="states"):
+        mpc.solve_many(np.zeros((2, 2)), [[1, 0], [0, 1]])
+    with pytest.raises(ValueError, match="references"):
+        mpc.solve_many(states, [[1, 0]])
+    with pytest.raises(ValueError, match="distinct"):
+        mpc.solve_many(states, [[1, 0], [0, 1]], ids=[7, 7])
+    with pytest.raises(ValueError, match="v_max"):
+        mpc.solve_many(states, [[1, 0], [0, 1]], v_max=[0.1, 0.3])  # above the robot's 0.2
+    with pytest.raises(ValueError, match="v_max"):
+        mpc.solve_many(states, [[1, 0], [0, 1]], v_max=[0.1, 0.1, 0.1])
+    with pytest.raises(ValueError, match="omega_max"):
+        mpc.solve(states[:, 0], [1, 0], omega_max=-1.0)
+    with pytest.raises(ValueError, match=r"references\[1\]"):
+        mpc.solve_many(states, [[1, 0], [np.inf, 0]])
+
+
+def test_reference_validation():
+    with pytest.raises(ValueError, match="xy"):
+        Reference.point([1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="velocity"):
+        Reference.moving([0, 0], [np.nan, 0])
+    with pytest.raises(ValueError, match="positions"):
+        Reference.trajectory(np.zeros((3, 21)))
+    with pytest.raises(ValueError, match=r"\(2, 21\)"):
+        UnicycleMPC().solve([0, 0, 0], Reference.trajectory(np.zeros((2, 20))))
+    with pytest.raises(ValueError, match="length-2"):
+        as_reference(np.zeros(3))
+    ref = Reference.moving([1.0, 2.0], [0.5, -1.0])
+    np.testing.assert_allclose(ref.positions(2, 0.1), [[1.0, 1.05, 1.1], [2.0, 1.9, 1.8]])
+    with pytest.raises(ValueError):
+        ref.position[0] = 5.0  # read-only
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"horizon": 0}, "horizon"),
+        ({"horizon": 2.5}, "horizon"),
+        ({"dt": -0.1}, "dt"),
+        ({"v_max": float("nan")}, "v_max"),
+        ({"discretization": "midpoint"}, "discretization"),
+        ({"solver": "no_such_solver"}, "solver"),
+        ({"qp_solver": "no_such_qp"}, "qp_solver"),
+        ({"speed_polygon_sides": 5}, "speed_polygon_sides"),
+        ({"nominal_speed": 0.0}, "nominal_speed"),
+        ({"weights": {"position": 1.0}}, "weights"),
+    ],
+)
+def test_settings_validation(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        MPCSettings(**kwargs)
+
+
+@pytest.mark.parametrize("field", ["position", "speed", "turn", "heading_fade"])
+def test_weights_that_must_be_positive(field):
+    with pytest.raises(ValueError, match=field):
+        CostWeights(**{field: 0.0})
+    with pytest.raises(ValueError, match="reverse"):
+        CostWeights(reverse=-1.0)

@@ -1,0 +1,90 @@
+"""The default solver against IPOPT and other QP back-ends; optional code generation."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from mpc import MPCSettings, Reference, SingleIntegratorMPC, SolveStatus, UnicycleMPC
+from mpc.codegen import cache_key
+
+
+def _cases(seed: int, count: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        x = np.array([*rng.uniform(-1, 1, 2), rng.uniform(-np.pi, np.pi)])
+        yield x, Reference.moving(rng.uniform(-1, 1, 2), rng.uniform(-0.1, 0.1, 2))
+
+
+def test_sqp_gauss_newton_matches_ipopt_exact_hessian():
+    sqp = UnicycleMPC(MPCSettings(tolerance=1e-9))
+    ipopt = UnicycleMPC(MPCSettings(solver="ipopt", tolerance=1e-10, max_iter=500))
+    for x, ref in _cases(seed=4, count=12):
+        sqp.reset()
+        ipopt.reset()
+        a, b = sqp.solve(x, ref, v_max=0.15), ipopt.solve(x, ref, v_max=0.15)
+        assert a.status is SolveStatus.OPTIMAL and b.status is SolveStatus.OPTIMAL
+        assert a.cost == pytest.approx(b.cost, rel=1e-8)
+        np.testing.assert_allclose(a.inputs, b.inputs, atol=2e-4)
+
+
+def test_single_integrator_qp_matches_ipopt():
+    sqp = SingleIntegratorMPC(MPCSettings(tolerance=1e-10))
+    ipopt = SingleIntegratorMPC(MPCSettings(solver="ipopt", tolerance=1e-12, max_iter=500))
+    for x, ref in _cases(seed=5, count=8):
+        a, b = sqp.solve(x[:2], ref), ipopt.solve(x[:2], ref)
+        assert a.cost == pytest.approx(b.cost, rel=1e-9)
+        np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-6)
+
+
+@pytest.mark.parametrize("qp_solver", ["qpoases", "osqp"])
+def test_other_qp_backends_give_the_same_plan(qp_solver):
+    options = (
+        {"qpsol_options": {"error_on_fail": False, "printLevel": "none"}}
+        if qp_solver == "qpoases"
+        else {}
+    )
+    default = UnicycleMPC(MPCSettings(tolerance=1e-8))
+    other = UnicycleMPC(MPCSettings(qp_solver=qp_solver, tolerance=1e-8, solver_options=options))
+    for x, ref in _cases(seed=6, count=4):
+        default.reset()
+        other.reset()
+        a, b = default.solve(x, ref), other.solve(x, ref)
+        assert a.cost == pytest.approx(b.cost, rel=1e-6)
+
+
+def test_codegen_cache_key_tracks_what_changes_the_code():
+    base = MPCSettings()
+    assert cache_key(base, "UnicycleMPC") == cache_key(MPCSettings(), "UnicycleMPC")
+    assert cache_key(base, "UnicycleMPC") != cache_key(base, "SingleIntegratorMPC")
+    assert cache_key(base, "UnicycleMPC") != cache_key(MPCSettings(horizon=10), "UnicycleMPC")
+    # where the library goes and how batches are threaded do not change the code
+    assert cache_key(base, "UnicycleMPC") == cache_key(
+        MPCSettings(threads=2, codegen_dir="/x"), "UnicycleMPC"
+    )
+
+
+def test_codegen_rejects_solvers_it_cannot_generate_before_compiling():
+    with pytest.raises(ValueError, match="codegen"):
+        UnicycleMPC(MPCSettings(codegen=True, solver="ipopt"))
+
+
+@pytest.mark.skipif(
+    os.environ.get("MPC_TEST_CODEGEN") != "1", reason="compiles C (set MPC_TEST_CODEGEN=1)"
+)
+def test_compiled_solver_gives_the_interpreted_answers(tmp_path):
+    compiled = UnicycleMPC(MPCSettings(codegen=True, codegen_dir=str(tmp_path)))
+    interpreted = UnicycleMPC()
+    states = np.array([[0.0, 0.5, -0.3], [0.0, -0.2, 0.4], [0.0, 2.0, -1.0]])
+    refs = [
+        Reference.point([1, 0]),
+        Reference.moving([0, 0], [0.05, 0]),
+        Reference.point([-1, 0.5]),
+    ]
+    for a, b in zip(
+        compiled.solve_many(states, refs), interpreted.solve_many(states, refs), strict=True
+    ):
+        np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-9)
+    assert len(list(tmp_path.glob("*.so"))) == 1
