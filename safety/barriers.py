@@ -182,9 +182,12 @@ class UnicycleBarrier:
         Clip ``omega`` to this [rad/s] after the filter (Robotarium v1: pi).  Clipping
         can break the guarantee; None (default) does not clip.
     wheel_limits : WheelLimits or None, optional
-        Add the wheel-speed rows (hard, also in the relaxed fallback).  Without a
-        fallback, every returned command has ``|phi| <= max_wheel_speed +
-        feasibility_tol`` [rad/s] (see :func:`safety.wheels.wheel_speeds`).  None (default)
+        Add the wheel-speed rows (hard, also in the relaxed fallback).  The rows are
+        tightened by ``feasibility_tol`` plus a relative 1e-9, so that the solver's
+        tolerance and the rounding of the (v, omega) round trip stay inside the limit:
+        without a fallback, every returned command has ``|phi| <= max_wheel_speed``
+        [rad/s] and a strict check such as the Robotarium's counts no actuator
+        violation (see :func:`safety.wheels.wheel_speeds`).  None (default)
         keeps the Robotarium's rows.  (A later ``angular_limit`` clip keeps them: it moves
         both wheel speeds towards ``v / r``.)
     num_robots : int or None, optional
@@ -241,12 +244,13 @@ class UnicycleBarrier:
             magnitude_limit=magnitude_limit,  # type: ignore[arg-type]
             speed_limit=speed_limit,
         )
+        solver_settings = solver_settings or SolverSettings()
+        wheel_bound = None
+        if wheel_limits is not None:
+            phi_max = wheel_limits.max_wheel_speed
+            wheel_bound = phi_max * (1.0 - 1e-9) - solver_settings.feasibility_tol
         self._engine = BarrierEngine(
-            settings,
-            solver,
-            solver_settings or SolverSettings(),
-            num_robots,
-            wheel_bound=None if wheel_limits is None else wheel_limits.max_wheel_speed,
+            settings, solver, solver_settings, num_robots, wheel_bound=wheel_bound
         )
 
     @property

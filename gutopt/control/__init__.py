@@ -15,12 +15,14 @@ from gutopt.control.base import PursuitCommand, PursuitController
 from gutopt.control.baselines import CBPursuit, PPPursuit
 from gutopt.control.estimation import VelocityEstimator
 from gutopt.control.gut_controller import DecisionRecord, GUTPursuit
+from gutopt.control.mpc_tracker import MPCTracker
 from gutopt.control.tracking import ProportionalTracker, Tracker
 
 __all__ = [
     "CBPursuit",
     "DecisionRecord",
     "GUTPursuit",
+    "MPCTracker",
     "PPPursuit",
     "ProportionalTracker",
     "PursuitCommand",

@@ -7,6 +7,7 @@ import numpy as np
 from gutopt.control import (
     CBPursuit,
     GUTPursuit,
+    MPCTracker,
     PPPursuit,
     ProportionalTracker,
     PursuitController,
@@ -61,8 +62,6 @@ def make_tracker(config: EpisodeConfig) -> Tracker:
     """Build the tracking layer named by ``config.tracking``."""
     if config.tracking == "proportional":
         return ProportionalTracker()
-    from gutopt.control.mpc_tracker import MPCTracker
-
     return MPCTracker(horizon=config.mpc_horizon)
 
 

@@ -48,6 +48,9 @@ class PursuitEpisode:
         :class:`~gutopt.control.Tracker` and :class:`~gutopt.pursuit.EvaderPolicy`.
     barrier : safety.UnicycleBarrier, optional
         Replace the default safety filter.
+    scenario : Scenario, optional
+        Initial poses replacing ``config.initial_poses`` (its pursuer count must equal
+        ``config.n_pursuers``).
 
     Notes
     -----
@@ -64,10 +67,18 @@ class PursuitEpisode:
         tracker: Tracker | None = None,
         evader: EvaderPolicy | None = None,
         barrier: UnicycleBarrier | None = None,
+        scenario: Scenario | None = None,
     ) -> None:
         self.config = config
         pose_seed, evader_seed = np.random.SeedSequence(config.seed).spawn(2)
-        self.scenario = _scenario(config, np.random.default_rng(pose_seed))
+        if scenario is None:
+            scenario = _scenario(config, np.random.default_rng(pose_seed))
+        elif scenario.n_pursuers != config.n_pursuers:
+            raise ValueError(
+                f"scenario has {scenario.n_pursuers} pursuers, config.n_pursuers is "
+                f"{config.n_pursuers}"
+            )
+        self.scenario = scenario
         self._rng = np.random.default_rng(evader_seed)
         self.controller = controller if controller is not None else make_controller(config)
         self.tracker = tracker if tracker is not None else make_tracker(config)
@@ -205,8 +216,8 @@ def run_episode(config: EpisodeConfig, **components: object) -> EpisodeResult:
     config : EpisodeConfig
         What to run.
     **components
-        Optional ``controller``, ``tracker``, ``evader`` or ``barrier`` replacing the
-        defaults (see :class:`PursuitEpisode`).
+        Optional ``controller``, ``tracker``, ``evader``, ``barrier`` or ``scenario``
+        replacing the defaults (see :class:`PursuitEpisode`).
 
     Returns
     -------

@@ -114,7 +114,7 @@ def test_wheel_limits_make_every_command_executable_in_the_swap():
         f"\nantipodal swap with wheel rows: minimum centre distance {min_dist:.4f} m, "
         f"fallbacks {fallbacks}, largest commanded wheel speed {max_wheel:.6f} rad/s"
     )
-    assert max_wheel <= WHEEL_MAX + 1e-6
+    assert max_wheel <= WHEEL_MAX  # strict, as the Robotarium's actuator check
     assert min_dist >= DIAMETER
     assert worst_out <= 0.0
     assert fallbacks == 0

@@ -80,7 +80,8 @@ def test_optimum_with_wheel_rows_matches_an_independent_solver(solver):
             A, b, ref = _reference(poses, p, dxu)
             u = _to_point(out, poses)
             assert max_violation(A, b, u) <= 1e-6
-            assert np.abs(wheel_speeds_reference(out)).max() <= PHI_MAX + 1e-6
+            # strict: the tightened rows keep rounding inside the limit (Robotarium counts >)
+            assert np.abs(wheel_speeds_reference(out)).max() <= PHI_MAX
             dev = np.abs(u - ref).max()
             assert dev <= 1e-4
             # (v, omega) = point velocity mapped back: omega amplifies errors by 1/d

@@ -1,0 +1,112 @@
+import dataclasses
+
+import numpy as np
+import pytest
+
+from gutopt import constants
+from gutopt.control import PursuitCommand
+from gutopt.episode import EpisodeConfig, PursuitEpisode, run_episode
+from gutopt.pursuit import pure_pursuit
+from gutopt.scenarios import Scenario
+
+
+def comparable(result):
+    row = result.summary()
+    row.pop("wall_time")
+    return row
+
+
+def test_one_pursuer_pp_at_ratio_1_5_captures_from_the_paper_poses():
+    result = run_episode(EpisodeConfig(n_pursuers=1, speed_ratio=1.5, method="pp", seed=0))
+    assert result.captured
+    assert result.capture_time == pytest.approx(result.steps * constants.DT)
+    assert result.final_distances[0] <= 0.3
+    # lower bound: the initial distance closed at the relative top speed
+    start = np.hypot(1.333 + 1.4, 0.830 + 0.8) - 0.3
+    assert result.capture_time >= start / (1.5 * 0.12 + 0.12)
+
+
+@pytest.mark.parametrize("n", [3, 5])
+@pytest.mark.parametrize("method", ["gut", "cb", "pp"])
+def test_seeded_episodes_are_safe_and_respect_every_limit(n, method):
+    cfg = EpisodeConfig(
+        n_pursuers=n, method=method, speed_ratio=1.05, max_steps=900, seed=3, record_trajectory=True
+    )
+    result = run_episode(cfg)
+    assert result.collisions == 0
+    assert result.boundary_violations == 0
+    assert result.actuator_violations == 0
+    assert result.min_pair_distance >= constants.ROBOT_DIAMETER
+    traj = result.trajectory
+    assert traj.shape == (result.steps + 1, 3, n + 1)
+    speeds = np.hypot(*np.diff(traj[:, :2, :], axis=0).transpose(1, 0, 2)) / constants.DT
+    assert speeds[:, :n].max() <= cfg.pursuer_speed + 1e-9
+    assert speeds[:, n].max() <= cfg.evader_speed + 1e-9
+    if method == "gut":
+        assert len(result.decisions) == int(np.ceil(result.steps / 31))
+    else:
+        assert result.decisions == ()
+
+
+def test_same_seed_same_numbers_and_seeds_matter():
+    cfg = EpisodeConfig(n_pursuers=3, method="gut", max_steps=300, seed=11)
+    a, b = run_episode(cfg), run_episode(cfg)
+    assert comparable(a) == comparable(b)
+    c = run_episode(dataclasses.replace(cfg, seed=12))
+    assert c.evader_energy.path_length != a.evader_energy.path_length
+
+
+def test_capture_rules_all_and_sum():
+    evader = np.array([0.0, 0.0, 0.0])
+    angles = np.array([0.0, 2.1, 4.2])
+    pursuers = np.vstack((0.25 * np.cos(angles), 0.25 * np.sin(angles), angles + np.pi))
+    scenario = Scenario(pursuers, evader)
+    cfg = EpisodeConfig(n_pursuers=3, method="pp", max_steps=5)
+    assert PursuitEpisode(cfg, scenario=scenario).done  # every distance 0.25 <= 0.3
+    summed = dataclasses.replace(cfg, capture_rule="sum")
+    assert not PursuitEpisode(summed, scenario=scenario).done  # 0.75 > 0.3
+    wide = dataclasses.replace(summed, capture_distance=0.76)
+    result = run_episode(wide, scenario=scenario)
+    assert result.captured and result.capture_time == 0.0 and result.steps == 0
+
+
+class StandStill:
+    name = "still"
+
+    def reset(self):
+        pass
+
+    def command(self, state):
+        p = state.pursuer_positions
+        return PursuitCommand(p.copy(), pure_pursuit(p, p, np.zeros_like(p), 0.1), None)
+
+
+def test_custom_controller_and_proportional_ablation():
+    cfg = EpisodeConfig(n_pursuers=3, method="pp", max_steps=120, tracking="proportional")
+    result = run_episode(cfg, controller=StandStill())
+    assert not result.captured and result.steps == 120
+    assert max(e.path_length for e in result.pursuer_energy) < 0.02  # only barrier nudges
+    moving = run_episode(cfg)
+    assert moving.mean_path_length > 0.3 * 120 * constants.DT * cfg.pursuer_speed
+    with pytest.raises(ValueError, match="scenario has 1 pursuers"):
+        PursuitEpisode(cfg, scenario=Scenario(np.zeros((3, 1)), np.array([1.0, 0.0, 0.0])))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"method": "greedy"}, "method"),
+        ({"speed_ratio": 0.0}, "speed_ratio"),
+        ({"speed_ratio": 2.0}, "exceeds"),
+        ({"n_pursuers": 4}, "initial poses"),
+        ({"n_pursuers": 0}, "n_pursuers"),
+        ({"capture_distance": float("nan")}, "capture_distance"),
+        ({"evader": "teleport"}, "evader"),
+        ({"tracking": "pid"}, "tracking"),
+        ({"max_steps": 2.5}, "integer"),
+        ({"decision_period": 0.01}, "decision_period"),
+    ],
+)
+def test_bad_configs_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        EpisodeConfig(**kwargs)
