@@ -1,0 +1,141 @@
+"""Every figure of a results directory, written to ``DIR/figures/``."""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from experiments.backends import Backend, LocalBackend
+from experiments.figures import (
+    FORMATS,
+    capture_rate_figure,
+    performance_figure,
+    save_figure,
+    trajectory_figure,
+)
+from experiments.stats import summarize
+from experiments.store import load_results
+from experiments.sweep import config_from_row
+from experiments.worker import RecordedEpisode, run_recorded
+from gutopt.episode import EpisodeConfig
+
+__all__ = ["FIGURES_DIR", "FigureReport", "trajectory_configs", "write_figures"]
+
+#: Sub-directory of a results directory holding the figures.
+FIGURES_DIR = "figures"
+
+
+@dataclass(frozen=True)
+class FigureReport:
+    """What :func:`write_figures` wrote.
+
+    Attributes
+    ----------
+    paths : tuple of pathlib.Path
+        Every file written.
+    mismatches : tuple of str
+        Re-run trajectory episodes whose outcome differs from the saved row (should be
+        empty: episodes are deterministic; a mismatch means another version or platform).
+    """
+
+    paths: tuple[Path, ...]
+    mismatches: tuple[str, ...]
+
+
+def trajectory_configs(
+    rows: Sequence[dict[str, str]], n_pursuers: int, speed_ratio: float
+) -> list[tuple[dict[str, str], EpisodeConfig]]:
+    """Per method, the saved row and config of the lowest trial at this team size and ratio."""
+    chosen: dict[str, dict[str, str]] = {}
+    for row in rows:
+        if int(row["n_pursuers"]) != n_pursuers or not math.isclose(
+            float(row["speed_ratio"]), speed_ratio
+        ):
+            continue
+        best = chosen.get(row["method"])
+        if best is None or int(row["trial"]) < int(best["trial"]):
+            chosen[row["method"]] = row
+    order = [m for m in ("cb", "pp", "gut") if m in chosen] + sorted(
+        set(chosen) - {"cb", "pp", "gut"}
+    )
+    return [(chosen[m], config_from_row(chosen[m])) for m in order]
+
+
+def _mismatch(row: dict[str, str], result: RecordedEpisode) -> str | None:
+    if int(row["steps"]) == result.steps and (row["captured"] == "True") == result.captured:
+        return None
+    return (
+        f"episode {row['episode_key']} "
+        f"({row['n_pursuers']}v1 {row['speed_ratio']} {row['method']}): "
+        f"saved {row['steps']} steps captured={row['captured']}, re-run {result.steps} steps "
+        f"captured={result.captured}"
+    )
+
+
+def write_figures(
+    directory: str | os.PathLike[str],
+    *,
+    trajectories: bool = True,
+    trajectory_ratio: float | None = None,
+    backend: Backend | None = None,
+    formats: Sequence[str] = FORMATS,
+) -> FigureReport:
+    """Write the performance, capture-rate and trajectory figures of ``DIR/results.csv``.
+
+    Parameters
+    ----------
+    directory : str or path-like
+        Results directory; figures go to ``DIR/figures/``.
+    trajectories : bool
+        Also re-run one episode per team size and method (its lowest trial) with the
+        trajectory recorded and plot the paths.
+    trajectory_ratio : float, optional
+        Speed ratio of those episodes; default 1.05 if present, else the smallest ratio.
+    backend : Backend, optional
+        Where to re-run them (default: the calling process).
+    formats : sequence of str
+        File formats (matplotlib names).
+
+    Returns
+    -------
+    FigureReport
+    """
+    out = Path(directory)
+    rows = load_results(out)
+    summary = summarize(rows)
+    target = out / FIGURES_DIR
+    paths: list[Path] = []
+    for n in summary.team_sizes:
+        paths += save_figure(performance_figure(summary, n), target / f"performance_{n}v1", formats)
+    paths += save_figure(capture_rate_figure(summary), target / "capture_rate", formats)
+    mismatches: list[str] = []
+    if trajectories and rows:
+        ratios = summary.speed_ratios
+        ratio = (
+            trajectory_ratio
+            if trajectory_ratio is not None
+            else (1.05 if 1.05 in ratios else ratios[0])
+        )
+        jobs = [
+            (n, pair) for n in summary.team_sizes for pair in trajectory_configs(rows, n, ratio)
+        ]
+        if not jobs:
+            raise ValueError(f"no saved episode at speed ratio {ratio:g}; have {list(ratios)}")
+        runner = backend if backend is not None else LocalBackend(1)
+        results: dict[str, RecordedEpisode] = {}
+        configs = [config for _, (_, config) in jobs]
+        for config, result in runner.map_unordered(run_recorded, configs):
+            results[config.method + str(config.n_pursuers)] = result
+        for n in summary.team_sizes:
+            group = [(row, cfg) for size, (row, cfg) in jobs if size == n]
+            recorded = [results[cfg.method + str(n)] for _, cfg in group]
+            mismatches += [
+                m for (row, _), r in zip(group, recorded, strict=True) if (m := _mismatch(row, r))
+            ]
+            paths += save_figure(
+                trajectory_figure(recorded), target / f"trajectories_{n}v1", formats
+            )
+    return FigureReport(tuple(paths), tuple(mismatches))

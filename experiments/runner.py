@@ -1,0 +1,209 @@
+"""Run a sweep into a results directory: skip finished episodes, append rows as they finish.
+
+A results directory holds ``results.csv`` (one row per episode, see
+:mod:`experiments.store`) and ``sweep.json`` (the last sweep run into it, for reference).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import gutopt
+from experiments.backends import Backend, LocalBackend
+from experiments.stats import cell_line
+from experiments.store import RESULTS_FILE, ResultStore, write_atomic
+from experiments.sweep import EpisodeSpec, SweepConfig, config_from_row, shared_settings
+from experiments.worker import run_spec
+
+__all__ = ["SWEEP_FILE", "ResultsExistError", "RunSummary", "pending_specs", "run_sweep"]
+
+#: File name of the sweep description inside a results directory.
+SWEEP_FILE = "sweep.json"
+
+
+class ResultsExistError(RuntimeError):
+    """The results directory already holds rows and ``resume`` was not asked for."""
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    out_dir : pathlib.Path
+        The results directory.
+    planned : int
+        Episodes in the sweep.
+    skipped : int
+        Episodes already in the results (``resume``).
+    completed : int
+        Episodes run and written now.
+    discarded_bytes : int
+        Bytes of a partial last line cut from the results file (an earlier kill).
+    wall_time : float
+        Wall time of the run (s).
+    episode_time : float
+        Sum of the episodes' own wall times (s). On an idle machine ``episode_time /
+        wall_time`` approaches the speed-up; under CPU contention each episode slows down
+        and this ratio only measures concurrency.
+    steps : int
+        Control steps simulated now.
+    """
+
+    out_dir: Path
+    planned: int
+    skipped: int
+    completed: int
+    discarded_bytes: int
+    wall_time: float
+    episode_time: float
+    steps: int
+
+
+def pending_specs(specs: Sequence[EpisodeSpec], store: ResultStore) -> list[EpisodeSpec]:
+    """Return the specs whose episode is not in ``store`` yet, in order (duplicates once)."""
+    seen: set[str] = set(store.keys)
+    todo = []
+    for spec in specs:
+        if spec.key not in seen:
+            seen.add(spec.key)
+            todo.append(spec)
+    return todo
+
+
+def _check_settings(store: ResultStore, sweep: SweepConfig) -> None:
+    """Refuse to mix episodes of other shared settings (max_steps, tracking, ...) in one file."""
+    wanted = sweep.shared_settings()
+    for row in store.rows():
+        found = shared_settings(config_from_row(row))
+        if found != wanted:
+            diff = ", ".join(
+                f"{k}={found[k]!r} there, {wanted[k]!r} now"
+                for k in wanted
+                if found[k] != wanted[k]
+            )
+            raise ResultsExistError(
+                f"{store.path} holds episodes with other settings ({diff}); their statistics "
+                "would mix, so resume with the same settings or use another --out directory"
+            )
+
+
+def _check_versions(store: ResultStore) -> None:
+    versions = {row.get("gutopt_version", "") for row in store.rows()}
+    other = versions - {gutopt.__version__}
+    if other:
+        raise ResultsExistError(
+            f"{store.path} holds rows of gutopt {sorted(other)}, this is gutopt "
+            f"{gutopt.__version__}; resume into a new --out directory instead"
+        )
+
+
+def run_sweep(
+    sweep: SweepConfig,
+    out_dir: str | os.PathLike[str],
+    *,
+    backend: Backend | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    verbose: bool = False,
+    log: Callable[[str], None] | None = None,
+) -> RunSummary:
+    """Run every episode of ``sweep`` not yet in ``out_dir`` and append its row.
+
+    Parameters
+    ----------
+    sweep : SweepConfig
+        The grid.
+    out_dir : str or path-like
+        Results directory (created if needed).
+    backend : Backend, optional
+        Where to run the episodes; default ``LocalBackend()`` (every core). It is not
+        closed here.
+    resume : bool
+        Continue a directory that already holds results (skip finished episodes). Without
+        it, an existing non-empty results file raises :class:`ResultsExistError`.
+    progress : bool
+        Show a tqdm progress bar over the episodes (on stderr).
+    verbose : bool
+        Log a one-line summary of each (team size, ratio, method) cell when it completes.
+    log : callable, optional
+        Where to send lines (default: ``tqdm.write`` to stderr).
+
+    Returns
+    -------
+    RunSummary
+
+    Raises
+    ------
+    ResultsExistError
+        Results exist and ``resume`` is false, or they were written by another version or
+        with other shared settings (``max_steps``, ``tracking``, evader, ...).
+    experiments.backends.TaskFailed
+        When an episode raises; every row finished before is saved, so ``resume`` continues.
+    """
+    from tqdm import tqdm
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    store = ResultStore(out / RESULTS_FILE)
+    if len(store) and not resume:
+        raise ResultsExistError(
+            f"{store.path} already holds {len(store)} episodes; pass --resume to continue "
+            "it or choose another --out directory"
+        )
+    if len(store):
+        _check_versions(store)
+        _check_settings(store, sweep)
+    specs = sweep.specs()
+    todo = pending_specs(specs, store)
+    meta = {"gutopt_version": gutopt.__version__, "sweep": sweep.as_dict()}
+    write_atomic(out / SWEEP_FILE, json.dumps(meta, indent=2) + "\n")
+    emit = log if log is not None else (lambda line: tqdm.write(line, file=sys.stderr))
+    remaining = Counter(spec.cell for spec in todo)
+    own_backend = backend is None
+    backend = backend if backend is not None else LocalBackend()
+    episode_time, steps = 0.0, 0
+    bar = tqdm(
+        total=len(todo),
+        unit="episode",
+        disable=None if progress and todo else True,
+        file=sys.stderr,
+    )
+    try:
+        with store:
+            for spec, row in backend.map_unordered(run_spec, todo):
+                store.append(row)
+                episode_time += float(row["wall_time"])
+                steps += int(row["steps"])
+                bar.update(1)
+                remaining[spec.cell] -= 1
+                if verbose and remaining[spec.cell] == 0:
+                    cell_rows = [r for r in store.rows() if _cell_of(r) == spec.cell]
+                    emit(cell_line(cell_rows))
+    finally:
+        bar.close()
+        if own_backend:
+            backend.close()
+    return RunSummary(
+        out_dir=out,
+        planned=len(specs),
+        skipped=len(specs) - len(todo),
+        completed=len(todo),
+        discarded_bytes=store.discarded_bytes,
+        wall_time=time.perf_counter() - start,
+        episode_time=episode_time,
+        steps=steps,
+    )
+
+
+def _cell_of(row: dict[str, str]) -> tuple[int, float, str]:
+    return (int(row["n_pursuers"]), float(row["speed_ratio"]), row["method"])

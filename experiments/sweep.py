@@ -1,0 +1,313 @@
+"""Sweeps: a grid of team sizes x speed ratios x methods x trials, with per-trial seeds.
+
+The paper's grid and the quick grid are the two presets :data:`PAPER_SWEEP` and
+:data:`QUICK_SWEEP`; change the defaults of the ``paper`` command here, in one place.
+
+Seeds (common random numbers)
+-----------------------------
+The seed of trial ``k`` of team size ``n`` at speed ratio ``r`` is drawn from
+``numpy.random.SeedSequence(base_seed, spawn_key=(n, round(r * 1e6), k))``. It does not
+depend on the method, so CB, PP and GUT of one (team size, ratio, trial) face the same
+evader random stream and the same initial poses: the comparison between methods is paired
+(common random numbers) and its variance is lower than with independent seeds. The realised
+evader paths still differ between methods, because the evader reacts to the pursuers.
+Adding trials, team sizes or ratios never changes the seeds of the existing episodes, so a
+sweep can be extended with ``--resume``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from gutopt.episode import METHODS, TRACKERS, EpisodeConfig
+
+__all__ = [
+    "GRID_FIELDS",
+    "PAPER_SWEEP",
+    "QUICK_SWEEP",
+    "RATIO_RESOLUTION",
+    "EpisodeSpec",
+    "SweepConfig",
+    "config_from_row",
+    "episode_key",
+    "shared_settings",
+    "trial_seed",
+]
+
+#: Speed ratios are identified to this resolution when deriving seeds (Vp/Ve units).
+RATIO_RESOLUTION = 1e-6
+
+#: EpisodeConfig fields that vary across a sweep's grid; every other field is a shared setting.
+GRID_FIELDS: tuple[str, ...] = ("n_pursuers", "speed_ratio", "method", "seed")
+
+#: EpisodeConfig fields a sweep sets itself (not allowed in ``SweepConfig.overrides``).
+_SWEEP_FIELDS = ("n_pursuers", "speed_ratio", "method", "seed", "max_steps", "tracking")
+
+
+def trial_seed(base_seed: int, n_pursuers: int, speed_ratio: float, trial: int) -> int:
+    """Seed of one trial, the same for every method (common random numbers).
+
+    Parameters
+    ----------
+    base_seed : int
+        The sweep's seed (>= 0).
+    n_pursuers : int
+        Team size (>= 1).
+    speed_ratio : float
+        Vp / Ve (> 0), identified to :data:`RATIO_RESOLUTION`.
+    trial : int
+        Trial index (>= 0).
+
+    Returns
+    -------
+    int
+        A seed in [0, 2**63), from ``SeedSequence(base_seed, spawn_key=(n, ratio, trial))``.
+    """
+    for name, value, low in (("base_seed", base_seed, 0), ("n_pursuers", n_pursuers, 1)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    if isinstance(trial, bool) or not isinstance(trial, int) or trial < 0:
+        raise ValueError(f"trial must be an integer >= 0, got {trial!r}")
+    if not math.isfinite(speed_ratio) or speed_ratio <= 0:
+        raise ValueError(f"speed_ratio must be a positive finite number, got {speed_ratio!r}")
+    ratio_key = round(speed_ratio / RATIO_RESOLUTION)
+    sequence = np.random.SeedSequence(base_seed, spawn_key=(n_pursuers, ratio_key, trial))
+    return int(sequence.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+
+
+def episode_key(config: EpisodeConfig) -> str:
+    """Identity of an episode: a hash of every config field except ``record_trajectory``.
+
+    Two configurations with the same key run the same episode (the seed is a field), so
+    ``--resume`` skips an episode whose key is already in the results.
+
+    Returns
+    -------
+    str
+        16 hexadecimal digits (the head of a SHA-256).
+    """
+    data = config.as_dict()
+    data.pop("record_trajectory", None)
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode of a sweep: its configuration and its trial index.
+
+    Attributes
+    ----------
+    config : EpisodeConfig
+        What to run (the seed is in it).
+    trial : int
+        Trial index within its (team size, ratio, method) cell.
+    """
+
+    config: EpisodeConfig
+    trial: int
+
+    @property
+    def key(self) -> str:
+        """The episode's identity, :func:`episode_key` of its config."""
+        return episode_key(self.config)
+
+    @property
+    def cell(self) -> tuple[int, float, str]:
+        """(team size, speed ratio, method)."""
+        c = self.config
+        return (c.n_pursuers, c.speed_ratio, c.method)
+
+
+def _tuple(value: object, name: str) -> tuple[object, ...]:
+    items = tuple(value) if isinstance(value, list | tuple) else (value,)
+    if not items:
+        raise ValueError(f"{name} must not be empty")
+    if len(set(items)) != len(items):
+        raise ValueError(f"{name} must not repeat a value, got {list(items)}")
+    return items
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """A grid of episodes: team sizes x speed ratios x methods x trials.
+
+    Parameters
+    ----------
+    team_sizes : tuple of int
+        Numbers of pursuers (each >= 1; the paper's initial poses exist for 1, 3 and 5).
+    speed_ratios : tuple of float
+        Vp : Ve values (each > 0, and ``ratio * evader_speed <= 0.2 m/s``).
+    methods : tuple of str
+        Pursuit methods (from :data:`gutopt.episode.METHODS`).
+    trials : int
+        Trials per (team size, ratio, method) cell (>= 1).
+    base_seed : int
+        Seed from which every trial's seed is derived (:func:`trial_seed`).
+    max_steps : int
+        Step limit per episode (one step = 0.033 s); 5,000 is the authors' 165 s cap.
+    tracking : str
+        Tracking layer, ``"mpc"`` or ``"proportional"``.
+    overrides : tuple of (str, object)
+        Further :class:`~gutopt.episode.EpisodeConfig` fields for every episode, e.g.
+        ``(("evader", "waypoint"),)``; the fields above cannot be overridden here.
+    """
+
+    team_sizes: tuple[int, ...] = (1, 3, 5)
+    speed_ratios: tuple[float, ...] = (0.8, 1.05, 1.5)
+    methods: tuple[str, ...] = ("cb", "pp", "gut")
+    trials: int = 10
+    base_seed: int = 0
+    max_steps: int = 5000
+    tracking: str = "mpc"
+    overrides: tuple[tuple[str, object], ...] = ()
+
+    def __post_init__(self) -> None:
+        sizes = _tuple(self.team_sizes, "team_sizes")
+        ratios = _tuple(self.speed_ratios, "speed_ratios")
+        methods = _tuple(self.methods, "methods")
+        for n in sizes:
+            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                raise ValueError(f"team_sizes must be integers >= 1, got {n!r}")
+        for r in ratios:
+            if isinstance(r, bool) or not isinstance(r, int | float) or not r > 0:
+                raise ValueError(f"speed_ratios must be numbers > 0, got {r!r}")
+        for m in methods:
+            if m not in METHODS:
+                raise ValueError(f"unknown method {m!r}; expected one of {list(METHODS)}")
+        if self.tracking not in TRACKERS:
+            raise ValueError(f"tracking must be one of {list(TRACKERS)}, got {self.tracking!r}")
+        for name in ("trials", "max_steps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if isinstance(self.base_seed, bool) or not isinstance(self.base_seed, int):
+            raise ValueError(f"base_seed must be an integer >= 0, got {self.base_seed!r}")
+        if self.base_seed < 0:
+            raise ValueError(f"base_seed must be an integer >= 0, got {self.base_seed!r}")
+        overrides = tuple(tuple(item) for item in self.overrides)
+        known = {f.name for f in fields(EpisodeConfig)}
+        for item in overrides:
+            if len(item) != 2 or item[0] not in known or item[0] in _SWEEP_FIELDS:
+                raise ValueError(
+                    f"overrides must be (field, value) pairs of EpisodeConfig fields other "
+                    f"than {list(_SWEEP_FIELDS)}, got {item!r}"
+                )
+        object.__setattr__(self, "team_sizes", sizes)
+        object.__setattr__(self, "speed_ratios", tuple(float(r) for r in ratios))
+        object.__setattr__(self, "methods", methods)
+        object.__setattr__(self, "overrides", overrides)
+        # Validate every cell once (speed limit, initial poses per team size, ...).
+        for n in self.team_sizes:
+            for r in self.speed_ratios:
+                for m in self.methods:
+                    self.episode_config(n, r, m, trial=0)
+
+    @property
+    def n_episodes(self) -> int:
+        """Episodes in the grid."""
+        return len(self.team_sizes) * len(self.speed_ratios) * len(self.methods) * self.trials
+
+    def episode_config(
+        self, n_pursuers: int, speed_ratio: float, method: str, trial: int
+    ) -> EpisodeConfig:
+        """Build the :class:`EpisodeConfig` of one episode of the grid (ValueError if invalid)."""
+        return EpisodeConfig(
+            n_pursuers=n_pursuers,
+            speed_ratio=speed_ratio,
+            method=method,
+            seed=trial_seed(self.base_seed, n_pursuers, speed_ratio, trial),
+            max_steps=self.max_steps,
+            tracking=self.tracking,
+            **dict(self.overrides),
+        )
+
+    def shared_settings(self) -> dict[str, object]:
+        """Return the configuration fields every episode shares (all but :data:`GRID_FIELDS`)."""
+        n, r, m = self.team_sizes[0], self.speed_ratios[0], self.methods[0]
+        return shared_settings(self.episode_config(n, r, m, trial=0))
+
+    def specs(self) -> list[EpisodeSpec]:
+        """Every episode, ordered by team size, ratio, method, trial."""
+        return [
+            EpisodeSpec(self.episode_config(n, r, m, k), k)
+            for n in self.team_sizes
+            for r in self.speed_ratios
+            for m in self.methods
+            for k in range(self.trials)
+        ]
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain-JSON description (written to ``sweep.json``)."""
+        return {
+            "team_sizes": list(self.team_sizes),
+            "speed_ratios": list(self.speed_ratios),
+            "methods": list(self.methods),
+            "trials": self.trials,
+            "base_seed": self.base_seed,
+            "max_steps": self.max_steps,
+            "tracking": self.tracking,
+            "overrides": {k: v for k, v in self.overrides},
+        }
+
+    def with_changes(self, **changes: object) -> SweepConfig:
+        """Return a copy with some fields replaced (validated again)."""
+        return replace(self, **changes)  # type: ignore[arg-type]
+
+
+#: The ``paper`` command's defaults: the paper's grid and ten trials, with a 66 s step limit
+#: (2,000 steps) so that it finishes within 10 minutes on 2 cores with MPC tracking. Episodes
+#: that are not captured run to the limit and cost most of the time: with the authors'
+#: 5,000-step (165 s) cap the same grid took 14 minutes, and only 3 of its 205 captures
+#: happened after 66 s. ``--max-steps 5000`` restores the scripts' cap.
+PAPER_SWEEP = SweepConfig(max_steps=2000)
+
+#: ``paper --quick``: every team size, the two extreme ratios, two trials, a 49.5 s cap
+#: (about a minute on 2 cores with MPC tracking).
+QUICK_SWEEP = SweepConfig(speed_ratios=(0.8, 1.5), trials=2, max_steps=1500)
+
+
+def shared_settings(config: EpisodeConfig) -> dict[str, object]:
+    """Return the fields of ``config`` outside :data:`GRID_FIELDS` and ``record_trajectory``."""
+    data = config.as_dict()
+    for name in (*GRID_FIELDS, "record_trajectory"):
+        data.pop(name)
+    return data
+
+
+def _parse_bool(text: str) -> bool:
+    if text in ("True", "true", "1"):
+        return True
+    if text in ("False", "false", "0"):
+        return False
+    raise ValueError(f"expected True or False, got {text!r}")
+
+
+_PARSERS = {"int": int, "float": float, "str": str, "bool": _parse_bool}
+
+
+def config_from_row(row: dict[str, str]) -> EpisodeConfig:
+    """Rebuild the :class:`EpisodeConfig` of a saved result row (strings from the CSV).
+
+    Raises
+    ------
+    ValueError
+        If a config field is missing from the row or does not parse.
+    """
+    values: dict[str, object] = {}
+    for f in fields(EpisodeConfig):
+        if f.name not in row:
+            if f.name == "record_trajectory":
+                continue
+            raise ValueError(f"result row has no {f.name!r} column")
+        parse = _PARSERS[str(f.type)]
+        try:
+            values[f.name] = parse(row[f.name])
+        except ValueError as exc:
+            raise ValueError(f"column {f.name!r}: {exc}") from None
+    return EpisodeConfig(**values)  # type: ignore[arg-type]

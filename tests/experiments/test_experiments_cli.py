@@ -1,0 +1,96 @@
+"""Command-line validation: bad arguments give a clear message and exit code 2."""
+
+from __future__ import annotations
+
+import pytest
+
+from experiments.cli import build_parser, main, sweep_from_args
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "--method", "xx"], "invalid choice: 'xx'"),
+        (["paper", "--methods", "gut", "bogus"], "invalid choice: 'bogus'"),
+        (["run", "--ratio", "0"], "expected a finite number > 0, got 0"),
+        (["run", "--ratio", "-1.5"], "expected a finite number > 0"),
+        (["run", "--ratio", "nan"], "expected a finite number > 0"),
+        (["run", "--ratio", "fast"], "expected a number > 0, got 'fast'"),
+        (["paper", "--ratios", "0.8", "-1"], "expected a finite number > 0"),
+        (["run", "--pursuers", "0"], "expected an integer >= 1, got 0"),
+        (["paper", "--pursuers", "-3"], "expected an integer >= 1"),
+        (["paper", "--trials", "0"], "expected an integer >= 1"),
+        (["paper", "--jobs", "0"], "expected an integer >= 1"),
+        (["paper", "--backend", "slurm"], "invalid choice: 'slurm'"),
+        (["paper", "--tracking", "pid"], "invalid choice: 'pid'"),
+        (["run", "--ratio", "2.0", "--dry-run"], "exceeds the robots' 0.2 m/s"),
+        (["run", "--pursuers", "2", "--dry-run"], "initial_poses='random'"),
+        (["paper", "--scheduler", "tcp://127.0.0.1:1"], "--scheduler needs --backend dask"),
+        (["nonsense"], "invalid choice: 'nonsense'"),
+        ([], "required: COMMAND"),
+    ],
+)
+def test_bad_arguments_exit_2_with_a_message(argv, message, capsys, tmp_path):
+    if argv and argv[0] in ("run", "paper"):
+        argv = [*argv, "--out", str(tmp_path / "out")]
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_report_and_plot_of_a_missing_directory_exit_2(tmp_path, capsys):
+    assert main(["report", str(tmp_path / "nothing")]) == 2
+    assert "no results.csv" in capsys.readouterr().err
+    assert main(["plot", str(tmp_path / "nothing")]) == 2
+    assert main(["report", str(tmp_path), "--confidence", "1.5"]) == 2
+
+
+def test_help_exits_0(capsys):
+    assert main(["paper", "--help"]) == 0
+    assert "--resume" in capsys.readouterr().out
+
+
+def test_quick_and_overrides_build_the_expected_sweep():
+    parser = build_parser()
+    quick = sweep_from_args(parser.parse_args(["paper", "--quick", "--tracking", "proportional"]))
+    assert (
+        quick.speed_ratios == (0.8, 1.5) and quick.trials == 2 and quick.tracking == "proportional"
+    )
+    custom = sweep_from_args(
+        parser.parse_args(
+            [
+                "paper",
+                "--pursuers",
+                "2",
+                "4",
+                "--ratios",
+                "1.2",
+                "--methods",
+                "gut",
+                "pp",
+                "--initial-poses",
+                "random",
+                "--evader",
+                "waypoint",
+                "--seed",
+                "9",
+                "--max-steps",
+                "99",
+            ]
+        )
+    )
+    assert custom.team_sizes == (2, 4) and custom.methods == ("gut", "pp")
+    assert dict(custom.overrides) == {"initial_poses": "random", "evader": "waypoint"}
+    assert (custom.base_seed, custom.max_steps, custom.tracking) == (9, 99, "mpc")
+    run = sweep_from_args(
+        parser.parse_args(
+            ["run", "--pursuers", "5", "--ratio", "0.8", "--method", "cb", "--trials", "4"]
+        )
+    )
+    assert (run.team_sizes, run.speed_ratios, run.methods, run.trials) == ((5,), (0.8,), ("cb",), 4)
+
+
+def test_dry_run_prints_the_plan(capsys, tmp_path):
+    assert main(["paper", "--dry-run", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "270 episodes" in out and "0 already in" in out and "270 to run" in out
