@@ -1,7 +1,12 @@
 """Per-robot solve time of the tracking MPC against an Opti + IPOPT formulation of it.
 
 Run ``python benchmarks/bench_mpc.py`` (``--quick`` for a short run, ``--codegen`` to add
-the compiled solver, which compiles C once and caches it).
+the compiled solver, which compiles C once and caches it; ``--closed-loop-only`` for part 2
+alone; ``--baseline DIR`` to time an older ``mpc`` package in DIR in the same run, e.g.
+``git archive db32bfe mpc | tar -x -C /tmp/mpc_head`` then ``--baseline /tmp/mpc_head``;
+``--breakdown`` for where the time goes inside the solver).
+
+Part 1 (against Opti + IPOPT):
 
 Scenario: M unicycles at random poses in the arena each track their own point moving at
 a random constant velocity (Reference.moving), speed limits drawn from the pursuit ratios
@@ -18,12 +23,25 @@ a random constant velocity (Reference.moving), speed limits drawn from the pursu
 Reported: the median over calls of the wall time of one call divided by M (ms per robot,
 Python included), the median time of a whole control step for M robots, and ratios to
 Opti + IPOPT at the same horizon.
+
+Part 2 (closed-loop-like, what ``gutopt.control.MPCTracker`` does): 5 pursuers in a
+formation around an evader that moves every step; each step one ``solve_many`` with a
+fresh ``Reference.point`` per pursuer and the per-robot speed limits, warm-started per id.
+Every variant (and the baseline) runs in its own subprocess, in alternating rounds so that
+background load hits all alike; reported are the median microseconds per call over all
+rounds, the part of it spent inside the CasADi call (``solve_time * M``) and the speed-up
+over the first row.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -150,19 +168,186 @@ def time_opti(mpc: UnicycleMPC, m: int, steps: int, warm: bool, seed: int = 0):
     return np.array(times)
 
 
+# ---------------------------------------------------------------- part 2: closed-loop-like
+RTI = {"max_iter": 1, "line_search": 8}  # MPCSettings.real_time()
+CLOSED_LOOP_VARIANTS = {  # name -> MPCSettings keywords beyond the horizon
+    "default": {},
+    "dense hessian": {"dense_hessian": True},
+    "rti": RTI,
+    "compiled": {"codegen": True},
+    "compiled + rti": {"codegen": True, **RTI},
+    # an older package has no line_search field: the same sqpmethod options spelled out
+    "baseline default": {},
+    "baseline rti": {"max_iter": 1, "solver_options": {"max_iter_ls": 8, "beta": 0.5}},
+}
+BASELINE_VARIANTS = ("baseline default", "baseline rti")
+
+
+def closed_loop_like(mpc, steps: int, seed: int = 0):
+    """Per-call wall times and CasADi times (s) of an MPCTracker-like loop, 5 pursuers."""
+    m, dt = 5, mpc.settings.dt
+    rng = np.random.default_rng(seed)
+    states = np.vstack(
+        [rng.uniform(-1.4, 1.4, m), rng.uniform(-0.8, 0.8, m), rng.uniform(-np.pi, np.pi, m)]
+    )
+    speeds = np.array([0.096, 0.126, 0.18, 0.18, 0.2])
+    mpc.reset()
+    total, inside = [], []
+    for k in range(steps):
+        t = k * dt
+        evader = np.array([1.2 * np.sin(0.05 * t + 0.3), 0.7 * np.sin(0.04 * t + 0.1)])
+        angles = 2 * np.pi * np.arange(m) / m + 0.01 * k
+        slots = evader[:, None] + 0.25 * np.vstack([np.cos(angles), np.sin(angles)])
+        refs = [Reference.point(slots[:, i]) for i in range(m)]
+        start = time.perf_counter()
+        plans = mpc.solve_many(states, refs, v_max=speeds)
+        total.append(time.perf_counter() - start)
+        inside.append(sum(p.solve_time for p in plans))
+        u = np.stack([p.u0 for p in plans], axis=1)
+        states = mpc.model.rollout(states, u[:, None, :])[:, 1, :]
+    return np.array(total), np.array(inside)
+
+
+def closed_loop_worker(horizon: int, variant: str, steps: int) -> None:
+    """Subprocess entry: print JSON {total, inside} lists in microseconds."""
+    settings = MPCSettings(horizon=horizon, **CLOSED_LOOP_VARIANTS[variant])
+    mpc = UnicycleMPC(settings)
+    closed_loop_like(mpc, 30)  # warm up (maps, workspaces, caches)
+    total, inside = closed_loop_like(mpc, steps)
+    print(json.dumps({"total": (total * 1e6).tolist(), "inside": (inside * 1e6).tolist()}))
+
+
+def _run_worker(horizon: int, variant: str, steps: int, baseline: str | None):
+    env = dict(os.environ)
+    if baseline is not None:  # the older package first on the path
+        env["PYTHONPATH"] = os.pathsep.join([baseline, env.get("PYTHONPATH", "")])
+    command = [sys.executable, str(Path(__file__).resolve()), "--worker", str(horizon)]
+    command += [variant, str(steps)]
+    out = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def closed_loop_table(
+    horizons: list[int], steps: int, rounds: int, codegen: bool, baseline: str | None
+) -> None:
+    """Print part 2: median us per call, alternating variants over rounds."""
+    cells = []
+    if baseline is not None:
+        cells += [(name, name, baseline) for name in BASELINE_VARIANTS]
+    for name in CLOSED_LOOP_VARIANTS:
+        if name not in BASELINE_VARIANTS and (codegen or "compiled" not in name):
+            cells.append((name, name, None))
+    load = os.getloadavg()
+    print(
+        f"\nclosed-loop-like, M = 5: median us per solve_many call over {rounds} rounds of"
+        f" {steps} calls; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}\n"
+    )
+    print(
+        f"{'N':>3} {'variant':<26} {'us/call':>9} {'in casadi':>10} {'python':>8} {'speed-up':>9}"
+    )
+    for horizon in horizons:
+        samples: dict[str, dict[str, list[float]]] = {
+            label: {"total": [], "inside": []} for label, _, _ in cells
+        }
+        for _ in range(rounds):
+            for label, name, path in cells:
+                result = _run_worker(horizon, name, steps, path)
+                for key in ("total", "inside"):
+                    samples[label][key] += result[key]
+        reference = None
+        for label, _, _ in cells:
+            total = float(np.median(samples[label]["total"]))
+            inside = float(np.median(samples[label]["inside"]))
+            reference = reference or total
+            print(
+                f"{horizon:>3} {label:<26} {total:9.0f} {inside:10.0f} {total - inside:8.0f}"
+                f" {reference / total:9.2f}"
+            )
+    print(
+        "\nin casadi: the solver call alone (MPCSolution.solve_time * M; for an older"
+        " package it includes its DM conversions); python = us/call - in casadi."
+    )
+
+
+def breakdown(horizon: int, steps: int) -> None:
+    """Print where one solve's time goes inside sqpmethod (recorded per-function times)."""
+    import casadi as ca
+
+    from mpc.workspace import Workspace
+
+    mpc = UnicycleMPC(MPCSettings(horizon=horizon))
+    captured = []
+    call = Workspace.__call__
+
+    def recording(self):
+        captured.append([a.copy() for a in self.inputs])
+        return call(self)
+
+    Workspace.__call__ = recording
+    try:
+        closed_loop_like(mpc, steps)
+    finally:
+        Workspace.__call__ = call
+    solver = mpc._problem.solver
+    sums: dict[str, float] = {}
+    solves = 0
+    wall = 0.0
+    for args in captured[10:]:
+        for j in range(args[0].shape[0]):
+            call_args = [ca.DM(a[j]) for a in args]
+            start = time.perf_counter()
+            solver.call(call_args)
+            wall += time.perf_counter() - start
+            stats = solver.stats()
+            solves += 1
+            for key, value in stats.items():
+                if key.startswith(("t_wall_", "n_call_")) or key == "iter_count":
+                    sums[key] = sums.get(key, 0.0) + float(value)
+    print(
+        f"\nN = {horizon}: per solve (mean over {solves}), SQP iterations"
+        f" {sums['iter_count'] / solves:.2f}"
+    )
+    parts = 0.0
+    for key in sorted(k for k in sums if k.startswith("t_wall_") and sums[k] > 0):
+        calls = sums.get("n_call_" + key[7:], 0.0) / solves
+        parts += sums[key]
+        print(f"  {key[7:]:<12} {sums[key] / solves * 1e6:7.1f} us  ({calls:.2f} calls)")
+    print(f"  {'rest':<12} {(wall - parts) / solves * 1e6:7.1f} us  (sqpmethod itself, DM calls)")
+    print(f"  {'total':<12} {wall / solves * 1e6:7.1f} us")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer steps and horizons")
     parser.add_argument("--codegen", action="store_true", help="also time the compiled solver")
+    parser.add_argument("--closed-loop-only", action="store_true", help="part 2 only")
+    parser.add_argument("--baseline", help="directory holding an older mpc package to time")
+    parser.add_argument("--breakdown", action="store_true", help="time inside the solver")
+    parser.add_argument("--worker", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.worker:
+        closed_loop_worker(int(args.worker[0]), args.worker[1], int(args.worker[2]))
+        return
+    if args.breakdown:
+        for horizon in (10, 20):
+            breakdown(horizon, 60 if args.quick else 200)
+    closed_loop_table(
+        [10, 20],
+        steps=100 if args.quick else 300,
+        rounds=1 if args.quick else 3,
+        codegen=args.codegen,
+        baseline=args.baseline,
+    )
+    if args.closed_loop_only:
+        return
     horizons = [20] if args.quick else [10, 20, 40]
     steps = 30 if args.quick else 150
     opti_steps = 10 if args.quick else 40
-    variants = [("interpreted", {}), ("2 threads", {"threads": 2})]
+    variants = [("interpreted", {}), ("rti", RTI), ("2 threads", {"threads": 2})]
     if args.codegen:
         variants.append(("compiled", {"codegen": True}))
 
-    print(f"per-robot median ms (Python included); {steps} steps per cell\n")
+    print(f"\npart 1: per-robot median ms (Python included); {steps} steps per cell\n")
     print(
         f"{'N':>3} {'variant':<12} {'M':>3} {'mode':<7} {'cold':>8} {'warm':>8}"
         f" {'step ms':>8} {'x opti warm':>11}"

@@ -1,13 +1,50 @@
 """gutopt: multi-robot cooperative pursuit with a Game-theoretic Utility Tree.
 
 The decision layer (:mod:`gutopt.games`, :mod:`gutopt.tree`), the pursuit domain
-(:mod:`gutopt.pursuit`), the Robotarium-faithful arena (:mod:`gutopt.arena`) and the
-closed loop (:mod:`gutopt.episode`). Tracking and safety live in the stand-alone
-packages :mod:`mpc` and :mod:`safety`.
+(:mod:`gutopt.pursuit`), the Robotarium-faithful arena (:mod:`gutopt.arena`), the
+controllers and tracking layers (:mod:`gutopt.control`) and the closed loop
+(:mod:`gutopt.episode`). Tracking and safety live in the stand-alone packages
+:mod:`mpc` and :mod:`safety`. Units: metres, seconds, radians.
 """
 
 from __future__ import annotations
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__"]
+from gutopt.arena import Arena, ArenaReport
+from gutopt.episode import EpisodeConfig, EpisodeResult, PursuitEpisode, run_episode
+from gutopt.games import (
+    CorrelatedEquilibrium,
+    Equilibrium,
+    MatrixGame,
+    SolverError,
+    correlated_equilibrium,
+    is_nash,
+    nash_equilibria,
+    solve_zero_sum,
+)
+from gutopt.geometry import ARENA, Box
+from gutopt.tree import Decision, GameNode, UtilityTree
+
+__all__ = [
+    "ARENA",
+    "Arena",
+    "ArenaReport",
+    "Box",
+    "CorrelatedEquilibrium",
+    "Decision",
+    "EpisodeConfig",
+    "EpisodeResult",
+    "Equilibrium",
+    "GameNode",
+    "MatrixGame",
+    "PursuitEpisode",
+    "SolverError",
+    "UtilityTree",
+    "__version__",
+    "correlated_equilibrium",
+    "is_nash",
+    "nash_equilibria",
+    "run_episode",
+    "solve_zero_sum",
+]

@@ -6,9 +6,12 @@ Stand-alone (imports nothing from gutopt).  Main entry points:
   for one robot, ``solve_many(states, references, ids)`` for a batch in one mapped call;
 * :class:`Reference` -- a fixed point, a point moving at constant velocity, or an explicit
   trajectory over the horizon;
-* :class:`MPCSettings` and :class:`CostWeights` -- horizon, limits, weights and solver;
+* :class:`MPCSettings` and :class:`CostWeights` -- horizon, limits, weights and solver
+  (``MPCSettings.real_time(...)``: one line-searched Gauss-Newton step per call);
 * :class:`MPCSolution` and :class:`SolveStatus` -- the typed result of a solve;
-* :mod:`mpc.terminal` -- the DARE terminal costs.
+* :mod:`mpc.terminal` -- the DARE terminal costs;
+* :mod:`mpc.codegen` -- optional compiled solvers (:class:`mpc.codegen.BuildReport`);
+* :mod:`mpc.workspace` -- zero-copy evaluation of CasADi functions on NumPy arrays.
 """
 
 from __future__ import annotations

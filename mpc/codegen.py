@@ -5,35 +5,51 @@ out by ``casadi.CodeGenerator``, compiled into a shared library with the system 
 compiler (``$CC``, else ``gcc``/``cc``) and loaded with ``casadi.external``.  The library
 is cached under a key hashing the settings, the model and the CasADi version, in
 ``settings.codegen_dir``, ``$MPC_CODEGEN_DIR`` or ``~/.cache/mpc-codegen``; concurrent
-builds are safe (each compiles to a private file and renames it into place).
+builds are safe (each compiles to a private file and renames it into place).  Each
+load is described by a :class:`BuildReport` (library path, first-use compile time, s),
+also logged at INFO level on the ``mpc.codegen`` logger.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
+import logging
 import os
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
 
 from mpc.settings import MPCSettings
 
-__all__ = ["cache_key", "compiled_function"]
+__all__ = ["BuildReport", "cache_key", "compiled_function", "load_compiled"]
+
+_LOG = logging.getLogger("mpc.codegen")
 
 # Libraries the generated code of a conic plugin calls into (shipped with casadi).
 _QP_LIBRARIES = {"daqp": ["daqp"], "qrqp": [], "osqp": ["osqp"]}
+# Version of the generated problem (bump when mpc.transcription changes the code).
+_CODE_VERSION = 2
 
 
 def cache_key(settings: MPCSettings, model_name: str) -> str:
     """Hex digest identifying a compiled solver (settings, model, CasADi version)."""
     fields = dataclasses.asdict(settings)
-    for name in ("codegen", "codegen_dir", "threads"):  # do not change the code
+    # These do not change the generated code (compiled code always has the sparse Hessian).
+    for name in ("codegen", "codegen_dir", "threads", "dense_hessian"):
         fields.pop(name)
-    text = repr((sorted(fields.items(), key=lambda item: item[0]), model_name, ca.__version__))
+    text = repr(
+        (
+            sorted(fields.items(), key=lambda item: item[0]),
+            model_name,
+            ca.__version__,
+            _CODE_VERSION,
+        )
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
@@ -51,7 +67,34 @@ def _compiler() -> str:
     raise RuntimeError("MPCSettings(codegen=True) needs a C compiler ($CC, gcc or cc); none found")
 
 
+@dataclasses.dataclass(frozen=True)
+class BuildReport:
+    """How a compiled solver was obtained.
+
+    Attributes
+    ----------
+    library : pathlib.Path
+        The shared library loaded.
+    build_time : float
+        Wall time spent generating and compiling it in this call, s (0.0 when it was
+        already in the cache).
+    cached : bool
+        True when the library was found in the cache (nothing was compiled).
+    """
+
+    library: Path
+    build_time: float
+    cached: bool
+
+
 def compiled_function(function: ca.Function, settings: MPCSettings, model_name: str) -> ca.Function:
+    """Return ``function`` compiled to C and loaded; see :func:`load_compiled`."""
+    return load_compiled(function, settings, model_name)[0]
+
+
+def load_compiled(
+    function: ca.Function, settings: MPCSettings, model_name: str
+) -> tuple[ca.Function, BuildReport]:
     """Return ``function`` compiled to C and loaded (building and caching it if needed).
 
     Parameters
@@ -62,6 +105,13 @@ def compiled_function(function: ca.Function, settings: MPCSettings, model_name: 
         Settings the function was built from (part of the cache key).
     model_name : str
         Name of the model (part of the cache key).
+
+    Returns
+    -------
+    casadi.Function
+        The loaded library's function.
+    BuildReport
+        Where it came from and how long the first-use build took, s.
 
     Raises
     ------
@@ -79,9 +129,17 @@ def compiled_function(function: ca.Function, settings: MPCSettings, model_name: 
     directory = _cache_dir(settings)
     directory.mkdir(parents=True, exist_ok=True)
     library = directory / f"mpc_{model_name.lower()}_{cache_key(settings, model_name)}.so"
-    if not library.exists():
+    cached = library.exists()
+    build_time = 0.0
+    if not cached:
+        start = time.perf_counter()
         _build(function, settings, library)
-    return ca.external(function.name(), str(library))
+        build_time = time.perf_counter() - start
+        _LOG.info("compiled %s in %.1f s into %s", function.name(), build_time, library)
+    else:
+        _LOG.info("loaded compiled %s from %s", function.name(), library)
+    report = BuildReport(library=library, build_time=build_time, cached=cached)
+    return ca.external(function.name(), str(library)), report
 
 
 def _build(function: ca.Function, settings: MPCSettings, library: Path) -> None:

@@ -4,47 +4,60 @@ from __future__ import annotations
 
 import time
 from collections.abc import Hashable, Sequence
-from dataclasses import dataclass
 from typing import ClassVar
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mpc.codegen import BuildReport, load_compiled
 from mpc.models import RobotModel, SingleIntegratorModel, UnicycleModel
-from mpc.reference import Reference, as_reference
+from mpc.reference import Reference, as_reference, moving_positions
 from mpc.settings import MPCSettings
 from mpc.solution import MPCSolution, SolveStatus
 from mpc.terminal import single_integrator_terminal_cost, unicycle_terminal_cost
 from mpc.transcription import Transcription, transcribe
+from mpc.workspace import Workspace
 
 __all__ = ["SingleIntegratorMPC", "TrackingMPC", "UnicycleMPC"]
 
 FloatArray = NDArray[np.float64]
 _BOUND_SLACK = 1e-7  # absolute slack when checking solver output against the bounds
-
-
-@dataclass
-class _WarmStart:
-    """Last plan of one robot: inputs (nu, N), multipliers, last applied input."""
-
-    inputs: FloatArray
-    lam_x: FloatArray
-    lam_g: FloatArray
-    last_input: FloatArray
+_OPTIMAL, _ITERATION_LIMIT, _FALLBACK_SHIFTED, _FALLBACK_BRAKE = range(4)
+_STATUSES = (
+    SolveStatus.OPTIMAL,
+    SolveStatus.ITERATION_LIMIT,
+    SolveStatus.FALLBACK_SHIFTED,
+    SolveStatus.FALLBACK_BRAKE,
+)
 
 
 class TrackingMPC:
     """Model-predictive position tracking for a robot model (base class).
 
     The optimal control problem is transcribed and handed to CasADi once, in the
-    constructor; a call only fills in numbers.  Warm starts are kept per robot id.
-    Use :class:`UnicycleMPC` or :class:`SingleIntegratorMPC`.
+    constructor; a call only fills in numbers, written straight into arrays bound to the
+    solver once per batch size (:class:`mpc.workspace.Workspace`, no per-call conversion).
+    Warm starts are kept per robot id.  An instance holds per-call state: call it from
+    one thread at a time (one instance per thread).  Use :class:`UnicycleMPC` or
+    :class:`SingleIntegratorMPC`.
 
     Parameters
     ----------
     settings : MPCSettings, optional
         Horizon, limits, weights and solver; defaults to ``MPCSettings()``.
+
+    Attributes
+    ----------
+    settings : MPCSettings
+        The settings the problem was built from.
+    model : RobotModel
+        Dynamics, residuals and bounds.
+    terminal_cost : ndarray
+        ``(2, 2)`` DARE terminal weight, 1/m^2.
+    codegen_report : mpc.codegen.BuildReport or None
+        With ``settings.codegen``: the compiled library and its first-use compile time,
+        s (0 when it came from the cache); None otherwise.
     """
 
     model_class: ClassVar[type[RobotModel]]
@@ -56,19 +69,20 @@ class TrackingMPC:
         self.model = self.model_class(self.settings)
         self.terminal_cost: FloatArray = self._terminal_cost()
         self._problem: Transcription = transcribe(self.model, self.settings, self.terminal_cost)
-        self._solver: ca.Function = self._problem.solver
-        self._post: ca.Function = self._problem.post
         self._fused: ca.Function = self._problem.fused
-        self._reports_iterations = True
+        self.codegen_report: BuildReport | None = None
         if self.settings.codegen:
-            from mpc.codegen import compiled_function
-
-            self._fused = compiled_function(self._fused, self.settings, type(self).__name__)
-            self._reports_iterations = False
+            self._fused, self.codegen_report = load_compiled(
+                self._fused, self.settings, type(self).__name__
+            )
         self._maps: dict[int, ca.Function] = {}
-        self._warm: dict[Hashable, _WarmStart] = {}
+        self._workspaces: dict[int, Workspace] = {}
+        # Warm start of a robot: one row (plan (nu, N) row-major, lam_x, lam_g) of the batch
+        # it was solved in; the previous input (for the rate cost) is the plan's column 0.
+        self._warm: dict[Hashable, FloatArray] = {}
         n, nu = self.settings.horizon, self.model.nu
-        self._n_rows_stage = self.model.constraint_matrix().shape[0]
+        self._g_rows: FloatArray = self.model.constraint_matrix()
+        self._n_rows_stage = self._g_rows.shape[0]
         self._dims = (n, nu, self.model.nx)
 
     def _terminal_cost(self) -> FloatArray:
@@ -208,7 +222,8 @@ class TrackingMPC:
             raise ValueError(
                 f"{name} must be None, a scalar or {m} values, got shape {array.shape}"
             )
-        if not np.all(np.isfinite(array)) or np.any(array < 0.0) or np.any(array > cap):
+        # NaN fails both comparisons and +-inf one of them: one pass checks everything.
+        if not ((array >= 0.0) & (array <= cap)).all():
             raise ValueError(f"{name} must be finite and in [0, {cap}], got {array!r}")
         return array
 
@@ -221,35 +236,67 @@ class TrackingMPC:
                 self._maps[m] = self._fused.map(m)
         return self._maps[m]
 
+    def _workspace(self, m: int) -> Workspace:
+        """Return the fused solver for M robots (mapped for M > 1) bound to its arrays."""
+        work = self._workspaces.get(m)
+        if work is None:
+            work = Workspace(self._fused if m == 1 else self._fused_map(m))
+            self._workspaces[m] = work
+        return work
+
+    def _references(self, references: list[Reference | ArrayLike]) -> FloatArray:
+        """Return the validated reference positions (2, N + 1, M) of a batch, m."""
+        m = len(references)
+        start, velocity = np.empty((2, m)), np.zeros((2, m))
+        trajectories = []
+        for j, reference in enumerate(references):
+            if not isinstance(reference, Reference):
+                reference = as_reference(reference, f"references[{j}]")
+            if reference.kind == "trajectory":
+                trajectories.append(
+                    (j, reference.positions(self.settings.horizon, self.settings.dt))
+                )
+            else:
+                start[:, j] = reference.position
+                velocity[:, j] = reference.velocity
+        refs = moving_positions(start, velocity, self.settings.horizon, self.settings.dt)
+        for j, positions in trajectories:
+            refs[:, :, j] = positions
+        return refs
+
     def _guess(
         self,
         x0: FloatArray,
         refs: FloatArray,
-        warm: list[_WarmStart | None],
+        warm: list[FloatArray | None],
         v_lim: FloatArray,
         w_lim: FloatArray,
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Return initial inputs (nu, N, M), multipliers and previous inputs of a batch."""
         n, nu, _ = self._dims
         m = x0.shape[1]
+        size, rows = nu * n, self._n_rows_stage
         guess = np.empty((nu, n, m))
-        lam_x = np.zeros((nu * n, m))
+        lam_x = np.zeros((size, m))
         lam_g = np.zeros((self._problem.n_rows, m))
         u_prev = np.zeros((nu, m))
-        rows = self._n_rows_stage
-        cold = [j for j, entry in enumerate(warm) if entry is None]
-        if cold:
+        stored = [entry for entry in warm if entry is not None]
+        hot: list[int] | slice = slice(None)  # all warm: a slice indexes fastest
+        if len(stored) < m:
+            hot = [j for j, entry in enumerate(warm) if entry is not None]
+            cold = [j for j, entry in enumerate(warm) if entry is None]
             guess[:, :, cold] = self.model.initial_guess(
                 x0[:, cold], refs[:, :, cold], v_lim[cold], w_lim[cold]
             )
-        for j, entry in enumerate(warm):
-            if entry is not None:  # shift by one step, repeat the last input
-                guess[:, :-1, j] = entry.inputs[:, 1:]
-                guess[:, -1, j] = entry.inputs[:, -1]
-                lam_x[:-nu, j] = entry.lam_x[nu:]
-                if rows:
-                    lam_g[:-rows, j] = entry.lam_g[rows:]
-                u_prev[:, j] = entry.last_input
+        if stored:  # shift by one step, repeat the last input
+            previous = np.stack(stored, axis=1)
+            inputs = previous[:size].reshape(nu, n, -1)
+            guess[:, :-1, hot] = inputs[:, 1:]
+            guess[:, -1, hot] = inputs[:, -1]
+            u_prev[:, hot] = inputs[:, 0]
+            lam_x[:-nu, hot] = previous[size + nu : 2 * size]
+            if rows:
+                lam_g[:-rows, hot] = previous[2 * size + rows :]
         return guess, lam_x, lam_g, u_prev
 
     def _solve(
@@ -262,79 +309,82 @@ class TrackingMPC:
         batched: bool,
     ) -> list[MPCSolution]:
         settings, model = self.settings, self.model
-        n, nu, _ = self._dims
+        n, nu, nx = self._dims
         m = x0.shape[1]
-        if not np.all(np.isfinite(x0)):
+        if not np.isfinite(x0).all():
             raise ValueError(f"state(s) must be finite, got {x0!r}")
         v_lim = self._limits(v_max, settings.v_max, m, "v_max")
         w_lim = self._limits(omega_max, settings.omega_max, m, "omega_max")
-        refs = np.empty((2, n + 1, m))
-        for j, reference in enumerate(references):
-            refs[:, :, j] = as_reference(reference, f"references[{j}]").positions(n, settings.dt)
+        refs = self._references(references)
 
         bounds = model.input_bounds(v_lim, w_lim)
         warm = [self._warm.get(robot) for robot in ids]
         guess, lam_x, lam_g, u_prev = self._guess(x0, refs, warm, v_lim, w_lim)
         guess = model.project(guess, *bounds)
-
-        # Solver layout: U = (u_0, u_1, ...) and P = (x_0, r_0, ..., r_N, u_prev) per column.
-        u_init = guess.transpose(1, 0, 2).reshape(nu * n, m)
-        params = np.vstack([x0, refs.transpose(1, 0, 2).reshape(2 * (n + 1), m), u_prev])
         solver_box = model.solver_box(bounds[0], bounds[1])
-        args = (
-            u_init,
-            params,
-            np.tile(solver_box[0], (n, 1)),
-            np.tile(solver_box[1], (n, 1)),
-            np.tile(bounds[2], (n, 1)),
-            np.tile(bounds[3], (n, 1)),
-            lam_x,
-            lam_g,
-        )
-        out, elapsed, iterations = self._call(args, m, batched)
-        was_warm = np.array([entry is not None for entry in warm])
-        return self._results(x0, ids, out, guess, was_warm, bounds, solver_box, elapsed, iterations)
 
-    def _call(
-        self, args: tuple[FloatArray, ...], m: int, batched: bool
-    ) -> tuple[list[FloatArray], float, int | None]:
-        """Run the solver; outputs (U, lam_x, lam_g, states, f, f_guess, stationarity)."""
-        n, nu, nx = self._dims
-        iterations: int | None = None
+        # Solver layout (one row per robot): U = (u_0, u_1, ...), P = (x_0, r_0..r_N, u_prev).
+        work = self._workspace(m)
+        u_init, params, lbx, ubx, lbg, ubg, lam_x0, lam_g0 = work.inputs
+        u_init.reshape(m, n, nu)[:] = guess.T
+        params[:, :nx] = x0.T
+        params[:, nx : nx + 2 * (n + 1)] = refs.T.reshape(m, 2 * (n + 1))
+        params[:, nx + 2 * (n + 1) :] = u_prev.T
+        lbx.reshape(m, n, nu)[:] = solver_box[0].T[:, None, :]
+        ubx.reshape(m, n, nu)[:] = solver_box[1].T[:, None, :]
+        if self._n_rows_stage:
+            lbg.reshape(m, n, -1)[:] = bounds[2].T[:, None, :]
+            ubg.reshape(m, n, -1)[:] = bounds[3].T[:, None, :]
+            lam_g0[:] = lam_g.T
+        lam_x0[:] = lam_x.T
+
         start = time.perf_counter()
-        try:
-            if batched or not self._reports_iterations:
-                fused = self._fused_map(m) if m > 1 else self._fused
-                out = [o.full() for o in fused(*args)]
-                elapsed = time.perf_counter() - start
-            else:  # the bare nlpsol, to read its iteration count
-                sol = self._solver(*args)
-                elapsed = time.perf_counter() - start
-                try:
-                    iterations = int(self._solver.stats()["iter_count"])
-                except (RuntimeError, KeyError):
-                    iterations = None
-                post = self._post(sol[0], args[0], args[1], sol[3], sol[4])
-                out = [sol[0].full(), sol[3].full(), sol[4].full()] + [o.full() for o in post]
-        except RuntimeError:  # a solver exception: every robot falls back
-            elapsed = time.perf_counter() - start
-            nan = np.full((1, m), np.nan)
-            out = [
-                np.full((nu * n, m), np.nan),
-                args[6],
-                args[7],
-                np.full((nx, (n + 1) * m), np.nan),
+        ok = work()
+        elapsed = time.perf_counter() - start
+        iterations = None
+        if not batched:
+            count = work.stats().get("iter_count")
+            iterations = int(count) if isinstance(count, (int, float)) else None
+        was_warm = np.array([entry is not None for entry in warm])
+        return self._results(
+            x0, ids, work if ok else None, guess, was_warm, bounds, solver_box, elapsed, iterations
+        )
+
+    def _outputs(
+        self, work: Workspace | None, m: int
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Copy the solver's outputs: (U (nu, N, M), lam_x, lam_g, states, f, f_guess, stat).
+
+        ``work`` None (a failed evaluation) gives NaN plans and zero multipliers.
+        """
+        n, nu, nx = self._dims
+        if work is None:
+            nan = np.full(m, np.nan)
+            return (
+                np.full((nu, n, m), np.nan),
+                np.zeros((nu * n, m)),
+                np.zeros((self._problem.n_rows, m)),
+                np.full((nx, n + 1, m), np.nan),
                 nan,
-                nan,
-                nan,
-            ]
-        return out, elapsed, iterations
+                nan.copy(),
+                nan.copy(),
+            )
+        u, lam_x, lam_g, states, cost, cost_guess, stationarity = work.outputs
+        return (
+            u.reshape(m, n, nu).T.copy(),
+            lam_x.T.copy(),
+            lam_g.T.copy(),
+            states.reshape(m, n + 1, nx).T.copy(),
+            cost[:, 0].copy(),
+            cost_guess[:, 0].copy(),
+            stationarity[:, 0].copy(),
+        )
 
     def _results(
         self,
         x0: FloatArray,
         ids: list[Hashable],
-        out: list[FloatArray],
+        work: Workspace | None,
         guess: FloatArray,
         was_warm: NDArray[np.bool_],
         bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
@@ -344,54 +394,58 @@ class TrackingMPC:
     ) -> list[MPCSolution]:
         """Check each robot's answer, pick its plan or fallback, store warm starts."""
         model, tolerance = self.model, self.settings.tolerance
-        n, nu, nx = self._dims
+        n, nu, _ = self._dims
         m = x0.shape[1]
-        u_opt, lam_x, lam_g, states_out, cost, cost_guess, stationarity = out
-        predicted = states_out.reshape(nx, m, n + 1).transpose(0, 2, 1).copy()
-        cost, cost_guess, stationarity = cost.ravel(), cost_guess.ravel(), stationarity.ravel()
-        raw = u_opt.reshape(n, nu, m).transpose(1, 0, 2)
+        raw, lam_x, lam_g, predicted, cost, cost_guess, stationarity = self._outputs(work, m)
 
         with np.errstate(invalid="ignore"):
+            finite = np.isfinite(raw).all(axis=(0, 1))
             good = (
-                np.all(np.isfinite(u_opt), axis=0)
-                & np.all(np.isfinite(predicted), axis=(0, 1))
+                finite
+                & np.isfinite(predicted).all(axis=(0, 1))
                 & np.isfinite(cost)
                 & self._inside(raw, solver_box[0], solver_box[1], bounds[2], bounds[3])
             )
             # A warm plan must not cost more than the shifted previous plan it started from.
             good &= ~was_warm | (cost <= cost_guess + 1e-9 * np.maximum(1.0, np.abs(cost_guess)))
-        plans = model.project(np.where(np.isfinite(raw), raw, 0.0), *bounds)
-        repredict = ~good | (np.max(np.abs(plans - np.nan_to_num(raw)), axis=(0, 1)) > 1e-12)
+            if not finite.all():
+                raw = np.where(np.isfinite(raw), raw, 0.0)
+            plans = model.project(raw, *bounds)
+            repredict = ~good | (np.abs(plans - raw).max(axis=(0, 1)) > 1e-12)
+        failed = not good.all()
         shifted = ~good & was_warm
-        braked = ~good & ~was_warm
-        plans[:, :, shifted] = guess[:, :, shifted]
-        plans[:, :, braked] = 0.0
-        if np.any(repredict):  # fallbacks and plans nudged into the bounds
+        if failed:
+            plans[:, :, shifted] = guess[:, :, shifted]
+            plans[:, :, ~good & ~was_warm] = 0.0
+            cost = np.where(good, cost, np.where(shifted, cost_guess, np.nan))
+            stationarity = np.where(good, stationarity, np.nan)
+        if repredict.any():  # fallbacks and plans nudged into the bounds
             predicted[:, :, repredict] = model.rollout(x0[:, repredict], plans[:, :, repredict])
-        cost = np.where(good, cost, np.where(shifted, cost_guess, np.nan))
-        stationarity = np.where(good, stationarity, np.nan)
-        converged = stationarity <= 10.0 * tolerance
-        lam_x = np.where(good, np.nan_to_num(lam_x), 0.0)
-        lam_g = np.where(good, np.nan_to_num(lam_g), 0.0)
+        status = np.where(stationarity <= 10.0 * tolerance, _OPTIMAL, _ITERATION_LIMIT)
+        if failed:
+            status = np.where(good, status, np.where(shifted, _FALLBACK_SHIFTED, _FALLBACK_BRAKE))
 
+        # Warm starts: one row per robot (plan row-major, lam_x, lam_g); no NaN kept.
+        size = nu * n
+        store = np.empty((m, 2 * size + lam_g.shape[0]))
+        store[:, :size] = plans.transpose(2, 0, 1).reshape(m, size)
+        store[:, size : 2 * size] = lam_x.T
+        store[:, 2 * size :] = lam_g.T
+        multipliers = store[:, size:]
+        if failed or not np.isfinite(multipliers).all():
+            multipliers[...] = np.where(good[:, None] & np.isfinite(multipliers), multipliers, 0.0)
+        u0 = plans[:, 0, :].T.copy()
+        predicted = predicted.transpose(2, 0, 1).copy()
         per_robot_time = elapsed / m
         solutions = []
         for j, robot in enumerate(ids):
-            if good[j]:
-                status = SolveStatus.OPTIMAL if converged[j] else SolveStatus.ITERATION_LIMIT
-            elif shifted[j]:
-                status = SolveStatus.FALLBACK_SHIFTED
-            else:
-                status = SolveStatus.FALLBACK_BRAKE
-            plan = plans[:, :, j].copy()
-            u0 = plan[:, 0].copy()
-            self._warm[robot] = _WarmStart(plan, lam_x[:, j], lam_g[:, j], u0)
+            self._warm[robot] = store[j]
             solutions.append(
                 MPCSolution(
-                    u0=u0,
-                    inputs=plan,
-                    predicted_states=predicted[:, :, j],
-                    status=status,
+                    u0=u0[j],
+                    inputs=store[j, :size].reshape(nu, n),
+                    predicted_states=predicted[j],
+                    status=_STATUSES[status[j]],
                     iterations=iterations,
                     solve_time=per_robot_time,
                     cost=float(cost[j]),
@@ -405,19 +459,17 @@ class TrackingMPC:
     ) -> NDArray[np.bool_]:
         """Per robot: every input within the box and the rows up to a small slack."""
         with np.errstate(invalid="ignore"):
-            box = np.all(
+            box = (
                 (plans >= lbu[:, None, :] - _BOUND_SLACK)
-                & (plans <= ubu[:, None, :] + _BOUND_SLACK),
-                axis=(0, 1),
-            )
-            g_rows = self.model.constraint_matrix()
+                & (plans <= ubu[:, None, :] + _BOUND_SLACK)
+            ).all(axis=(0, 1))
+            g_rows = self._g_rows
             if g_rows.shape[0] == 0:
                 return np.asarray(box)
             rows = np.einsum("gi,inm->gnm", g_rows, plans)
-            row_ok = np.all(
-                (rows >= lbg[:, None, :] - _BOUND_SLACK) & (rows <= ubg[:, None, :] + _BOUND_SLACK),
-                axis=(0, 1),
-            )
+            row_ok = (
+                (rows >= lbg[:, None, :] - _BOUND_SLACK) & (rows <= ubg[:, None, :] + _BOUND_SLACK)
+            ).all(axis=(0, 1))
         return np.asarray(box & row_ok)
 
 

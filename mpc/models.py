@@ -45,6 +45,7 @@ class RobotModel(ABC):
 
     def __init__(self, settings: MPCSettings) -> None:
         self.settings = settings
+        self._rows = self.constraint_matrix()
 
     # ---- symbolic pieces -------------------------------------------------------------
     @abstractmethod
@@ -106,10 +107,13 @@ class RobotModel(ABC):
         input towards zero keeps it inside the box; the result satisfies every bound.
         """
         u = np.clip(inputs, lbu[:, None, :], ubu[:, None, :])
-        rows = np.einsum("gi,inm->gnm", self.constraint_matrix(), u)
-        cap = np.broadcast_to(ubg[:, None, :], rows.shape)
-        magnitude = np.abs(rows)
-        ratio = np.divide(cap, magnitude, out=np.ones_like(rows), where=magnitude > cap)
+        magnitude = np.abs(np.einsum("gi,inm->gnm", self._rows, u))
+        cap = ubg[:, None, :]
+        over = magnitude > cap
+        if not over.any():  # the common case: nothing to scale
+            return cast(FloatArray, u)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(over, cap / magnitude, 1.0)
         scale = np.min(ratio, axis=0, initial=1.0)
         return cast(FloatArray, u * scale[None, :, :])
 

@@ -8,7 +8,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["Reference", "as_reference"]
+__all__ = ["Reference", "as_reference", "moving_positions"]
 
 ReferenceKind = Literal["point", "moving", "trajectory"]
 
@@ -102,8 +102,29 @@ class Reference:
                     f"{horizon}, got shape {self.position.shape}"
                 )
             return self.position
-        steps = np.arange(horizon + 1) * dt
-        return self.position[:, None] + self.velocity[:, None] * steps[None, :]
+        return moving_positions(self.position[:, None], self.velocity[:, None], horizon, dt)[
+            :, :, 0
+        ]
+
+
+def moving_positions(
+    start: NDArray[np.float64], velocity: NDArray[np.float64], horizon: int, dt: float
+) -> NDArray[np.float64]:
+    """Positions of M points moving at constant velocity, shape ``(2, horizon + 1, M)``, m.
+
+    Parameters
+    ----------
+    start : ndarray
+        ``(2, M)`` positions at prediction step 0, m.
+    velocity : ndarray
+        ``(2, M)`` velocities, m/s (zero for a fixed point).
+    horizon : int
+        Number of prediction steps N.
+    dt : float
+        Step length, s.
+    """
+    steps = np.arange(horizon + 1) * dt
+    return start[:, None, :] + velocity[:, None, :] * steps[None, :, None]
 
 
 def as_reference(value: Reference | ArrayLike, name: str = "reference") -> Reference:

@@ -157,11 +157,26 @@ class MPCSettings:
     qp_solver : str
         CasADi ``conic`` plugin used by ``sqpmethod`` (default ``"daqp"``).
     max_iter : int
-        Largest number of SQP iterations per solve.
+        Largest number of SQP iterations per solve.  ``max_iter=1`` is the real-time
+        iteration scheme (see :meth:`real_time`): one Gauss-Newton step per call from
+        the shifted previous plan; a plan that is not yet stationary is reported as
+        ``ITERATION_LIMIT``, and one that would cost more than the shifted plan is
+        replaced by it (``FALLBACK_SHIFTED``).
+    line_search : int
+        Largest number of backtracking steps (each halves the step) of ``sqpmethod``'s
+        line search; 0 (default) takes full Gauss-Newton steps.  The real-time iteration
+        needs some: a first step after a jump of the reference often overshoots.
     tolerance : float
         Stationarity / feasibility tolerance of the solver (dimensionless cost per unit
         input); a returned plan whose stationarity residual |grad L|_inf exceeds
         ``10 * tolerance`` is reported as not converged.
+    dense_hessian : bool
+        Form the state-residual block of the Gauss-Newton Hessian J^T J as a dense BLAS
+        product (CasADi >= 3.8; about 1.4x faster Hessians at horizon 20, interpreted
+        only: compiled code keeps the sparse product).  It sums J^T J in another order,
+        so plans differ from the default by rounding, which the solver tolerance can
+        amplify in the weakly determined last inputs of the horizon; the default (False)
+        sums exactly as earlier versions did.
     solver_options : Mapping
         Extra ``nlpsol`` options, merged over the defaults.
     threads : int
@@ -191,7 +206,9 @@ class MPCSettings:
     solver: str = "sqpmethod"
     qp_solver: str = "daqp"
     max_iter: int = 20
+    line_search: int = 0
     tolerance: float = 1e-3
+    dense_hessian: bool = False
     solver_options: Mapping[str, Any] = field(default_factory=dict)
     threads: int = 1
     codegen: bool = False
@@ -203,6 +220,9 @@ class MPCSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{owner}.{name} must be an integer >= 1, got {value!r}")
+        steps = self.line_search
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+            raise ValueError(f"{owner}.line_search must be an integer >= 0, got {steps!r}")
         if self.speed_polygon_sides < 4 or self.speed_polygon_sides % 2:
             raise ValueError(
                 f"{owner}.speed_polygon_sides must be even and >= 4, "
@@ -244,12 +264,32 @@ class MPCSettings:
                 f"{owner}.solver_options must be a mapping, "
                 f"got {type(self.solver_options).__name__}"
             )
-        if not isinstance(self.wheel_limits, bool) or not isinstance(self.codegen, bool):
-            raise ValueError(f"{owner}.wheel_limits and {owner}.codegen must be bool")
+        for name in ("wheel_limits", "codegen", "dense_hessian"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{owner}.{name} must be bool, got {getattr(self, name)!r}")
         if self.codegen_dir is not None and not isinstance(self.codegen_dir, str):
             raise ValueError(f"{owner}.codegen_dir must be a str or None, got {self.codegen_dir!r}")
         # Freeze the options mapping (a copy, so later edits of the caller's dict are moot).
         object.__setattr__(self, "solver_options", dict(self.solver_options))
+
+    @classmethod
+    def real_time(cls, **overrides: Any) -> MPCSettings:
+        """Return settings of the real-time iteration scheme (RTI).
+
+        One Gauss-Newton SQP step per call (``max_iter=1``) from the shifted previous
+        plan, shortened by up to 8 halvings when the full step would raise the cost
+        (``line_search=8``).  In closed loop it tracks as the converged solve does at
+        about 60 % of its time (see ``docs/readme/mpc.md``); statuses stay honest:
+        ``ITERATION_LIMIT`` when the plan is not yet stationary.
+
+        Parameters
+        ----------
+        **overrides
+            Any other :class:`MPCSettings` fields (e.g. ``horizon``, ``codegen``).
+        """
+        fields: dict[str, Any] = {"max_iter": 1, "line_search": 8}
+        fields.update(overrides)
+        return cls(**fields)
 
     @property
     def wheel_speed_cap(self) -> float:

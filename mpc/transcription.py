@@ -85,10 +85,12 @@ def _nlpsol_options(settings: MPCSettings, hessian: ca.Function | None) -> dict[
             "qpsol_options": qp_options,
             "hess_lag": hessian,
             "max_iter": settings.max_iter,
-            # Full Gauss-Newton steps: each lands in the (linear) feasible set.  The line
-            # search only ever failed on steps at machine precision, where it leaves the
-            # multipliers half-updated (a false non-convergence).
-            "max_iter_ls": 0,
+            # Default: full Gauss-Newton steps, each lands in the (linear) feasible set.  The
+            # line search only ever failed on steps at machine precision, where it leaves
+            # the multipliers half-updated (a false non-convergence); with one iteration
+            # per call (real-time iteration) it shortens a step that would raise the cost.
+            "max_iter_ls": settings.line_search,
+            "beta": 0.5,  # halve the step per backtracking step
             "tol_pr": tol,
             "tol_du": tol,
             "print_header": False,
@@ -137,18 +139,22 @@ def transcribe(
     x = x0
     states = [x]
     residuals = []
+    state_terms, input_terms = [], []  # the same residuals, by what they depend on
     rows = []
     for k in range(n):
         uk = u[k * nu : (k + 1) * nu]
         if k > 0:
             residuals.append(model.state_residual(x, ref[:, k]))
+            state_terms.append(residuals[-1])
         residuals.append(model.input_residual(uk, u_prev))
+        input_terms.append(residuals[-1])
         if g_rows.shape[0]:
             rows.append(ca.mtimes(ca.DM(g_rows), uk))
         u_prev = uk
         x = model.step(x, uk)
         states.append(x)
     residuals.append(model.terminal_residual(x, ref[:, n], factor))
+    state_terms.append(residuals[-1])
 
     res = ca.vertcat(*residuals)
     cost = ca.sumsqr(res)
@@ -157,17 +163,13 @@ def transcribe(
 
     hessian = None
     if settings.solver == "sqpmethod":
-        jac = ca.Function("mpc_res_jac", [u, p], [ca.jacobian(res, u)], {"cse": True})
-        um, pm = ca.MX.sym("x", u.shape[0]), ca.MX.sym("p", p.shape[0])
-        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
-        jm = jac(um, pm)
-        hessian = ca.Function(
-            "mpc_gn_hess",
-            [um, pm, lam_f, lam_g],
-            [2.0 * lam_f * ca.mtimes(jm.T, jm)],
-            ["x", "p", "lam_f", "lam_g"],
-            ["hess_gamma_x_x"],
-        )
+        # Compiled code keeps the sparse product (no BLAS to link into the library).
+        blas = _dense_blas() if settings.dense_hessian and not settings.codegen else None
+        if blas is None:  # the product J^T J of the residuals in their own order
+            hessian = _gauss_newton_hessian(u, p, [res], g.shape[0], None)
+        else:
+            terms = [ca.vertcat(*state_terms), ca.vertcat(*input_terms)]
+            hessian = _gauss_newton_hessian(u, p, terms, g.shape[0], blas)
     solver = ca.nlpsol("mpc_solver", settings.solver, nlp, _nlpsol_options(settings, hessian))
 
     u_guess = ca.SX.sym("u_guess", nu * n)
@@ -192,6 +194,44 @@ def transcribe(
         n_inputs=nu * n,
         n_rows=int(g.shape[0]),
         n_params=int(p.shape[0]),
+    )
+
+
+def _dense_blas() -> str | None:
+    """Name of CasADi's BLAS plugin for dense MX products, or None (CasADi < 3.8)."""
+    has_blas = getattr(ca, "has_blas", None)
+    return "classic" if has_blas is not None and has_blas("classic") else None
+
+
+def _gauss_newton_hessian(
+    u: ca.SX, p: ca.SX, blocks: list[ca.SX], n_g: int, blas: str | None
+) -> ca.Function:
+    """Return the Gauss-Newton Hessian 2 lam_f J^T J of |res|^2 as a ``hess_lag`` function.
+
+    ``blocks`` are residual blocks whose stacking is ``res`` up to row order; J^T J is
+    the sum of the blocks' products, formed at run time rather than expanded
+    symbolically.  With ``blas`` (a CasADi BLAS plugin name) the first block (the state
+    residuals: each depends on every earlier input, a dense lower block triangle in
+    single shooting, most of the work) is densified and multiplied by BLAS; the others
+    are always multiplied as sparse matrices.
+    """
+    jacobians = [ca.jacobian(block, u) for block in blocks]
+    if blas is not None:
+        jacobians[0] = ca.densify(jacobians[0])
+    jac = ca.Function("mpc_res_jac", [u, p], jacobians, {"cse": True})
+    um, pm = ca.MX.sym("x", u.shape[0]), ca.MX.sym("p", p.shape[0])
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
+    jacobians = jac.call([um, pm])
+    first = jacobians[0]
+    product = ca.mtimes(first.T, first, blas) if blas is not None else ca.mtimes(first.T, first)
+    for block in jacobians[1:]:
+        product = ca.mac(block.T, block, product)
+    return ca.Function(
+        "mpc_gn_hess",
+        [um, pm, lam_f, lam_g],
+        [2.0 * lam_f * product],
+        ["x", "p", "lam_f", "lam_g"],
+        ["hess_gamma_x_x"],
     )
 
 

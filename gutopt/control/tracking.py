@@ -59,7 +59,8 @@ class ProportionalTracker:
     ``dxi = gain * (reference - p)`` for the point ``p`` a distance ``projection_distance``
     ahead of the robot, clipped to each robot's speed limit, then mapped to (v, omega) with
     :func:`safety.si_to_uni` (the Robotarium's ``create_si_to_uni_mapping``). The speed limit
-    holds for the projection point and hence for ``|v|``.
+    holds for the projection point and hence for ``|v|``. The law steers the projection point,
+    so the robot centre settles within ``projection_distance`` of a fixed reference.
 
     Parameters
     ----------

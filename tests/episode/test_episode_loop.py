@@ -8,6 +8,7 @@ from gutopt.control import PursuitCommand
 from gutopt.episode import EpisodeConfig, PursuitEpisode, run_episode
 from gutopt.pursuit import pure_pursuit
 from gutopt.scenarios import Scenario
+from safety import projection_points
 
 
 def comparable(result):
@@ -71,14 +72,16 @@ def test_capture_rules_all_and_sum():
 
 
 class StandStill:
+    """References at the proportional law's own projection points: nothing to track."""
+
     name = "still"
 
     def reset(self):
         pass
 
     def command(self, state):
-        p = state.pursuer_positions
-        return PursuitCommand(p.copy(), pure_pursuit(p, p, np.zeros_like(p), 0.1), None)
+        p = projection_points(state.pursuers, 0.05)
+        return PursuitCommand(p, pure_pursuit(p, p, np.zeros_like(p), 0.1), None)
 
 
 def test_custom_controller_and_proportional_ablation():

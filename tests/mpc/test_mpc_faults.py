@@ -10,32 +10,35 @@ from mpc import CostWeights, MPCSettings, Reference, SolveStatus, UnicycleMPC, a
 from tests.mpc._mpc_plant import WHEEL_SPEED_MAX, wheel_speeds
 
 
-class _Broken:
-    """Stands in for a CasADi function: raises, or returns NaN everywhere."""
+def _broken(real: ca.Function, mode: str) -> ca.Function:
+    """A CasADi function with the fused solver's signature that fails in one of three ways.
 
-    def __init__(self, real: ca.Function, mode: str) -> None:
-        self.real, self.mode = real, mode
+    ``raise``: evaluation raises (a failed assertion); ``code``: the real solver on a NaN
+    parameter (CasADi returns an error code); ``nan``: every output NaN.
+    """
+    args = [ca.MX.sym(real.name_in(i), real.sparsity_in(i)) for i in range(real.n_in())]
+    if mode == "raise":
+        trip = args[0].attachAssert(ca.sum1(args[0]) * 0 > 1, "solver crashed")
+        outs = [trip] + [ca.MX.zeros(real.sparsity_out(i)) for i in range(1, real.n_out())]
+    elif mode == "code":
+        outs = real(*args[:1], args[1] * np.nan, *args[2:])
+    else:
+        outs = [ca.MX.nan(real.sparsity_out(i)) for i in range(real.n_out())]
+    return ca.Function("broken_fused", args, list(outs))
 
-    def __call__(self, *args):
-        if self.mode == "raise":
-            raise RuntimeError("solver crashed")
-        return [ca.DM(np.full(o.shape, np.nan)) for o in self.real(*args)]
 
-    def stats(self):
-        return {"iter_count": 0}
-
-    def map(self, m, *args):
-        return _Broken(self.real.map(m, *args), self.mode)
+def _break(mpc: UnicycleMPC, mode: str) -> None:
+    mpc._fused = _broken(mpc._fused, mode)
+    mpc._maps.clear()
+    mpc._workspaces.clear()
 
 
-@pytest.mark.parametrize("mode", ["raise", "nan"])
+@pytest.mark.parametrize("mode", ["raise", "code", "nan"])
 def test_failed_solve_falls_back_to_shifted_plan_then_brake(mode):
     mpc = UnicycleMPC()
     x = np.array([0.0, 0.0, 0.0])
     good = mpc.solve(x, [1.0, 0.0], v_max=0.18)
-    mpc._solver = _Broken(mpc._solver, mode)
-    mpc._fused = _Broken(mpc._fused, mode)
-    mpc._maps.clear()
+    _break(mpc, mode)
     shifted = mpc.solve(x, [1.0, 0.0], v_max=0.12)
     assert shifted.status is SolveStatus.FALLBACK_SHIFTED and not shifted.solved
     # the previous plan shifted by one step and projected onto the new, lower speed limit

@@ -60,10 +60,12 @@ def test_codegen_cache_key_tracks_what_changes_the_code():
     assert cache_key(base, "UnicycleMPC") == cache_key(MPCSettings(), "UnicycleMPC")
     assert cache_key(base, "UnicycleMPC") != cache_key(base, "SingleIntegratorMPC")
     assert cache_key(base, "UnicycleMPC") != cache_key(MPCSettings(horizon=10), "UnicycleMPC")
-    # where the library goes and how batches are threaded do not change the code
+    # where the library goes, how batches are threaded and the interpreted-only dense
+    # Hessian do not change the code; the iteration limit does
     assert cache_key(base, "UnicycleMPC") == cache_key(
-        MPCSettings(threads=2, codegen_dir="/x"), "UnicycleMPC"
+        MPCSettings(threads=2, codegen_dir="/x", dense_hessian=True), "UnicycleMPC"
     )
+    assert cache_key(base, "UnicycleMPC") != cache_key(MPCSettings(max_iter=1), "UnicycleMPC")
 
 
 def test_codegen_rejects_solvers_it_cannot_generate_before_compiling():
@@ -77,6 +79,12 @@ def test_codegen_rejects_solvers_it_cannot_generate_before_compiling():
 def test_compiled_solver_gives_the_interpreted_answers(tmp_path):
     compiled = UnicycleMPC(MPCSettings(codegen=True, codegen_dir=str(tmp_path)))
     interpreted = UnicycleMPC()
+    assert interpreted.codegen_report is None
+    report = compiled.codegen_report
+    assert report is not None and not report.cached and report.build_time > 0
+    again = UnicycleMPC(MPCSettings(codegen=True, codegen_dir=str(tmp_path))).codegen_report
+    assert again is not None and again.cached and again.build_time == 0.0
+    assert again.library == report.library
     states = np.array([[0.0, 0.5, -0.3], [0.0, -0.2, 0.4], [0.0, 2.0, -1.0]])
     refs = [
         Reference.point([1, 0]),
@@ -87,4 +95,5 @@ def test_compiled_solver_gives_the_interpreted_answers(tmp_path):
         compiled.solve_many(states, refs), interpreted.solve_many(states, refs), strict=True
     ):
         np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-9)
+        assert a.status is b.status
     assert len(list(tmp_path.glob("*.so"))) == 1
