@@ -260,12 +260,11 @@ class SweepConfig:
         return replace(self, **changes)  # type: ignore[arg-type]
 
 
-#: The ``paper`` command's defaults: the paper's grid and ten trials, with a 66 s step limit
-#: (2,000 steps) so that it finishes within 10 minutes on 2 cores with MPC tracking. Episodes
-#: that are not captured run to the limit and cost most of the time: with the authors'
-#: 5,000-step (165 s) cap the same grid took 14 minutes, and only 3 of its 205 captures
-#: happened after 66 s. ``--max-steps 5000`` restores the scripts' cap.
-PAPER_SWEEP = SweepConfig(max_steps=2000)
+#: The ``paper`` command's defaults: the paper's grid, ten trials, and the authors' scripts'
+#: 5,000-step (165 s) cap. With MPC tracking at the default 10-step horizon it took 6 min 7 s
+#: on an idle 2-core machine (470,137 steps); uncaptured episodes run to the cap and cost most
+#: of the time, so ``--max-steps 2000`` (66 s) roughly halves it.
+PAPER_SWEEP = SweepConfig(max_steps=5000)
 
 #: ``paper --quick``: every team size, the two extreme ratios, two trials, a 49.5 s cap
 #: (about a minute on 2 cores with MPC tracking).

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from typing import TYPE_CHECKING
+
 from gutopt.arena import Arena, ArenaReport
-from gutopt.episode import EpisodeConfig, EpisodeResult, PursuitEpisode, run_episode
 from gutopt.games import (
     CorrelatedEquilibrium,
     Equilibrium,
@@ -25,6 +26,22 @@ from gutopt.games import (
 )
 from gutopt.geometry import ARENA, Box
 from gutopt.tree import Decision, GameNode, UtilityTree
+
+if TYPE_CHECKING:
+    from gutopt.episode import EpisodeConfig, EpisodeResult, PursuitEpisode, run_episode
+
+# The closed loop needs CasADi and OSQP; import it on first use only, so that the decision
+# layer, the pursuit domain and the arena also import where only numpy and scipy exist
+# (the Robotarium's hardware allow-list).
+_LAZY = {"EpisodeConfig", "EpisodeResult", "PursuitEpisode", "run_episode"}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        from gutopt import episode
+
+        return getattr(episode, name)
+    raise AttributeError(f"module 'gutopt' has no attribute {name!r}")
 
 __all__ = [
     "ARENA",

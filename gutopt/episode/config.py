@@ -66,7 +66,9 @@ class EpisodeConfig:
     tracking : str
         ``"mpc"`` (per-robot CasADi MPC) or ``"proportional"`` (see :data:`TRACKERS`).
     mpc_horizon : int
-        MPC prediction horizon (steps).
+        MPC prediction horizon (steps). 10 steps (0.33 s) plus the DARE terminal cost
+        tracks the pursuit references as well as 20 steps (same captures, times and path
+        lengths on 5v1 GUT episodes) at about half the cost; see the README.
     decision_period : float
         Time between GUT decisions (s).
     velocity_time_constant : float
@@ -88,7 +90,7 @@ class EpisodeConfig:
     evader_speed: float = DEFAULT_EVADER_SPEED
     evader: str = "switching"
     tracking: str = "mpc"
-    mpc_horizon: int = 20
+    mpc_horizon: int = 10
     decision_period: float = 1.0
     velocity_time_constant: float = 0.25
     initial_poses: str = "paper"
