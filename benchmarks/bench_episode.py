@@ -4,13 +4,12 @@
     python benchmarks/bench_episode.py --quick    # 2 repeats, shorter episodes
 
 Every variant runs the same 5-pursuer scenario (the paper's 5v1 poses, ratio 1.05) for a
-fixed number of steps (capture disabled with a zero capture distance is not allowed, so the
-episodes use the sum rule with a tiny threshold instead). Printed: median steps per second,
-the share of wall time per stage (decision = controller: GUT/formation/tactic; tracking =
-MPC or proportional law; safety = barrier certificate; arena = simulator step; other =
-evader, estimation, metrics), and the ratio against the Robotarium-style baseline in the
-same run (PP steering with the plain si-to-uni law through the same barrier and arena),
-plus the original scripts' measured ~44 steps/s for reference.
+fixed number of steps (the sum rule with a 1 um threshold keeps capture from ending them).
+Printed: median steps per second; the share of wall time per stage (decision = controller:
+GUT, formation, tactic; tracking = MPC or proportional law; safety = barrier certificate;
+arena = simulator step; other = evader, estimation, metrics); the ratio against the
+Robotarium-style baseline in the same run (PP steering with the plain si-to-uni law through
+the same barrier and arena); and the ratio to the original scripts' measured ~44 steps/s.
 """
 
 from __future__ import annotations
@@ -26,11 +25,11 @@ ORIGINAL_SCRIPTS_STEPS_PER_SECOND = 44.0  # REFERENCE.md section 4, measured onc
 
 VARIANTS = {
     "baseline: PP + proportional": dict(method="pp", tracking="proportional"),
-    "PP + MPC h=20": dict(method="pp", tracking="mpc", mpc_horizon=20),
-    "CB + MPC h=20": dict(method="cb", tracking="mpc", mpc_horizon=20),
+    "PP + MPC h=10": dict(method="pp", tracking="mpc", mpc_horizon=10),
+    "CB + MPC h=10": dict(method="cb", tracking="mpc", mpc_horizon=10),
     "GUT + proportional": dict(method="gut", tracking="proportional"),
-    "GUT + MPC h=10": dict(method="gut", tracking="mpc", mpc_horizon=10),
-    "GUT + MPC h=20 (default)": dict(method="gut", tracking="mpc", mpc_horizon=20),
+    "GUT + MPC h=10 (default)": dict(method="gut", tracking="mpc", mpc_horizon=10),
+    "GUT + MPC h=20": dict(method="gut", tracking="mpc", mpc_horizon=20),
 }
 
 

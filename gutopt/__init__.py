@@ -43,6 +43,7 @@ def __getattr__(name: str) -> object:
         return getattr(episode, name)
     raise AttributeError(f"module 'gutopt' has no attribute {name!r}")
 
+
 __all__ = [
     "ARENA",
     "Arena",

@@ -24,7 +24,40 @@ __all__ = ["SingleIntegratorBarrier", "UnicycleBarrier"]
 _ARENA = (-1.6, 1.6, -1.0, 1.0)
 
 
-class SingleIntegratorBarrier:
+class _EngineFacade:
+    """What both certificates expose of their :class:`~safety.engine.BarrierEngine`."""
+
+    _engine: BarrierEngine
+
+    @property
+    def settings(self) -> BarrierSettings:
+        """The validated physical settings.
+
+        For :class:`UnicycleBarrier`, those of the inner point certificate
+        (``safety_radius`` is the distance kept between projection points).
+        """
+        return self._engine.settings
+
+    @property
+    def solver_settings(self) -> SolverSettings:
+        """The numerical settings."""
+        return self._engine.solver_settings
+
+    @property
+    def last_report(self) -> FilterReport | None:
+        """Report of the most recent call (None before the first).
+
+        For :class:`UnicycleBarrier` the corrections are in projection point velocity.
+        """
+        return self._engine.last_report
+
+    @property
+    def num_robots(self) -> int | None:
+        """Robot count of the current workspace (None before the first call)."""
+        return self._engine.num_robots
+
+
+class SingleIntegratorBarrier(_EngineFacade):
     """Barrier certificate for single integrators, the Robotarium's rows solved exactly.
 
     ``barrier(dxi, x)`` returns the velocities closest to ``dxi`` (least squares) that
@@ -93,26 +126,6 @@ class SingleIntegratorBarrier:
             settings, solver, solver_settings or SolverSettings(), num_robots
         )
 
-    @property
-    def settings(self) -> BarrierSettings:
-        """The validated physical settings."""
-        return self._engine.settings
-
-    @property
-    def solver_settings(self) -> SolverSettings:
-        """The numerical settings."""
-        return self._engine.solver_settings
-
-    @property
-    def last_report(self) -> FilterReport | None:
-        """Report of the most recent call (None before the first)."""
-        return self._engine.last_report
-
-    @property
-    def num_robots(self) -> int | None:
-        """Robot count of the current workspace (None before the first call)."""
-        return self._engine.num_robots
-
     def __call__(self, dxi: ArrayLike, x: ArrayLike) -> NDArray[np.float64]:
         """Return safe single-integrator velocities.
 
@@ -141,7 +154,7 @@ class SingleIntegratorBarrier:
         return self._engine.filter(v, p[:2], t0)
 
 
-class UnicycleBarrier:
+class UnicycleBarrier(_EngineFacade):
     """Barrier certificate for unicycles through the point ``d`` ahead of each robot.
 
     The unicycle commands are mapped to projection point velocities, filtered by the
@@ -252,26 +265,6 @@ class UnicycleBarrier:
         self._engine = BarrierEngine(
             settings, solver, solver_settings, num_robots, wheel_bound=wheel_bound
         )
-
-    @property
-    def settings(self) -> BarrierSettings:
-        """Settings of the inner point certificate (``safety_radius`` = point radius)."""
-        return self._engine.settings
-
-    @property
-    def solver_settings(self) -> SolverSettings:
-        """The numerical settings."""
-        return self._engine.solver_settings
-
-    @property
-    def last_report(self) -> FilterReport | None:
-        """Report of the most recent call (corrections in projection point velocity)."""
-        return self._engine.last_report
-
-    @property
-    def num_robots(self) -> int | None:
-        """Robot count of the current workspace (None before the first call)."""
-        return self._engine.num_robots
 
     def __call__(self, dxu: ArrayLike, x: ArrayLike) -> NDArray[np.float64]:
         """Return safe unicycle commands.
