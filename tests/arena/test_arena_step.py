@@ -163,3 +163,21 @@ def test_random_initial_poses_are_valid_and_seeded():
     Arena(20, rng=np.random.default_rng(3))  # validates: inside, no overlap
     with pytest.raises(ValueError, match="rng"):
         Arena(2)
+
+
+def test_live_view_draws_the_poses():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    arena = Arena(2, initial_conditions=[[-0.5, 0.5], [0.0, 0.2], [0.0, 1.0]], show_figure=True)
+    arena.get_poses()
+    arena.set_velocities([0, 1], [[0.1, 0.0], [0.0, 0.5]])
+    arena.step()
+    poses = arena.get_poses()
+    view = arena._view
+    centres = np.array([disc.center for disc in view._discs]).T
+    np.testing.assert_allclose(centres, poses[:2])
+    xs, ys = view._ticks.get_data()
+    # heading ticks: from each centre to the rim along theta
+    np.testing.assert_allclose(xs[1], poses[0, 0] + 0.055 * np.cos(poses[2, 0]))
+    np.testing.assert_allclose(ys[4], poses[1, 1] + 0.055 * np.sin(poses[2, 1]))
