@@ -6,8 +6,12 @@ with presolve off (the game LPs are tiny and dense; presolve only adds overhead)
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 import threading
 import time
+from collections.abc import Iterator
 
 import highspy
 import numpy as np
@@ -23,6 +27,34 @@ _INF = highspy.kHighsInf
 _LOCAL = threading.local()
 
 
+@contextlib.contextmanager
+def _stdout_silenced() -> Iterator[None]:
+    """Point file descriptor 1 at ``os.devnull`` for the duration (C-level writes included).
+
+    highspy >= 1.16 prints its copyright banner from the ``Highs()`` constructor, before any
+    option can switch logging off. The redirection lasts for the construction only, once per
+    thread; anything another thread writes to stdout in that instant is lost with it.
+    """
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _new_highs() -> highspy.Highs:
+    """Construct a HiGHS instance without its banner on stdout."""
+    try:
+        with _stdout_silenced():
+            return highspy.Highs()
+    except OSError:  # no usable file descriptor 1 (e.g. a closed stdout): banner and all
+        return highspy.Highs()
+
+
 def _solver() -> highspy.Highs:
     """Return the calling thread's HiGHS instance, created once with the module's options.
 
@@ -32,7 +64,7 @@ def _solver() -> highspy.Highs:
     """
     solver = getattr(_LOCAL, "solver", None)
     if solver is None:
-        solver = highspy.Highs()
+        solver = _new_highs()
         solver.setOptionValue("output_flag", False)
         solver.setOptionValue("presolve", "off")
         solver.setOptionValue("solver", "simplex")
