@@ -7,8 +7,6 @@ safety layers as the GUT's, so a comparison isolates the decision layer.
 
 from __future__ import annotations
 
-import numpy as np
-
 from gutopt.control.base import TACTIC_BOX, PursuitCommand
 from gutopt.geometry import Box
 from gutopt.pursuit import PursuitState, tactic_command
@@ -40,14 +38,11 @@ class _EvaderChase:
         -------
         PursuitCommand
         """
-        n = state.n_pursuers
-        target = np.repeat(state.evader_position.reshape(2, 1), n, axis=1)
-        velocity = np.repeat(np.asarray(state.evader_velocity).reshape(2, 1), n, axis=1)
         cmd = tactic_command(
             self.tactic,
             state.pursuer_positions,
-            target,
-            velocity,
+            state.evader_position,  # one (2,) target, broadcast to every pursuer
+            state.evader_velocity,
             state.pursuer_speed,
             box=self.tactic_box,
         )

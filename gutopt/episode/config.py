@@ -6,6 +6,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from gutopt import constants
+from gutopt._validation import check_choice, check_positive
 from gutopt.pursuit import APPROACHES, DEFAULT_EVADER_SPEED, PERTURBATIONS
 
 __all__ = ["CAPTURE_RULES", "EVADERS", "METHODS", "TRACKERS", "EpisodeConfig"]
@@ -23,16 +24,6 @@ EVADERS: tuple[str, ...] = (
     *(f"{a}+{p}" for a in APPROACHES for p in PERTURBATIONS),
 )
 _INITIAL = ("paper", "random")
-
-
-def _choice(value: str, name: str, options: tuple[str, ...]) -> None:
-    if value not in options:
-        raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
-
-
-def _positive(value: float, name: str, unit: str) -> None:
-    if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a positive finite number ({unit}), got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -109,10 +100,10 @@ class EpisodeConfig:
             raise ValueError(f"mpc_horizon must be >= 2 steps, got {self.mpc_horizon}")
         if self.seed < 0:
             raise ValueError(f"seed must be >= 0, got {self.seed}")
-        _positive(self.speed_ratio, "speed_ratio", "Vp/Ve")
-        _positive(self.evader_speed, "evader_speed", "m/s")
-        _positive(self.capture_distance, "capture_distance", "m")
-        _positive(self.decision_period, "decision_period", "s")
+        check_positive(self.speed_ratio, "speed_ratio", "Vp/Ve")
+        check_positive(self.evader_speed, "evader_speed", "m/s")
+        check_positive(self.capture_distance, "capture_distance", "m")
+        check_positive(self.decision_period, "decision_period", "s")
         if self.evader_speed > constants.MAX_LINEAR_SPEED:
             raise ValueError(
                 f"evader_speed {self.evader_speed} m/s exceeds the robots' "
@@ -132,11 +123,11 @@ class EpisodeConfig:
             raise ValueError(
                 f"velocity_time_constant must be >= 0 s, got {self.velocity_time_constant}"
             )
-        _choice(self.method, "method", METHODS)
-        _choice(self.capture_rule, "capture_rule", CAPTURE_RULES)
-        _choice(self.evader, "evader", EVADERS)
-        _choice(self.tracking, "tracking", TRACKERS)
-        _choice(self.initial_poses, "initial_poses", _INITIAL)
+        check_choice(self.method, "method", METHODS)
+        check_choice(self.capture_rule, "capture_rule", CAPTURE_RULES)
+        check_choice(self.evader, "evader", EVADERS)
+        check_choice(self.tracking, "tracking", TRACKERS)
+        check_choice(self.initial_poses, "initial_poses", _INITIAL)
         if self.initial_poses == "paper" and self.n_pursuers not in (1, 3, 5):
             raise ValueError(
                 f"the paper's initial poses exist for 1, 3 or 5 pursuers, not {self.n_pursuers}; "

@@ -9,7 +9,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gutopt import constants
+from gutopt._validation import check_choice, check_positive
 from gutopt.geometry import Box
+
+__all__ = [
+    "as_array",
+    "as_points",
+    "check_choice",
+    "check_positive",
+    "check_speed",
+    "shrunk",
+]
 
 
 def as_array(value: ArrayLike, name: str, shape: tuple[int | None, ...]) -> NDArray[np.float64]:
@@ -62,23 +72,6 @@ def check_speed(value: float, name: str) -> float:
             f"{name} must be a speed in (0, {constants.MAX_LINEAR_SPEED}] m/s, got {value}"
         )
     return v
-
-
-def check_positive(value: float, name: str, unit: str, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as float if finite and > 0 (>= 0 with ``allow_zero``), else raise."""
-    v = float(value)
-    ok = math.isfinite(v) and (v >= 0.0 if allow_zero else v > 0.0)
-    if not ok:
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be finite and {bound} ({unit}), got {value}")
-    return v
-
-
-def check_choice(value: str, name: str, choices: tuple[str, ...]) -> str:
-    """Return ``value`` if it is one of ``choices``, else raise naming the allowed values."""
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {choices}, got {value!r}")
-    return value
 
 
 @functools.lru_cache(maxsize=64)
