@@ -17,7 +17,7 @@ from experiments.figures import (
     trajectory_figure,
 )
 from experiments.stats import summarize
-from experiments.store import load_results
+from experiments.store import DISPLAY_ORDER, load_results
 from experiments.sweep import config_from_row
 from experiments.worker import RecordedEpisode, run_recorded
 from gutopt.episode import EpisodeConfig
@@ -58,9 +58,7 @@ def trajectory_configs(
         best = chosen.get(row["method"])
         if best is None or int(row["trial"]) < int(best["trial"]):
             chosen[row["method"]] = row
-    order = [m for m in ("cb", "pp", "gut") if m in chosen] + sorted(
-        set(chosen) - {"cb", "pp", "gut"}
-    )
+    order = [m for m in DISPLAY_ORDER if m in chosen] + sorted(set(chosen) - set(DISPLAY_ORDER))
     return [(chosen[m], config_from_row(chosen[m])) for m in order]
 
 

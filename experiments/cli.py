@@ -2,7 +2,7 @@
 
 Commands
 --------
-``paper``   the paper's grid (1, 3, 5 pursuers x 0.8, 1.05, 1.5 x CB, PP, GUT x trials);
+``paper``   the paper's grid (1, 3, 5 pursuers x 0.8, 1.05, 1.5 x CB, PP, GUT, Voronoi x trials);
 ``run``     one configuration (optionally animated);
 ``plot``    figures from a results directory;
 ``report``  ``summary.csv`` / ``summary.md`` from a results directory.
@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from experiments.backends import BACKENDS, Backend, TaskFailed, make_backend
+from experiments.scenarios import SCENARIOS, scenario_overrides
 from experiments.sweep import PAPER_SWEEP, QUICK_SWEEP, SweepConfig
 from gutopt import constants
 from gutopt.episode import CAPTURE_RULES, EVADERS, METHODS, TRACKERS
@@ -132,7 +133,22 @@ def _execution_options() -> argparse.ArgumentParser:
         "--capture-rule",
         choices=CAPTURE_RULES,
         default=None,
-        help="all distances <= 0.3 m (default) or their sum",
+        help="all distances <= the capture distance (default), their sum, or their mean",
+    )
+    # Scenario presets and the capture distance (issue 11): experiments/scenarios.py.
+    e.add_argument(
+        "--scenario",
+        choices=sorted(SCENARIOS),
+        default="paper",
+        help="preset of the settings above: paper (default) or authors (the authors' "
+        "scripts: waypoint evader at 0.1 m/s, mean distance <= 0.33 m); explicit options win",
+    )
+    e.add_argument(
+        "--capture-distance",
+        type=_positive_float,
+        default=None,
+        metavar="D",
+        help="capture distance in m (default 0.3; authors scenario 0.33)",
     )
     return p
 
@@ -150,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
         "paper",
         parents=[shared],
         help="the paper's grid of experiments",
-        description="CB, PP and GUT with 1, 3, 5 pursuers at Vp:Ve = 0.8, "
+        description="CB, PP, GUT and Voronoi with 1, 3, 5 pursuers at Vp:Ve = 0.8, "
         "1.05, 1.5, N trials each, then summary and figures.",
     )
     paper.add_argument(
@@ -180,7 +196,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="speed ratios Vp:Ve (default 0.8 1.05 1.5)",
     )
     paper.add_argument(
-        "--methods", choices=METHODS, nargs="+", default=None, help="methods (default cb pp gut)"
+        "--methods",
+        choices=METHODS,
+        nargs="+",
+        default=None,
+        help=f"methods (default {' '.join(PAPER_SWEEP.methods)})",
     )
     paper.add_argument(
         "--dry-run", action="store_true", help="print the plan (episodes, already done) and exit"
@@ -246,12 +266,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _overrides(args: argparse.Namespace) -> tuple[tuple[str, object], ...]:
-    pairs = (
-        ("evader", args.evader),
-        ("initial_poses", args.initial_poses),
-        ("capture_rule", args.capture_rule),
+    return scenario_overrides(
+        args.scenario,
+        evader=args.evader,
+        initial_poses=args.initial_poses,
+        capture_rule=args.capture_rule,
+        capture_distance=args.capture_distance,
     )
-    return tuple((k, v) for k, v in pairs if v is not None)
 
 
 def sweep_from_args(args: argparse.Namespace) -> SweepConfig:
@@ -291,9 +312,10 @@ def sweep_from_args(args: argparse.Namespace) -> SweepConfig:
 
 
 def _default_out(args: argparse.Namespace) -> Path:
+    suffix = "" if args.scenario == "paper" else f"-{args.scenario}"
     if args.command == "paper":
-        return Path("results") / ("quick" if args.quick else "paper")
-    return Path("results") / f"run-{args.pursuers}v1-{args.ratio:g}-{args.method}"
+        return Path("results") / (("quick" if args.quick else "paper") + suffix)
+    return Path("results") / f"run-{args.pursuers}v1-{args.ratio:g}-{args.method}{suffix}"
 
 
 def _say(text: str) -> None:

@@ -40,8 +40,22 @@ __all__ = [
 #: File formats written for every figure.
 FORMATS: tuple[str, ...] = ("png", "pdf")
 #: One colour per method, the same in every figure.
-METHOD_COLORS: dict[str, str] = {"cb": "#4c72b0", "pp": "#dd8452", "gut": "#55a868"}
-_LABELS = {"cb": "CB", "pp": "PP", "gut": "GUT"}
+METHOD_COLORS: dict[str, str] = {
+    "cb": "#4c72b0",
+    "pp": "#dd8452",
+    "gut": "#55a868",
+    "voronoi": "#8172b3",
+    "gut-greedy": "#937860",
+    "gut-maximin-pure": "#da8bc3",
+}
+_LABELS = {
+    "cb": "CB",
+    "pp": "PP",
+    "gut": "GUT",
+    "voronoi": "Voronoi",
+    "gut-greedy": "GUT greedy",
+    "gut-maximin-pure": "GUT maximin",
+}
 
 
 def new_figure(width: float, height: float, layout: str | None = "constrained") -> Figure:

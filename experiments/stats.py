@@ -59,7 +59,7 @@ __all__ = [
 
 #: The method the tests compare against every other method.
 REFERENCE_METHOD = "gut"
-_ORDER = ("cb", "pp", "gut")
+_ORDER = ("cb", "pp", "gut", "voronoi", "gut-greedy", "gut-maximin-pure")
 
 
 @dataclass(frozen=True)

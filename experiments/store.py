@@ -35,7 +35,7 @@ __all__ = [
 RESULTS_FILE = "results.csv"
 
 #: Order of methods in tables and figures (the paper's bar order).
-DISPLAY_ORDER: tuple[str, ...] = ("cb", "pp", "gut")
+DISPLAY_ORDER: tuple[str, ...] = ("cb", "pp", "gut", "voronoi", "gut-greedy", "gut-maximin-pure")
 
 
 def _format(values: list[object]) -> str:
@@ -210,7 +210,7 @@ def _rank(method: str) -> tuple[int, str]:
 
 
 def sort_rows(rows: list[dict[str, str]]) -> list[dict[str, str]]:
-    """Rows in grid order: team size, speed ratio, method (CB, PP, GUT), trial."""
+    """Rows in grid order: team size, speed ratio, method (:data:`DISPLAY_ORDER`), trial."""
     return sorted(
         rows,
         key=lambda r: (

@@ -3,7 +3,8 @@
 - Controllers turn a :class:`~gutopt.pursuit.PursuitState` into one reference point per
   pursuer (:class:`PursuitCommand`): :class:`CBPursuit` and :class:`PPPursuit` (the
   baselines, every pursuer chasing the evader itself) and :class:`GUTPursuit` (the
-  Game-theoretic Utility Tree choosing a formation and a tactic).
+  Game-theoretic Utility Tree choosing a formation and a tactic) and :class:`VoronoiPursuit`
+  (the cooperative Voronoi-partition baseline).
 - Trackers turn reference points into unicycle commands: :class:`MPCTracker` (per-robot
   CasADi MPC, the default) or :class:`ProportionalTracker` (the Robotarium's plain
   single-integrator-to-unicycle mapping, for ablations).
@@ -17,6 +18,7 @@ from gutopt.control.estimation import VelocityEstimator
 from gutopt.control.gut_controller import DecisionRecord, GUTPursuit
 from gutopt.control.mpc_tracker import MPCTracker
 from gutopt.control.tracking import ProportionalTracker, Tracker
+from gutopt.control.voronoi import VoronoiPursuit
 
 __all__ = [
     "CBPursuit",
@@ -29,4 +31,5 @@ __all__ = [
     "PursuitController",
     "Tracker",
     "VelocityEstimator",
+    "VoronoiPursuit",
 ]

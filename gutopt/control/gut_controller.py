@@ -66,6 +66,9 @@ class GUTPursuit:
         Geometry of the formations (radius schedule, margins, hysteresis).
     tactic_box : Box
         Intercept points outside this box (m) fall back to pure pursuit.
+    name : str
+        The method's name in results (``"gut"``; the ablations ``"gut-greedy"`` and
+        ``"gut-maximin-pure"`` run this controller on trees with other decision rules).
     """
 
     name = "gut"
@@ -76,6 +79,7 @@ class GUTPursuit:
         decision_period: float = 1.0,
         formation_settings: FormationSettings = DEFAULT_FORMATION_SETTINGS,
         tactic_box: Box = TACTIC_BOX,
+        name: str = "gut",
     ) -> None:
         if not math.isfinite(decision_period) or decision_period < constants.DT:
             raise ValueError(
@@ -88,6 +92,7 @@ class GUTPursuit:
         self.decision_period = float(decision_period)
         self.formation_settings = formation_settings
         self.tactic_box = tactic_box
+        self.name = name
         self.reset()
 
     def reset(self) -> None:

@@ -9,19 +9,35 @@ from gutopt import constants
 from gutopt._validation import check_choice, check_positive
 from gutopt.pursuit import APPROACHES, DEFAULT_EVADER_SPEED, PERTURBATIONS
 
-__all__ = ["CAPTURE_RULES", "EVADERS", "METHODS", "TRACKERS", "EpisodeConfig"]
+__all__ = [
+    "CAPTURE_RULES",
+    "EVADERS",
+    "MAX_CAPTURE_DISTANCE",
+    "METHODS",
+    "TRACKERS",
+    "EpisodeConfig",
+]
 
-#: Pursuit methods: the GUT and the paper's two baselines.
-METHODS: tuple[str, ...] = ("gut", "cb", "pp")
+#: Pursuit methods: the GUT, the paper's two baselines, the cooperative Voronoi-partition
+#: baseline, and two ablations of the GUT that choose from the same tree and payoffs without
+#: an equilibrium (best payoff against a uniform adversary; best pure worst case).
+METHODS: tuple[str, ...] = ("gut", "cb", "pp", "voronoi", "gut-greedy", "gut-maximin-pure")
 #: Tracking layers: per-robot MPC, or the Robotarium's plain si-to-uni law (ablation).
 TRACKERS: tuple[str, ...] = ("mpc", "proportional")
-#: Capture rules: every distance <= d ("all"), or the paper's literal sum <= d ("sum").
-CAPTURE_RULES: tuple[str, ...] = ("all", "sum")
-#: Evader policies: the random switcher, the scripts' random waypoints, or one fixed mode.
+#: Capture rules: every distance <= d ("all"), the paper's literal sum <= d ("sum"), or the
+#: authors' scripts' mean distance <= d ("mean").
+CAPTURE_RULES: tuple[str, ...] = ("all", "sum", "mean")
+#: Evader policies: the random switcher, random waypoints (inside the arena, or the authors'
+#: scripts' region beyond the walls), or one fixed mode.
 EVADERS: tuple[str, ...] = (
     "switching",
     "waypoint",
+    "authors-waypoint",
     *(f"{a}+{p}" for a in APPROACHES for p in PERTURBATIONS),
+)
+#: Largest capture distance (m): the arena's diagonal; no two robots are ever farther apart.
+MAX_CAPTURE_DISTANCE: float = math.hypot(
+    constants.ARENA_XMAX - constants.ARENA_XMIN, constants.ARENA_YMAX - constants.ARENA_YMIN
 )
 _INITIAL = ("paper", "random")
 
@@ -38,14 +54,16 @@ class EpisodeConfig:
         Vp : Ve, the pursuers' top speed over the evader's (the paper: 0.8, 1.05, 1.5).
         ``speed_ratio * evader_speed`` must not exceed the robots' 0.2 m/s.
     method : str
-        ``"gut"``, ``"cb"`` or ``"pp"`` (see :data:`METHODS`).
+        ``"gut"``, ``"cb"``, ``"pp"``, ``"voronoi"`` (Zhou et al. 2016), or the GUT ablations
+        ``"gut-greedy"`` and ``"gut-maximin-pure"`` (see :data:`METHODS`).
     max_steps : int
         Step limit (one step = 0.033 s); 5,000 steps is 165 s, the scripts' cap.
     capture_distance : float
-        Capture threshold (m).
+        Capture threshold (m), in (0, the arena's diagonal].
     capture_rule : str
         ``"all"``: every pursuer within ``capture_distance`` of the evader (the paper's
-        words); ``"sum"``: the sum of distances within it (the paper's formula, literally).
+        words); ``"sum"``: the sum of distances within it (the paper's formula, literally);
+        ``"mean"``: their mean within it (the authors' scripts, 0.33 m).
     seed : int
         Seed of every random draw of the episode (evader, random initial poses).
     evader_speed : float
@@ -53,7 +71,9 @@ class EpisodeConfig:
     evader : str
         Evader policy (see :data:`EVADERS`): ``"switching"`` (default: switches between the
         four approach/perturbation pairs at random), ``"waypoint"`` (the scripts' random
-        waypoints), or a fixed ``"approach+perturbation"`` such as ``"escape+change_speed"``.
+        waypoints, inside the arena), ``"authors-waypoint"`` (the scripts' law: a waypoint
+        uniform in [-1.4, 1.4]^2, beyond the walls too, every 20 steps), or a fixed
+        ``"approach+perturbation"`` such as ``"escape+change_speed"``.
     tracking : str
         ``"mpc"`` (per-robot CasADi MPC) or ``"proportional"`` (see :data:`TRACKERS`).
     mpc_horizon : int
@@ -104,6 +124,11 @@ class EpisodeConfig:
         check_positive(self.evader_speed, "evader_speed", "m/s")
         check_positive(self.capture_distance, "capture_distance", "m")
         check_positive(self.decision_period, "decision_period", "s")
+        if self.capture_distance > MAX_CAPTURE_DISTANCE:
+            raise ValueError(
+                f"capture_distance must be at most the arena's diagonal "
+                f"{MAX_CAPTURE_DISTANCE:.3f} m, got {self.capture_distance}"
+            )
         if self.evader_speed > constants.MAX_LINEAR_SPEED:
             raise ValueError(
                 f"evader_speed {self.evader_speed} m/s exceeds the robots' "

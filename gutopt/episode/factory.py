@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from gutopt.control import (
@@ -12,9 +14,11 @@ from gutopt.control import (
     ProportionalTracker,
     PursuitController,
     Tracker,
+    VoronoiPursuit,
 )
 from gutopt.episode.config import EpisodeConfig
 from gutopt.pursuit import (
+    AUTHORS_WAYPOINT_SETTINGS,
     EvaderPolicy,
     EvaderSettings,
     PursuitUtilityCoefficients,
@@ -33,6 +37,8 @@ def make_evader(config: EpisodeConfig) -> EvaderPolicy:
     """Build the evader policy named by ``config.evader``, at ``config.evader_speed``."""
     if config.evader == "waypoint":
         return RandomWaypointEvader(RandomWaypointSettings(speed=config.evader_speed))
+    if config.evader == "authors-waypoint":
+        return RandomWaypointEvader(replace(AUTHORS_WAYPOINT_SETTINGS, speed=config.evader_speed))
     settings = EvaderSettings(speed=config.evader_speed)
     if config.evader == "switching":
         return SwitchingEvader(settings)
@@ -44,18 +50,27 @@ def make_controller(config: EpisodeConfig) -> PursuitController:
     """Build the pursuit controller named by ``config.method``.
 
     The GUT's payoff model knows the evader's top speed and perturbation sizes (the
-    team's model of its opponent) and the velocity estimator's lag.
+    team's model of its opponent) and the velocity estimator's lag. The ablations
+    ``"gut-greedy"`` and ``"gut-maximin-pure"`` use the same tree and payoffs with the
+    decision rules ``"uniform"`` and ``"maximin"`` of :mod:`gutopt.tree.rules`.
     """
     if config.method == "cb":
         return CBPursuit()
     if config.method == "pp":
         return PPPursuit()
+    if config.method == "voronoi":
+        return VoronoiPursuit()
     evader_model = EvaderSettings(speed=config.evader_speed)
     coefficients = PursuitUtilityCoefficients.from_evader_settings(
         evader_model, estimation_delay=config.velocity_time_constant
     )
-    tree = build_pursuit_gut(coefficients=coefficients, evader_model=evader_model)
-    return GUTPursuit(tree=tree, decision_period=config.decision_period)
+    rule = _GUT_RULES[config.method]
+    tree = build_pursuit_gut(coefficients=coefficients, evader_model=evader_model, rule=rule)
+    return GUTPursuit(tree=tree, decision_period=config.decision_period, name=config.method)
+
+
+#: Decision rule of the pursuit GUT per method (the ablations replace the equilibrium).
+_GUT_RULES = {"gut": "path", "gut-greedy": "uniform", "gut-maximin-pure": "maximin"}
 
 
 def make_tracker(config: EpisodeConfig) -> Tracker:

@@ -113,8 +113,8 @@ class PursuitEpisode:
         return np.hypot(*(self._poses[:2, :n] - self._poses[:2, n : n + 1]))
 
     def _check_capture(self) -> bool:
-        d = self.distances
-        value = d.max() if self.config.capture_rule == "all" else d.sum()
+        d, rule = self.distances, self.config.capture_rule
+        value = d.max() if rule == "all" else d.sum() if rule == "sum" else d.mean()
         if value <= self.config.capture_distance:
             self._capture_time = self.arena.time
             return True

@@ -7,6 +7,8 @@
   (reference points, headings, predicted capture times, fallback reasons).
 - Evaders: :class:`SwitchingEvader` (default), :class:`ReactiveEvader`,
   :class:`RandomWaypointEvader`, all following :class:`EvaderPolicy`.
+- Voronoi partitions: :func:`evader_cell` -> :class:`EvaderCell`, :func:`voronoi_references`
+  (the cooperative baseline of Zhou et al. 2016), :func:`evader_cell_area_gradient`.
 - Decision: :func:`build_pursuit_gut`, :func:`decide_pursuit` on
   :class:`PursuitUtilityModel` / :class:`PursuitUtilityCoefficients`.
 
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 from gutopt.pursuit.evaders import (
     APPROACHES,
+    AUTHORS_WAYPOINT_SETTINGS,
     DEFAULT_EVADER_SPEED,
     PERTURBATIONS,
     EscapeSettings,
@@ -73,10 +76,17 @@ from gutopt.pursuit.utilities import (
     PursuitUtilityModel,
     TacticCosts,
 )
+from gutopt.pursuit.voronoi import (
+    EvaderCell,
+    evader_cell,
+    evader_cell_area_gradient,
+    voronoi_references,
+)
 
 __all__ = [
     "AGGREGATES",
     "APPROACHES",
+    "AUTHORS_WAYPOINT_SETTINGS",
     "BOX_TOLERANCE",
     "DEFAULT_EVADER_SPEED",
     "DEFAULT_FORMATION_SETTINGS",
@@ -86,6 +96,7 @@ __all__ = [
     "STATIC_SPEED",
     "TACTICS",
     "EscapeSettings",
+    "EvaderCell",
     "EvaderMode",
     "EvaderPolicy",
     "EvaderSettings",
@@ -115,6 +126,8 @@ __all__ = [
     "constant_bearing_solution",
     "decide_pursuit",
     "escape_direction",
+    "evader_cell",
+    "evader_cell_area_gradient",
     "formation_radius",
     "infiltrate_direction",
     "is_fallback",
@@ -128,5 +141,6 @@ __all__ = [
     "semicircle",
     "slide_off_walls",
     "tactic_command",
+    "voronoi_references",
     "widest_gap_direction",
 ]

@@ -679,6 +679,11 @@ class RandomWaypointSettings:
         Proportional gain from waypoint error to velocity (1/s), > 0.
     margin : float
         Wall margin of the waypoints (m), >= 0.
+    clip_to_box : bool
+        Draw the waypoints in ``region`` intersected with the box shrunk by ``margin``
+        (default). ``False`` draws them in ``region`` as it is, as the scripts did with
+        ``Box(-1.4, 1.4, -1.4, 1.4)``: a waypoint beyond a wall sends the evader against it,
+        where the barrier certificate's boundary rows stop it.
     """
 
     speed: float = DEFAULT_EVADER_SPEED
@@ -686,6 +691,7 @@ class RandomWaypointSettings:
     period: float = 20 * constants.DT
     gain: float = 1.0
     margin: float = 0.1
+    clip_to_box: bool = True
 
     def __post_init__(self) -> None:
         check_speed(self.speed, "speed")
@@ -694,6 +700,16 @@ class RandomWaypointSettings:
         check_positive(self.period, "period", "s")
         check_positive(self.gain, "gain", "1/s")
         check_positive(self.margin, "margin", "m", allow_zero=True)
+        if not isinstance(self.clip_to_box, bool):
+            raise ValueError(f"clip_to_box must be True or False, got {self.clip_to_box!r}")
+
+
+#: The authors' scripts' evader: 0.1 m/s toward a waypoint drawn uniformly in [-1.4, 1.4]^2
+#: (beyond the 2 m tall arena's walls too) every 20 control steps, ignoring the pursuers;
+#: velocity = waypoint - position, clipped to the top speed (gain 1/s).
+AUTHORS_WAYPOINT_SETTINGS = RandomWaypointSettings(
+    speed=0.1, region=Box(-1.4, 1.4, -1.4, 1.4), clip_to_box=False
+)
 
 
 class RandomWaypointEvader:
@@ -745,10 +761,13 @@ class RandomWaypointEvader:
         self._last_time = t
         s = self.settings
         if self._waypoint is None or t >= self._next_change - 1e-9:
-            inner = _inner(box, s.margin)
-            lo = np.maximum([s.region.xmin, s.region.ymin], [inner.xmin, inner.ymin])
-            hi = np.minimum([s.region.xmax, s.region.ymax], [inner.xmax, inner.ymax])
-            hi = np.maximum(lo, hi)
+            lo = np.array([s.region.xmin, s.region.ymin])
+            hi = np.array([s.region.xmax, s.region.ymax])
+            if s.clip_to_box:
+                inner = _inner(box, s.margin)
+                lo = np.maximum(lo, [inner.xmin, inner.ymin])
+                hi = np.minimum(hi, [inner.xmax, inner.ymax])
+                hi = np.maximum(lo, hi)
             first = self._waypoint is None
             self._waypoint = rng.uniform(lo, hi)
             self._next_change = (t if first else self._next_change) + s.period

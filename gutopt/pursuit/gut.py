@@ -60,7 +60,7 @@ def build_pursuit_gut(
     model : PursuitUtilityModel, optional
         A ready model; if given, the four arguments above must be left out.
     rule : str
-        Decision rule of :class:`~gutopt.tree.UtilityTree` (``"path"`` or ``"greedy"``).
+        Decision rule of :class:`~gutopt.tree.UtilityTree` (one of :data:`~gutopt.tree.RULES`).
 
     Returns
     -------

@@ -11,9 +11,11 @@ from __future__ import annotations
 
 from gutopt.tree.decision import Decision, LevelEquilibrium, PathProbability
 from gutopt.tree.node import ChildKey, GameNode, Payoff
+from gutopt.tree.rules import LEVEL_RULES, team_path_by_rule
 from gutopt.tree.utility_tree import RULES, UtilityTree
 
 __all__ = [
+    "LEVEL_RULES",
     "RULES",
     "ChildKey",
     "Decision",
@@ -22,4 +24,5 @@ __all__ = [
     "PathProbability",
     "Payoff",
     "UtilityTree",
+    "team_path_by_rule",
 ]

@@ -130,7 +130,8 @@ class Decision:
     chosen : tuple of LevelEquilibrium
         The evaluated nodes along ``(team_path, adversary_path)``, root first.
     rule : str
-        ``"path"`` (most probable team path) or ``"greedy"`` (level by level).
+        ``"path"`` (most probable team path), ``"greedy"`` (level by level), or an ablation
+        without equilibrium, ``"uniform"`` / ``"maximin"`` (see :mod:`gutopt.tree.rules`).
     solve_time : float
         Wall-clock time of :meth:`~gutopt.tree.UtilityTree.decide` (s).
     """
@@ -162,7 +163,12 @@ class Decision:
             The decision, each evaluated node's payoff table and equilibrium, every team
             path's marginal probability, and the most probable full paths.
         """
-        rule = "most probable team path" if self.rule == "path" else "greedy, level by level"
+        rule = {
+            "path": "most probable team path",
+            "greedy": "greedy, level by level",
+            "uniform": "best payoff against a uniform adversary, level by level",
+            "maximin": "best pure worst case, level by level",
+        }.get(self.rule, self.rule)
         lines = [
             f"GUT decision ({rule}): {' -> '.join(self.team_path)}",
             f"  P(team path) = {self.probability:.4f}; most likely adversary response: "

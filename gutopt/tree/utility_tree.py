@@ -3,19 +3,17 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
-from typing import Any, TypeVar
+from typing import Any
 
 from gutopt.games import Equilibrium, MatrixGame
 from gutopt.games.lp import resolve_backend
 from gutopt.games.matrix_game import SELECTIONS
 from gutopt.tree.decision import Decision, LevelEquilibrium, Outcome, PathProbability
 from gutopt.tree.node import GameNode
-
-T = TypeVar("T")
+from gutopt.tree.rules import first_max, level_by_level
 
 #: Decision rules of :class:`UtilityTree`.
-RULES = ("path", "greedy")
+RULES = ("path", "greedy", "uniform", "maximin")
 
 
 class UtilityTree:
@@ -36,7 +34,10 @@ class UtilityTree:
         ``"path"`` (default): choose the team path with the highest marginal probability
         (summed over the adversary's choices). ``"greedy"``: the paper's Algorithm 1, level by
         level the team's most probable strategy, descending under the adversary's most
-        probable response where children depend on it.
+        probable response where children depend on it. ``"uniform"`` and ``"maximin"``: the
+        ablations without an equilibrium (:mod:`gutopt.tree.rules`): level by level the team
+        strategy with the best payoff averaged over a uniform adversary, or with the best
+        pure worst case. Every rule still solves and reports every node's equilibrium.
     tie_tol : float
         Probabilities within ``tie_tol`` count as tied (absorbs LP round-off). Ties go to the
         first candidate in depth-first label order: earlier team strategy first, then earlier
@@ -104,7 +105,7 @@ class UtilityTree:
 
     @property
     def rule(self) -> str:
-        """Decision rule (``"path"`` or ``"greedy"``)."""
+        """Decision rule (one of :data:`RULES`)."""
         return self._rule
 
     def decide(self, state: Any = None) -> Decision:
@@ -173,11 +174,11 @@ class UtilityTree:
         for p in paths:
             marginals[p.team] = marginals.get(p.team, 0.0) + p.probability
         if self._rule == "path":
-            team_path = _first_max(list(marginals), list(marginals.values()), self._tie_tol)
+            team_path = first_max(list(marginals), list(marginals.values()), self._tie_tol)
         else:
-            team_path = self._greedy(levels)
+            team_path = level_by_level(levels, self._rule, self._tie_tol)
         along = [p for p in paths if p.team == team_path]
-        best = _first_max(along, [p.probability for p in along], self._tie_tol)
+        best = first_max(along, [p.probability for p in along], self._tie_tol)
         chosen = _levels_along(self._root, best, levels)
         return Decision(
             team_path=team_path,
@@ -191,35 +192,11 @@ class UtilityTree:
             solve_time=time.perf_counter() - start,
         )
 
-    def _greedy(self, levels: dict[tuple[Outcome, ...], LevelEquilibrium]) -> tuple[str, ...]:
-        """Team path of the paper's Algorithm 1: argmax level by level (ties: first label)."""
-        node: GameNode | None = self._root
-        context: tuple[Outcome, ...] = ()
-        team: list[str] = []
-        while node is not None:
-            eq = levels[context].equilibrium
-            i = _first_max(list(range(len(eq.row_strategy))), list(eq.row_strategy), self._tie_tol)
-            j = _first_max(list(range(len(eq.col_strategy))), list(eq.col_strategy), self._tie_tol)
-            s, a = node.team_strategies[i], node.adversary_strategies[j]
-            team.append(s)
-            node, key = node.child(s, a)
-            context = (*context, (s, a) if isinstance(key, tuple) else (s, None))
-        return tuple(team)
-
     def __repr__(self) -> str:
         return (
             f"UtilityTree(root={self._root.name!r}, nodes={len(self._nodes)}, depth={self._depth}, "
             f"rule={self._rule!r})"
         )
-
-
-def _first_max(items: Sequence[T], values: Sequence[float], tol: float) -> T:
-    """Return the first item whose value is within ``tol`` of the maximum."""
-    top = max(values)
-    for item, v in zip(items, values, strict=True):
-        if v >= top - tol:
-            return item
-    raise AssertionError("unreachable: max() is attained")
 
 
 def _levels_along(

@@ -29,6 +29,10 @@ TINY_ARGS = [
     "proportional",
     "--seed",
     "7",
+    "--methods",
+    "cb",
+    "pp",
+    "gut",
     "--no-progress",
 ]
 

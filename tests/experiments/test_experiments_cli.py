@@ -93,4 +93,4 @@ def test_quick_and_overrides_build_the_expected_sweep():
 def test_dry_run_prints_the_plan(capsys, tmp_path):
     assert main(["paper", "--dry-run", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "270 episodes" in out and "0 already in" in out and "270 to run" in out
+    assert "360 episodes" in out and "4 methods" in out and "360 to run" in out

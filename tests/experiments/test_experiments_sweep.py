@@ -42,10 +42,11 @@ def test_methods_share_the_seed_of_a_trial_and_grids_extend_without_reseeding():
 
 def test_specs_order_count_and_fields():
     specs = QUICK_SWEEP.specs()
-    assert len(specs) == QUICK_SWEEP.n_episodes == 3 * 2 * 3 * 2
+    assert len(specs) == QUICK_SWEEP.n_episodes == 3 * 2 * 4 * 2
     assert [s.cell for s in specs[:4]] == [(1, 0.8, "cb")] * 2 + [(1, 0.8, "pp")] * 2
     assert all(s.config.max_steps == QUICK_SWEEP.max_steps for s in specs)
-    assert PAPER_SWEEP.n_episodes == 270 and PAPER_SWEEP.tracking == "mpc"
+    assert PAPER_SWEEP.n_episodes == 360 and PAPER_SWEEP.tracking == "mpc"
+    assert PAPER_SWEEP.methods == ("cb", "pp", "gut", "voronoi")
 
 
 def test_overrides_reach_every_episode():
