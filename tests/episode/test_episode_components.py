@@ -106,3 +106,37 @@ def test_pairwise_min_distance_and_scenarios():
     b = random_scenario(4, np.random.default_rng(2))
     np.testing.assert_array_equal(a.poses(), b.poses())
     assert pairwise_min_distance(a.poses()[:2]) >= 0.4
+
+
+def test_voronoi_controller_steers_neighbours_at_their_edge_midpoints():
+    from gutopt.control import VoronoiPursuit
+    from gutopt.pursuit import voronoi_references
+
+    state = make_state()
+    ctrl = VoronoiPursuit()
+    cmd = ctrl.command(state)
+    refs, cell = voronoi_references(state.pursuer_positions, state.evader_position, state.box)
+    np.testing.assert_array_equal(cmd.references, refs)
+    assert cmd.formation is None and cmd.tactic.tactic == "pp"
+    assert ctrl.last_cell is not None and ctrl.last_cell.area == pytest.approx(cell.area)
+    assert ctrl.fallbacks == 0
+    ctrl.reset()
+    assert ctrl.last_cell is None
+
+
+@pytest.mark.parametrize(
+    ("method", "rule"),
+    [("gut", "path"), ("gut-greedy", "uniform"), ("gut-maximin-pure", "maximin")],
+)
+def test_the_gut_ablations_share_the_tree_and_change_only_the_rule(method, rule):
+    from gutopt.episode import EpisodeConfig
+    from gutopt.episode.factory import make_controller
+
+    ctrl = make_controller(EpisodeConfig(method=method))
+    assert isinstance(ctrl, GUTPursuit) and ctrl.name == method and ctrl.tree.rule == rule
+    reference = make_controller(EpisodeConfig(method="gut")).tree
+    assert [n.name for n in ctrl.tree.nodes] == [n.name for n in reference.nodes]
+    state = make_state()
+    ours, theirs = ctrl.tree.decide(state), reference.decide(state)
+    for a, b in zip(ours.equilibria, theirs.equilibria, strict=True):  # same payoffs
+        np.testing.assert_array_equal(a.payoff, b.payoff)

@@ -28,7 +28,7 @@ def test_one_pursuer_pp_at_ratio_1_5_captures_from_the_paper_poses():
 
 
 @pytest.mark.parametrize("n", [3, 5])
-@pytest.mark.parametrize("method", ["gut", "cb", "pp"])
+@pytest.mark.parametrize("method", ["gut", "cb", "pp", "voronoi", "gut-maximin-pure"])
 def test_seeded_episodes_are_safe_and_respect_every_limit(n, method):
     cfg = EpisodeConfig(
         n_pursuers=n, method=method, speed_ratio=1.05, max_steps=900, seed=3, record_trajectory=True
@@ -43,7 +43,7 @@ def test_seeded_episodes_are_safe_and_respect_every_limit(n, method):
     speeds = np.hypot(*np.diff(traj[:, :2, :], axis=0).transpose(1, 0, 2)) / constants.DT
     assert speeds[:, :n].max() <= cfg.pursuer_speed + 1e-9
     assert speeds[:, n].max() <= cfg.evader_speed + 1e-9
-    if method == "gut":
+    if method.startswith("gut"):
         assert len(result.decisions) == int(np.ceil(result.steps / 31))
     else:
         assert result.decisions == ()
@@ -69,6 +69,49 @@ def test_capture_rules_all_and_sum():
     wide = dataclasses.replace(summed, capture_distance=0.76)
     result = run_episode(wide, scenario=scenario)
     assert result.captured and result.capture_time == 0.0 and result.steps == 0
+
+
+def test_capture_rule_mean_tests_the_average_distance():
+    # distances 0.2, 0.3, 0.5: mean 1/3 m; the farthest pursuer is still 0.5 m away
+    evader = np.array([0.0, 0.0, 0.0])
+    radii, angles = np.array([0.2, 0.3, 0.5]), np.array([0.0, 2.1, 4.2])
+    pursuers = np.vstack((radii * np.cos(angles), radii * np.sin(angles), angles + np.pi))
+    scenario = Scenario(pursuers, evader)
+    cfg = EpisodeConfig(n_pursuers=3, method="pp", max_steps=5, capture_rule="mean")
+    assert not PursuitEpisode(
+        dataclasses.replace(cfg, capture_distance=0.33), scenario=scenario
+    ).done
+    assert PursuitEpisode(dataclasses.replace(cfg, capture_distance=0.334), scenario=scenario).done
+    assert not PursuitEpisode(
+        dataclasses.replace(cfg, capture_rule="all", capture_distance=0.334), scenario=scenario
+    ).done
+
+
+def test_one_pursuer_voronoi_is_pure_pursuit():
+    cfg = EpisodeConfig(n_pursuers=1, speed_ratio=1.05, method="pp", max_steps=400, seed=5)
+    pp = comparable(run_episode(cfg))
+    voronoi = comparable(run_episode(dataclasses.replace(cfg, method="voronoi")))
+    assert pp.pop("method") == "pp" and voronoi.pop("method") == "voronoi"
+    assert voronoi == pp
+
+
+def test_the_authors_scenario_evader_stays_in_the_arena_at_its_speed():
+    cfg = EpisodeConfig(
+        n_pursuers=3,
+        method="voronoi",
+        evader="authors-waypoint",
+        evader_speed=0.1,
+        capture_rule="mean",
+        capture_distance=0.33,
+        max_steps=600,
+        seed=2,
+        record_trajectory=True,
+    )
+    result = run_episode(cfg)
+    assert result.boundary_violations == 0 and result.collisions == 0
+    speeds = np.hypot(*np.diff(result.trajectory[:, :2, 3], axis=0).T) / constants.DT
+    assert speeds.max() <= 0.1 + 1e-9
+    assert result.evader_modes[0][1].approach == "random_waypoint"
 
 
 class StandStill:
@@ -104,6 +147,10 @@ def test_custom_controller_and_proportional_ablation():
         ({"n_pursuers": 4}, "initial poses"),
         ({"n_pursuers": 0}, "n_pursuers"),
         ({"capture_distance": float("nan")}, "capture_distance"),
+        ({"capture_distance": 0.0}, "capture_distance"),
+        ({"capture_distance": 3.8}, "capture_distance must be at most the arena's diagonal"),
+        ({"capture_rule": "median"}, "capture_rule"),
+        ({"method": "voronoi-greedy"}, "method"),
         ({"evader": "teleport"}, "evader"),
         ({"tracking": "pid"}, "tracking"),
         ({"max_steps": 2.5}, "integer"),

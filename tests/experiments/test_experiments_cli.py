@@ -26,6 +26,12 @@ from experiments.cli import build_parser, main, sweep_from_args
         (["run", "--ratio", "2.0", "--dry-run"], "exceeds the robots' 0.2 m/s"),
         (["run", "--pursuers", "2", "--dry-run"], "initial_poses='random'"),
         (["paper", "--scheduler", "tcp://127.0.0.1:1"], "--scheduler needs --backend dask"),
+        (["run", "--capture-rule", "median"], "invalid choice: 'median'"),
+        (["run", "--evader", "ghost"], "invalid choice: 'ghost'"),
+        (["paper", "--scenario", "movie"], "invalid choice: 'movie'"),
+        (["run", "--capture-distance", "0"], "expected a finite number > 0, got 0"),
+        (["paper", "--capture-distance", "-0.3"], "expected a finite number > 0"),
+        (["run", "--capture-distance", "4", "--dry-run"], "at most the arena's diagonal"),
         (["nonsense"], "invalid choice: 'nonsense'"),
         ([], "required: COMMAND"),
     ],
@@ -94,3 +100,32 @@ def test_dry_run_prints_the_plan(capsys, tmp_path):
     assert main(["paper", "--dry-run", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "360 episodes" in out and "4 methods" in out and "360 to run" in out
+
+
+def test_scenario_presets_and_explicit_options():
+    parser = build_parser()
+    authors = sweep_from_args(parser.parse_args(["paper", "--scenario", "authors"]))
+    assert dict(authors.overrides) == {
+        "evader": "authors-waypoint",
+        "evader_speed": 0.1,
+        "capture_rule": "mean",
+        "capture_distance": 0.33,
+    }
+    assert authors.methods == ("cb", "pp", "gut", "voronoi")
+    config = authors.specs()[0].config
+    assert (config.evader, config.evader_speed, config.capture_rule) == (
+        "authors-waypoint",
+        0.1,
+        "mean",
+    )
+    every = sweep_from_args(
+        parser.parse_args(
+            ["run", "--scenario", "authors", "--capture-rule", "all", "--capture-distance", "0.3"]
+        )
+    )
+    assert dict(every.overrides)["capture_rule"] == "all"
+    assert dict(every.overrides)["capture_distance"] == 0.3
+    assert dict(every.overrides)["evader"] == "authors-waypoint"
+    assert sweep_from_args(parser.parse_args(["paper"])).overrides == ()
+    voronoi = sweep_from_args(parser.parse_args(["run", "--method", "voronoi"]))
+    assert voronoi.methods == ("voronoi",)

@@ -11,6 +11,7 @@ import pytest
 from gutopt.constants import DT
 from gutopt.geometry import ARENA
 from gutopt.pursuit import (
+    AUTHORS_WAYPOINT_SETTINGS,
     EvaderMode,
     EvaderPolicy,
     EvaderSettings,
@@ -177,6 +178,26 @@ def test_random_waypoint_evader_matches_the_original_cadence_inside_the_arena():
     w = np.array(waypoints)
     assert np.all(np.abs(w[:, 0]) <= 1.4) and np.all(np.abs(w[:, 1]) <= 0.9)
     assert policy.mode == EvaderMode("random_waypoint", "none")
+
+
+def test_the_authors_waypoints_fill_their_square_beyond_the_walls():
+    policy = RandomWaypointEvader(AUTHORS_WAYPOINT_SETTINGS)
+    rng = np.random.default_rng(8)
+    e = np.array([0.0, 0.9, 0.0])
+    waypoints, speeds = [], []
+    for k in range(20 * 400):
+        v = policy.velocity(e, np.zeros((3, 0)), k * DT, ARENA, rng)
+        speeds.append(np.hypot(*v))
+        if k % 20 == 0:
+            waypoints.append(policy.waypoint)
+    w = np.array(waypoints)
+    assert np.all(np.abs(w) <= 1.4)
+    # uniform in [-1.4, 1.4]^2: about 2/7 of the waypoints lie beyond y = +-1
+    beyond = np.mean(np.abs(w[:, 1]) > 1.0)
+    assert abs(beyond - 0.4 / 1.4) < 0.07
+    assert max(speeds) == pytest.approx(0.1)  # the scripts' 0.1 m/s, gain 1/s below it
+    with pytest.raises(ValueError, match="clip_to_box"):
+        RandomWaypointSettings(clip_to_box="no")
 
 
 def test_bad_calls_raise():
