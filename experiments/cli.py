@@ -5,7 +5,8 @@ Commands
 ``paper``   the paper's grid (1, 3, 5 pursuers x 0.8, 1.05, 1.5 x CB, PP, GUT, Voronoi x trials);
 ``run``     one configuration (optionally animated);
 ``plot``    figures from a results directory;
-``report``  ``summary.csv`` / ``summary.md`` from a results directory.
+``report``  ``summary.csv`` / ``summary.md`` from a results directory;
+``robustness`` the claims under varied settings (:mod:`experiments.robustness_cli`).
 
 Exit codes: 0 success, 1 an episode failed (finished rows are kept; rerun with
 ``--resume``), 2 bad arguments or an unusable results directory, 130 interrupted.
@@ -20,6 +21,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from experiments import robustness_cli
 from experiments.backends import BACKENDS, Backend, TaskFailed, make_backend
 from experiments.scenarios import SCENARIOS, scenario_overrides
 from experiments.sweep import PAPER_SWEEP, QUICK_SWEEP, SweepConfig
@@ -262,6 +264,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.95,
         help="confidence level of the intervals (default 0.95)",
     )
+    robustness_cli.add_parser(sub)  # issue 11: experiments/robustness_cli.py
     return parser
 
 
@@ -444,6 +447,7 @@ _COMMANDS = {
     "run": _run_sweep_command,
     "plot": _plot_command,
     "report": _report_command,
+    "robustness": robustness_cli.command,
 }
 
 

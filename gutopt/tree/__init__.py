@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from gutopt.tree.decision import Decision, LevelEquilibrium, PathProbability
 from gutopt.tree.node import ChildKey, GameNode, Payoff
-from gutopt.tree.rules import LEVEL_RULES, team_path_by_rule
+from gutopt.tree.rules import LEVEL_RULES, has_pure_saddle_point, team_path_by_rule
 from gutopt.tree.utility_tree import RULES, UtilityTree
 
 __all__ = [
@@ -24,5 +24,6 @@ __all__ = [
     "PathProbability",
     "Payoff",
     "UtilityTree",
+    "has_pure_saddle_point",
     "team_path_by_rule",
 ]

@@ -21,9 +21,16 @@ from typing import TypeVar
 
 import numpy as np
 
+from gutopt.games import MatrixGame
 from gutopt.tree.decision import Decision, LevelEquilibrium, Outcome
 
-__all__ = ["LEVEL_RULES", "first_max", "level_by_level", "team_path_by_rule"]
+__all__ = [
+    "LEVEL_RULES",
+    "first_max",
+    "has_pure_saddle_point",
+    "level_by_level",
+    "team_path_by_rule",
+]
 
 T = TypeVar("T")
 
@@ -112,3 +119,29 @@ def team_path_by_rule(decision: Decision, rule: str, tie_tol: float = 1e-9) -> t
         return first_max(paths, probs, tie_tol)
     levels = {level.context: level for level in decision.equilibria}
     return level_by_level(levels, rule, tie_tol)
+
+
+def has_pure_saddle_point(game: MatrixGame, tol: float = 1e-9) -> bool:
+    """Tell whether a game has an equilibrium in pure strategies.
+
+    Zero-sum: the pure security levels meet, ``max_i min_j A_ij == min_j max_i A_ij`` (then
+    the LP's equilibrium may still be mixed only where payoffs tie). General-sum: some cell is
+    a best response for both players. Comparisons allow ``tol`` relative to the largest
+    payoff. A game without one has only mixed equilibria.
+
+    Parameters
+    ----------
+    game : MatrixGame
+        The game (team = row player).
+    tol : float
+        Relative tolerance (dimensionless).
+    """
+    a = game.row_payoff
+    scale = tol * (1.0 + float(np.max(np.abs(a))))
+    if game.is_zero_sum:
+        return float(np.min(np.max(a, axis=0)) - np.max(np.min(a, axis=1))) <= scale
+    b = game.col_payoff
+    scale = max(scale, tol * (1.0 + float(np.max(np.abs(b)))))
+    row_best = a >= np.max(a, axis=0, keepdims=True) - scale
+    col_best = b >= np.max(b, axis=1, keepdims=True) - scale
+    return bool(np.any(row_best & col_best))

@@ -90,3 +90,29 @@ def test_any_rule_can_be_replayed_on_any_decision(root, rule):
 def test_unknown_rule():
     with pytest.raises(ValueError, match="rule must be one of"):
         team_path_by_rule(tree("path").decide(), "softmax")
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "pure"),
+    [
+        (np.array([[3.0, -1.0], [-2.0, 1.0]]), None, False),  # maximin -1 < minimax 1
+        (np.array([[4.0, 5.0], [1.0, 2.0]]), None, True),  # saddle at (0, 0)
+        (np.array([[1.0, -1.0], [-1.0, 1.0]]), None, False),  # matching pennies
+        (np.array([[2.0, 0.0], [0.0, 1.0]]), np.array([[1.0, 0.0], [0.0, 2.0]]), True),  # BoS
+        (np.array([[1.0, 0.0], [0.0, 1.0]]), np.array([[0.0, 1.0], [1.0, 0.0]]), False),
+    ],
+)
+def test_pure_saddle_points(a, b, pure):
+    from gutopt.games import MatrixGame, nash_equilibria
+    from gutopt.tree import has_pure_saddle_point
+
+    game = MatrixGame(a, b)
+    assert has_pure_saddle_point(game) is pure
+    # independent check: support enumeration lists a pure equilibrium iff one exists
+    eqs = nash_equilibria(a, -a if b is None else b)
+    some_pure = any(
+        np.count_nonzero(e.row_strategy > 1e-12) == 1
+        and np.count_nonzero(e.col_strategy > 1e-12) == 1
+        for e in eqs
+    )
+    assert some_pure is pure

@@ -1,0 +1,515 @@
+"""The robustness study: the paper's grid under varied settings, and the claims table.
+
+A *variant* is one setting of the factors capture rule x evader x capture distance (plus,
+by default, the authors' scenario as a whole). Around the centre -- the first level of each
+factor, by default the paper's setting (every pursuer within 0.3 m, the switching evader) --
+one factor is varied at a time; ``factorial=True`` runs every combination instead. Every
+variant is an ordinary sweep (:class:`experiments.SweepConfig`) run by
+:func:`experiments.run_sweep` into its own results directory ``DIR/<variant>/``, so each
+keeps the guarantees of ``paper``: kill-safe rows, ``resume``, the same rows on any backend.
+Trial ``k`` of a (team size, ratio) has the same seed in every method and every variant
+(common random numbers). Afterwards :mod:`experiments.claims` tests the paper's claims on
+every variant (``DIR/claims.md``, ``claims.csv``, ``claim_verdicts.csv``), every variant
+gets its ``summary.md``, and :mod:`experiments.game_stats` re-runs the centre's GUT episodes
+to count mixed equilibria (``DIR/games.md``, ``games.csv``; per episode in
+``game-episodes.csv``, also resumable).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+import gutopt
+from experiments.backends import Backend, LocalBackend
+from experiments.claims import evaluate_claims
+from experiments.claims_report import (
+    CLAIMS_CSV,
+    CLAIMS_MD,
+    VERDICTS_CSV,
+    claims_csv,
+    claims_markdown,
+    verdicts_csv,
+)
+from experiments.game_stats import (
+    GAMES_CSV,
+    GAMES_MD,
+    decision_statistics,
+    games_csv,
+    games_markdown,
+    summarize_games,
+)
+from experiments.report import write_report
+from experiments.runner import ResultsExistError, pending_specs, run_sweep
+from experiments.scenarios import SCENARIOS
+from experiments.store import RESULTS_FILE, ResultStore, load_results, write_atomic
+from experiments.sweep import SweepConfig, episode_key
+from gutopt.episode import CAPTURE_RULES, EVADERS, EpisodeConfig
+
+__all__ = [
+    "DEFAULT_TRIALS",
+    "GAME_EPISODES_FILE",
+    "PLAN_FILE",
+    "QUICK_ROBUSTNESS",
+    "ROBUSTNESS",
+    "ROBUSTNESS_METHODS",
+    "RobustnessConfig",
+    "RobustnessRun",
+    "Variant",
+    "run_robustness",
+]
+
+#: Methods of the study: the paper's, the cooperative baseline, the GUT's two ablations.
+ROBUSTNESS_METHODS: tuple[str, ...] = (
+    "cb",
+    "pp",
+    "gut",
+    "voronoi",
+    "gut-greedy",
+    "gut-maximin-pure",
+)
+#: Trials per cell of the default run: what fits 30 minutes on 2 cores (docs/experiments.md).
+DEFAULT_TRIALS = 3
+#: The study's plan, written into the results directory.
+PLAN_FILE = "robustness.json"
+#: Per-episode counts of the game statistics (a ResultStore, resumable).
+GAME_EPISODES_FILE = "game-episodes.csv"
+
+_DEFAULTS = {f.name: f.default for f in fields(EpisodeConfig)}
+_PAPER_SETTING = {"capture_rule": "all", "evader": "switching", "capture_distance": 0.3}
+_SHORT = {"capture_rule": "rule", "evader": "evader", "capture_distance": "distance"}
+#: Short evader names in variant names (table columns).
+_EVADER_ALIAS = {
+    "authors-waypoint": "authors-wp",
+    **{
+        f"{a}+change_{p}": f"{a}-{p[:3]}"
+        for a in ("infiltrate", "escape")
+        for p in ("direction", "speed")
+    },
+}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One setting of the study.
+
+    Attributes
+    ----------
+    name : str
+        Its directory name and table column, e.g. ``"paper"``, ``"rule-mean"``.
+    label : str
+        Human-readable description.
+    overrides : tuple of (str, object)
+        ``EpisodeConfig`` fields that differ from their defaults.
+    """
+
+    name: str
+    label: str
+    overrides: tuple[tuple[str, object], ...]
+
+
+def _describe(values: dict[str, object]) -> str:
+    rule = {"all": "every pursuer", "mean": "mean distance", "sum": "sum of distances"}
+    text = (
+        f"{rule[str(values['capture_rule'])]} <= {float(values['capture_distance']):g} m, "  # type: ignore[arg-type]
+        f"evader {values['evader']}"
+    )
+    speed = values.get("evader_speed", _DEFAULTS["evader_speed"])
+    return text + f" at {float(speed):g} m/s"  # type: ignore[arg-type]
+
+
+def _variant(name: str, values: dict[str, object], note: str = "") -> Variant:
+    overrides = tuple((k, v) for k, v in values.items() if v != _DEFAULTS[k])
+    return Variant(name, (note + ": " if note else "") + _describe(values), overrides)
+
+
+def _distinct(values: tuple[object, ...], name: str) -> tuple[object, ...]:
+    items = tuple(values)
+    if not items:
+        raise ValueError(f"{name} must not be empty")
+    if len(set(items)) != len(items):
+        raise ValueError(f"{name} must not repeat a value, got {list(items)}")
+    return items
+
+
+@dataclass(frozen=True)
+class RobustnessConfig:
+    """The study: grid, methods, trials, factors and the claims' test settings.
+
+    Parameters
+    ----------
+    team_sizes, speed_ratios, methods :
+        The grid of every variant (see :class:`~experiments.SweepConfig`).
+    trials : int
+        Trials per (team size, ratio, method) cell of every variant (>= 1).
+    base_seed, max_steps, tracking :
+        As for :class:`~experiments.SweepConfig`.
+    capture_rules, evaders, capture_distances : tuple
+        Factor levels; the first of each is the centre. Capture distances in m, in
+        (0, the arena's diagonal].
+    factorial : bool
+        Every combination of the levels instead of one factor at a time.
+    authors : bool
+        Add the authors' scenario (``--scenario authors``) as one more variant.
+    game_trials : int or None
+        GUT episodes per (team size, ratio) of the centre re-run for the game statistics
+        (``None``: ``trials``; 0: none).
+    alpha : float
+        Family-wise significance level of the claims, in (0, 1).
+    margin : float
+        Equivalence margin of "alike" claims, a fraction of the two methods' mean (> 0).
+
+    Raises
+    ------
+    ValueError
+        On any invalid value (every variant's every cell is validated).
+    """
+
+    team_sizes: tuple[int, ...] = (1, 3, 5)
+    speed_ratios: tuple[float, ...] = (0.8, 1.05, 1.5)
+    methods: tuple[str, ...] = ROBUSTNESS_METHODS
+    trials: int = DEFAULT_TRIALS
+    base_seed: int = 0
+    max_steps: int = 5000
+    tracking: str = "mpc"
+    capture_rules: tuple[str, ...] = ("all", "mean")
+    evaders: tuple[str, ...] = ("switching", "escape+change_direction", "authors-waypoint")
+    capture_distances: tuple[float, ...] = (0.3, 0.2)
+    factorial: bool = False
+    authors: bool = True
+    game_trials: int | None = None
+    alpha: float = 0.05
+    margin: float = 0.1
+    _sweeps: tuple[tuple[Variant, SweepConfig], ...] = field(
+        default=(), init=False, repr=False, compare=False
+    )
+
+    def __post_init__(self) -> None:
+        rules = _distinct(tuple(self.capture_rules), "capture_rules")
+        evaders = _distinct(tuple(self.evaders), "evaders")
+        distances = _distinct(tuple(self.capture_distances), "capture_distances")
+        for r in rules:
+            if r not in CAPTURE_RULES:
+                raise ValueError(f"capture_rules must be in {list(CAPTURE_RULES)}, got {r!r}")
+        for e in evaders:
+            if e not in EVADERS:
+                raise ValueError(f"evaders must be in {list(EVADERS)}, got {e!r}")
+        for d in distances:
+            if isinstance(d, bool) or not isinstance(d, int | float) or not math.isfinite(d):
+                raise ValueError(f"capture_distances must be numbers (m), got {d!r}")
+            if d <= 0:
+                raise ValueError(f"capture_distances must be > 0 m, got {d!r}")
+        if self.game_trials is not None and (
+            isinstance(self.game_trials, bool)
+            or not isinstance(self.game_trials, int)
+            or self.game_trials < 0
+        ):
+            raise ValueError(f"game_trials must be an integer >= 0, got {self.game_trials!r}")
+        if not 0.0 < self.alpha < 1.0:
+            raise ValueError(f"alpha must be in (0, 1), got {self.alpha!r}")
+        if not (math.isfinite(self.margin) and self.margin > 0.0):
+            raise ValueError(f"margin must be a finite fraction > 0, got {self.margin!r}")
+        object.__setattr__(self, "capture_rules", rules)
+        object.__setattr__(self, "evaders", evaders)
+        object.__setattr__(self, "capture_distances", tuple(float(d) for d in distances))  # type: ignore[arg-type]
+        sweeps = []
+        for variant in self._variants():
+            sweep = SweepConfig(
+                team_sizes=self.team_sizes,
+                speed_ratios=self.speed_ratios,
+                methods=self.methods,
+                trials=self.trials,
+                base_seed=self.base_seed,
+                max_steps=self.max_steps,
+                tracking=self.tracking,
+                overrides=variant.overrides,
+            )  # validates every cell (capture distance, speeds, poses)
+            sweeps.append((variant, sweep))
+        object.__setattr__(self, "_sweeps", tuple(sweeps))
+
+    def _levels(self) -> dict[str, tuple[object, ...]]:
+        return {
+            "capture_rule": self.capture_rules,
+            "evader": self.evaders,
+            "capture_distance": self.capture_distances,
+        }
+
+    def _name(self, values: dict[str, object]) -> str:
+        centre = {k: v[0] for k, v in self._levels().items()}
+        if values == centre:
+            return "paper" if centre == _PAPER_SETTING else "centre"
+        parts = []
+        for key, value in values.items():
+            if value != centre[key]:
+                text = f"{value:g}" if isinstance(value, float) else str(value)
+                text = _EVADER_ALIAS.get(text, text)
+                parts.append(f"{_SHORT[key]}-{text}")
+        return "-".join(parts)
+
+    def _variants(self) -> list[Variant]:
+        levels = self._levels()
+        centre = {k: v[0] for k, v in levels.items()}
+        combos: list[dict[str, object]] = [dict(centre)]
+        if self.factorial:
+            combos += [
+                dict(zip(levels, values, strict=True))
+                for values in itertools.product(*levels.values())
+                if dict(zip(levels, values, strict=True)) != centre
+            ]
+        else:
+            for key, values in levels.items():
+                combos += [{**centre, key: value} for value in values[1:]]
+        out = [_variant(self._name(v), v, "centre" if v == centre else "") for v in combos]
+        if self.authors:
+            values = {**centre, **dict(SCENARIOS["authors"])}
+            out.append(_variant("authors", values, "the authors' scripts"))
+        return out
+
+    @property
+    def variants(self) -> tuple[Variant, ...]:
+        """Every variant, the centre first."""
+        return tuple(v for v, _ in self._sweeps)
+
+    @property
+    def sweeps(self) -> tuple[tuple[Variant, SweepConfig], ...]:
+        """Every variant with its sweep."""
+        return self._sweeps
+
+    @property
+    def n_episodes(self) -> int:
+        """Episodes of every variant together (without the game statistics' re-runs)."""
+        return sum(s.n_episodes for _, s in self._sweeps)
+
+    @property
+    def centre(self) -> tuple[Variant, SweepConfig]:
+        """The centre variant (the paper's setting by default) and its sweep."""
+        return self._sweeps[0]
+
+    def game_configs(self) -> list[EpisodeConfig]:
+        """Return the centre's GUT episodes that the game statistics re-run."""
+        if "gut" not in self.methods:
+            return []
+        limit = self.trials if self.game_trials is None else self.game_trials
+        _, sweep = self.centre
+        return [s.config for s in sweep.specs() if s.config.method == "gut" and s.trial < limit]
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain-JSON description (``robustness.json``)."""
+        return {
+            "team_sizes": list(self.team_sizes),
+            "speed_ratios": list(self.speed_ratios),
+            "methods": list(self.methods),
+            "trials": self.trials,
+            "base_seed": self.base_seed,
+            "max_steps": self.max_steps,
+            "tracking": self.tracking,
+            "capture_rules": list(self.capture_rules),
+            "evaders": list(self.evaders),
+            "capture_distances": list(self.capture_distances),
+            "factorial": self.factorial,
+            "authors": self.authors,
+            "game_trials": self.game_trials,
+            "alpha": self.alpha,
+            "margin": self.margin,
+            "variants": {
+                v.name: {"label": v.label, "overrides": dict(v.overrides)} for v in self.variants
+            },
+        }
+
+    def with_changes(self, **changes: object) -> RobustnessConfig:
+        """Return a copy with some fields replaced (validated again)."""
+        return replace(self, **changes)  # type: ignore[arg-type]
+
+
+#: The ``robustness`` command's defaults (one factor at a time around the paper's setting).
+ROBUSTNESS = RobustnessConfig()
+#: ``robustness --quick``: two trials and a 49.5 s cap; every claim stays testable.
+QUICK_ROBUSTNESS = RobustnessConfig(trials=2, max_steps=1500)
+
+
+@dataclass(frozen=True)
+class RobustnessRun:
+    """What :func:`run_robustness` did.
+
+    Attributes
+    ----------
+    out_dir : pathlib.Path
+        The study's directory.
+    planned, skipped, completed : int
+        Episodes of every variant: planned, already there, run now.
+    game_episodes : int
+        GUT episodes re-run now for the game statistics.
+    steps : int
+        Control steps simulated now.
+    episode_time : float
+        Sum of the episodes' own wall times (s).
+    wall_time : float
+        Wall time of the whole call, tables included (s).
+    """
+
+    out_dir: Path
+    planned: int
+    skipped: int
+    completed: int
+    game_episodes: int
+    steps: int
+    episode_time: float
+    wall_time: float
+
+
+def _check_fresh(config: RobustnessConfig, out: Path) -> None:
+    found = []
+    for variant, _ in config.sweeps:
+        path = out / variant.name / RESULTS_FILE
+        if path.exists() and len(ResultStore(path, writable=False)):
+            found.append(variant.name)
+    if (out / GAME_EPISODES_FILE).exists():
+        found.append(GAME_EPISODES_FILE)
+    if found:
+        raise ResultsExistError(
+            f"{out} already holds results ({', '.join(found)}); pass --resume to continue "
+            "the study or choose another --out directory"
+        )
+
+
+def plan_lines(config: RobustnessConfig, out: Path) -> list[str]:
+    """One line per variant: episodes planned and already in ``out`` (for ``--dry-run``)."""
+    lines = []
+    for variant, sweep in config.sweeps:
+        store = ResultStore(out / variant.name / RESULTS_FILE, writable=False)
+        todo = len(pending_specs(sweep.specs(), store))
+        lines.append(
+            f"  {variant.name}: {sweep.n_episodes} episodes, {sweep.n_episodes - todo} done "
+            f"({variant.label})"
+        )
+    return lines
+
+
+def _game_statistics(
+    config: RobustnessConfig, out: Path, backend: Backend
+) -> tuple[int, list[dict[str, str]]]:
+    configs = config.game_configs()
+    store = ResultStore(out / GAME_EPISODES_FILE)
+    if len(store):
+        versions = {r.get("gutopt_version") for r in store.rows()}
+        if versions - {gutopt.__version__}:
+            raise ResultsExistError(
+                f"{store.path} holds rows of gutopt {sorted(versions)}; use another --out"
+            )
+    todo = [c for c in configs if episode_key(c) not in store]
+    with store:
+        for cfg, counts in backend.map_unordered(decision_statistics, todo):
+            store.append(
+                {"episode_key": episode_key(cfg), "gutopt_version": gutopt.__version__, **counts}
+            )
+    wanted = {episode_key(c) for c in configs}
+    rows = [r for r in store.rows() if r["episode_key"] in wanted]
+    return len(todo), rows
+
+
+def run_robustness(
+    config: RobustnessConfig,
+    out_dir: str | os.PathLike[str],
+    *,
+    backend: Backend | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    verbose: bool = False,
+    log: Callable[[str], None] | None = None,
+) -> RobustnessRun:
+    """Run every variant not yet in ``out_dir``, then write the tables.
+
+    Parameters
+    ----------
+    config : RobustnessConfig
+        The study.
+    out_dir : str or path-like
+        Its directory: ``<variant>/`` per variant, the tables at the top.
+    backend : Backend, optional
+        Where episodes run (default ``LocalBackend()``); not closed here.
+    resume : bool
+        Continue a directory that holds results (finished episodes are skipped).
+    progress, verbose, log :
+        As for :func:`experiments.run_sweep`.
+
+    Returns
+    -------
+    RobustnessRun
+
+    Raises
+    ------
+    ResultsExistError
+        Results exist and ``resume`` is false, or they come from other settings.
+    experiments.backends.TaskFailed
+        When an episode raises; every finished row is saved, ``resume`` continues.
+    """
+    start = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    if not resume:
+        _check_fresh(config, out)
+    say = log if log is not None else (lambda line: None)
+    meta = {"gutopt_version": gutopt.__version__, "robustness": config.as_dict()}
+    write_atomic(out / PLAN_FILE, json.dumps(meta, indent=2) + "\n")
+    own = backend is None
+    backend = backend if backend is not None else LocalBackend()
+    planned = skipped = completed = steps = 0
+    episode_time = 0.0
+    try:
+        for k, (variant, sweep) in enumerate(config.sweeps, start=1):
+            say(f"variant {k}/{len(config.sweeps)} {variant.name}: {variant.label}")
+            run = run_sweep(
+                sweep,
+                out / variant.name,
+                backend=backend,
+                resume=True,  # freshness was checked above for the whole study
+                progress=progress,
+                verbose=verbose,
+                log=log,
+            )
+            planned += run.planned
+            skipped += run.skipped
+            completed += run.completed
+            steps += run.steps
+            episode_time += run.episode_time
+            write_report(out / variant.name)
+        game_runs, game_rows = _game_statistics(config, out, backend)
+    finally:
+        if own:
+            backend.close()
+    cells = summarize_games(game_rows)
+    write_atomic(out / GAMES_CSV, games_csv(cells))
+    write_atomic(out / GAMES_MD, games_markdown(cells))
+    rows = {variant.name: load_results(out / variant.name) for variant in config.variants}
+    tests, verdicts = evaluate_claims(rows, alpha=config.alpha, margin=config.margin)
+    wall = time.perf_counter() - start
+    design = "every combination" if config.factorial else "one factor at a time"
+    intro = [
+        f"{config.n_episodes} episodes: {len(config.variants)} variants x "
+        f"{len(config.team_sizes)} team sizes x {len(config.speed_ratios)} ratios x "
+        f"{len(config.methods)} methods ({', '.join(config.methods)}) x {config.trials} "
+        f"trials, max {config.max_steps} steps each, {config.tracking} tracking, base seed "
+        f"{config.base_seed}; {design}; "
+        f"alpha {config.alpha:g} (Holm), equivalence margin {100 * config.margin:g} % of the mean. "
+        f"Last invocation: {completed} episodes run in {wall:.0f} s ({skipped} already there).",
+    ]
+    write_atomic(out / CLAIMS_CSV, claims_csv(tests))
+    write_atomic(out / VERDICTS_CSV, verdicts_csv(verdicts))
+    labels = {v.name: v.label for v in config.variants}
+    write_atomic(out / CLAIMS_MD, claims_markdown(tests, verdicts, labels, intro=intro))
+    return RobustnessRun(
+        out_dir=out,
+        planned=planned,
+        skipped=skipped,
+        completed=completed,
+        game_episodes=game_runs,
+        steps=steps,
+        episode_time=episode_time,
+        wall_time=wall,
+    )
