@@ -486,7 +486,11 @@ def run_robustness(
     cells = summarize_games(game_rows)
     write_atomic(out / GAMES_CSV, games_csv(cells))
     write_atomic(out / GAMES_MD, games_markdown(cells))
-    rows = {variant.name: load_results(out / variant.name) for variant in config.variants}
+    rows = {}  # the configured study only: rows of more trials in the directory stay out
+    for variant, sweep in config.sweeps:
+        planned_keys = {spec.key for spec in sweep.specs()}
+        found = load_results(out / variant.name)
+        rows[variant.name] = [r for r in found if r["episode_key"] in planned_keys]
     tests, verdicts = evaluate_claims(rows, alpha=config.alpha, margin=config.margin)
     wall = time.perf_counter() - start
     design = "every combination" if config.factorial else "one factor at a time"
