@@ -74,7 +74,8 @@ ROBUSTNESS_METHODS: tuple[str, ...] = (
     "gut-greedy",
     "gut-maximin-pure",
 )
-#: Trials per cell of the default run: what fits 30 minutes on 2 cores (docs/experiments.md).
+#: Trials per cell of the default run: what fits 30 minutes on 2 cores (docs/experiments.md:
+#: one trial of the default study took 7 min 37 s on a loaded 2-core machine; 972 episodes).
 DEFAULT_TRIALS = 3
 #: The study's plan, written into the results directory.
 PLAN_FILE = "robustness.json"
@@ -116,12 +117,12 @@ class Variant:
 
 def _describe(values: dict[str, object]) -> str:
     rule = {"all": "every pursuer", "mean": "mean distance", "sum": "sum of distances"}
-    text = (
-        f"{rule[str(values['capture_rule'])]} <= {float(values['capture_distance']):g} m, "  # type: ignore[arg-type]
-        f"evader {values['evader']}"
+    distance = float(str(values["capture_distance"]))
+    speed = float(str(values.get("evader_speed", _DEFAULTS["evader_speed"])))
+    return (
+        f"{rule[str(values['capture_rule'])]} <= {distance:g} m, "
+        f"evader {values['evader']} at {speed:g} m/s"
     )
-    speed = values.get("evader_speed", _DEFAULTS["evader_speed"])
-    return text + f" at {float(speed):g} m/s"  # type: ignore[arg-type]
 
 
 def _variant(name: str, values: dict[str, object], note: str = "") -> Variant:
