@@ -1,6 +1,7 @@
 """experiments: the paper's evaluation with one command -- sweeps, statistics, figures.
 
-Run ``gutopt-experiments paper`` (or ``python -m experiments paper``); from Python::
+Run ``gutopt-experiments paper`` (or ``python -m experiments paper``), and
+``gutopt-experiments robustness`` for the claims under varied settings; from Python::
 
     from experiments import LocalBackend, SweepConfig, run_sweep, write_figures, write_report
 
@@ -22,7 +23,9 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from experiments.artifacts import FigureReport, write_figures
     from experiments.backends import DaskBackend, LocalBackend, TaskFailed, make_backend
+    from experiments.claims import evaluate_claims
     from experiments.report import write_report
+    from experiments.robustness import ROBUSTNESS, RobustnessConfig, run_robustness
     from experiments.runner import ResultsExistError, RunSummary, run_sweep
     from experiments.stats import CellSummary, Comparison, Estimate, Summary, describe, summarize
     from experiments.store import ResultStore, load_results
@@ -36,7 +39,11 @@ _HOME = {
     "LocalBackend": "backends",
     "TaskFailed": "backends",
     "make_backend": "backends",
+    "evaluate_claims": "claims",
     "write_report": "report",
+    "ROBUSTNESS": "robustness",
+    "RobustnessConfig": "robustness",
+    "run_robustness": "robustness",
     "ResultsExistError": "runner",
     "RunSummary": "runner",
     "run_sweep": "runner",
@@ -62,6 +69,7 @@ _HOME = {
 __all__ = [
     "PAPER_SWEEP",
     "QUICK_SWEEP",
+    "ROBUSTNESS",
     "TIMING_COLUMNS",
     "CellSummary",
     "Comparison",
@@ -73,14 +81,17 @@ __all__ = [
     "RecordedEpisode",
     "ResultStore",
     "ResultsExistError",
+    "RobustnessConfig",
     "RunSummary",
     "Summary",
     "SweepConfig",
     "TaskFailed",
     "describe",
+    "evaluate_claims",
     "load_results",
     "make_backend",
     "run_recorded",
+    "run_robustness",
     "run_spec",
     "run_sweep",
     "summarize",

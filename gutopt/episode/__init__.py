@@ -1,7 +1,7 @@
 """Episodes of the pursuit game: configuration, the closed loop, and typed results.
 
 ``run_episode(EpisodeConfig(...)) -> EpisodeResult`` runs one seeded episode through the
-whole chain: arena pose -> decision (GUT, CB or PP) -> references -> tracking (MPC) ->
+whole chain: arena pose -> decision (GUT, CB, PP, Voronoi) -> references -> tracking (MPC) ->
 barrier-certificate safety filter -> arena step -> metrics.
 """
 

@@ -1,7 +1,7 @@
 """The closed loop of one pursuit episode.
 
 Per control step: read the poses, test capture, estimate the evader's velocity, let the
-controller (GUT, CB or PP) produce one reference per pursuer, track the references (MPC,
+controller (GUT, CB, PP, Voronoi, ...) produce one reference per pursuer, track the references (MPC,
 speed-limited at ``speed_ratio * v_e``), let the evader policy choose its velocity, filter
 every robot's command together through the barrier certificate, and step the arena.
 """
