@@ -32,12 +32,23 @@ from experiments.cli import build_parser, main, sweep_from_args
         (["run", "--capture-distance", "0"], "expected a finite number > 0, got 0"),
         (["paper", "--capture-distance", "-0.3"], "expected a finite number > 0"),
         (["run", "--capture-distance", "4", "--dry-run"], "at most the arena's diagonal"),
+        (["robustness", "--methods", "gut", "xx"], "invalid choice: 'xx'"),
+        (["robustness", "--capture-rules", "all", "median"], "invalid choice: 'median'"),
+        (["robustness", "--evaders", "ghost"], "invalid choice: 'ghost'"),
+        (["robustness", "--capture-distances", "0.3", "0"], "expected a finite number > 0"),
+        (["robustness", "--capture-distances", "0.3", "4"], "at most the arena's diagonal"),
+        (["robustness", "--capture-distances", "0.3", "0.3"], "must not repeat"),
+        (["robustness", "--alpha", "1.5"], "alpha must be in (0, 1)"),
+        (["robustness", "--margin", "nan"], "margin must be a finite fraction"),
+        (["robustness", "--pursuers", "2"], "initial_poses='random'"),
+        (["robustness", "--trials", "0"], "expected an integer >= 1"),
+        (["robustness", "--scheduler", "tcp://127.0.0.1:1"], "--scheduler needs --backend dask"),
         (["nonsense"], "invalid choice: 'nonsense'"),
         ([], "required: COMMAND"),
     ],
 )
 def test_bad_arguments_exit_2_with_a_message(argv, message, capsys, tmp_path):
-    if argv and argv[0] in ("run", "paper"):
+    if argv and argv[0] in ("run", "paper", "robustness"):
         argv = [*argv, "--out", str(tmp_path / "out")]
     assert main(argv) == 2
     assert message in capsys.readouterr().err
@@ -129,3 +140,13 @@ def test_scenario_presets_and_explicit_options():
     assert sweep_from_args(parser.parse_args(["paper"])).overrides == ()
     voronoi = sweep_from_args(parser.parse_args(["run", "--method", "voronoi"]))
     assert voronoi.methods == ("voronoi",)
+
+
+def test_robustness_dry_run_prints_the_plan(capsys, tmp_path):
+    assert main(["robustness", "--dry-run", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("972 episodes in 6 variants, 27 GUT episodes re-run")
+    assert "  distance-0.2: 162 episodes, 0 done" in out
+    assert main(["robustness", "--dry-run", "--factorial", "--quick", "--out", str(tmp_path)]) == 0
+    assert capsys.readouterr().out.startswith("1404 episodes in 13 variants")
+    assert not any(tmp_path.iterdir())
