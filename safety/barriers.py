@@ -7,7 +7,7 @@ map unicycles to their projection points, and expose the last :class:`FilterRepo
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,6 +22,32 @@ from safety.wheels import _wheel_map, _wheel_rows
 __all__ = ["SingleIntegratorBarrier", "UnicycleBarrier"]
 
 _ARENA = (-1.6, 1.6, -1.0, 1.0)
+
+_PairRhs = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
+
+
+def _unsafe_rhs(unsafe_gain: float | None, gain: float) -> _PairRhs | None:
+    """Pair right sides with ``unsafe_gain h^3`` where ``h < 0`` (None: unchanged)."""
+    if unsafe_gain is None:
+        return None
+    ratio = positive_float(unsafe_gain, "unsafe_barrier_gain") / positive_float(
+        gain, "barrier_gain"
+    )
+
+    def rhs(e: NDArray[np.float64], values: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.where(values < 0.0, values * ratio, values)
+
+    return rhs
+
+
+def _static_points(obstacles: ArrayLike | None) -> NDArray[np.float64] | None:
+    """Return validated 2xM obstacle points, or None for no (or an empty) obstacle array."""
+    if obstacles is None:
+        return None
+    arr = np.asarray(obstacles, dtype=np.float64)
+    if arr.size == 0:
+        return None
+    return as_finite_array(arr, "obstacles", (2, 3))[:2]
 
 
 class _EngineFacade:
@@ -85,6 +111,10 @@ class SingleIntegratorBarrier(_EngineFacade):
         workspace transparently; pinned, it raises ``ValueError``.
     solver_settings : SolverSettings or None, optional
         Tolerances, screening and fallback settings.
+    unsafe_barrier_gain : float or None, optional
+        Gain [1/(m^4 s)] of the pair rows of pairs already closer than ``safety_radius``
+        (``h < 0``): ``... <= unsafe_barrier_gain h^3`` pushes them apart faster (Robotarium
+        v1's ``*_barrier_certificate2``).  None (default) uses ``barrier_gain`` everywhere.
 
     Raises
     ------
@@ -113,7 +143,9 @@ class SingleIntegratorBarrier(_EngineFacade):
         *,
         num_robots: int | None = None,
         solver_settings: SolverSettings | None = None,
+        unsafe_barrier_gain: float | None = None,
     ) -> None:
+        self._pair_rhs = _unsafe_rhs(unsafe_barrier_gain, barrier_gain)
         settings = BarrierSettings(
             safety_radius=safety_radius,
             barrier_gain=barrier_gain,
@@ -151,7 +183,7 @@ class SingleIntegratorBarrier(_EngineFacade):
         v = as_finite_array(dxi, "dxi", 2)
         p = as_finite_array(x, "x", (2, 3))
         check_same_count(v, "dxi", p, "x")
-        return self._engine.filter(v, p[:2], t0)
+        return self._engine.filter(v, p[:2], t0, pair_rhs=self._pair_rhs)
 
 
 class UnicycleBarrier(_EngineFacade):
@@ -207,6 +239,9 @@ class UnicycleBarrier(_EngineFacade):
         Pin the robot count (see :class:`SingleIntegratorBarrier`).
     solver_settings : SolverSettings or None, optional
         Numerical settings.
+    unsafe_barrier_gain : float or None, optional
+        Gain of the pair rows of projection points closer than ``point_safety_radius``
+        (see :class:`SingleIntegratorBarrier`).
 
     Raises
     ------
@@ -230,7 +265,9 @@ class UnicycleBarrier(_EngineFacade):
         wheel_limits: WheelLimits | None = None,
         num_robots: int | None = None,
         solver_settings: SolverSettings | None = None,
+        unsafe_barrier_gain: float | None = None,
     ) -> None:
+        self._pair_rhs = _unsafe_rhs(unsafe_barrier_gain, barrier_gain)
         if wheel_limits is not None and not isinstance(wheel_limits, WheelLimits):
             raise ValueError(
                 f"wheel_limits must be a WheelLimits or None, got {type(wheel_limits).__name__}"
@@ -266,7 +303,9 @@ class UnicycleBarrier(_EngineFacade):
             settings, solver, solver_settings, num_robots, wheel_bound=wheel_bound
         )
 
-    def __call__(self, dxu: ArrayLike, x: ArrayLike) -> NDArray[np.float64]:
+    def __call__(
+        self, dxu: ArrayLike, x: ArrayLike, obstacles: ArrayLike | None = None
+    ) -> NDArray[np.float64]:
         """Return safe unicycle commands.
 
         Parameters
@@ -275,6 +314,11 @@ class UnicycleBarrier(_EngineFacade):
             Nominal commands ``(v [m/s], omega [rad/s])``, one column per robot.
         x : array_like, shape (3, N)
             Poses ``(x [m], y [m], theta [rad])``.
+        obstacles : array_like, shape (2, M), or None, optional
+            Static obstacle points [m]: each projection point is kept
+            ``point_safety_radius`` away from each of them, with the whole burden on the
+            robot (the points never move; no pair rows between obstacles, no boundary rows
+            for them).  Needs the octagon speed rows.  None or an empty array: none.
 
         Returns
         -------
@@ -296,7 +340,20 @@ class UnicycleBarrier(_EngineFacade):
         h = _heading(poses)
         wheel_coef = None if self._wheel_map is None else _wheel_rows(h, self._wheel_map)
         nominal = _uni_to_si(u, h, d)
-        safe = self._engine.filter(nominal, _projection_points(poses, h, d), t0, wheel_coef)
+        points = _projection_points(poses, h, d)
+        static = _static_points(obstacles)
+        m = 0
+        if static is not None:
+            m = static.shape[1]
+            points = np.hstack((points, static))
+            nominal = np.hstack((nominal, np.zeros((2, m))))
+            if wheel_coef is not None:
+                wheel_coef = np.concatenate((wheel_coef, np.zeros((m, 2, 2))))
+        safe = self._engine.filter(
+            nominal, points, t0, wheel_coef, pair_rhs=self._pair_rhs, num_static=m
+        )
+        if m:
+            safe, nominal = safe[:, :-m], nominal[:, :-m]
         report = self._engine.last_report
         assert report is not None
         # The round trip u -> point velocity -> u is exact only up to rounding: a nominal

@@ -8,6 +8,7 @@ barriers in :mod:`safety.barriers` validate inputs and map unicycles to projecti
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -189,6 +190,7 @@ class BarrierEngine:
         rhs: NDArray[np.float64],
         box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
         wheel_coef: NDArray[np.float64] | None,
+        face: NDArray[np.float64] | None,
     ) -> None:
         """Write this call's values into the current layout."""
         layout = self._layout
@@ -198,14 +200,37 @@ class BarrierEngine:
             assert wheel_coef is not None
             layout.set_wheels(wheel_coef)
         if layout.robot_rows:
-            if self._face2 is None:
+            face2 = self._face2 if face is self._face else np.repeat(face, 2)
+            if face2 is None:
                 assert box is not None
                 ax_lo, ax_hi = box
             elif box is None:
-                ax_lo, ax_hi = -self._face2, self._face2
+                ax_lo, ax_hi = -face2, face2
             else:
-                ax_lo, ax_hi = np.maximum(box[0], -self._face2), np.minimum(box[1], self._face2)
-            layout.set_robot_rows(ax_lo, ax_hi, self._face)
+                ax_lo, ax_hi = np.maximum(box[0], -face2), np.minimum(box[1], face2)
+            layout.set_robot_rows(ax_lo, ax_hi, face)
+
+    def _pin_static(
+        self,
+        n: int,
+        num_static: int,
+        box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+    ) -> tuple[tuple[NDArray[np.float64], NDArray[np.float64]] | None, NDArray[np.float64]]:
+        """Box and octagon faces with the last ``num_static`` points held still.
+
+        Their octagon faces become 0 (velocity exactly zero, a hard row also in the relaxed
+        fallback) and their boundary rows are lifted (a static point may sit on a wall).
+        """
+        if self._face is None:
+            raise ValueError("static points need the octagon speed rows (speed_limit='octagon')")
+        face = self._face.copy()
+        face[n - num_static :] = 0.0
+        if box is not None:
+            lo, hi = box[0].copy(), box[1].copy()
+            lo[2 * (n - num_static) :] = -np.inf
+            hi[2 * (n - num_static) :] = np.inf
+            box = (lo, hi)
+        return box, face
 
     def _solve_exact(self, v_nom: NDArray[np.float64]) -> QPResult:
         layout = self._layout
@@ -312,6 +337,9 @@ class BarrierEngine:
         points: NDArray[np.float64],
         t_start: float,
         wheel_coef: NDArray[np.float64] | None = None,
+        pair_rhs: Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
+        | None = None,
+        num_static: int = 0,
     ) -> NDArray[np.float64]:
         """Filter validated single-integrator velocities of validated points.
 
@@ -326,6 +354,14 @@ class BarrierEngine:
         wheel_coef : numpy.ndarray, shape (N, 2, 2), or None
             Wheel-row coefficients ``[robot, (left, right), (ux, uy)]`` [rad/m] of this call;
             required when the engine has a ``wheel_bound``, ignored otherwise.
+        pair_rhs : callable or None
+            ``pair_rhs(e, rhs) -> rhs``: replaces the right sides ``gamma h^3`` [m^2/s] of
+            the pair rows (all pairs, :func:`safety.pairs.pair_terms` order) for this call,
+            e.g. a robustness margin or a second gain inside the unsafe set.  The screening,
+            the fallback and the report all use the replaced values.
+        num_static : int
+            The last ``num_static`` points are static obstacles: velocity held at exactly 0,
+            no boundary rows (needs the octagon rows).  Their nominal must be 0.
 
         Returns
         -------
@@ -350,9 +386,14 @@ class BarrierEngine:
         v_nom = self._prescale(nominal) if s.prescale else nominal
         v_flat = v_nom.T.ravel()
         e, dist, rhs = pair_terms(points, self._i, self._j, s.safety_radius, s.barrier_gain)
+        if pair_rhs is not None:
+            rhs = pair_rhs(e, rhs)
         box = None
         if self._corners is not None:
             box = boundary_bounds(points, *self._corners, s.effective_boundary_gain)
+        face = self._face
+        if num_static:
+            box, face = self._pin_static(n, num_static, box)
         rebuilt = self._choose_pairs(dist, rhs)
         iterations, solve_time = 0, 0.0
         wheels = None
@@ -360,7 +401,7 @@ class BarrierEngine:
             assert wheel_coef is not None and wheel_coef.shape == (n, 2, 2)
             wheels = (wheel_coef, self.wheel_bound)
         for attempt in range(3):
-            self._fill(e, rhs, box, wheel_coef)
+            self._fill(e, rhs, box, wheel_coef, face)
             res = self._solve_exact(v_flat)
             iterations += res.iterations
             solve_time += res.solve_time
@@ -396,7 +437,7 @@ class BarrierEngine:
                 (self._i, self._j, e, rhs),
                 self._kept,
                 box,
-                self._face,
+                face,
                 _RELAXED_TOL_FACTOR * ss.feasibility_tol,
                 wheels,
             )
