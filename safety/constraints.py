@@ -161,11 +161,27 @@ class ConstraintLayout:
         data = np.empty(row.size)
         data[where] = np.concatenate(vals)
         self.A = sp.csc_matrix((data, tagged.indices, tagged.indptr), shape=tagged.shape)
+        # Dense twin of A for the active-set step: entry k of A.data lives at flat index
+        # _flat[k] (row-major), every other entry is a structural zero.
+        cols = np.repeat(np.arange(2 * n), np.diff(tagged.indptr))
+        self._flat = tagged.indices * (2 * n) + cols
+        self._dense = np.zeros((self.num_rows, 2 * n))
         self.lower = np.full(self.num_rows, -np.inf)
         self.upper = np.full(self.num_rows, np.inf)
         if wheel_bound is not None:
             self.lower[self.wheel_start :] = -wheel_bound
             self.upper[self.wheel_start :] = wheel_bound
+
+    def dense(self) -> NDArray[np.float64]:
+        """``A`` as a dense array with the current values (a buffer, valid until the next call).
+
+        Returns
+        -------
+        numpy.ndarray, shape (num_rows, 2N)
+            The constraint matrix.
+        """
+        self._dense.flat[self._flat] = self.A.data
+        return self._dense
 
     @property
     def matrix_varies(self) -> bool:

@@ -14,6 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from safety.active_set import active_set_solve
 from safety.backends import (
     QPBackend,
     QPResult,
@@ -240,8 +241,9 @@ class BarrierEngine:
         lower, upper = layout.lower, layout.upper
         if (lower > upper).any():
             return QPResult(None, None, QPStatus.INFEASIBLE, 0, 0.0, np.inf, False, "l > u")
-        av = layout.A @ v_nom
-        if (av <= upper).all() and (av >= lower).all():
+        dense = layout.dense()
+        av = dense @ v_nom
+        if ((av <= upper) & (av >= lower)).all():
             # The unconstrained minimiser is feasible, hence the optimum: no solve needed.
             self._stale_iterate = True
             return QPResult(
@@ -254,6 +256,14 @@ class BarrierEngine:
                 True,
                 "nominal feasible",
             )
+        tol = self.solver_settings.feasibility_tol
+        warm = self.solver_settings.active_set
+        if warm and self._y_prev is not None and self._y_prev.shape == (layout.num_rows,):
+            # Closed loops keep their active set for many calls: try the previous one first.
+            guess = active_set_solve(dense, lower, upper, v_nom, self._y_prev, tol)
+            if guess is not None:
+                self._stale_iterate = True
+                return QPResult(*guess[:2], QPStatus.SOLVED, 0, 0.0, guess[2], True, "active set")
         backend, q = self._backend, -v_nom
         if self._backend_layout is not layout:
             backend.setup(self._P, q, layout.A, lower, upper)
@@ -269,6 +279,21 @@ class BarrierEngine:
         result = backend.solve()
         if result.status is QPStatus.FAILED:
             self._backend_layout = None  # start from a fresh workspace next time
+        elif warm and result.status.usable and result.x is not None and result.y is not None:
+            # OSQP's active set, solved exactly: its answer to rounding (kept if certified).
+            y = np.where(np.abs(result.y) > self.solver_settings.active_tol, result.y, 0.0)
+            exact = active_set_solve(dense, lower, upper, v_nom, y, tol)
+            if exact is not None:
+                result = QPResult(
+                    exact[0],
+                    exact[1],
+                    QPStatus.SOLVED,
+                    result.iterations,
+                    result.solve_time,
+                    exact[2],
+                    True,
+                    f"{result.raw_status}; active set",
+                )
         return result
 
     def _accepted(self, res: QPResult) -> bool:

@@ -106,7 +106,7 @@ def test_solver_exception_is_reported_not_raised(monkeypatch):
     barrier = SingleIntegratorBarrier()
     pts = np.array([[0.0, 0.2], [0.0, 0.0]])
     dx = np.array([[0.2, -0.2], [0.0, 0.0]])
-    barrier(dx, pts)
+    barrier(np.zeros_like(dx), pts)  # nominal feasible: no active set to reuse next call
     backend = barrier._engine._backend
 
     def boom(*args, **kwargs):
