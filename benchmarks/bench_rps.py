@@ -8,8 +8,8 @@ dt = 0.033 s, nominal = rps's go-to-point gains (0.8 1/s, at most 0.15 m/s).  At
 the rps function and the drop-in are called on the same (nominal, poses), in alternating
 order; the drop-in's answer moves the robots.  Reported: median per-call wall time of each
 (everything the call does: assembly, solve, mapping), their ratio, and the largest
-deviation of the drop-in's answer from a tight solve (clarabel, 1e-10) of the QP rps
-built at that step (captured every ``--check-every`` steps, untimed), in point velocity
+deviation of the drop-in's answer from an exact solve (daqp, dual active set) of the QP
+rps built at that step (captured every ``--check-every`` steps, untimed), in point velocity
 [m/s].  The documented differences are applied to the reference (V2's asymmetric first
 octagon face, docs/safety.md).
 """
@@ -27,7 +27,6 @@ from pathlib import Path
 
 import numpy as np
 import qpsolvers
-import scipy.sparse as sp
 
 from safety import robotarium as dropins
 from safety import uni_to_si
@@ -59,20 +58,10 @@ def goals(n):
 
 
 def tight(problem):
+    """Exact optimum of the captured QP (daqp, a dual active-set solver), or None."""
     n2 = problem[1].size
-    sol = qpsolvers.solve_problem(
-        qpsolvers.Problem(
-            sp.identity(n2, format="csc"),
-            problem[1],
-            sp.csc_matrix(problem[2]),
-            problem[3],
-        ),
-        solver="clarabel",
-        tol_gap_abs=1e-10,
-        tol_gap_rel=1e-10,
-        tol_feas=1e-10,
-    )
-    return None if not sol.found else sol.x.reshape(-1, 2).T
+    x = qpsolvers.solve_qp(np.eye(n2), problem[1], problem[2], problem[3], solver="daqp")
+    return None if x is None else x.reshape(-1, 2).T
 
 
 def run(rps_bc, name, n, steps, check_every):
@@ -120,7 +109,7 @@ def run(rps_bc, name, n, steps, check_every):
                 theirs(nominal.copy(), x.copy())
             finally:
                 rps_bc._solve_qp = real_solve
-            n_, vhat, A, b = captured[0]
+            _, vhat, A, b = captured[0]
             if name in ("create_si_barrier_certificate", "create_uni_barrier_certificate"):
                 face = (np.count_nonzero(A, axis=1) == 1) & np.isclose(b, 0.2)
                 b[face] = 0.2 * np.cos(np.pi / 8)

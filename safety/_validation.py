@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -38,7 +40,9 @@ def as_finite_array(
     if arr.ndim != 2 or arr.shape[0] not in allowed:
         expected = " or ".join(f"{r}xN" for r in allowed)
         raise ValueError(f"{name} must be a {expected} array, got shape {arr.shape}")
-    if not np.isfinite(arr).all():
+    # One reduction instead of an elementwise test: a NaN or inf makes the sum non-finite
+    # (an overflowing sum of finite values is re-checked elementwise).
+    if not math.isfinite(arr.sum()) and not np.isfinite(arr).all():
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(
             f"{name} contains a non-finite value ({arr[tuple(bad)]}) at row {bad[0]}, "

@@ -56,14 +56,17 @@ def active_set_solve(
     tuple or None
         ``(v, y, primal_residual)`` when certified, else None.
     """
-    active = np.flatnonzero(y_guess)
-    if active.size == 0 or active.size > v_nom.size:
+    active = y_guess.nonzero()[0]
+    k = active.size
+    if k == 0 or k > v_nom.size:
         return None
-    rows = A[active]
-    y_sel = y_guess[active]
-    positive = y_sel > 0.0
-    rhs = rows @ v_nom - np.where(positive, upper[active], lower[active])
-    if active.size == 1:
+    rows = A.take(active, axis=0)
+    sign = np.sign(y_guess.take(active))
+    # Bound of each active row: u where its multiplier is positive, l where negative.
+    bound = np.where(sign > 0.0, upper.take(active), lower.take(active))
+    rhs = rows @ v_nom
+    rhs -= bound
+    if k == 1:
         gram = float(rows[0] @ rows[0])
         if not gram > 0.0:
             return None
@@ -76,11 +79,11 @@ def active_set_solve(
             return None
     # Dual feasibility: upper-bound rows push with y >= 0, lower-bound rows with y <= 0
     # (a NaN from an infinite bound fails too).
-    if not (np.where(positive, y_act, -y_act) >= -_DUAL_TOL).all():
+    if not (sign * y_act).min() >= -_DUAL_TOL:
         return None
     v = v_nom - y_act @ rows
     av = A @ v
-    residual = float(np.maximum(av - upper, lower - av).max())
+    residual = max(float((av - upper).max()), float((lower - av).max()))
     if not residual <= tol:
         return None
     y = np.zeros(y_guess.size)

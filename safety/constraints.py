@@ -173,7 +173,7 @@ class ConstraintLayout:
             self.upper[self.wheel_start :] = wheel_bound
 
     def dense(self) -> NDArray[np.float64]:
-        """``A`` as a dense array with the current values (a buffer, valid until the next call).
+        """Return ``A`` as a dense array with the current values (a buffer reused each call).
 
         Returns
         -------

@@ -7,6 +7,7 @@ barriers in :mod:`safety.barriers` validate inputs and map unicycles to projecti
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -239,8 +240,6 @@ class BarrierEngine:
         if layout.num_rows == 0:
             return QPResult(v_nom, None, QPStatus.SKIPPED, 0, 0.0, 0.0, True, "no rows")
         lower, upper = layout.lower, layout.upper
-        if (lower > upper).any():
-            return QPResult(None, None, QPStatus.INFEASIBLE, 0, 0.0, np.inf, False, "l > u")
         dense = layout.dense()
         av = dense @ v_nom
         if ((av <= upper) & (av >= lower)).all():
@@ -264,6 +263,8 @@ class BarrierEngine:
             if guess is not None:
                 self._stale_iterate = True
                 return QPResult(*guess[:2], QPStatus.SOLVED, 0, 0.0, guess[2], True, "active set")
+        if (lower > upper).any():  # (a feasible answer above implies l <= u)
+            return QPResult(None, None, QPStatus.INFEASIBLE, 0, 0.0, np.inf, False, "l > u")
         backend, q = self._backend, -v_nom
         if self._backend_layout is not layout:
             backend.setup(self._P, q, layout.A, lower, upper)
@@ -476,7 +477,8 @@ class BarrierEngine:
             self._x_prev, self._y_prev = v, None
         out = v.reshape(n, 2).T.copy()
         diff = out - nominal
-        correction = float(np.sqrt((diff * diff).sum(axis=0)).max()) if n else 0.0
+        diff *= diff
+        correction = math.sqrt(float((diff[0] + diff[1]).max()))
         self.last_report = FilterReport(
             status=res.status,
             fallback=fallback,
