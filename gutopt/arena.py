@@ -1,16 +1,22 @@
-"""A headless re-creation of the Robotarium simulator (v2 semantics).
+"""A headless re-creation of the Robotarium simulator (rps V2.0.0 semantics).
 
 :class:`Arena` moves unicycle robots exactly as the public Robotarium simulator
 does, with the same method names (``get_poses``, ``set_velocities``, ``step``,
-``call_at_scripts_end``) and the same call discipline, so a script written
-against it runs on the Robotarium by swapping one import. Per step:
+``debug``; ``call_at_scripts_end`` is the older name) and the same call discipline,
+so a script written against it runs on the Robotarium by swapping one import.  Unless
+``skip_initialization``, the robots first drive from their chargers to
+``initial_conditions`` (:mod:`gutopt.arena_init`), as on the Robotarium. Per step:
 
 1. Validate the commanded velocities against the current poses and count
    boundary violations (a centre outside the arena), collisions (pairs whose
    centres, each shifted :data:`~gutopt.constants.COLLISION_OFFSET` forward
-   along its heading, are closer than :data:`~gutopt.constants.COLLISION_DISTANCE`)
+   along its heading, are within :data:`~gutopt.constants.COLLISION_DISTANCE`, ``<=``)
    and actuator-limit violations (a commanded wheel speed above
-   :data:`~gutopt.constants.MAX_WHEEL_SPEED`).
+   :data:`~gutopt.constants.MAX_WHEEL_SPEED`).  Two tallies are kept: Arena's own
+   (robots, pairs and robots per step; :class:`ArenaReport`) and rps V2's
+   (:attr:`Arena.errors`: steps with a robot outside, colliding pairs summed over steps,
+   steps with an actuator excess, under rps's keys).  Nothing is counted while
+   initialising.
 2. Threshold the commands through the wheels: each wheel speed is clipped to
    +-12.5 rad/s and mapped back to (v, omega).
 3. Integrate with forward Euler using the old heading, then wrap the heading
@@ -28,9 +34,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gutopt import constants
+from gutopt.arena_init import charger_poses, drive_to_initial_conditions
 from gutopt.geometry import ARENA, Box, wrap_angle
 
-__all__ = ["Arena", "ArenaReport", "StepViolations", "random_initial_poses", "threshold_unicycle"]
+__all__ = [
+    "RPS_ERROR_KEYS",
+    "Arena",
+    "ArenaReport",
+    "StepViolations",
+    "random_initial_poses",
+    "threshold_unicycle",
+]
 
 
 @dataclass(frozen=True)
@@ -68,6 +82,12 @@ class ArenaReport:
         Sum over steps of colliding pairs (a hardware run would be rejected).
     actuator_violations : int
         Sum over steps of robots commanded beyond the wheel limit (a warning only).
+    robots_too_close : int
+        rps V2's ``robots_too_close``: colliding pairs summed over steps.
+    robots_outside_boundaries : int
+        rps V2's ``robots_outside_boundaries``: steps with a robot outside the arena.
+    exceeded_actuator_limits : int
+        rps V2's ``exceeded_actuator_limits``: steps with a wheel-speed excess.
     """
 
     iterations: int
@@ -75,6 +95,9 @@ class ArenaReport:
     boundary_violations: int
     collisions: int
     actuator_violations: int
+    robots_too_close: int = 0
+    robots_outside_boundaries: int = 0
+    exceeded_actuator_limits: int = 0
 
     @property
     def accepted(self) -> bool:
@@ -136,7 +159,7 @@ def _check_poses(poses: NDArray[np.float64], box: Box, name: str) -> None:
 
 
 def _colliding_pairs(poses: NDArray[np.float64]) -> list[tuple[int, int]]:
-    """Pairs whose offset centres are closer than the collision distance (v2 rule)."""
+    """Pairs whose offset centres are within the collision distance (v2 rule, ``<=``)."""
     n = poses.shape[1]
     if n < 2:
         return []
@@ -145,8 +168,49 @@ def _colliding_pairs(poses: NDArray[np.float64]) -> list[tuple[int, int]]:
     )
     diff = centres[:, :, None] - centres[:, None, :]
     dist = np.hypot(diff[0], diff[1])
-    i, j = np.nonzero(np.triu(dist < constants.COLLISION_DISTANCE, k=1))
+    i, j = np.nonzero(np.triu(dist <= constants.COLLISION_DISTANCE, k=1))
     return list(zip(i.tolist(), j.tolist(), strict=True))
+
+
+RPS_ERROR_KEYS: tuple[str, ...] = (
+    "robots_too_close",
+    "robots_outside_boundaries",
+    "exceeded_actuator_limits",
+)
+"""rps V2.0.0's error keys (``Robotarium._errors``), in its order."""
+
+
+def _rps_errors(
+    poses: NDArray[np.float64], velocities: NDArray[np.float64], box: Box
+) -> tuple[int, int, int]:
+    """Return what rps V2's ``_validate`` adds this step (pairs, any outside, any excess).
+
+    The arithmetic is rps's own (offset centres, the norm of their difference ``<=`` the
+    collision diameter; ``(1 / (2 r)) (2 v -+ L omega)`` against ``v_max / r``), so that
+    boundary cases count alike.
+    """
+    x, y = poses[0], poses[1]
+    outside = int(bool(np.any((x < box.xmin) | (x > box.xmax) | (y < box.ymin) | (y > box.ymax))))
+    n = poses.shape[1]
+    too_close = 0
+    if n > 1:
+        offsets = constants.COLLISION_OFFSET * np.vstack([np.cos(poses[2]), np.sin(poses[2])])
+        centres = poses[:2] + offsets
+        i, j = np.triu_indices(n, 1)
+        diff = centres[:, i] - centres[:, j]
+        too_close = int(np.count_nonzero(np.sqrt(diff[0] ** 2 + diff[1] ** 2) <= _RPS_DIAMETER))
+    r, base = constants.WHEEL_RADIUS, constants.BASE_LENGTH
+    dxdd = np.vstack(
+        [
+            (1 / (2 * r)) * (2 * velocities[0] - base * velocities[1]),
+            (1 / (2 * r)) * (2 * velocities[0] + base * velocities[1]),
+        ]
+    )
+    excess = int(bool(np.any(np.abs(dxdd) > constants.MAX_LINEAR_SPEED / r)))
+    return too_close, outside, excess
+
+
+_RPS_DIAMETER = constants.COLLISION_DISTANCE
 
 
 class Arena:
@@ -164,11 +228,18 @@ class Arena:
     sim_in_real_time : bool
         Pace each step to ``dt`` of wall time, as the Robotarium's simulator does by default.
     rng : numpy.random.Generator, optional
-        Source of the random initial poses; required when ``initial_conditions`` is omitted.
+        Source of the random initial poses, the charger poses and the deadlock waypoints
+        of the drive-to-start phase; required when ``initial_conditions`` is omitted or
+        the phase runs.
     box : Box
         Arena limits (m); the Robotarium's 3.2 m x 2.0 m by default.
     dt : float
         Control period (s).
+    skip_initialization : bool
+        False (default, as rps V2): the robots start at chargers drawn from ``rng`` and
+        drive to ``initial_conditions`` first (:mod:`gutopt.arena_init`; those steps count
+        as :attr:`iterations`, not as errors).  True: they start exactly at
+        ``initial_conditions``.
 
     Notes
     -----
@@ -186,6 +257,8 @@ class Arena:
         rng: np.random.Generator | None = None,
         box: Box = ARENA,
         dt: float = constants.DT,
+        *,
+        skip_initialization: bool = False,
     ) -> None:
         if not isinstance(number_of_robots, int | np.integer) or not 1 <= number_of_robots <= 50:
             raise ValueError(
@@ -208,8 +281,22 @@ class Arena:
                     f"got {poses.shape}"
                 )
         _check_poses(poses, box, "initial_conditions")
+        if not isinstance(skip_initialization, bool):
+            raise ValueError(f"skip_initialization must be a bool, got {skip_initialization!r}")
+        if not skip_initialization and rng is None:
+            raise ValueError(
+                "the drive-to-initial-conditions phase draws charger poses and waypoints: pass "
+                "rng, or skip_initialization=True to start exactly at initial_conditions"
+            )
+        target = poses.copy()
+        if not skip_initialization:
+            assert rng is not None
+            poses = charger_poses(self.number_of_robots, rng)
         self._poses = poses.copy()
         self._poses[2] = wrap_angle(self._poses[2])
+        self._errors: dict[str, int] = {}
+        self.initializing = not skip_initialization
+        self.initialization_steps = 0
         self._velocities = np.zeros((2, self.number_of_robots))
         self._applied = np.zeros((2, self.number_of_robots))
         self._checked_poses = False
@@ -226,6 +313,10 @@ class Arena:
 
             self._view = ArenaView(box, self.number_of_robots)
             self._view.draw(self._poses)
+        if self.initializing:
+            assert rng is not None
+            self.initialization_steps = drive_to_initial_conditions(self, target, rng)
+            self.initializing = False
 
     @property
     def time(self) -> float:
@@ -299,14 +390,22 @@ class Arena:
         self._checked_poses = False
         poses = self._poses
         applied, exceeded = threshold_unicycle(self._velocities)
-        violations = StepViolations(
-            boundary=int(np.count_nonzero(~self.box.contains(poses[:2]))),
-            collisions=len(_colliding_pairs(poses)),
-            actuator=int(np.count_nonzero(exceeded)),
-        )
-        self._boundary += violations.boundary
-        self._collisions += violations.collisions
-        self._actuator += violations.actuator
+        if self.initializing:
+            violations = StepViolations(0, 0, 0)
+        else:
+            violations = StepViolations(
+                boundary=int(np.count_nonzero(~self.box.contains(poses[:2]))),
+                collisions=len(_colliding_pairs(poses)),
+                actuator=int(np.count_nonzero(exceeded)),
+            )
+            self._boundary += violations.boundary
+            self._collisions += violations.collisions
+            self._actuator += violations.actuator
+            for key, count in zip(
+                RPS_ERROR_KEYS, _rps_errors(poses, self._velocities, self.box), strict=True
+            ):
+                if count:
+                    self._errors[key] = self._errors.get(key, 0) + count
         self.last_violations = violations
         theta = poses[2].copy()
         poses[0] += self.dt * applied[0] * np.cos(theta)
@@ -323,6 +422,11 @@ class Arena:
             self._last_wall = time.perf_counter()
         return violations
 
+    @property
+    def errors(self) -> dict[str, int]:
+        """The rps V2 error tally (``Robotarium._errors``): only keys with a nonzero count."""
+        return dict(self._errors)
+
     def report(self) -> ArenaReport:
         """Return the cumulative violation counts so far."""
         return ArenaReport(
@@ -331,10 +435,13 @@ class Arena:
             boundary_violations=self._boundary,
             collisions=self._collisions,
             actuator_violations=self._actuator,
+            robots_too_close=self._errors.get("robots_too_close", 0),
+            robots_outside_boundaries=self._errors.get("robots_outside_boundaries", 0),
+            exceeded_actuator_limits=self._errors.get("exceeded_actuator_limits", 0),
         )
 
-    def call_at_scripts_end(self, strict: bool = False) -> ArenaReport:
-        """Finish the run and report violations, as the Robotarium does.
+    def debug(self, strict: bool = False) -> ArenaReport:
+        """Finish the run: print rps V2's end-of-script summary and report violations.
 
         Parameters
         ----------
@@ -347,6 +454,34 @@ class Arena:
         ArenaReport
         """
         report = self.report()
+        hard = report.robots_too_close + report.robots_outside_boundaries
+        print(
+            f"Your simulation took approximately {self.iterations * self.dt:.2f} real seconds "
+            "to execute.\n"
+        )
+        if hard == 0 and report.exceeded_actuator_limits == 0:
+            print(
+                "No errors or warnings in your simulation!  "
+                "Your script will run on the Robotarium!\n"
+            )
+        elif hard == 0:
+            print("No hard errors detected, your script will run on the Robotarium!\n")
+            print(
+                f"WARNING: {report.exceeded_actuator_limits} out of {self.iterations} timesteps "
+                "had velocity command(s) exceed actuator limits."
+            )
+        else:
+            print("Errors detected, your script will NOT run on the Robotarium!\n")
+            for key in RPS_ERROR_KEYS[:2]:
+                if self._errors.get(key):
+                    print(f"\t {key}: {self._errors[key]}")
+        return self._finish(report, strict)
+
+    def call_at_scripts_end(self, strict: bool = False) -> ArenaReport:
+        """Older name of :meth:`debug` (rps before V2.0.0)."""
+        return self.debug(strict)
+
+    def _finish(self, report: ArenaReport, strict: bool) -> ArenaReport:
         if not report.accepted:
             message = (
                 f"{report.collisions} collisions and {report.boundary_violations} boundary "

@@ -40,7 +40,7 @@ def test_decision_layer_and_arena_run_on_the_hardware_allow_list():
         s = PursuitState(p, np.array([-0.5, 0.121, 0.0]), np.array([0.1, 0.05]),
                          pursuer_speed=0.126, evader_speed=0.12)
         d = decide_pursuit(s)
-        a = Arena(3, initial_conditions=p)
+        a = Arena(3, initial_conditions=p, skip_initialization=True)
         a.get_poses(); a.set_velocities([0, 1, 2], np.full((2, 3), 0.05)); a.step()
         try:
             gutopt.run_episode

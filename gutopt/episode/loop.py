@@ -87,7 +87,10 @@ class PursuitEpisode:
         for part in (self.controller, self.tracker, self.evader):
             part.reset()
         n = config.n_pursuers
-        self.arena = Arena(n + 1, initial_conditions=self.scenario.poses())
+        # The paper's episodes start exactly at their poses (no drive from the chargers).
+        self.arena = Arena(
+            n + 1, initial_conditions=self.scenario.poses(), skip_initialization=True
+        )
         self._ids = np.arange(n + 1)
         self._pursuer_limits = np.full(n, config.pursuer_speed)
         self._estimator = VelocityEstimator(config.velocity_time_constant, self.arena.dt)

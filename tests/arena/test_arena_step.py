@@ -11,7 +11,9 @@ DT = constants.DT
 
 
 def one_robot(pose=(0.0, 0.0, 0.0)):
-    return Arena(1, initial_conditions=np.array(pose, dtype=float).reshape(3, 1))
+    return Arena(
+        1, initial_conditions=np.array(pose, dtype=float).reshape(3, 1), skip_initialization=True
+    )
 
 
 def test_straight_line_is_forward_euler():
@@ -69,7 +71,9 @@ def test_actuator_violation_is_counted_and_clipped():
 def test_collisions_use_the_offset_centre_rule():
     # Facing each other 0.30 m apart, closing at 2 x 0.1 m/s: offset centres are
     # 0.05 m closer than the centres, so the rule fires once centres are < 0.185 m apart.
-    arena = Arena(2, initial_conditions=[[-0.15, 0.15], [0.0, 0.0], [0.0, math.pi]])
+    arena = Arena(
+        2, initial_conditions=[[-0.15, 0.15], [0.0, 0.0], [0.0, math.pi]], skip_initialization=True
+    )
     first_collision_gap = None
     for _ in range(40):
         poses = arena.get_poses()
@@ -100,7 +104,9 @@ def test_boundary_violation_is_counted():
 
 
 def test_set_velocities_on_a_subset_keeps_the_others():
-    arena = Arena(3, initial_conditions=[[-1, 0, 1], [0, 0, 0], [0, 0, 0]])
+    arena = Arena(
+        3, initial_conditions=[[-1, 0, 1], [0, 0, 0], [0, 0, 0]], skip_initialization=True
+    )
     arena.get_poses()
     arena.set_velocities([0, 1, 2], [[0.1, 0.1, 0.1], [0, 0, 0]])
     arena.step()
@@ -142,7 +148,7 @@ def test_bad_velocities_raise(ids, vel, match):
 def test_bad_initial_conditions_raise(poses, match):
     n = np.asarray(poses).shape[1]
     with pytest.raises(ValueError, match=match):
-        Arena(n, initial_conditions=poses)
+        Arena(n, initial_conditions=poses, skip_initialization=True)
 
 
 def test_call_discipline_matches_the_robotarium():
@@ -160,7 +166,7 @@ def test_random_initial_poses_are_valid_and_seeded():
     np.testing.assert_array_equal(a, b)
     d = np.hypot(*(a[:2, :, None] - a[:2, None, :]))
     assert d[np.triu_indices(20, 1)].min() >= 0.3
-    Arena(20, rng=np.random.default_rng(3))  # validates: inside, no overlap
+    Arena(20, rng=np.random.default_rng(3), skip_initialization=True)  # inside, no overlap
     with pytest.raises(ValueError, match="rng"):
         Arena(2)
 
@@ -169,7 +175,12 @@ def test_live_view_draws_the_poses():
     import matplotlib
 
     matplotlib.use("Agg")
-    arena = Arena(2, initial_conditions=[[-0.5, 0.5], [0.0, 0.2], [0.0, 1.0]], show_figure=True)
+    arena = Arena(
+        2,
+        initial_conditions=[[-0.5, 0.5], [0.0, 0.2], [0.0, 1.0]],
+        show_figure=True,
+        skip_initialization=True,
+    )
     arena.get_poses()
     arena.set_velocities([0, 1], [[0.1, 0.0], [0.0, 0.5]])
     arena.step()
