@@ -8,7 +8,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from safety import projection_points, si_to_uni
+from gutopt.unicycle import projection_points, si_to_uni
 
 __all__ = ["ProportionalTracker", "Tracker", "clip_speeds"]
 
@@ -58,7 +58,8 @@ class ProportionalTracker:
 
     ``dxi = gain * (reference - p)`` for the point ``p`` a distance ``projection_distance``
     ahead of the robot, clipped to each robot's speed limit, then mapped to (v, omega) with
-    :func:`safety.si_to_uni` (the Robotarium's ``create_si_to_uni_mapping``). The speed limit
+    :func:`gutopt.unicycle.si_to_uni` (the Robotarium's ``create_si_to_uni_mapping``; the
+    same map as :func:`safety.si_to_uni`, on numpy alone). The speed limit
     holds for the projection point and hence for ``|v|``. The law steers the projection point,
     so the robot centre settles within ``projection_distance`` of a fixed reference.
 
