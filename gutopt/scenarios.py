@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from gutopt.arena import random_initial_poses
 from gutopt.geometry import ARENA, Box
+from gutopt.placement import random_initial_poses
 
 __all__ = ["Scenario", "default_scenario", "random_scenario"]
 

@@ -12,7 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["projection_points", "si_to_uni"]
+from gutopt import constants
+
+__all__ = ["projection_points", "si_to_uni", "wheel_factors"]
 
 
 def projection_points(
@@ -69,3 +71,34 @@ def si_to_uni(
     np.subtract(h[0] * dxi[1], h[1] * dxi[0], out=out[1])
     out[1] /= projection_distance
     return out
+
+
+def wheel_factors(
+    dxu: NDArray[np.float64],
+    max_wheel_speed: float = constants.MAX_WHEEL_SPEED,
+    wheel_radius: float = constants.WHEEL_RADIUS,
+    base_length: float = constants.BASE_LENGTH,
+) -> NDArray[np.float64]:
+    """Largest factors in (0, 1], one per robot, that bring each command within the wheels.
+
+    The wheel speeds ``(2 v -+ L omega) / (2 r)`` are both within ``+-phi_max`` iff
+    ``2 |v| + L |omega| <= 2 r phi_max``; scaling ``(v, omega)`` keeps the direction of
+    motion.  The bound holds for every base length up to ``base_length`` (rps v1's robot has
+    0.105 m, V2's 0.11 m).
+
+    Parameters
+    ----------
+    dxu : numpy.ndarray, shape (2, N)
+        Commands ``(v [m/s], omega [rad/s])``.
+    max_wheel_speed : float
+        ``phi_max`` [rad/s] (kept a relative 1e-9 inside).
+    wheel_radius, base_length : float
+        ``r`` and ``L`` [m].
+
+    Returns
+    -------
+    numpy.ndarray, shape (N,)
+    """
+    need = 2.0 * np.abs(dxu[0]) + base_length * np.abs(dxu[1])
+    room = 2.0 * wheel_radius * max_wheel_speed * (1.0 - 1e-9)
+    return np.minimum(1.0, room / np.maximum(need, 1e-300))

@@ -1,61 +1,19 @@
-"""Build an episode's components (controller, tracker, evader, safety filter) from its config."""
+"""Build an episode's components (controller, tracker, evader, safety filter) from its config.
+
+The controller and evader builders live in :mod:`gutopt.episode.components` (numpy + scipy
+only, shared with the hardware runner) and are re-exported here.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from gutopt.control import (
-    CBPursuit,
-    GUTPursuit,
-    MPCTracker,
-    PPPursuit,
-    ProportionalTracker,
-    PursuitController,
-    Tracker,
-)
+from gutopt.control import MPCTracker, ProportionalTracker, Tracker
+from gutopt.episode.components import make_controller, make_evader
 from gutopt.episode.config import EpisodeConfig
-from gutopt.pursuit import (
-    EvaderPolicy,
-    EvaderSettings,
-    PursuitUtilityCoefficients,
-    RandomWaypointEvader,
-    RandomWaypointSettings,
-    ReactiveEvader,
-    SwitchingEvader,
-    build_pursuit_gut,
-)
 from safety import UnicycleBarrier, WheelLimits
 
 __all__ = ["make_barrier", "make_controller", "make_evader", "make_tracker"]
-
-
-def make_evader(config: EpisodeConfig) -> EvaderPolicy:
-    """Build the evader policy named by ``config.evader``, at ``config.evader_speed``."""
-    if config.evader == "waypoint":
-        return RandomWaypointEvader(RandomWaypointSettings(speed=config.evader_speed))
-    settings = EvaderSettings(speed=config.evader_speed)
-    if config.evader == "switching":
-        return SwitchingEvader(settings)
-    approach, perturbation = config.evader.split("+")
-    return ReactiveEvader(approach, perturbation, settings)
-
-
-def make_controller(config: EpisodeConfig) -> PursuitController:
-    """Build the pursuit controller named by ``config.method``.
-
-    The GUT's payoff model knows the evader's top speed and perturbation sizes (the
-    team's model of its opponent) and the velocity estimator's lag.
-    """
-    if config.method == "cb":
-        return CBPursuit()
-    if config.method == "pp":
-        return PPPursuit()
-    evader_model = EvaderSettings(speed=config.evader_speed)
-    coefficients = PursuitUtilityCoefficients.from_evader_settings(
-        evader_model, estimation_delay=config.velocity_time_constant
-    )
-    tree = build_pursuit_gut(coefficients=coefficients, evader_model=evader_model)
-    return GUTPursuit(tree=tree, decision_period=config.decision_period)
 
 
 def make_tracker(config: EpisodeConfig) -> Tracker:

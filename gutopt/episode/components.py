@@ -1,0 +1,54 @@
+"""Build an episode's controller and evader from its config (numpy + scipy only).
+
+Kept apart from :mod:`gutopt.episode.factory` (which also builds the MPC tracker and the
+OSQP safety filter) so that the hardware runner (:mod:`gutopt.robotarium`) uses the very
+same builders on the Robotarium, where CasADi and OSQP are absent.
+"""
+
+from __future__ import annotations
+
+from gutopt.control.base import PursuitController
+from gutopt.control.baselines import CBPursuit, PPPursuit
+from gutopt.control.gut_controller import GUTPursuit
+from gutopt.episode.config import EpisodeConfig
+from gutopt.pursuit import (
+    EvaderPolicy,
+    EvaderSettings,
+    PursuitUtilityCoefficients,
+    RandomWaypointEvader,
+    RandomWaypointSettings,
+    ReactiveEvader,
+    SwitchingEvader,
+    build_pursuit_gut,
+)
+
+__all__ = ["make_controller", "make_evader"]
+
+
+def make_evader(config: EpisodeConfig) -> EvaderPolicy:
+    """Build the evader policy named by ``config.evader``, at ``config.evader_speed``."""
+    if config.evader == "waypoint":
+        return RandomWaypointEvader(RandomWaypointSettings(speed=config.evader_speed))
+    settings = EvaderSettings(speed=config.evader_speed)
+    if config.evader == "switching":
+        return SwitchingEvader(settings)
+    approach, perturbation = config.evader.split("+")
+    return ReactiveEvader(approach, perturbation, settings)
+
+
+def make_controller(config: EpisodeConfig) -> PursuitController:
+    """Build the pursuit controller named by ``config.method``.
+
+    The GUT's payoff model knows the evader's top speed and perturbation sizes (the
+    team's model of its opponent) and the velocity estimator's lag.
+    """
+    if config.method == "cb":
+        return CBPursuit()
+    if config.method == "pp":
+        return PPPursuit()
+    evader_model = EvaderSettings(speed=config.evader_speed)
+    coefficients = PursuitUtilityCoefficients.from_evader_settings(
+        evader_model, estimation_delay=config.velocity_time_constant
+    )
+    tree = build_pursuit_gut(coefficients=coefficients, evader_model=evader_model)
+    return GUTPursuit(tree=tree, decision_period=config.decision_period)
