@@ -10,9 +10,9 @@ place of the OSQP filter, both kept within the wheel-speed limits (each nominal 
 its own; the barrier's answer scaled for the whole team by one factor, which keeps it
 safe: it is a convex combination with standing still).  The loop keeps the Robotarium's
 discipline: one ``get_poses()`` per ``step()``, a command for every robot at every iteration
-(the testbed pauses robots that get none for 0.5 s), a bounded number of iterations (``config.max_steps``, 165 s of
-robot time by default, well under the testbed's 15 minutes), and ``debug()``
-(``call_at_scripts_end()`` on the older rps) at the end.
+(the testbed pauses robots that get none for 0.5 s), a bounded number of iterations
+(``config.max_steps``, 165 s of robot time by default, well under the testbed's 15
+minutes), and ``debug()`` (``call_at_scripts_end()`` on the older rps) at the end.
 
 Nothing here imports rps: the caller passes the ``Robotarium`` class and the barrier, so the
 module is tested against the real rps in CI and runs unchanged on the testbed.
