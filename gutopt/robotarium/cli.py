@@ -9,7 +9,8 @@ file.
 ``gutopt-robotarium run DIR [--rps PATH]`` runs such a folder on the rps installed here (or
 the checkout at ``PATH``), headless (matplotlib's Agg backend, no real-time pacing), in a
 subprocess where casadi, osqp, highspy, qpsolvers, daqp and control are blocked as on the
-hardware (and this project's packages, so the folder must be self-contained), and prints the script's result (its last line, JSON).
+hardware (and this project's packages, so the folder must be self-contained), and prints
+the script's result (its last line, JSON).
 
 Bad arguments exit with status 2 and a message naming the argument.
 """
