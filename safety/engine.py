@@ -240,8 +240,14 @@ class BarrierEngine:
         if layout.num_rows == 0:
             return QPResult(v_nom, None, QPStatus.SKIPPED, 0, 0.0, 0.0, True, "no rows")
         lower, upper = layout.lower, layout.upper
-        dense = layout.dense()
-        av = dense @ v_nom
+        warm = self.solver_settings.active_set
+        if warm:
+            dense = layout.dense()
+            av = dense @ v_nom
+        else:
+            if (lower > upper).any():
+                return QPResult(None, None, QPStatus.INFEASIBLE, 0, 0.0, np.inf, False, "l > u")
+            av = layout.A @ v_nom
         if ((av <= upper) & (av >= lower)).all():
             # The unconstrained minimiser is feasible, hence the optimum: no solve needed.
             self._stale_iterate = True
@@ -256,15 +262,17 @@ class BarrierEngine:
                 "nominal feasible",
             )
         tol = self.solver_settings.feasibility_tol
-        warm = self.solver_settings.active_set
-        if warm and self._y_prev is not None and self._y_prev.shape == (layout.num_rows,):
-            # Closed loops keep their active set for many calls: try the previous one first.
-            guess = active_set_solve(dense, lower, upper, v_nom, self._y_prev, tol)
-            if guess is not None:
-                self._stale_iterate = True
-                return QPResult(*guess[:2], QPStatus.SOLVED, 0, 0.0, guess[2], True, "active set")
-        if (lower > upper).any():  # (a feasible answer above implies l <= u)
-            return QPResult(None, None, QPStatus.INFEASIBLE, 0, 0.0, np.inf, False, "l > u")
+        if warm:
+            if self._y_prev is not None and self._y_prev.shape == (layout.num_rows,):
+                # Closed loops keep their active set for many calls: try the previous one.
+                guess = active_set_solve(dense, lower, upper, v_nom, self._y_prev, tol)
+                if guess is not None:
+                    self._stale_iterate = True
+                    return QPResult(
+                        *guess[:2], QPStatus.SOLVED, 0, 0.0, guess[2], True, "active set"
+                    )
+            if (lower > upper).any():  # (a feasible answer above implies l <= u)
+                return QPResult(None, None, QPStatus.INFEASIBLE, 0, 0.0, np.inf, False, "l > u")
         backend, q = self._backend, -v_nom
         if self._backend_layout is not layout:
             backend.setup(self._P, q, layout.A, lower, upper)

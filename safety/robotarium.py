@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 
 from safety.barriers import SingleIntegratorBarrier, UnicycleBarrier
 from safety.robust import RobustUnicycleBarrier
-from safety.settings import WheelLimits
+from safety.settings import SolverSettings, WheelLimits
 
 __all__ = [
     "create_robust_barriers",
@@ -51,6 +51,8 @@ _V1_BOX = np.array([-1.6, 1.6, -1.0, 1.0])
 _V2_SI_BOX = (-1.7, 1.7, -1.1, 1.1)
 _V2_UNI_BOX = (-1.6, 1.6, -1.0, 1.0)
 _V1_ANGULAR_LIMIT = float(np.pi)  # v1's si-to-uni map clips omega to +-pi
+#: The drop-ins reuse the previous call's active set (KKT-certified; safety.active_set).
+DROPIN_SOLVER_SETTINGS = SolverSettings(active_set=True)
 
 
 def _box(points: ArrayLike | None, default: ArrayLike) -> tuple[float, float, float, float]:
@@ -96,6 +98,7 @@ def create_si_barrier_certificate(
         boundary=None,
         magnitude_limit=magnitude_limit,
         speed_limit="octagon",
+        solver_settings=DROPIN_SOLVER_SETTINGS,
     )
 
 
@@ -129,6 +132,7 @@ def create_si_barrier_certificate_with_boundary(
         boundary=_box(boundary_points, _V2_SI_BOX),
         magnitude_limit=magnitude_limit,
         speed_limit="octagon",
+        solver_settings=DROPIN_SOLVER_SETTINGS,
     )
 
 
@@ -167,6 +171,7 @@ def create_uni_barrier_certificate(
         boundary=None,
         magnitude_limit=velocity_magnitude_limit,
         speed_limit="octagon",
+        solver_settings=DROPIN_SOLVER_SETTINGS,
     )
 
 
@@ -208,6 +213,7 @@ def create_uni_barrier_certificate_with_boundary(
         boundary=_box(boundary_points, _V2_UNI_BOX),
         magnitude_limit=velocity_magnitude_limit,
         speed_limit="octagon",
+        solver_settings=DROPIN_SOLVER_SETTINGS,
     )
 
 
@@ -239,6 +245,7 @@ def create_single_integrator_barrier_certificate(
         boundary=None,
         magnitude_limit=magnitude_limit,
         speed_limit="prescale",
+        solver_settings=DROPIN_SOLVER_SETTINGS,
     )
 
 
@@ -272,6 +279,7 @@ def create_single_integrator_barrier_certificate_with_boundary(
         boundary=_box(boundary_points, _V1_BOX),
         magnitude_limit=magnitude_limit,
         speed_limit="prescale",
+        solver_settings=DROPIN_SOLVER_SETTINGS,
     )
 
 
@@ -309,6 +317,7 @@ def create_single_integrator_barrier_certificate2(
         magnitude_limit=magnitude_limit,
         speed_limit="prescale",
         unsafe_barrier_gain=unsafe_barrier_gain,
+        solver_settings=DROPIN_SOLVER_SETTINGS,
     )
 
 
@@ -331,6 +340,7 @@ def _v1_unicycle(
         point_safety_radius=safety_radius + projection_distance,
         angular_limit=_V1_ANGULAR_LIMIT,
         unsafe_barrier_gain=unsafe_barrier_gain,
+        solver_settings=DROPIN_SOLVER_SETTINGS,
     )
 
 
@@ -462,6 +472,7 @@ def _robust(
             wheel_radius=wheel_radius, base_length=base_length, max_wheel_speed=wheel_vel_limit
         ),
         boundary=boundary,
+        solver_settings=DROPIN_SOLVER_SETTINGS,
     )
 
 

@@ -213,8 +213,9 @@ class SolverSettings:
     active_set : bool
         Before calling the solver, try the previous call's active set (one small dense
         solve, accepted only with a KKT certificate, :mod:`safety.active_set`), and polish
-        the solver's answer on its own active set the same way.  ``False`` always runs the
-        backend and returns its answer as is.
+        the solver's answer on its own active set the same way: in closed loops most calls
+        then need no iterative solve (the rps drop-ins turn it on).  ``False`` (default)
+        always runs the backend and returns its answer as is, bit for bit as before.
     """
 
     eps_abs: float = 1e-5
@@ -230,7 +231,7 @@ class SolverSettings:
     active_tol: float = 1e-9
     refine_solver: str | None = "daqp"
     solver_options: Mapping[str, Any] = field(default_factory=dict)
-    active_set: bool = True
+    active_set: bool = False
 
     def __post_init__(self) -> None:
         for name in ("eps_abs", "eps_rel", "feasibility_tol", "slack_penalty", "active_tol"):
