@@ -102,13 +102,19 @@ def rps_on_path(root: Path):
 
 
 def tight_qp(P, q, G, h):
-    """argmin 1/2 x'Px + q'x s.t. Gx <= h by clarabel at 1e-10, or None if infeasible."""
-    problem = qpsolvers.Problem(
-        sp.csc_matrix(np.asarray(P, dtype=float)),
-        np.asarray(q, dtype=float).ravel(),
-        sp.csc_matrix(np.asarray(G, dtype=float)),
-        np.asarray(h, dtype=float).ravel(),
-    )
+    """argmin 1/2 x'Px + q'x s.t. Gx <= h, or None if infeasible.
+
+    daqp (dual active set: exact to rounding) first, clarabel at 1e-10 if daqp finds
+    nothing; None when neither does.
+    """
+    P = np.asarray(P, dtype=float)
+    q = np.asarray(q, dtype=float).ravel()
+    G = np.asarray(G, dtype=float)
+    h = np.asarray(h, dtype=float).ravel()
+    x = qpsolvers.solve_qp(P, q, G, h, solver="daqp")
+    if x is not None:
+        return np.asarray(x)
+    problem = qpsolvers.Problem(sp.csc_matrix(P), q, sp.csc_matrix(G), h)
     sol = qpsolvers.solve_problem(
         problem,
         solver="clarabel",

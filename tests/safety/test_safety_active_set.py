@@ -73,6 +73,7 @@ def test_same_answers_with_and_without_the_step_in_closed_loops():
     for make, unicycle in cases:
         warm, warm_iters = _crossing(12, 250, make(on), unicycle)
         fresh = make(SolverSettings())
-        for out, (k, ref) in zip(warm, enumerate(_crossing(12, 250, fresh, unicycle)[0])):
+        reference = _crossing(12, 250, fresh, unicycle)[0]
+        for k, (out, ref) in enumerate(zip(warm, reference, strict=True)):
             assert np.abs(out - ref).max() <= 1e-6, k
         assert sum(i == 0 for i in warm_iters) > 100  # most calls needed no OSQP iteration

@@ -1,8 +1,8 @@
 """Every drop-in against the rps function of the same name (V2.0.0 and v1), on the QP rps builds.
 
 Each rps function is run as it is; its QP is captured where rps hands it to its solver
-(``_solve_qp`` in V2, cvxopt's ``qp`` or quadprog's ``solve_qp`` in v1), solved tightly by
-clarabel, and the drop-in's answer must be within 1e-6 (point velocity, m/s) of that
+(``_solve_qp`` in V2, cvxopt's ``qp`` or quadprog's ``solve_qp`` in v1), solved exactly by
+daqp (clarabel at 1e-10 if daqp fails), and the drop-in's answer must be within 1e-6 (point velocity, m/s) of that
 optimum.  Configurations: random, crowded (pairs binding) and near the walls.  The
 documented differences (docs/safety.md) are applied to the reference where they change the
 QP: V2's asymmetric first octagon face and its moving obstacles.
@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import inspect
 import io
+import zlib
 
 import numpy as np
 import pytest
@@ -90,6 +91,11 @@ def _cvxopt_problem(P, q, G, h):
 
 def _quadprog_problem(G, a, C, b, *rest):  # min 1/2 x'Gx - a'x s.t. C'x >= b
     return np.array(G), -np.asarray(a).ravel(), -np.asarray(C).T, -np.asarray(b).ravel()
+
+
+def _seed(*parts):
+    """Stable per-case seed (``hash`` of strings changes between interpreters)."""
+    return zlib.crc32("/".join(parts).encode())
 
 
 def points(rng, n, kind, spacing=0.3, box=(-1.6, 1.6, -1.0, 1.0), margin=0.12):
@@ -178,7 +184,7 @@ def test_signatures_are_rps_signatures(v2, v1):
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("name", V2_NAMES[:2])
 def test_v2_single_integrator(v2, name, kind):
-    rng = np.random.default_rng(hash((name, kind)) % 2**32)
+    rng = np.random.default_rng(_seed(name, kind))
     f, ref_f = getattr(ours, name)(), getattr(v2, name)()
     for n in (2, 5, 12):
         pts = points(rng, n, kind, spacing=0.16)
@@ -195,7 +201,7 @@ def test_v2_single_integrator(v2, name, kind):
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("name", V2_NAMES[2:])
 def test_v2_unicycle(v2, name, kind):
-    rng = np.random.default_rng(hash((name, kind)) % 2**32)
+    rng = np.random.default_rng(_seed(name, kind))
     f, ref_f = getattr(ours, name)(), getattr(v2, name)()
     d = 0.05 if name == "create_uni_barrier_certificate" else 0.03
     for n in (2, 5, 12):
@@ -228,7 +234,7 @@ def test_v2_unicycle_with_static_obstacles(v2, kind):
 
 
 def _v1_si_case(v1, name, kind, **kwargs):
-    rng = np.random.default_rng(hash((name, kind)) % 2**32)
+    rng = np.random.default_rng(_seed(name, kind))
     bc = v1[0]
     f, ref_f = getattr(ours, name)(**kwargs), getattr(bc, name)(**kwargs)
     for n in (2, 5, 12):
@@ -254,7 +260,7 @@ def test_v1_single_integrator(v1, name, kind):
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("name", V1_NAMES[3:6])
 def test_v1_unicycle(v1, name, kind):
-    rng = np.random.default_rng(hash((name, kind)) % 2**32)
+    rng = np.random.default_rng(_seed(name, kind))
     bc = v1[0]
     f, ref_f = getattr(ours, name)(), getattr(bc, name)()
     d = 0.05
