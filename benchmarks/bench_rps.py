@@ -93,7 +93,7 @@ def run(rps_bc, name, n, steps, check_every):
             nominal = np.vstack([c * dxi[0] + s * dxi[1], (-s * dxi[0] + c * dxi[1]) / d])
         else:
             nominal = dxi
-        for first in ((0, 1) if k % 2 else (1, 0)):
+        for first in (0, 1) if k % 2 else (1, 0):
             if first == 0:
                 t0 = clock()
                 out = ours(nominal, x)

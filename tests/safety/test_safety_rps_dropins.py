@@ -2,10 +2,10 @@
 
 Each rps function is run as it is; its QP is captured where rps hands it to its solver
 (``_solve_qp`` in V2, cvxopt's ``qp`` or quadprog's ``solve_qp`` in v1), solved exactly by
-daqp (clarabel at 1e-10 if daqp fails), and the drop-in's answer must be within 1e-6 (point velocity, m/s) of that
-optimum.  Configurations: random, crowded (pairs binding) and near the walls.  The
-documented differences (docs/safety.md) are applied to the reference where they change the
-QP: V2's asymmetric first octagon face and its moving obstacles.
+daqp (clarabel at 1e-10 if daqp fails), and the drop-in's answer must be within 1e-6
+(point velocity, m/s) of that optimum.  Configurations: random, crowded (pairs binding) and
+near the walls.  The documented differences (docs/safety.md) are applied to the reference
+where they change the QP: V2's asymmetric first octagon face and its moving obstacles.
 """
 
 from __future__ import annotations
