@@ -4,7 +4,9 @@ Stand-alone (imports nothing from gutopt).  Main entry points:
 
 * :class:`SingleIntegratorBarrier` -- ``barrier(dxi, x) -> dxi`` for 2xN velocities;
 * :class:`UnicycleBarrier` -- ``barrier(dxu, x) -> dxu`` for 2xN (v, omega) and 3xN poses;
-* :mod:`safety.robotarium` -- drop-in ``create_*_barrier_certificate_with_boundary``;
+* :class:`RobustUnicycleBarrier` -- rps v1's robust differential-drive certificate (wheel
+  speeds, disturbance margin);
+* :mod:`safety.robotarium` -- drop-ins for all 13 rps barrier factories (V2.0.0 and v1);
 * :mod:`safety.transforms` -- si <-> uni maps through the projection point;
 * :class:`WheelLimits` -- optional exact wheel-speed rows of :class:`UnicycleBarrier`.
 
@@ -22,6 +24,7 @@ from safety.robotarium import (
     create_uni_barrier_certificate_with_boundary,
     create_unicycle_barrier_certificate_with_boundary,
 )
+from safety.robust import RobustUnicycleBarrier
 from safety.settings import BarrierSettings, SolverSettings, WheelLimits
 from safety.transforms import projection_points, si_to_uni, uni_to_si
 from safety.wheels import wheel_speeds
@@ -31,6 +34,7 @@ __all__ = [
     "Fallback",
     "FilterReport",
     "QPStatus",
+    "RobustUnicycleBarrier",
     "SingleIntegratorBarrier",
     "SolverSettings",
     "UnicycleBarrier",

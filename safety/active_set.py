@@ -35,6 +35,7 @@ def active_set_solve(
     v_nom: NDArray[np.float64],
     y_guess: NDArray[np.float64],
     tol: float,
+    a_nom: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float] | None:
     """Certified optimum for the active set of ``y_guess``, or None.
 
@@ -50,6 +51,8 @@ def active_set_solve(
         Multipliers whose nonzero entries name the guessed active rows (and sides).
     tol : float
         Accepted row violation (row units).
+    a_nom : numpy.ndarray or None, optional
+        ``A @ v_nom`` if the caller has it.
 
     Returns
     -------
@@ -64,7 +67,7 @@ def active_set_solve(
     sign = np.sign(y_guess.take(active))
     # Bound of each active row: u where its multiplier is positive, l where negative.
     bound = np.where(sign > 0.0, upper.take(active), lower.take(active))
-    rhs = rows @ v_nom
+    rhs = rows @ v_nom if a_nom is None else a_nom.take(active)
     rhs -= bound
     if k == 1:
         gram = float(rows[0] @ rows[0])

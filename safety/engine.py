@@ -118,6 +118,7 @@ class BarrierEngine:
         self._speed_sum = self._limits[self._i] + self._limits[self._j]
         self._layout: ConstraintLayout | None = None
         self._backend_layout: ConstraintLayout | None = None
+        self._constant_rows: ConstraintLayout | None = None
         self._kept = np.zeros(self._i.size, dtype=bool)
         self._calls_since_rebuild = 0
         self._P = sp.identity(2 * n, format="csc")
@@ -201,7 +202,10 @@ class BarrierEngine:
         if layout.wheels:
             assert wheel_coef is not None
             layout.set_wheels(wheel_coef)
-        if layout.robot_rows:
+        # Without a boundary the per-robot rows are the octagon's constant bounds: written once
+        # per layout.
+        constant = box is None and face is self._face
+        if layout.robot_rows and not (constant and self._constant_rows is layout):
             face2 = self._face2 if face is self._face else np.repeat(face, 2)
             if face2 is None:
                 assert box is not None
@@ -211,6 +215,7 @@ class BarrierEngine:
             else:
                 ax_lo, ax_hi = np.maximum(box[0], -face2), np.minimum(box[1], face2)
             layout.set_robot_rows(ax_lo, ax_hi, face)
+            self._constant_rows = layout if constant else None
 
     def _pin_static(
         self,
@@ -265,7 +270,7 @@ class BarrierEngine:
         if warm:
             if self._y_prev is not None and self._y_prev.shape == (layout.num_rows,):
                 # Closed loops keep their active set for many calls: try the previous one.
-                guess = active_set_solve(dense, lower, upper, v_nom, self._y_prev, tol)
+                guess = active_set_solve(dense, lower, upper, v_nom, self._y_prev, tol, av)
                 if guess is not None:
                     self._stale_iterate = True
                     return QPResult(
@@ -291,7 +296,7 @@ class BarrierEngine:
         elif warm and result.status.usable and result.x is not None and result.y is not None:
             # OSQP's active set, solved exactly: its answer to rounding (kept if certified).
             y = np.where(np.abs(result.y) > self.solver_settings.active_tol, result.y, 0.0)
-            exact = active_set_solve(dense, lower, upper, v_nom, y, tol)
+            exact = active_set_solve(dense, lower, upper, v_nom, y, tol, av)
             if exact is not None:
                 result = QPResult(
                     exact[0],
