@@ -1,7 +1,7 @@
 """The real rps, both APIs, side by side in one interpreter (they share the import name).
 
-* rps V2.0.0: ``../shared/robotarium-rps-v2`` (read-only), copied to a temporary folder and
-  imported from there (:func:`v2_copy`, :func:`load_rps`).
+* rps V2.0.0: ``../shared/robotarium-rps-v2`` (read-only; or ``$GUTOPT_RPS_V2``), copied to
+  a temporary folder and imported from there (:func:`v2_copy`, :func:`load_rps`).
 * rps v1: PyPI's ``robotarium-python-simulator==0.0.0``, installed by the ``dev`` extra
   (nothing else installs a package named ``rps``).
 
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import os
 import shutil
 import sys
 import types
@@ -22,6 +23,7 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+import pytest
 import qpsolvers
 import scipy.sparse as sp
 
@@ -29,12 +31,21 @@ SHARED_RPS_V2 = Path(__file__).resolve().parents[1].parent / "shared" / "robotar
 
 
 def v2_source() -> Path:
-    """The read-only V2.0.0 folder; a clear failure (not a skip) if it is missing."""
-    if not (SHARED_RPS_V2 / "rps" / "robotarium.py").is_file():
-        raise FileNotFoundError(
-            f"rps V2.0.0 not found at {SHARED_RPS_V2} (the tests need ../shared beside the repo)"
+    """The read-only V2.0.0 folder (``$GUTOPT_RPS_V2``, else ``../shared/robotarium-rps-v2``).
+
+    Missing: a failure in CI (``CI`` set), a skip naming the variable elsewhere (a clone
+    without the reference copy beside it).
+    """
+    root = Path(os.environ.get("GUTOPT_RPS_V2", SHARED_RPS_V2))
+    if not (root / "rps" / "robotarium.py").is_file():
+        message = (
+            f"rps V2.0.0 not found at {root}: set GUTOPT_RPS_V2 to a checkout of the "
+            "Robotarium's Python simulator (the folder holding rps/)"
         )
-    return SHARED_RPS_V2
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
+    return root
 
 
 def v2_copy(target: Path) -> Path:
