@@ -26,6 +26,7 @@ so a script written against it runs on the Robotarium by swapping one import.  U
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 from dataclasses import dataclass
@@ -181,37 +182,51 @@ RPS_ERROR_KEYS: tuple[str, ...] = (
 """rps V2.0.0's error keys (``Robotarium._errors``), in its order."""
 
 
-def _rps_errors(
-    poses: NDArray[np.float64], velocities: NDArray[np.float64], box: Box
-) -> tuple[int, int, int]:
-    """Return what rps V2's ``_validate`` adds this step (pairs, any outside, any excess).
+@functools.lru_cache(maxsize=8)
+def _pairs(n: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    return np.triu_indices(n, 1)
 
-    The arithmetic is rps's own (offset centres, the norm of their difference ``<=`` the
+
+def _validate(
+    poses: NDArray[np.float64],
+    velocities: NDArray[np.float64],
+    exceeded: NDArray[np.bool_],
+    box: Box,
+) -> tuple[StepViolations, tuple[int, int, int]]:
+    """Count this step's violations: Arena's own, and what rps V2's ``_validate`` adds.
+
+    rps's tally is ``(pairs too close, any robot outside, any wheel excess)`` with rps's own
+    arithmetic (the norm ``sqrt(dx^2 + dy^2)`` of the offset centres' difference ``<=`` the
     collision diameter; ``(1 / (2 r)) (2 v -+ L omega)`` against ``v_max / r``), so that
-    boundary cases count alike.
+    boundary cases count alike.  Arena's pair count uses ``hypot`` (as before), its
+    actuator count the wheel map of :func:`threshold_unicycle`.
     """
-    x, y = poses[0], poses[1]
-    outside = int(bool(np.any((x < box.xmin) | (x > box.xmax) | (y < box.ymin) | (y > box.ymax))))
+    outside = ~box.contains(poses[:2])
     n = poses.shape[1]
-    too_close = 0
+    own_pairs = rps_pairs = 0
     if n > 1:
-        offsets = constants.COLLISION_OFFSET * np.vstack([np.cos(poses[2]), np.sin(poses[2])])
-        centres = poses[:2] + offsets
-        i, j = np.triu_indices(n, 1)
-        diff = centres[:, i] - centres[:, j]
-        too_close = int(np.count_nonzero(np.sqrt(diff[0] ** 2 + diff[1] ** 2) <= _RPS_DIAMETER))
+        i, j = _pairs(n)
+        centres = poses[:2] + constants.COLLISION_OFFSET * np.vstack(
+            (np.cos(poses[2]), np.sin(poses[2]))
+        )
+        dx = centres[0, i] - centres[0, j]
+        dy = centres[1, i] - centres[1, j]
+        own_pairs = int(np.count_nonzero(np.hypot(dx, dy) <= constants.COLLISION_DISTANCE))
+        rps_pairs = int(
+            np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
+        )
     r, base = constants.WHEEL_RADIUS, constants.BASE_LENGTH
-    dxdd = np.vstack(
-        [
-            (1 / (2 * r)) * (2 * velocities[0] - base * velocities[1]),
-            (1 / (2 * r)) * (2 * velocities[0] + base * velocities[1]),
-        ]
+    half = 1 / (2 * r)
+    left = half * (2 * velocities[0] - base * velocities[1])
+    right = half * (2 * velocities[0] + base * velocities[1])
+    limit = constants.MAX_LINEAR_SPEED / r
+    excess = bool((np.abs(left) > limit).any() or (np.abs(right) > limit).any())
+    own = StepViolations(
+        boundary=int(np.count_nonzero(outside)),
+        collisions=own_pairs,
+        actuator=int(np.count_nonzero(exceeded)),
     )
-    excess = int(bool(np.any(np.abs(dxdd) > constants.MAX_LINEAR_SPEED / r)))
-    return too_close, outside, excess
-
-
-_RPS_DIAMETER = constants.COLLISION_DISTANCE
+    return own, (rps_pairs, int(bool(outside.any())), int(excess))
 
 
 class Arena:
@@ -394,17 +409,11 @@ class Arena:
         if self.initializing:
             violations = StepViolations(0, 0, 0)
         else:
-            violations = StepViolations(
-                boundary=int(np.count_nonzero(~self.box.contains(poses[:2]))),
-                collisions=len(_colliding_pairs(poses)),
-                actuator=int(np.count_nonzero(exceeded)),
-            )
+            violations, rps_counts = _validate(poses, self._velocities, exceeded, self.box)
             self._boundary += violations.boundary
             self._collisions += violations.collisions
             self._actuator += violations.actuator
-            for key, count in zip(
-                RPS_ERROR_KEYS, _rps_errors(poses, self._velocities, self.box), strict=True
-            ):
+            for key, count in zip(RPS_ERROR_KEYS, rps_counts, strict=True):
                 if count:
                     self._errors[key] = self._errors.get(key, 0) + count
         self.last_violations = violations
