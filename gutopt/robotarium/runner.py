@@ -20,6 +20,7 @@ module is tested against the real rps in CI and runs unchanged on the testbed.
 
 from __future__ import annotations
 
+import random
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -126,6 +127,7 @@ def run_experiment(
     sim_in_real_time: bool = True,
     rps_api: str = "",
     clock: Callable[[], float] = time.perf_counter,
+    seed_rps: bool = True,
 ) -> HardwareResult:
     """Run one pursuit experiment on an rps ``Robotarium``.
 
@@ -144,6 +146,11 @@ def run_experiment(
         Label stored in the result.
     clock : callable
         Wall clock for the compute times (s).
+    seed_rps : bool
+        rps draws from numpy's and Python's global generators (V2's charger poses, the
+        deadlock waypoints of its drive to the start, sensor noise).  True (default) seeds
+        them from ``config.seed`` first, so that a local run repeats exactly; this
+        experiment's own draws always come from its own generators.
 
     Returns
     -------
@@ -160,6 +167,9 @@ def run_experiment(
     tracker = ProportionalTracker()
     limits = np.full(n, config.pursuer_speed)
     estimator = VelocityEstimator(config.velocity_time_constant, constants.DT)
+    if seed_rps:
+        random.seed(config.seed)
+        np.random.seed(config.seed % 2**32)  # noqa: NPY002 (rps's own, global draws)
     r = robotarium_class(
         number_of_robots=n + 1,
         show_figure=show_figure,
