@@ -1,16 +1,22 @@
-"""A headless re-creation of the Robotarium simulator (v2 semantics).
+"""A headless re-creation of the Robotarium simulator (rps V2.0.0 semantics).
 
 :class:`Arena` moves unicycle robots exactly as the public Robotarium simulator
 does, with the same method names (``get_poses``, ``set_velocities``, ``step``,
-``call_at_scripts_end``) and the same call discipline, so a script written
-against it runs on the Robotarium by swapping one import. Per step:
+``debug``; ``call_at_scripts_end`` is the older name) and the same call discipline,
+so a script written against it runs on the Robotarium by swapping one import.  Unless
+``skip_initialization``, the robots first drive from their chargers to
+``initial_conditions`` (:mod:`gutopt.arena_init`), as on the Robotarium. Per step:
 
 1. Validate the commanded velocities against the current poses and count
    boundary violations (a centre outside the arena), collisions (pairs whose
    centres, each shifted :data:`~gutopt.constants.COLLISION_OFFSET` forward
-   along its heading, are closer than :data:`~gutopt.constants.COLLISION_DISTANCE`)
+   along its heading, are within :data:`~gutopt.constants.COLLISION_DISTANCE`, ``<=``)
    and actuator-limit violations (a commanded wheel speed above
-   :data:`~gutopt.constants.MAX_WHEEL_SPEED`).
+   :data:`~gutopt.constants.MAX_WHEEL_SPEED`).  Two tallies are kept: Arena's own
+   (robots, pairs and robots per step; :class:`ArenaReport`) and rps V2's
+   (:attr:`Arena.errors`: steps with a robot outside, colliding pairs summed over steps,
+   steps with an actuator excess, under rps's keys).  Nothing is counted while
+   initialising.
 2. Threshold the commands through the wheels: each wheel speed is clipped to
    +-12.5 rad/s and mapped back to (v, omega).
 3. Integrate with forward Euler using the old heading, then wrap the heading
@@ -20,6 +26,7 @@ against it runs on the Robotarium by swapping one import. Per step:
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 from dataclasses import dataclass
@@ -28,9 +35,18 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gutopt import constants
+from gutopt.arena_init import charger_poses, drive_to_initial_conditions
 from gutopt.geometry import ARENA, Box, wrap_angle
+from gutopt.placement import random_initial_poses
 
-__all__ = ["Arena", "ArenaReport", "StepViolations", "random_initial_poses", "threshold_unicycle"]
+__all__ = [
+    "RPS_ERROR_KEYS",
+    "Arena",
+    "ArenaReport",
+    "StepViolations",
+    "random_initial_poses",
+    "threshold_unicycle",
+]
 
 
 @dataclass(frozen=True)
@@ -68,6 +84,12 @@ class ArenaReport:
         Sum over steps of colliding pairs (a hardware run would be rejected).
     actuator_violations : int
         Sum over steps of robots commanded beyond the wheel limit (a warning only).
+    robots_too_close : int
+        rps V2's ``robots_too_close``: colliding pairs summed over steps.
+    robots_outside_boundaries : int
+        rps V2's ``robots_outside_boundaries``: steps with a robot outside the arena.
+    exceeded_actuator_limits : int
+        rps V2's ``exceeded_actuator_limits``: steps with a wheel-speed excess.
     """
 
     iterations: int
@@ -75,6 +97,9 @@ class ArenaReport:
     boundary_violations: int
     collisions: int
     actuator_violations: int
+    robots_too_close: int = 0
+    robots_outside_boundaries: int = 0
+    exceeded_actuator_limits: int = 0
 
     @property
     def accepted(self) -> bool:
@@ -136,7 +161,7 @@ def _check_poses(poses: NDArray[np.float64], box: Box, name: str) -> None:
 
 
 def _colliding_pairs(poses: NDArray[np.float64]) -> list[tuple[int, int]]:
-    """Pairs whose offset centres are closer than the collision distance (v2 rule)."""
+    """Pairs whose offset centres are within the collision distance (v2 rule, ``<=``)."""
     n = poses.shape[1]
     if n < 2:
         return []
@@ -145,8 +170,63 @@ def _colliding_pairs(poses: NDArray[np.float64]) -> list[tuple[int, int]]:
     )
     diff = centres[:, :, None] - centres[:, None, :]
     dist = np.hypot(diff[0], diff[1])
-    i, j = np.nonzero(np.triu(dist < constants.COLLISION_DISTANCE, k=1))
+    i, j = np.nonzero(np.triu(dist <= constants.COLLISION_DISTANCE, k=1))
     return list(zip(i.tolist(), j.tolist(), strict=True))
+
+
+RPS_ERROR_KEYS: tuple[str, ...] = (
+    "robots_too_close",
+    "robots_outside_boundaries",
+    "exceeded_actuator_limits",
+)
+"""rps V2.0.0's error keys (``Robotarium._errors``), in its order."""
+
+
+@functools.lru_cache(maxsize=8)
+def _pairs(n: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    return np.triu_indices(n, 1)
+
+
+def _validate(
+    poses: NDArray[np.float64],
+    velocities: NDArray[np.float64],
+    exceeded: NDArray[np.bool_],
+    box: Box,
+) -> tuple[StepViolations, tuple[int, int, int]]:
+    """Count this step's violations: Arena's own, and what rps V2's ``_validate`` adds.
+
+    rps's tally is ``(pairs too close, any robot outside, any wheel excess)`` with rps's own
+    arithmetic (the norm ``sqrt(dx^2 + dy^2)`` of the offset centres' difference ``<=`` the
+    collision diameter; ``(1 / (2 r)) (2 v -+ L omega)`` against ``v_max / r``), so that
+    boundary cases count alike.  Arena's pair count uses ``hypot`` (as before), its
+    actuator count the wheel map of :func:`threshold_unicycle`.
+    """
+    outside = ~box.contains(poses[:2])
+    n = poses.shape[1]
+    own_pairs = rps_pairs = 0
+    if n > 1:
+        i, j = _pairs(n)
+        centres = poses[:2] + constants.COLLISION_OFFSET * np.vstack(
+            (np.cos(poses[2]), np.sin(poses[2]))
+        )
+        dx = centres[0, i] - centres[0, j]
+        dy = centres[1, i] - centres[1, j]
+        own_pairs = int(np.count_nonzero(np.hypot(dx, dy) <= constants.COLLISION_DISTANCE))
+        rps_pairs = int(
+            np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
+        )
+    r, base = constants.WHEEL_RADIUS, constants.BASE_LENGTH
+    half = 1 / (2 * r)
+    left = half * (2 * velocities[0] - base * velocities[1])
+    right = half * (2 * velocities[0] + base * velocities[1])
+    limit = constants.MAX_LINEAR_SPEED / r
+    excess = bool((np.abs(left) > limit).any() or (np.abs(right) > limit).any())
+    own = StepViolations(
+        boundary=int(np.count_nonzero(outside)),
+        collisions=own_pairs,
+        actuator=int(np.count_nonzero(exceeded)),
+    )
+    return own, (rps_pairs, int(bool(outside.any())), int(excess))
 
 
 class Arena:
@@ -164,11 +244,18 @@ class Arena:
     sim_in_real_time : bool
         Pace each step to ``dt`` of wall time, as the Robotarium's simulator does by default.
     rng : numpy.random.Generator, optional
-        Source of the random initial poses; required when ``initial_conditions`` is omitted.
+        Source of the random initial poses, the charger poses and the deadlock waypoints
+        of the drive-to-start phase; required when ``initial_conditions`` is omitted or
+        the phase runs.
     box : Box
         Arena limits (m); the Robotarium's 3.2 m x 2.0 m by default.
     dt : float
         Control period (s).
+    skip_initialization : bool
+        False (default, as rps V2): the robots start at chargers drawn from ``rng`` and
+        drive to ``initial_conditions`` first (:mod:`gutopt.arena_init`; those steps count
+        as :attr:`iterations`, not as errors).  True: they start exactly at
+        ``initial_conditions``.
 
     Notes
     -----
@@ -186,6 +273,8 @@ class Arena:
         rng: np.random.Generator | None = None,
         box: Box = ARENA,
         dt: float = constants.DT,
+        *,
+        skip_initialization: bool = False,
     ) -> None:
         if not isinstance(number_of_robots, int | np.integer) or not 1 <= number_of_robots <= 50:
             raise ValueError(
@@ -208,8 +297,22 @@ class Arena:
                     f"got {poses.shape}"
                 )
         _check_poses(poses, box, "initial_conditions")
+        if not isinstance(skip_initialization, bool):
+            raise ValueError(f"skip_initialization must be a bool, got {skip_initialization!r}")
+        if not skip_initialization and rng is None:
+            raise ValueError(
+                "the drive-to-initial-conditions phase draws charger poses and waypoints: pass "
+                "rng, or skip_initialization=True to start exactly at initial_conditions"
+            )
+        target = poses.copy()
+        if not skip_initialization:
+            assert rng is not None
+            poses = charger_poses(self.number_of_robots, rng)
         self._poses = poses.copy()
         self._poses[2] = wrap_angle(self._poses[2])
+        self._errors: dict[str, int] = {}
+        self.initializing = not skip_initialization
+        self.initialization_steps = 0
         self._velocities = np.zeros((2, self.number_of_robots))
         self._applied = np.zeros((2, self.number_of_robots))
         self._checked_poses = False
@@ -226,6 +329,10 @@ class Arena:
 
             self._view = ArenaView(box, self.number_of_robots)
             self._view.draw(self._poses)
+        if self.initializing:
+            assert rng is not None
+            self.initialization_steps = drive_to_initial_conditions(self, target, rng)
+            self.initializing = False
 
     @property
     def time(self) -> float:
@@ -299,14 +406,16 @@ class Arena:
         self._checked_poses = False
         poses = self._poses
         applied, exceeded = threshold_unicycle(self._velocities)
-        violations = StepViolations(
-            boundary=int(np.count_nonzero(~self.box.contains(poses[:2]))),
-            collisions=len(_colliding_pairs(poses)),
-            actuator=int(np.count_nonzero(exceeded)),
-        )
-        self._boundary += violations.boundary
-        self._collisions += violations.collisions
-        self._actuator += violations.actuator
+        if self.initializing:
+            violations = StepViolations(0, 0, 0)
+        else:
+            violations, rps_counts = _validate(poses, self._velocities, exceeded, self.box)
+            self._boundary += violations.boundary
+            self._collisions += violations.collisions
+            self._actuator += violations.actuator
+            for key, count in zip(RPS_ERROR_KEYS, rps_counts, strict=True):
+                if count:
+                    self._errors[key] = self._errors.get(key, 0) + count
         self.last_violations = violations
         theta = poses[2].copy()
         poses[0] += self.dt * applied[0] * np.cos(theta)
@@ -323,6 +432,11 @@ class Arena:
             self._last_wall = time.perf_counter()
         return violations
 
+    @property
+    def errors(self) -> dict[str, int]:
+        """The rps V2 error tally (``Robotarium._errors``): only keys with a nonzero count."""
+        return dict(self._errors)
+
     def report(self) -> ArenaReport:
         """Return the cumulative violation counts so far."""
         return ArenaReport(
@@ -331,10 +445,13 @@ class Arena:
             boundary_violations=self._boundary,
             collisions=self._collisions,
             actuator_violations=self._actuator,
+            robots_too_close=self._errors.get("robots_too_close", 0),
+            robots_outside_boundaries=self._errors.get("robots_outside_boundaries", 0),
+            exceeded_actuator_limits=self._errors.get("exceeded_actuator_limits", 0),
         )
 
-    def call_at_scripts_end(self, strict: bool = False) -> ArenaReport:
-        """Finish the run and report violations, as the Robotarium does.
+    def debug(self, strict: bool = False) -> ArenaReport:
+        """Finish the run: print rps V2's end-of-script summary and report violations.
 
         Parameters
         ----------
@@ -347,6 +464,34 @@ class Arena:
         ArenaReport
         """
         report = self.report()
+        hard = report.robots_too_close + report.robots_outside_boundaries
+        print(
+            f"Your simulation took approximately {self.iterations * self.dt:.2f} real seconds "
+            "to execute.\n"
+        )
+        if hard == 0 and report.exceeded_actuator_limits == 0:
+            print(
+                "No errors or warnings in your simulation!  "
+                "Your script will run on the Robotarium!\n"
+            )
+        elif hard == 0:
+            print("No hard errors detected, your script will run on the Robotarium!\n")
+            print(
+                f"WARNING: {report.exceeded_actuator_limits} out of {self.iterations} timesteps "
+                "had velocity command(s) exceed actuator limits."
+            )
+        else:
+            print("Errors detected, your script will NOT run on the Robotarium!\n")
+            for key in RPS_ERROR_KEYS[:2]:
+                if self._errors.get(key):
+                    print(f"\t {key}: {self._errors[key]}")
+        return self._finish(report, strict)
+
+    def call_at_scripts_end(self, strict: bool = False) -> ArenaReport:
+        """Older name of :meth:`debug` (rps before V2.0.0)."""
+        return self.debug(strict)
+
+    def _finish(self, report: ArenaReport, strict: bool) -> ArenaReport:
         if not report.accepted:
             message = (
                 f"{report.collisions} collisions and {report.boundary_violations} boundary "
@@ -363,53 +508,3 @@ class Arena:
                 stacklevel=2,
             )
         return report
-
-
-def random_initial_poses(
-    n: int,
-    rng: np.random.Generator,
-    box: Box = ARENA,
-    spacing: float = 0.3,
-    margin: float = 0.2,
-    max_tries: int = 10_000,
-) -> NDArray[np.float64]:
-    """Draw random, well-separated poses inside the arena.
-
-    Parameters
-    ----------
-    n : int
-        Number of robots.
-    rng : numpy.random.Generator
-        Source of randomness.
-    box : Box
-        Arena (m).
-    spacing : float
-        Minimum distance between any two centres (m).
-    margin : float
-        Minimum distance from a centre to the walls (m).
-    max_tries : int
-        Rejection-sampling budget.
-
-    Returns
-    -------
-    numpy.ndarray, shape (3, n)
-        Poses (m, m, rad); headings uniform in [-pi, pi).
-
-    Raises
-    ------
-    ValueError
-        If ``n`` robots cannot be placed with that spacing within ``max_tries`` draws.
-    """
-    inner = box.shrink(margin)
-    points: list[NDArray[np.float64]] = []
-    for _ in range(max_tries):
-        if len(points) == n:
-            break
-        p = rng.uniform((inner.xmin, inner.ymin), (inner.xmax, inner.ymax))
-        if all(np.hypot(*(p - q)) >= spacing for q in points):
-            points.append(p)
-    if len(points) < n:
-        raise ValueError(f"could not place {n} robots {spacing} m apart in {inner}")
-    xy = np.array(points).T
-    theta = rng.uniform(-np.pi, np.pi, size=n)
-    return np.vstack((xy, theta))
