@@ -107,3 +107,56 @@ def positive_float(value: float, name: str, *, allow_zero: bool = False) -> floa
         kind = "non-negative" if allow_zero else "positive"
         raise ValueError(f"{name} must be a finite {kind} number, got {value!r}")
     return out
+
+
+def as_box(value: ArrayLike, name: str) -> tuple[float, float, float, float]:
+    """Return a box ``(xmin, xmax, ymin, ymax)`` [m] as 4 finite floats.
+
+    Parameters
+    ----------
+    value : array_like
+        Four numbers (any array shape with 4 entries, as rps passes ``np.array([...])``).
+    name : str
+        Argument name used in error messages (``boundary``, ``boundary_points``).
+
+    Returns
+    -------
+    tuple of 4 floats
+
+    Raises
+    ------
+    ValueError
+        If the value is a string, holds non-numbers, is a scalar, has another number of
+        entries, or a NaN/inf.
+    """
+    wanted = f"{name} must be 4 finite numbers (xmin, xmax, ymin, ymax) [m]"
+    if isinstance(value, str | bytes):
+        raise ValueError(f"{wanted}, got the string {value!r}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{wanted}, got {value!r}") from exc
+    if arr.dtype.kind not in "iuf":
+        raise ValueError(f"{wanted}, got {value!r}")
+    box = arr.astype(np.float64).ravel()
+    if box.size != 4 or not np.isfinite(box).all():
+        raise ValueError(f"{wanted}, got {value!r}")
+    return (float(box[0]), float(box[1]), float(box[2]), float(box[3]))
+
+
+def check_instance(value: object, kind: type, name: str) -> None:
+    """Raise ``ValueError`` unless ``value`` is None or an instance of ``kind``.
+
+    Parameters
+    ----------
+    value : object
+        The argument.
+    kind : type
+        Its expected type.
+    name : str
+        Argument name used in the message.
+    """
+    if value is not None and not isinstance(value, kind):
+        raise ValueError(
+            f"{name} must be a {kind.__name__} or None, got {type(value).__name__} {value!r}"
+        )

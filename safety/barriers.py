@@ -12,7 +12,13 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from safety._validation import as_finite_array, check_same_count, positive_float
+from safety._validation import (
+    as_box,
+    as_finite_array,
+    check_instance,
+    check_same_count,
+    positive_float,
+)
 from safety.engine import BarrierEngine
 from safety.report import FilterReport
 from safety.settings import BarrierSettings, SolverSettings, SpeedLimitMode, WheelLimits
@@ -114,10 +120,11 @@ class SingleIntegratorBarrier(_EngineFacade):
         num_robots: int | None = None,
         solver_settings: SolverSettings | None = None,
     ) -> None:
+        check_instance(solver_settings, SolverSettings, "solver_settings")
         settings = BarrierSettings(
             safety_radius=safety_radius,
             barrier_gain=barrier_gain,
-            boundary=None if boundary is None else tuple(boundary),  # type: ignore[arg-type]
+            boundary=None if boundary is None else as_box(boundary, "boundary"),
             boundary_gain=boundary_gain,
             magnitude_limit=magnitude_limit,  # type: ignore[arg-type]
             speed_limit=speed_limit,
@@ -231,10 +238,8 @@ class UnicycleBarrier(_EngineFacade):
         num_robots: int | None = None,
         solver_settings: SolverSettings | None = None,
     ) -> None:
-        if wheel_limits is not None and not isinstance(wheel_limits, WheelLimits):
-            raise ValueError(
-                f"wheel_limits must be a WheelLimits or None, got {type(wheel_limits).__name__}"
-            )
+        check_instance(wheel_limits, WheelLimits, "wheel_limits")
+        check_instance(solver_settings, SolverSettings, "solver_settings")
         self.wheel_limits = wheel_limits
         self.safety_radius = positive_float(safety_radius, "safety_radius")
         self.projection_distance = positive_float(projection_distance, "projection_distance")
@@ -252,7 +257,7 @@ class UnicycleBarrier(_EngineFacade):
         settings = BarrierSettings(
             safety_radius=radius,
             barrier_gain=barrier_gain,
-            boundary=None if boundary is None else tuple(boundary),  # type: ignore[arg-type]
+            boundary=None if boundary is None else as_box(boundary, "boundary"),
             boundary_gain=boundary_gain,
             magnitude_limit=magnitude_limit,  # type: ignore[arg-type]
             speed_limit=speed_limit,

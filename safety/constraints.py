@@ -161,11 +161,37 @@ class ConstraintLayout:
         data = np.empty(row.size)
         data[where] = np.concatenate(vals)
         self.A = sp.csc_matrix((data, tagged.indices, tagged.indptr), shape=tagged.shape)
+        # Column of every stored entry (CSC order), for the matrix-free row check below.
+        self._data_col = np.repeat(np.arange(2 * n), np.diff(tagged.indptr))
         self.lower = np.full(self.num_rows, -np.inf)
         self.upper = np.full(self.num_rows, np.inf)
         if wheel_bound is not None:
             self.lower[self.wheel_start :] = -wheel_bound
             self.upper[self.wheel_start :] = wheel_bound
+
+    def violation(self, v: NDArray[np.float64]) -> float:
+        """Largest violation of ``l <= A v <= u`` by ``v`` (0 if every row holds; NaN stays NaN).
+
+        Evaluated from the stored entries (``bincount`` over rows), a few microseconds for
+        the filter's sizes: the filter measures every answer itself instead of trusting a
+        solver's reported residual.
+
+        Parameters
+        ----------
+        v : numpy.ndarray, shape (2N,)
+            Interleaved velocities [m/s].
+
+        Returns
+        -------
+        float
+            The violation in row units.
+        """
+        if self.num_rows == 0:
+            return 0.0
+        av = np.bincount(
+            self.A.indices, weights=self.A.data * v.take(self._data_col), minlength=self.num_rows
+        )
+        return float(np.maximum(av - self.upper, self.lower - av).max(initial=0.0))
 
     @property
     def matrix_varies(self) -> bool:

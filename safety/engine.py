@@ -21,15 +21,17 @@ from safety.backends import (
     make_backend,
     max_row_violation,
 )
+from safety.budget import WorkBudget
 from safety.constraints import OCTAGON_FACE, ConstraintLayout, boundary_bounds
-from safety.fallback import solve_relaxed
+from safety.fallback import RowSet, solve_relaxed
 from safety.pairs import binding_candidates, pair_indices, pair_lhs, pair_terms, with_margin
 from safety.report import Fallback, FilterReport
+from safety.scaled import scaled_nominal
 from safety.settings import BarrierSettings, SolverSettings
 
 __all__ = ["BarrierEngine"]
 
-_RELAXED_TOL_FACTOR = 100.0  # the relaxed answer is accepted with 100x feasibility_tol
+_RELAXED_TOL_FACTOR = 100.0  # fallback answers are accepted with 100x feasibility_tol
 _MODERATE_PENALTY = 100.0  # slack weight of the last relaxed attempt (well scaled for ADMM)
 _SHRINK_INTERVAL = 50  # calls between checks whether the kept pair set became too large
 _SHRINK_SLACK = 8  # ... it is rebuilt when larger than 1.5x the fresh set plus this
@@ -68,6 +70,12 @@ class BarrierEngine:
         num_robots: int | None = None,
         wheel_bound: float | None = None,
     ) -> None:
+        if not isinstance(settings, BarrierSettings):
+            raise ValueError(f"settings must be a BarrierSettings, got {type(settings).__name__}")
+        if not isinstance(solver_settings, SolverSettings):
+            raise ValueError(
+                f"solver_settings must be a SolverSettings, got {type(solver_settings).__name__}"
+            )
         # Backends are created (and their options validated) here, never in the loop; a
         # backend object survives robot-count changes (setup() builds a new workspace).
         self._backend: QPBackend = make_backend(solver, solver_settings)
@@ -207,7 +215,7 @@ class BarrierEngine:
                 ax_lo, ax_hi = np.maximum(box[0], -self._face2), np.minimum(box[1], self._face2)
             layout.set_robot_rows(ax_lo, ax_hi, self._face)
 
-    def _solve_exact(self, v_nom: NDArray[np.float64]) -> QPResult:
+    def _solve_exact(self, v_nom: NDArray[np.float64], budget: WorkBudget) -> QPResult:
         layout = self._layout
         assert layout is not None
         if layout.num_rows == 0:
@@ -230,29 +238,59 @@ class BarrierEngine:
                 "nominal feasible",
             )
         backend, q = self._backend, -v_nom
-        if self._backend_layout is not layout:
-            backend.setup(self._P, q, layout.A, lower, upper)
-            self._backend_layout = layout
-            if self._x_prev is not None:
-                backend.warm_start(self._x_prev, self._y_prev)
-        else:
-            backend.update(q, layout.A.data if layout.matrix_varies else None, lower, upper)
-            if self._stale_iterate and self._x_prev is not None:
-                y = self._y_prev if self._y_prev is not None else np.zeros(layout.num_rows)
-                backend.warm_start(self._x_prev, y)
-        self._stale_iterate = False
-        result = backend.solve()
+        try:
+            if self._backend_layout is not layout:
+                self._backend_layout = None
+                if not getattr(backend, "dense", False):
+                    size = layout.A.nnz + layout.num_rows + 2 * (self._n or 0)
+                    if not budget.sparse_affordable(size):
+                        return QPResult(
+                            None, None, QPStatus.FAILED, 0, 0.0, np.inf, False,
+                            "over the work budget",
+                        )
+                    budget.charge_setup(size)
+                backend.setup(self._P, q, layout.A, lower, upper)
+                self._backend_layout = layout
+                if self._x_prev is not None:
+                    backend.warm_start(self._x_prev, self._y_prev)
+            else:
+                backend.update(q, layout.A.data if layout.matrix_varies else None, lower, upper)
+                if self._stale_iterate and self._x_prev is not None:
+                    y = self._y_prev if self._y_prev is not None else np.zeros(layout.num_rows)
+                    backend.warm_start(self._x_prev, y)
+            self._stale_iterate = False
+            result = backend.solve(budget)
+        except Exception as exc:  # a backend must never take the command path down
+            result = QPResult(
+                None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, f"backend error: {exc!r}"
+            )
         if result.status is QPStatus.FAILED:
             self._backend_layout = None  # start from a fresh workspace next time
         return result
 
-    def _accepted(self, res: QPResult) -> bool:
-        """Whether the exact QP's answer may be returned."""
-        return (
-            res.status.usable
-            and res.x is not None
-            and res.primal_residual <= self.solver_settings.feasibility_tol
-        )
+    def _check(self, res: QPResult) -> tuple[bool, float, str]:
+        """Whether the exact QP's answer may be returned, measured on the rows it solved.
+
+        Returns (accepted, measured violation of the solved rows, reason if refused).  The
+        solver's status must be usable, but its residual is not trusted: the rows are
+        evaluated at the answer.
+        """
+        if not res.status.usable or res.x is None:
+            return False, np.inf, f"{res.status.value}: {res.raw_status}"
+        x = res.x
+        layout = self._layout
+        assert layout is not None
+        violation = layout.violation(x) if x.shape == (2 * (self._n or 0),) else np.nan
+        if not violation <= self.solver_settings.feasibility_tol:  # NaN (x not finite) too
+            if not np.isfinite(violation):
+                return False, np.inf, f"{res.raw_status}: the answer is not finite"
+            return (
+                False,
+                violation,
+                f"{res.raw_status}: the answer violates a row by {violation:.3g} "
+                f"(solver residual {res.primal_residual:.3g})",
+            )
+        return True, violation, ""
 
     @staticmethod
     def _make_relaxed_chain(solver: str, ss: SolverSettings) -> list[tuple[QPBackend, float]]:
@@ -270,20 +308,95 @@ class BarrierEngine:
     def _violation(
         self, v: NDArray[np.float64], e: NDArray[np.float64], rhs: NDArray[np.float64]
     ) -> float:
-        """Violation of every exact-QP row (dropped pairs included) by ``v``."""
+        """Measured violation of every exact-QP row (dropped pairs included) by ``v``."""
         layout = self._layout
         assert layout is not None
-        worst = 0.0
-        if rhs.size:
+        worst = layout.violation(v)
+        if rhs.size and not self._kept.all():
             lhs = pair_lhs(e, self._i, self._j, v.reshape(-1, 2).T)
-            worst = float(max(0.0, np.max(lhs - rhs)))
-        if layout.num_rows > layout.num_pairs:
-            rows = slice(layout.num_pairs, None)
-            worst = max(
-                worst,
-                max_row_violation(layout.A[rows], v, layout.lower[rows], layout.upper[rows]),
-            )
+            worst = max(worst, float(np.max(lhs - rhs)))
         return worst
+
+    def _row_set(self, layout: ConstraintLayout) -> RowSet:
+        """Return the rows of ``layout`` with the bounds that stay hard when relaxed."""
+        hard_lo = np.full(layout.num_rows, -np.inf)
+        hard_hi = np.full(layout.num_rows, np.inf)
+        if self._face2 is not None:
+            hard_lo[layout.axis_start : layout.diag_start] = -self._face2
+            hard_hi[layout.axis_start : layout.diag_start] = self._face2
+        rest = slice(layout.diag_start, None)
+        hard_lo[rest], hard_hi[rest] = layout.lower[rest], layout.upper[rest]
+        return RowSet(layout.A, layout.lower, layout.upper, hard_lo, hard_hi)
+
+    def _all_pair_rows(
+        self,
+        e: NDArray[np.float64],
+        rhs: NDArray[np.float64],
+        box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+        wheel_coef: NDArray[np.float64] | None,
+    ) -> RowSet:
+        """Return the exact QP's rows with every pair (prescale-mode relaxed re-solve)."""
+        full = ConstraintLayout(
+            self._n or 0,
+            np.arange(self._i.size),
+            robot_rows=self.settings.boundary is not None or self.settings.octagon,
+            octagon=self.settings.octagon,
+            wheel_bound=self.wheel_bound,
+        )
+        current = self._layout
+        try:
+            self._layout = full
+            self._fill(e, rhs, box, wheel_coef)
+        finally:
+            self._layout = current
+        return self._row_set(full)
+
+    def _fallback(
+        self,
+        v_flat: NDArray[np.float64],
+        e: NDArray[np.float64],
+        rhs: NDArray[np.float64],
+        box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+        wheel_coef: NDArray[np.float64] | None,
+        budget: WorkBudget,
+    ) -> tuple[Fallback, NDArray[np.float64], QPResult | None, str]:
+        """Relaxed QP, then the scaled nominal; returns (fallback, v, relaxed result, why)."""
+        layout = self._layout
+        assert layout is not None
+        rows = self._row_set(layout)
+        tol = _RELAXED_TOL_FACTOR * self.solver_settings.feasibility_tol
+        screened = self._verify and not self._kept.all()
+
+        def dropped_ok(v: NDArray[np.float64]) -> bool:
+            lhs = pair_lhs(e, self._i, self._j, v.reshape(-1, 2).T)
+            return not (~self._kept & (lhs > rhs + tol)).any()
+
+        relaxed: QPResult | None = None
+        why = ""
+        try:
+            relaxed, why = solve_relaxed(
+                self._relaxed_chain,
+                v_flat,
+                rows,
+                (lambda: self._all_pair_rows(e, rhs, box, wheel_coef)) if screened else None,
+                dropped_ok if screened else None,
+                tol,
+                budget,
+            )
+            if relaxed.x is not None:
+                return Fallback.RELAXED, relaxed.x, relaxed, ""
+        except Exception as exc:  # never let the fallback take the command path down
+            why = f"relaxed QP error: {exc!r}"
+        try:
+            v = scaled_nominal(layout.A, layout.lower, layout.upper, v_flat)
+            held = max_row_violation(
+                layout.A, v, np.minimum(layout.lower, 0.0), np.maximum(layout.upper, 0.0)
+            )
+            if np.isfinite(v).all() and held <= tol:
+                return (Fallback.SCALED if v.any() else Fallback.BRAKE), v, relaxed, why
+        except Exception as exc:
+            why = f"{why}; scaled nominal error: {exc!r}"
+        return Fallback.BRAKE, np.zeros_like(v_flat), relaxed, why
 
     def _empty(self, t_start: float) -> NDArray[np.float64]:
         self.last_report = FilterReport(
@@ -355,16 +468,19 @@ class BarrierEngine:
             box = boundary_bounds(points, *self._corners, s.effective_boundary_gain)
         rebuilt = self._choose_pairs(dist, rhs)
         iterations, solve_time = 0, 0.0
-        wheels = None
         if self.wheel_bound is not None:
             assert wheel_coef is not None and wheel_coef.shape == (n, 2, 2)
-            wheels = (wheel_coef, self.wheel_bound)
+        budget = WorkBudget(ss.work_limit)
+        budget.reserve_fallback()
+        lhs: NDArray[np.float64] | None = None
         for attempt in range(3):
             self._fill(e, rhs, box, wheel_coef)
-            res = self._solve_exact(v_flat)
+            res = self._solve_exact(v_flat, budget)
             iterations += res.iterations
             solve_time += res.solve_time
-            if not (self._verify and self._accepted(res)):
+            accepted, layout_violation, why = self._check(res)
+            lhs = None
+            if not (self._verify and accepted):
                 break
             # Prescale only: the answer is not speed-limited, so the screening is checked at
             # the answer; missed pairs are added (finally: all pairs) and the QP re-solved.
@@ -380,32 +496,28 @@ class BarrierEngine:
         assert layout is not None
 
         fallback = Fallback.NONE
-        if self._accepted(res):
+        if accepted:
             assert res.x is not None
             v = res.x
-            violation = res.primal_residual
+            # Measured on the rows of the solved QP; screened-out pairs were checked at the
+            # answer (prescale) or are implied by the octagon rows (a proof, safety.pairs).
+            violation = layout_violation
+            if lhs is not None:
+                violation = max(violation, float((lhs - rhs).max(initial=0.0)))
             y = res.y
             active = 0 if y is None else int(np.count_nonzero(np.abs(y) > ss.active_tol))
             self._x_prev, self._y_prev = v, y
+            why = ""
         else:
             active = 0
             self._stale_iterate = True
-            relaxed = solve_relaxed(
-                self._relaxed_chain,
-                v_flat,
-                (self._i, self._j, e, rhs),
-                self._kept,
-                box,
-                self._face,
-                _RELAXED_TOL_FACTOR * ss.feasibility_tol,
-                wheels,
-            )
-            iterations += relaxed.iterations
-            solve_time += relaxed.solve_time
-            if relaxed.x is not None:
-                fallback, v = Fallback.RELAXED, relaxed.x
-            else:
-                fallback, v = Fallback.BRAKE, np.zeros(2 * n)
+            budget.release()
+            fallback, v, relaxed, refused = self._fallback(v_flat, e, rhs, box, wheel_coef, budget)
+            if relaxed is not None:
+                iterations += relaxed.iterations
+                solve_time += relaxed.solve_time
+            if refused:
+                why = f"{why}; relaxed: {refused}"
             violation = self._violation(v, e, rhs)
             self._x_prev, self._y_prev = v, None
         out = v.reshape(n, 2).T.copy()
@@ -427,5 +539,6 @@ class BarrierEngine:
             max_violation=violation,
             workspace_rebuilt=rebuilt,
             num_wheel_rows=layout.num_wheel_rows,
+            detail=why,
         )
         return out

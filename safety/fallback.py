@@ -1,130 +1,198 @@
-"""Fallback of the filter: the slack-relaxed QP (always feasible), then braking.
+"""First fallback of the filter: the relaxed QP, built on the exact QP's own rows.
 
-Relaxed QP, variables ``z = [v; s]`` with one slack ``s_r >= 0`` per pair row and per
-boundary axis row:
+Let ``l <= A v <= u`` be the rows of the exact QP (:mod:`safety.constraints`).  A row is
+*violated at rest* when ``v = 0`` breaks it (``u_r < 0`` or ``l_r > 0``): a pair already
+inside its barrier (``gamma h^3 < 0``) or a robot outside its boundary margin.  Speed
+(octagon) and wheel rows never are (their bounds straddle 0).  The relaxed QP keeps every
+row that holds at rest hard; of the violated ones, the ``MAX_SLACK_ROWS`` most violated
+rows with a nonzero coefficient get a slack ``s_k >= 0`` on their violated side, and the
+others are *held*: their violated bound moves to 0, so they may not get worse (a held pair
+may not come closer):
 
     min  1/2 ||v - v_nom||^2 + 1/2 rho ||s||^2
-    s.t. pair rows            A_pair v - s_pair <= gamma h^3
-         boundary rows        l_box - s_box <= v_axis <= u_box + s_box
-         octagon rows (hard)  |n_k^T v_i| <= m_i cos(pi/8)
-         wheel rows (hard)    |c_iw^T v_i| <= phi_max   (unicycles with wheel limits)
+    s.t. l' <= A v <= u'                 (rows holding at rest; held rows; the hard side of
+                                          a slack row: its octagon face or nothing)
+         a_k v - s_k <= u_k   or   a_k v + s_k >= l_k      (slack rows, violated side)
          s >= 0.
 
-``v = 0`` with ``s = max(0, -rhs)`` is feasible (``v = 0`` satisfies the speed and wheel
-rows), so the problem always has a unique solution; with a large ``rho`` it violates the
-barrier rows as little as possible while never exceeding a speed or wheel limit: the slack
-relaxes the safety rows only.  The heavy weight makes the problem badly scaled for ADMM,
-so the exact active-set refiner (daqp) is tried first, the configured solver second, and
-the configured solver with the moderate weight ``min(rho, 100)`` third.  Braking (all
-zero) is the last resort.
+``v = 0`` with ``s_k`` = the row's violation at rest is feasible, so the problem always has
+a solution, and it never breaks a row that standing still satisfies.  With a large ``rho``
+it violates the slack rows as little as possible.  The heavy weight makes the problem badly
+scaled for ADMM, so the exact active-set refiner (daqp) is tried first, the configured
+solver second, and the configured solver with the moderate weight ``min(rho, 100)`` third;
+each attempt draws on the call's :class:`~safety.budget.WorkBudget` (a dense attempt that
+does not fit is skipped, an OSQP attempt is cut short).
+
+No answer is taken on the solver's word.  An answer is accepted only if it is finite, every
+hard or held row holds within ``tol``, and no slack row is violated by more than
+``sqrt(||s0||^2 + ||v_nom||^2 / rho) + tol``, a bound every optimum satisfies (compare its
+cost with that of ``v = 0``, whose slacks are ``s0``).  In prescale mode the pairs left out
+by the screening are checked at the answer too; if one is violated the problem is solved
+again with every pair.  When nothing is accepted the filter uses the scaled nominal
+(:mod:`safety.scaled`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from safety.backends.base import QPBackend, QPResult, QPStatus
-from safety.pairs import pair_lhs
-from safety.wheels import _wheel_entries
+from safety.budget import WorkBudget
 
-__all__ = ["solve_relaxed"]
+__all__ = ["MAX_SLACK_ROWS", "RelaxedProblem", "RowSet", "relaxed_problem", "solve_relaxed"]
 
-_S = float(np.sqrt(0.5))
-
-
-def _pair_block(
-    num_robots: int, i: NDArray[np.intp], j: NDArray[np.intp], e: NDArray[np.float64]
-) -> sp.csc_matrix:
-    k = np.arange(i.size)
-    rows = np.concatenate([k, k, k, k])
-    cols = np.concatenate([2 * i, 2 * i + 1, 2 * j, 2 * j + 1])
-    vals = np.concatenate([-2.0 * e[0], -2.0 * e[1], 2.0 * e[0], 2.0 * e[1]])
-    return sp.csc_matrix((vals, (rows, cols)), shape=(i.size, 2 * num_robots))
+MAX_SLACK_ROWS = 256
+"""At most this many violated rows get a slack; further violated rows are held."""
 
 
-def _relaxed_problem(
-    v_nom: NDArray[np.float64],
-    i: NDArray[np.intp],
-    j: NDArray[np.intp],
-    e: NDArray[np.float64],
-    rhs: NDArray[np.float64],
-    box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
-    face: NDArray[np.float64] | None,
-    penalty: float,
-    wheels: tuple[NDArray[np.float64], float] | None,
-) -> tuple[
-    sp.csc_matrix, NDArray[np.float64], sp.csc_matrix, NDArray[np.float64], NDArray[np.float64]
-]:
-    nv = v_nom.size
-    n = nv // 2
-    k = i.size
-    nb = nv if box is not None else 0
-    ns = k + nb
-    eye_v = sp.identity(nv, format="csc")
-    blocks: list[list[sp.spmatrix | None]] = []
-    lower: list[NDArray[np.float64]] = []
-    upper: list[NDArray[np.float64]] = []
-    if k:
-        slack = sp.hstack([-sp.identity(k), sp.csc_matrix((k, nb))])
-        blocks.append([_pair_block(n, i, j, e), slack])
-        lower.append(np.full(k, -np.inf))
-        upper.append(rhs)
-    if box is not None:
-        to_box = sp.hstack([sp.csc_matrix((nv, k)), sp.identity(nv)])
-        blocks.append([eye_v, -to_box])
-        lower.append(np.full(nv, -np.inf))
-        upper.append(box[1])
-        blocks.append([eye_v, to_box])
-        lower.append(box[0])
-        upper.append(np.full(nv, np.inf))
-    if face is not None:
-        diag = sp.kron(sp.identity(n), sp.csc_matrix([[_S, _S], [-_S, _S]]))
-        both = np.repeat(face, 2)
-        blocks.append([eye_v, sp.csc_matrix((nv, ns))])
-        blocks.append([diag, sp.csc_matrix((nv, ns))])
-        lower += [-both, -both]
-        upper += [both, both]
-    if wheels is not None:
-        coef, bound = wheels
-        w_row, w_col = _wheel_entries(n)
-        block = sp.csc_matrix((coef.ravel(), (w_row, w_col)), shape=(nv, nv))
-        blocks.append([block, sp.csc_matrix((nv, ns))])
-        lower.append(np.full(nv, -bound))
-        upper.append(np.full(nv, bound))
+@dataclass(frozen=True, eq=False)
+class RowSet:
+    """The exact QP's rows, as the fallbacks need them.
+
+    Attributes
+    ----------
+    A : scipy.sparse.csc_matrix
+        Constraint matrix, shape (m, 2N).
+    lower, upper : numpy.ndarray
+        Row bounds (may be infinite; ``lower > upper`` where no velocity fits).
+    hard_lower, hard_upper : numpy.ndarray
+        What remains of each row's bounds when its violated side is relaxed: the octagon
+        face for a merged axis row, otherwise ``-inf`` / ``+inf``.
+    """
+
+    A: sp.csc_matrix
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    hard_lower: NDArray[np.float64]
+    hard_upper: NDArray[np.float64]
+
+    def violation_at_rest(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Per row: how much ``v = 0`` violates it, and whether its upper side is the one."""
+        above = np.maximum(-self.upper, 0.0)
+        below = np.maximum(self.lower, 0.0)
+        return np.maximum(above, below), above > 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class RelaxedProblem:
+    """The rows of one relaxed QP (see the module notes) and what answers are checked against.
+
+    The slack weight only enters the cost (:meth:`cost`), so one instance serves every
+    attempt on the same rows.
+    """
+
+    A: sp.csc_matrix
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    rows: RowSet
+    kept_lower: NDArray[np.float64]
+    kept_upper: NDArray[np.float64]
+    slack_rows: NDArray[np.intp]
+    slack_upper: NDArray[np.bool_]
+    slack_at_rest: NDArray[np.float64]
+
+    @property
+    def size(self) -> int:
+        """Nonzeros + rows + columns of the constraint matrix (see :mod:`safety.budget`)."""
+        return int(self.A.nnz + self.A.shape[0] + self.A.shape[1])
+
+    def cost(
+        self, v_nom: NDArray[np.float64], penalty: float
+    ) -> tuple[sp.csc_matrix, NDArray[np.float64], float]:
+        """``P``, ``q`` for the slack weight ``penalty``, and the bound on slack-row violations."""
+        nv, ns = v_nom.size, self.slack_rows.size
+        P = sp.diags(np.concatenate([np.ones(nv), np.full(ns, penalty)]), format="csc")
+        q = np.concatenate([-v_nom, np.zeros(ns)])
+        s0 = self.slack_at_rest
+        return P, q, float(np.sqrt(s0 @ s0 + (v_nom @ v_nom) / penalty))
+
+    def check(self, v: NDArray[np.float64], bound: float, tol: float) -> tuple[bool, str]:
+        """Whether the velocities ``v`` (2N,) are an acceptable answer, and why not."""
+        if not np.isfinite(v).all():
+            return False, "non-finite answer"
+        av = self.rows.A @ v
+        hard = max(
+            float(np.max(av - self.kept_upper, initial=0.0)),
+            float(np.max(self.kept_lower - av, initial=0.0)),
+        )
+        if not hard <= tol:
+            return False, f"a hard row is violated by {hard:.3g}"
+        k = self.slack_rows
+        if k.size:
+            soft = np.where(
+                self.slack_upper, av[k] - self.rows.upper[k], self.rows.lower[k] - av[k]
+            )
+            worst = float(np.max(soft, initial=0.0))
+            if not worst <= bound + tol:
+                return False, f"a relaxed row is violated by {worst:.3g} > {bound:.3g}"
+        return True, ""
+
+
+def relaxed_problem(rows: RowSet) -> RelaxedProblem:
+    """Build the rows of the relaxed QP of the module notes.
+
+    Parameters
+    ----------
+    rows : RowSet
+        The exact QP's rows.
+
+    Returns
+    -------
+    RelaxedProblem
+    """
+    A = rows.A
+    m = A.shape[0]
+    violation, upper_side = rows.violation_at_rest()
+    violated = np.flatnonzero(violation > 0.0)
+    row_norm = np.bincount(A.indices, weights=A.data * A.data, minlength=m)
+    movable = violated[row_norm[violated] > 0.0]
+    order = np.argsort(-violation[movable], kind="stable")
+    slack = np.sort(movable[order[:MAX_SLACK_ROWS]])
+    ns = slack.size
+    lower, upper = rows.lower.copy(), rows.upper.copy()
+    held = np.setdiff1d(violated, slack, assume_unique=True)
+    lower[held] = np.minimum(lower[held], 0.0)
+    upper[held] = np.maximum(upper[held], 0.0)
+    slack_upper = upper_side[slack]
+    up_k, lo_k = slack[slack_upper], slack[~slack_upper]
+    upper[up_k] = rows.hard_upper[up_k]
+    lower[lo_k] = rows.hard_lower[lo_k]
     if ns:
-        blocks.append([sp.csc_matrix((ns, nv)), sp.identity(ns)])
-        lower.append(np.zeros(ns))
-        upper.append(np.full(ns, np.inf))
-    A = sp.bmat(blocks, format="csc") if blocks else sp.csc_matrix((0, nv + ns))
-    P = sp.diags(np.concatenate([np.ones(nv), np.full(ns, penalty)]), format="csc")
-    q = np.concatenate([-v_nom, np.zeros(ns)])
-    return (
-        P,
-        q,
-        A,
-        np.concatenate(lower) if lower else np.zeros(0),
-        (np.concatenate(upper) if upper else np.zeros(0)),
+        sign = np.where(slack_upper, -1.0, 1.0)
+        soft_lower = np.where(slack_upper, -np.inf, rows.lower[slack])
+        soft_upper = np.where(slack_upper, rows.upper[slack], np.inf)
+        A_rel = sp.bmat(
+            [
+                [A, None],
+                [A[slack], sp.diags(sign, format="csc")],
+                [None, sp.identity(ns, format="csc")],
+            ],
+            format="csc",
+        )
+        lo_rel = np.concatenate([lower, soft_lower, np.zeros(ns)])
+        up_rel = np.concatenate([upper, soft_upper, np.full(ns, np.inf)])
+    else:
+        A_rel, lo_rel, up_rel = A, lower, upper
+    return RelaxedProblem(
+        A_rel, lo_rel, up_rel, rows, lower, upper, slack, slack_upper, violation[slack]
     )
 
 
 def solve_relaxed(
     attempts: Sequence[tuple[QPBackend, float]],
     v_nom: NDArray[np.float64],
-    pairs: tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]],
-    kept: NDArray[np.bool_] | None,
-    box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
-    face: NDArray[np.float64] | None,
+    rows: RowSet,
+    all_rows: Callable[[], RowSet] | None,
+    dropped_ok: Callable[[NDArray[np.float64]], bool] | None,
     tol: float,
-    wheels: tuple[NDArray[np.float64], float] | None = None,
-) -> QPResult:
-    """Solve the relaxed QP, trying each (backend, slack weight) in turn until one succeeds.
-
-    Pairs left out by the screening are checked at the answer; if one is violated, the
-    problem is solved again with every pair.
+    budget: WorkBudget,
+) -> tuple[QPResult, str]:
+    """Solve the relaxed QP, trying each (backend, slack weight) in turn until one is accepted.
 
     Parameters
     ----------
@@ -132,64 +200,86 @@ def solve_relaxed(
         Backends (set up from scratch here) and slack weights ``rho``, tried in order.
     v_nom : numpy.ndarray, shape (2N,)
         Nominal velocities, interleaved [m/s].
-    pairs : tuple
-        ``(I, J, e, rhs)`` for all pairs (see :func:`safety.pairs.pair_terms`).
-    kept : numpy.ndarray of bool or None
-        Pairs to include first (None: all).
-    box : tuple of numpy.ndarray or None
-        Interleaved boundary bounds ``(lower, upper)`` [m/s], or None without boundary.
-    face : numpy.ndarray or None
-        Octagon face offsets ``m_i cos(pi/8)`` [m/s], or None without speed rows.
+    rows : RowSet
+        The exact QP's rows (screened pairs).
+    all_rows : callable or None
+        Builds the rows with every pair, for an answer that violates a dropped pair (None:
+        nothing was dropped, or dropped pairs are implied by the speed rows).
+    dropped_ok : callable or None
+        ``dropped_ok(v)``: whether the pairs left out of ``rows`` hold at ``v`` within ``tol``.
     tol : float
-        Accepted row violation of the relaxed problem, and tolerance [m^2/s] for the
-        check of dropped pairs.
-    wheels : tuple or None, optional
-        ``(coef, phi_max)``: wheel-row coefficients, shape (N, 2, 2) [rad/m], and the
-        wheel-speed bound [rad/s] (hard rows); None without wheel limits.
+        Accepted violation of the hard and held rows (row units).
+    budget : WorkBudget
+        The call's remaining solver work.
 
     Returns
     -------
-    QPResult
-        The first acceptable answer with ``x`` restricted to the velocities ``v`` (``y``
-        dropped), or the last failure.
+    tuple of (QPResult, str)
+        The first accepted answer (``x`` restricted to the velocities ``v``), or a result with
+        ``x = None``; and the reason the last answer was refused (empty when accepted).
     """
-    i_all, j_all, e_all, rhs_all = pairs
     iterations, solve_time = 0, 0.0
-    res = QPResult(None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, "no backend")
+    last, reason = "no attempt", ""
+    problems: dict[bool, RelaxedProblem] = {}
+    tried: set[tuple[int, bool, float]] = set()
     for backend, penalty in attempts:
-        use = np.ones(i_all.size, dtype=bool) if kept is None else kept
-        for _attempt in range(2):
-            P, q, A, lower, upper = _relaxed_problem(
-                v_nom,
-                i_all[use],
-                j_all[use],
-                e_all[:, use],
-                rhs_all[use],
-                box,
-                face,
-                penalty,
-                wheels,
-            )
-            backend.setup(P, q, A, lower, upper)
-            res = backend.solve()
+        use_all = False
+        for _round in range(2):
+            if use_all not in problems:
+                source = all_rows() if use_all and all_rows is not None else rows
+                problems[use_all] = relaxed_problem(source)
+            problem = problems[use_all]
+            # Without slacks the weight changes nothing: one attempt per backend.
+            weight = penalty if problem.slack_rows.size else 0.0
+            if (id(backend), use_all, weight) in tried:
+                break
+            tried.add((id(backend), use_all, weight))
+            P, q, bound = problem.cost(v_nom, penalty)
+            res = _attempt(backend, problem, P, q, budget)
             iterations += res.iterations
             solve_time += res.solve_time
-            if res.x is None or use.all():
+            last = f"{backend.name}: {res.raw_status}"
+            if res.x is None:
+                reason = last
                 break
-            lhs = pair_lhs(e_all, i_all, j_all, res.x[: v_nom.size].reshape(-1, 2).T)
-            missed = ~use & (lhs > rhs_all + tol)
-            if not missed.any():
-                break
-            use = np.ones(i_all.size, dtype=bool)
-        if res.x is not None and res.status.usable and res.primal_residual <= tol:
-            return QPResult(
-                res.x[: v_nom.size],
-                None,
-                res.status,
-                iterations,
-                solve_time,
-                res.primal_residual,
-                res.polished,
-                f"{backend.name}: {res.raw_status}",
-            )
-    return QPResult(None, None, res.status, iterations, solve_time, np.inf, False, res.raw_status)
+            v = res.x[: v_nom.size]
+            ok, reason = problem.check(v, bound, tol)
+            if ok and not use_all and dropped_ok is not None and not dropped_ok(v):
+                reason = "a screened-out pair is violated"
+                if all_rows is not None:
+                    use_all = True
+                    continue
+                ok = False
+            if ok:
+                return (
+                    QPResult(
+                        v, None, res.status, iterations, solve_time, 0.0, res.polished, last
+                    ),
+                    "",
+                )
+            break
+    return (
+        QPResult(None, None, QPStatus.FAILED, iterations, solve_time, np.inf, False, last),
+        reason,
+    )
+
+
+def _attempt(
+    backend: QPBackend,
+    problem: RelaxedProblem,
+    P: sp.csc_matrix,
+    q: NDArray[np.float64],
+    budget: WorkBudget,
+) -> QPResult:
+    """One relaxed solve within the budget; any exception of the backend is a failed attempt."""
+    try:
+        if not getattr(backend, "dense", False):
+            if not budget.sparse_affordable(problem.size):
+                return QPResult(
+                    None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, "over the work budget"
+                )
+            budget.charge_setup(problem.size)
+        backend.setup(P, q, problem.A, problem.lower, problem.upper)
+        return backend.solve(budget)
+    except Exception as exc:  # a backend must never take the command path down
+        return QPResult(None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, f"error: {exc!r}")

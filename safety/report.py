@@ -13,20 +13,25 @@ __all__ = ["Fallback", "FilterReport"]
 class Fallback(str, Enum):
     """Which answer was returned.
 
-    The chain is: the exact QP; if it is infeasible, fails or its answer violates a row by
-    more than ``feasibility_tol``, the relaxed QP ``min ||v - v_nom||^2 + rho ||s||^2`` with
-    slack ``s >= 0`` on the pair and boundary rows (speed and wheel rows stay hard;
-    see :mod:`safety.fallback`), accepted with a row violation of its own of at most
-    ``100 * feasibility_tol``; if that fails too, zero velocity for every robot.  The
-    filter never raises for a numerical reason and never returns NaN.
+    The chain is: the exact QP, accepted only after its answer has been checked against
+    every row (never on the solver's word); if it is infeasible, fails, runs out of work
+    (:mod:`safety.budget`) or its answer violates a row by more than ``feasibility_tol``,
+    the relaxed QP, which keeps every row that standing still satisfies, puts a slack on
+    the most violated other rows and holds the rest (:mod:`safety.fallback`); if no
+    relaxed answer passes its own check, each robot's nominal scaled down until it is safe
+    (:mod:`safety.scaled`), which needs no solver.  The filter never raises for a
+    numerical reason or a solver error and never returns NaN.
     """
 
     NONE = "none"
-    """The exact QP's answer."""
+    """The exact QP's answer (checked)."""
     RELAXED = "relaxed"
-    """The slack-relaxed QP's answer (barrier rows may be violated, minimally)."""
+    """The relaxed QP's answer (rows violated at rest may stay violated, minimally)."""
+    SCALED = "scaled"
+    """Each robot's nominal times a factor in (0, 1]: rows that hold at rest keep holding,
+    violated rows get no worse."""
     BRAKE = "brake"
-    """All velocities zero."""
+    """All velocities zero (the scaled nominal with every factor zero)."""
 
 
 @dataclass(frozen=True)
@@ -62,14 +67,19 @@ class FilterReport:
         ``max_i ||dx_i - dx_nominal_i||`` [m/s] between returned and nominal single-integrator
         velocities (for the unicycle barrier: of the projection points).
     max_violation : float
-        Largest violation of the exact QP's rows by the returned velocities (row units:
-        m^2/s for pairs, rad/s for wheel rows, m/s for the rest); at most
-        ``feasibility_tol`` without a fallback.
+        Largest violation of the exact QP's rows (every pair included) by the returned
+        velocities, measured by the filter, not reported by the solver (row units: m^2/s
+        for pairs, rad/s for wheel rows, m/s for the rest); at most ``feasibility_tol``
+        without a fallback.
     workspace_rebuilt : bool
         Whether a new sparsity pattern had to be set up in this call.
     num_wheel_rows : int
         Wheel rows among ``num_rows``: two two-sided rows (left and right wheel) per robot
         with :class:`safety.settings.WheelLimits`, else 0.  They are never screened out.
+    detail : str
+        Why the exact answer was not used (the solver's status, an exception, the check
+        that failed, the work budget), and why a relaxed answer was refused; empty
+        without a fallback.
     """
 
     status: QPStatus
@@ -87,6 +97,7 @@ class FilterReport:
     max_violation: float
     workspace_rebuilt: bool
     num_wheel_rows: int = 0
+    detail: str = ""
 
     @property
     def fallback_used(self) -> bool:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from safety._validation import as_box
 from safety.barriers import SingleIntegratorBarrier, UnicycleBarrier
 
 __all__ = [
@@ -32,7 +33,7 @@ _V2_UNI_BOX = (-1.6, 1.6, -1.0, 1.0)
 
 
 def _box(points: ArrayLike | None, default: tuple[float, ...]) -> tuple[float, ...]:
-    return tuple(float(b) for b in np.ravel(default if points is None else points))
+    return as_box(default if points is None else points, "boundary_points")
 
 
 def create_single_integrator_barrier_certificate_with_boundary(

@@ -32,7 +32,7 @@ import numpy as np
 import qpsolvers
 from numpy.typing import ArrayLike, NDArray
 
-from safety._validation import positive_float
+from safety._validation import as_box, positive_float
 
 __all__ = [
     "SPEED_LIMIT_MODES",
@@ -47,7 +47,16 @@ SPEED_LIMIT_MODES: tuple[str, ...] = ("prescale", "octagon", "both")
 
 
 def _limit_tuple(value: float | ArrayLike) -> float | tuple[float, ...]:
-    arr = np.asarray(value, dtype=np.float64) if not isinstance(value, int | float) else None
+    if isinstance(value, str | bytes | bool) or value is None:
+        raise ValueError(
+            f"magnitude_limit must be a positive number [m/s] or one per robot, got {value!r}"
+        )
+    try:
+        arr = np.asarray(value, dtype=np.float64) if not isinstance(value, int | float) else None
+    except (TypeError, ValueError) as exc:
+        raise ValueError(
+            f"magnitude_limit must be a positive number [m/s] or one per robot, got {value!r}"
+        ) from exc
     if arr is None or arr.ndim == 0:
         return positive_float(float(value if arr is None else arr), "magnitude_limit")
     if arr.ndim != 1 or arr.size == 0:
@@ -110,13 +119,7 @@ class BarrierSettings:
                 f"speed_limit must be one of {SPEED_LIMIT_MODES}, got {self.speed_limit!r}"
             )
         if self.boundary is not None:
-            box = np.asarray(self.boundary, dtype=np.float64).ravel()
-            if box.size != 4 or not np.isfinite(box).all():
-                raise ValueError(
-                    f"boundary must be 4 finite numbers (xmin, xmax, ymin, ymax) [m], "
-                    f"got {self.boundary!r}"
-                )
-            xmin, xmax, ymin, ymax = (float(b) for b in box)
+            xmin, xmax, ymin, ymax = as_box(self.boundary, "boundary")
             if xmax - xmin <= self.safety_radius or ymax - ymin <= self.safety_radius:
                 raise ValueError(
                     f"boundary {self.boundary!r} leaves no room for a robot: each side must be "
@@ -210,6 +213,14 @@ class SolverSettings:
     solver_options : Mapping
         Extra keyword arguments for the backend: OSQP settings (``rho``, ``alpha``, ...) for
         ``"osqp"``, solver options for a qpsolvers backend.
+    work_limit : float or None
+        Deterministic cap on the solver work of one call, in nonzero-iterations (see
+        :mod:`safety.budget`): OSQP solves are cut short and dense solves (daqp) skipped when
+        the call's work would exceed it; the exact QP may use 70 % of it.  The default
+        keeps one call at N = 100 under about 50 ms in any configuration (jams included,
+        ``benchmarks/bench_safety_worst.py``) and never binds in sparse crowds of N <= 50.
+        None removes the cap (then a jam of 100 robots can take seconds).  Sparse
+        qpsolvers backends (clarabel, proxqp, ...) are not metered.
     """
 
     eps_abs: float = 1e-5
@@ -225,6 +236,7 @@ class SolverSettings:
     active_tol: float = 1e-9
     refine_solver: str | None = "daqp"
     solver_options: Mapping[str, Any] = field(default_factory=dict)
+    work_limit: float | None = 6e6
 
     def __post_init__(self) -> None:
         for name in ("eps_abs", "eps_rel", "feasibility_tol", "slack_penalty", "active_tol"):
@@ -252,6 +264,8 @@ class SolverSettings:
             raise ValueError(
                 f"solver_options must be a mapping, got {type(self.solver_options).__name__}"
             )
+        if self.work_limit is not None:
+            object.__setattr__(self, "work_limit", positive_float(self.work_limit, "work_limit"))
 
 
 @dataclass(frozen=True)

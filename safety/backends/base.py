@@ -14,6 +14,8 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from safety.budget import WorkBudget
+
 __all__ = ["QPBackend", "QPResult", "QPStatus", "max_row_violation"]
 
 
@@ -90,12 +92,12 @@ def max_row_violation(
     Returns
     -------
     float
-        The violation in row units.
+        The violation in row units (NaN if ``x`` has a NaN).
     """
     if A.shape[0] == 0:
         return 0.0
     ax = A @ x
-    return float(max(0.0, np.max(ax - upper), np.max(lower - ax)))
+    return float(np.max(np.maximum(ax - upper, lower - ax), initial=0.0))  # NaN stays NaN
 
 
 class QPBackend(Protocol):
@@ -128,6 +130,11 @@ class QPBackend(Protocol):
         """Set the starting point of the next solve."""
         ...
 
-    def solve(self) -> QPResult:
-        """Solve the current problem; never raises for numerical reasons."""
+    def solve(self, budget: WorkBudget | None = None) -> QPResult:
+        """Solve the current problem within ``budget`` (None: unlimited).
+
+        A backend reports failures (numerical trouble, an exhausted budget, a solver
+        exception) as ``QPStatus.FAILED`` rather than raising; the filter also guards every
+        call, so a backend that raises anyway only costs a fallback.
+        """
         ...

@@ -21,6 +21,14 @@ exposes ``update_data_vec``/``update_data_mat``/``solve``/``info``/``solution`` 
 they are called directly; otherwise the public API is used.  Both paths give identical
 answers (tested).
 
+Work: with a :class:`~safety.budget.WorkBudget`, a solve runs at most the iterations the
+budget affords (``max_iter`` at most; the setting is changed only when the cap binds), the
+dense refiner runs only if its cost fits, and what was done is charged.
+
+Errors: any exception raised by OSQP (``OSQPException``, ``ValueError``, ``TypeError``,
+``ZeroDivisionError``, ``MemoryError``, ...) in ``setup``, ``update``, ``warm_start`` or
+``solve`` is reported as ``QPStatus.FAILED`` and the next ``setup`` starts afresh.
+
 Quiet: OSQP 1.x prints a polish notice to stdout even with ``verbose=False``; every solve
 with polishing on runs inside :data:`safety.backends._quiet.quiet_polish_notice`, which
 drops that one line and nothing else (``verbose=True`` in ``solver_options`` keeps it).
@@ -40,6 +48,7 @@ from numpy.typing import NDArray
 from safety.backends._quiet import quiet_polish_notice
 from safety.backends.base import QPResult, QPStatus
 from safety.backends.qpsolvers_backend import QPSolversBackend
+from safety.budget import WorkBudget
 from safety.settings import SolverSettings
 
 __all__ = ["OSQPBackend"]
@@ -106,6 +115,9 @@ class OSQPBackend:
             quiet_polish_notice if quiet else contextlib.nullcontext()
         )
         self._error = ""
+        self._max_iter = int(self._options["max_iter"])
+        self._iter_setting = self._max_iter
+        self._size = 1
         refine = settings.refine_solver
         self._refiner = QPSolversBackend(refine) if refine is not None and settings.polish else None
 
@@ -144,17 +156,20 @@ class OSQPBackend:
         lower, upper : numpy.ndarray
             Row bounds (``l <= u`` required).
         """
-        solver = osqp.OSQP(algebra="builtin")
         try:
+            solver = osqp.OSQP(algebra="builtin")
             solver.setup(P, q, A, lower, upper, **self._options)
-        except (osqp.OSQPException, ValueError, RuntimeError) as exc:
+            infinity = float(solver.constant("OSQP_INFTY"))
+        except Exception as exc:  # any OSQP failure is reported by solve(), never raised
             self._solver, self._raw, self._error = None, None, f"osqp setup error: {exc!r}"
             return
         self._error = ""
+        self._iter_setting = self._max_iter
+        self._size = A.nnz + A.shape[0] + A.shape[1]
         self._solver = solver
         self._P, self._A, self._q = P, A, q
         self._lower, self._upper = lower, upper
-        self._infinity = float(solver.constant("OSQP_INFTY"))
+        self._infinity = infinity
         self._lo_buf = np.empty(A.shape[0])
         self._hi_buf = np.empty(A.shape[0])
         raw = getattr(solver, "_solver", None)
@@ -179,25 +194,27 @@ class OSQPBackend:
         lower, upper : numpy.ndarray
             Row bounds (``l <= u`` required; checked by the caller).
         """
-        assert self._A is not None
         self._q, self._lower, self._upper = q, lower, upper
-        if self._solver is None:
+        if self._solver is None or self._A is None:
             return
-        if A_data is not None and A_data is not self._A.data:
-            self._A.data[:] = A_data
-        raw = self._raw
-        if raw is None:
-            if A_data is None:
-                self._solver.update(q=q, l=lower, u=upper)
-            else:
-                self._solver.update(q=q, l=lower, u=upper, Ax=self._A.data)
-            return
-        inf = self._infinity
-        np.maximum(lower, -inf, out=self._lo_buf)
-        np.minimum(upper, inf, out=self._hi_buf)
-        raw.update_data_vec(q=q, l=self._lo_buf, u=self._hi_buf)
-        if A_data is not None:
-            raw.update_data_mat(P_x=None, P_i=None, A_x=self._A.data, A_i=None)
+        try:
+            if A_data is not None and A_data is not self._A.data:
+                self._A.data[:] = A_data
+            raw = self._raw
+            if raw is None:
+                if A_data is None:
+                    self._solver.update(q=q, l=lower, u=upper)
+                else:
+                    self._solver.update(q=q, l=lower, u=upper, Ax=self._A.data)
+                return
+            inf = self._infinity
+            np.maximum(lower, -inf, out=self._lo_buf)
+            np.minimum(upper, inf, out=self._hi_buf)
+            raw.update_data_vec(q=q, l=self._lo_buf, u=self._hi_buf)
+            if A_data is not None:
+                raw.update_data_mat(P_x=None, P_i=None, A_x=self._A.data, A_i=None)
+        except Exception as exc:
+            self._solver, self._raw, self._error = None, None, f"osqp update error: {exc!r}"
 
     def warm_start(self, x: NDArray[np.float64] | None, y: NDArray[np.float64] | None) -> None:
         """Set the next starting iterate (None keeps OSQP's own for that part).
@@ -210,7 +227,11 @@ class OSQPBackend:
             Dual start (one entry per row).
         """
         if self._solver is not None and (x is not None or y is not None):
-            self._solver.warm_start(x=x, y=y)
+            try:
+                self._solver.warm_start(x=x, y=y)
+            except Exception as exc:
+                self._solver, self._raw = None, None
+                self._error = f"osqp warm start error: {exc!r}"
 
     def _run(self) -> tuple[Any, NDArray[np.float64], NDArray[np.float64]]:
         """One OSQP solve; returns (info, x, y) with copies of the iterates."""
@@ -225,22 +246,43 @@ class OSQPBackend:
         sol = raw.solution
         return raw.info, np.array(sol.x), np.array(sol.y)
 
-    def solve(self) -> QPResult:
+    def _limit_iterations(self, cap: int) -> None:
+        """Set OSQP's ``max_iter`` to ``cap`` (only when it differs from the current one)."""
+        if cap != self._iter_setting:
+            assert self._solver is not None
+            self._solver.update_settings(max_iter=cap)
+            self._iter_setting = cap
+
+    def solve(self, budget: WorkBudget | None = None) -> QPResult:
         """Solve and polish; refine exactly if polishing fails.
+
+        Parameters
+        ----------
+        budget : WorkBudget or None, optional
+            Caps the iterations (and the refinement) of this solve; None: ``max_iter``.
 
         Returns
         -------
         QPResult
             The answer.  ``primal_residual`` is OSQP's primal residual ``||A x - z||_inf``
-            with ``z`` in ``[l, u]``, an upper bound on the row violation.  Solver
-            exceptions are reported as ``QPStatus.FAILED``.
+            with ``z`` in ``[l, u]`` (the filter measures the rows itself before using
+            it).  Solver exceptions and an exhausted budget are reported as
+            ``QPStatus.FAILED``.
         """
         if self._solver is None:
             return QPResult(None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, self._error)
+        cap = self._max_iter if budget is None else budget.iterations(self._size, self._max_iter)
+        if cap < 1:
+            return QPResult(
+                None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, "work budget exhausted"
+            )
         t0 = time.perf_counter()
         try:
+            self._limit_iterations(cap)
             info, x, y = self._run()
             iterations = int(info.iter)
+            if budget is not None:
+                budget.charge_iterations(iterations, self._size)
             solve_time = float(info.solve_time + info.polish_time)
             status = _STATUS.get(int(info.status_val), QPStatus.FAILED)
             residual = float(info.prim_res)
@@ -250,7 +292,7 @@ class OSQPBackend:
                 status.usable and self._settings.polish and not polished
             )
             if unfinished:
-                refined = self._refine(tighten=status.usable)
+                refined = self._refine(tighten=status.usable, budget=budget)
                 if refined is not None:
                     return QPResult(
                         refined.x,
@@ -262,7 +304,9 @@ class OSQPBackend:
                         True,
                         f"{raw_status}; refined ({refined.raw_status})",
                     )
-        except (osqp.OSQPException, ValueError, RuntimeError) as exc:
+        except Exception as exc:  # reported, never raised: see the module notes
+            self._solver, self._raw = None, None
+            self._error = f"osqp error in an earlier solve: {exc!r}"
             return QPResult(
                 None,
                 None,
@@ -288,23 +332,29 @@ class OSQPBackend:
             and float(info.dual_res) <= tol
         )
 
-    def _refine(self, tighten: bool) -> QPResult | None:
+    def _refine(self, tighten: bool, budget: WorkBudget | None = None) -> QPResult | None:
         """Exact answer after a failed polish or an iteration cap, or None.
 
-        The refiner solves the same QP when configured; otherwise, if ``tighten``, OSQP
-        resumes with tighter tolerances.
+        The refiner solves the same QP when configured and its dense cost fits in the
+        budget; otherwise, if ``tighten``, OSQP resumes with tighter tolerances (within
+        the budget's iterations).
         """
         assert self._solver is not None and self._A is not None and self._P is not None
-        if self._refiner is not None:
+        m, n = self._A.shape
+        if self._refiner is not None and (budget is None or budget.dense_affordable(m, n)):
             self._refiner.setup(self._P, self._q, self._A, self._lower, self._upper)
-            res = self._refiner.solve()
+            res = self._refiner.solve(budget)
             if res.x is not None and res.y is not None:
                 self._solver.warm_start(x=res.x, y=res.y)
                 return res
             return None
         if not tighten:
             return None
+        cap = self._max_iter if budget is None else budget.iterations(self._size, self._max_iter)
+        if cap < 1:
+            return None
         s = self._settings
+        self._limit_iterations(cap)
         self._solver.update_settings(
             eps_abs=s.eps_abs * _REFINE_FACTOR, eps_rel=s.eps_rel * _REFINE_FACTOR
         )
@@ -312,6 +362,8 @@ class OSQPBackend:
             info, x, y = self._run()
         finally:
             self._solver.update_settings(eps_abs=s.eps_abs, eps_rel=s.eps_rel)
+        if budget is not None:
+            budget.charge_iterations(int(info.iter), self._size)
         if not self._certified(info) or not np.isfinite(x).all():
             return None
         return QPResult(

@@ -17,6 +17,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from safety.backends.base import QPResult, QPStatus, max_row_violation
+from safety.budget import WorkBudget
 
 __all__ = ["QPSolversBackend"]
 
@@ -128,16 +129,36 @@ class QPSolversBackend:
         """
         self._x0 = None if x is None else np.array(x)
 
-    def solve(self) -> QPResult:
+    @property
+    def dense(self) -> bool:
+        """Whether the solver gets dense arrays (its cost grows with rows x columns)."""
+        return self._dense
+
+    def solve(self, budget: WorkBudget | None = None) -> QPResult:
         """Convert to one-sided rows and solve.
+
+        Parameters
+        ----------
+        budget : WorkBudget or None, optional
+            For a dense solver, the solve is skipped (``FAILED``, "over the work budget")
+            unless its ``rows x columns`` cost fits, and is charged otherwise; sparse
+            solvers are not metered.
 
         Returns
         -------
         QPResult
             The answer; solver exceptions are reported as ``QPStatus.FAILED``.
         """
-        assert self._A is not None and self._P is not None
+        if self._A is None or self._P is None:
+            return QPResult(None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, "no problem")
         A, lower, upper = self._A, self._lower, self._upper
+        if budget is not None and self._dense:
+            rows = A.shape[0]
+            if not budget.dense_affordable(rows, A.shape[1]):
+                return QPResult(
+                    None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, "over the work budget"
+                )
+            budget.charge_dense(rows, A.shape[1])
         fin_u, fin_l = np.flatnonzero(np.isfinite(upper)), np.flatnonzero(np.isfinite(lower))
         G = sp.vstack([A[fin_u], -A[fin_l]], format="csc")
         h = np.concatenate([upper[fin_u], -lower[fin_l]])

@@ -70,9 +70,9 @@ def test_refinement_reaches_the_exact_optimum_in_a_jam(refine, options, monkeypa
     calls = []
     original = OSQPBackend._refine
 
-    def spy(self, tighten):
+    def spy(self, tighten, budget=None):
         calls.append(tighten)
-        return original(self, tighten)
+        return original(self, tighten, budget)
 
     monkeypatch.setattr(OSQPBackend, "_refine", spy)
     rng = np.random.default_rng(11)

@@ -14,6 +14,7 @@ from safety import (
     UnicycleBarrier,
 )
 from safety.backends import QPResult
+from tests.safety._reference import ARENA, max_violation, robotarium_rows
 
 
 def test_robot_outside_the_box_is_infeasible_and_relaxed_within_speed_limits():
@@ -58,11 +59,11 @@ class _Failing:
     def warm_start(self, *args):
         pass
 
-    def solve(self):
+    def solve(self, budget=None):
         return QPResult(None, None, QPStatus.FAILED, 3, 1e-6, np.inf, False, "mock failure")
 
 
-def test_solver_failure_falls_back_to_relaxed_then_brake(monkeypatch):
+def test_solver_failure_falls_back_to_relaxed_then_the_scaled_nominal(monkeypatch):
     pts = np.array([[0.0, 0.2], [0.0, 0.0]])
     dx = np.array([[0.2, -0.2], [0.0, 0.0]])
     real = safety.engine.make_backend
@@ -78,28 +79,36 @@ def test_solver_failure_falls_back_to_relaxed_then_brake(monkeypatch):
     assert barrier.last_report.status is QPStatus.FAILED
     assert barrier.last_report.fallback is Fallback.RELAXED
     assert np.isfinite(out).all()
+    A, b = robotarium_rows(pts, 0.17, 100.0, ARENA)
+    assert max_violation(A, b, out) <= 1e-6  # a safe state: the relaxed QP is the exact one
 
     monkeypatch.setattr(safety.engine, "make_backend", lambda s, st: _Failing())
     monkeypatch.setattr(safety.engine, "QPSolversBackend", _Failing)
-    braking = SingleIntegratorBarrier()
-    out = braking(dx, pts)
-    assert braking.last_report.fallback is Fallback.BRAKE
-    assert np.array_equal(out, np.zeros((2, 2)))
-    # exact QP, then the relaxed QP on the refiner, on the solver, and on the solver with
-    # the moderate slack weight: 3 iterations each
-    assert braking.last_report.iterations == 12
-    assert braking.last_report.max_violation == 0.0  # standing still is safe here
+    scaled = SingleIntegratorBarrier()
+    out = scaled(dx, pts)
+    report = scaled.last_report
+    assert report.fallback is Fallback.SCALED
+    # each robot keeps its direction at a reduced speed that keeps every row (no solver)
+    factor = out[0] / dx[0]
+    assert np.all((factor > 0) & (factor < 1)) and np.array_equal(out[1], [0.0, 0.0])
+    assert max_violation(A, b, out) <= 1e-12
+    assert report.max_violation <= 1e-12
+    # exact QP, then the relaxed QP on the refiner and on the solver (the moderate weight
+    # is skipped: nothing is violated at rest, so there is no slack to weigh): 3 each
+    assert report.iterations == 9
+    assert "mock failure" in report.detail
 
 
-def test_iteration_cap_reaches_the_brake_without_raising():
+def test_iteration_cap_reaches_a_safe_answer_without_raising():
     settings = SolverSettings(max_iter=1, refine_solver=None, polish=False)
     barrier = UnicycleBarrier(solver_settings=settings)
-    poses = np.array([[0.0, 0.2], [0.0, 0.0], [0.0, np.pi]])
+    poses = np.array([[0.0, 0.3], [0.0, 0.0], [0.0, np.pi]])  # safe now, closing head-on
     out = barrier(np.array([[0.2, 0.2], [0.0, 0.0]]), poses)
     r = barrier.last_report
     assert r.status is QPStatus.MAX_ITER
-    assert r.fallback is Fallback.BRAKE
-    assert np.array_equal(out, np.zeros((2, 2)))
+    assert r.fallback is Fallback.SCALED
+    assert np.isfinite(out).all() and np.all(np.abs(out[0]) < 0.2)
+    assert r.max_violation <= 1e-12
 
 
 def test_solver_exception_is_reported_not_raised(monkeypatch):
