@@ -32,6 +32,26 @@ _STATUSES = (
 )
 
 
+def _numeric(value: ArrayLike, name: str) -> FloatArray:
+    """``value`` as a float array; ValueError naming ``name`` if it is not numeric."""
+    if isinstance(value, str | bytes):
+        raise ValueError(f"{name} must be numeric, got {value!r}")
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric, got {value!r}") from exc
+    return array
+
+
+def _check_hashable(value: object, name: str) -> None:
+    try:
+        hash(value)
+    except TypeError:
+        raise ValueError(
+            f"{name} must be hashable (an int, a string, a tuple, ...), got {value!r}"
+        ) from None
+
+
 class TrackingMPC:
     """Model-predictive position tracking for a robot model (base class).
 
@@ -151,9 +171,10 @@ class TrackingMPC:
             On a state of the wrong shape or non-finite, a bad reference or limit.
         """
         nx = self.model.nx
-        x = np.asarray(state, dtype=float)
+        x = _numeric(state, "state")
         if x.shape != (nx,):
             raise ValueError(f"state must have shape ({nx},), got shape {x.shape}")
+        _check_hashable(robot_id, "robot_id")
         return self._solve(x[:, None], [reference], [robot_id], v_max, omega_max, batched=False)[0]
 
     def solve_many(
@@ -195,18 +216,32 @@ class TrackingMPC:
             On inputs of the wrong shape, non-finite values, duplicate ids or bad limits.
         """
         nx = self.model.nx
-        x = np.asarray(states, dtype=float)
+        x = _numeric(states, "states")
         if x.ndim != 2 or x.shape[0] != nx or x.shape[1] < 1:
             raise ValueError(f"states must have shape ({nx}, M) with M >= 1, got shape {x.shape}")
         m = x.shape[1]
-        if isinstance(references, (Reference, np.ndarray)) or len(references) != m:
-            raise ValueError(f"references must be a sequence of {m} references (one per column)")
+        if not isinstance(references, Sequence) or isinstance(references, str | bytes):
+            raise ValueError(
+                f"references must be a list or tuple of {m} references (one per column), got "
+                f"{type(references).__name__}"
+            )
+        if len(references) != m:
+            raise ValueError(
+                f"references must be a sequence of {m} references (one per column), got "
+                f"{len(references)}"
+            )
         if ids is None:
             ids = list(range(m))
         else:
+            if isinstance(ids, str | bytes) or not isinstance(ids, Sequence | np.ndarray):
+                raise ValueError(
+                    f"ids must be a sequence of {m} distinct hashable robot ids, got {ids!r}"
+                )
             ids = list(ids)
             if len(ids) != m:
                 raise ValueError(f"ids must have {m} entries, got {len(ids)}")
+            for robot in ids:
+                _check_hashable(robot, "ids entries")
             if len(set(ids)) != m:
                 raise ValueError(f"ids must be distinct, got {ids!r}")
         return self._solve(x, list(references), ids, v_max, omega_max, batched=True)
@@ -215,7 +250,7 @@ class TrackingMPC:
     def _limits(self, value: float | ArrayLike | None, cap: float, m: int, name: str) -> FloatArray:
         if value is None:
             return np.full(m, cap)
-        array = np.asarray(value, dtype=float)
+        array = _numeric(value, name)
         if array.ndim == 0:
             array = np.full(m, float(array))
         if array.shape != (m,):
@@ -309,7 +344,6 @@ class TrackingMPC:
         batched: bool,
     ) -> list[MPCSolution]:
         settings, model = self.settings, self.model
-        n, nu, nx = self._dims
         m = x0.shape[1]
         if not np.isfinite(x0).all():
             raise ValueError(f"state(s) must be finite, got {x0!r}")
@@ -323,32 +357,56 @@ class TrackingMPC:
         guess = model.project(guess, *bounds)
         solver_box = model.solver_box(bounds[0], bounds[1])
 
-        # Solver layout (one row per robot): U = (u_0, u_1, ...), P = (x_0, r_0..r_N, u_prev).
-        work = self._workspace(m)
-        u_init, params, lbx, ubx, lbg, ubg, lam_x0, lam_g0 = work.inputs
-        u_init.reshape(m, n, nu)[:] = guess.T
-        params[:, :nx] = x0.T
-        params[:, nx : nx + 2 * (n + 1)] = refs.T.reshape(m, 2 * (n + 1))
-        params[:, nx + 2 * (n + 1) :] = u_prev.T
-        lbx.reshape(m, n, nu)[:] = solver_box[0].T[:, None, :]
-        ubx.reshape(m, n, nu)[:] = solver_box[1].T[:, None, :]
-        if self._n_rows_stage:
-            lbg.reshape(m, n, -1)[:] = bounds[2].T[:, None, :]
-            ubg.reshape(m, n, -1)[:] = bounds[3].T[:, None, :]
-            lam_g0[:] = lam_g.T
-        lam_x0[:] = lam_x.T
-
         start = time.perf_counter()
-        ok = work()
+        work = self._evaluate(m, x0, refs, guess, lam_x, lam_g, u_prev, bounds, solver_box)
         elapsed = time.perf_counter() - start
         iterations = None
-        if not batched:
+        if work is not None and not batched:
             count = work.stats().get("iter_count")
             iterations = int(count) if isinstance(count, (int, float)) else None
         was_warm = np.array([entry is not None for entry in warm])
         return self._results(
-            x0, ids, work if ok else None, guess, was_warm, bounds, solver_box, elapsed, iterations
+            x0, ids, work, guess, was_warm, bounds, solver_box, elapsed, iterations
         )
+
+    def _evaluate(
+        self,
+        m: int,
+        x0: FloatArray,
+        refs: FloatArray,
+        guess: FloatArray,
+        lam_x: FloatArray,
+        lam_g: FloatArray,
+        u_prev: FloatArray,
+        bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        solver_box: tuple[FloatArray, FloatArray],
+    ) -> Workspace | None:
+        """Run the solver for a batch of M; the workspace, or None if anything failed.
+
+        Building the batch's solver (first use of a batch size) or evaluating it may raise
+        (CasADi errors, ``MemoryError``, ...): that is a failed solve, answered by the
+        documented fallback, never an exception on the command path.
+        """
+        n, nu, nx = self._dims
+        try:
+            # Solver layout (one row per robot): U = (u_0, u_1, ...), P = (x_0, r_0..r_N,
+            # u_prev).
+            work = self._workspace(m)
+            u_init, params, lbx, ubx, lbg, ubg, lam_x0, lam_g0 = work.inputs
+            u_init.reshape(m, n, nu)[:] = guess.T
+            params[:, :nx] = x0.T
+            params[:, nx : nx + 2 * (n + 1)] = refs.T.reshape(m, 2 * (n + 1))
+            params[:, nx + 2 * (n + 1) :] = u_prev.T
+            lbx.reshape(m, n, nu)[:] = solver_box[0].T[:, None, :]
+            ubx.reshape(m, n, nu)[:] = solver_box[1].T[:, None, :]
+            if self._n_rows_stage:
+                lbg.reshape(m, n, -1)[:] = bounds[2].T[:, None, :]
+                ubg.reshape(m, n, -1)[:] = bounds[3].T[:, None, :]
+                lam_g0[:] = lam_g.T
+            lam_x0[:] = lam_x.T
+            return work if work() else None
+        except Exception:
+            return None
 
     def _outputs(
         self, work: Workspace | None, m: int

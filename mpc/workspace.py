@@ -68,14 +68,16 @@ class Workspace:
     def __call__(self) -> bool:
         """Evaluate on the current inputs; return True on success.
 
-        False means the evaluation failed (CasADi's return code was nonzero or it raised
-        ``RuntimeError``); the outputs are then undefined.
+        False means the evaluation failed: CasADi's return code was nonzero, or the
+        evaluation raised any exception (``RuntimeError`` from a failed solver, but also
+        ``ValueError``, ``MemoryError``, ... from CasADi or a Python callback inside it); the
+        outputs are then undefined.  ``KeyboardInterrupt`` and ``SystemExit`` propagate.
         """
         try:
             self._evaluate()
-        except RuntimeError:
+            return self._buffer.ret() == 0
+        except Exception:  # a solver failure must never escape a robot's command path
             return False
-        return self._buffer.ret() == 0
 
     def stats(self) -> dict[str, object]:
         """Statistics of the last evaluation (e.g. the inner solver's ``iter_count``).
@@ -84,5 +86,5 @@ class Workspace:
         """
         try:
             return dict(self._buffer.stats())
-        except RuntimeError:
+        except Exception:
             return {}
