@@ -137,3 +137,70 @@ def test_weights_that_must_be_positive(field):
         CostWeights(**{field: 0.0})
     with pytest.raises(ValueError, match="reverse"):
         CostWeights(reverse=-1.0)
+
+
+class _Injected(Exception):
+    pass
+
+
+@pytest.mark.parametrize(
+    "error", [ValueError, MemoryError, TypeError, ZeroDivisionError, _Injected]
+)
+def test_no_exception_of_the_casadi_evaluation_escapes(error, monkeypatch):
+    # The fault is injected where CasADi evaluates the solver: the evaluation callable of
+    # Function.buffer(), which every solve (single or batched) runs.
+    mpc = UnicycleMPC(MPCSettings(horizon=8))
+    x = np.array([0.0, 0.0, 0.0])
+    good = mpc.solve(x, [1.0, 0.0])
+    real_buffer = ca.Function.buffer
+
+    def failing_buffer(self):
+        buffer, _evaluate = real_buffer(self)
+
+        def evaluate():
+            raise error("injected solver failure")
+
+        return buffer, evaluate
+
+    monkeypatch.setattr(ca.Function, "buffer", failing_buffer)
+    mpc._workspaces.clear()  # workspaces are rebuilt through Function.buffer
+    shifted = mpc.solve(x, [1.0, 0.0])
+    assert shifted.status is SolveStatus.FALLBACK_SHIFTED
+    np.testing.assert_allclose(shifted.inputs[:, :-1], good.inputs[:, 1:], atol=1e-12)
+    braked = mpc.solve_many(np.zeros((3, 2)), [[1.0, 0.0], [0.0, 1.0]], ids=["a", "b"])
+    assert [p.status for p in braked] == [SolveStatus.FALLBACK_BRAKE] * 2
+    assert all(np.all(p.inputs == 0.0) for p in braked)
+
+
+def test_a_failure_while_building_a_batch_solver_is_a_fallback(monkeypatch):
+    mpc = UnicycleMPC(MPCSettings(horizon=8))
+
+    def no_memory(self, *args, **kwargs):
+        raise MemoryError("injected")
+
+    monkeypatch.setattr(ca.Function, "map", no_memory)
+    plans = mpc.solve_many(np.zeros((3, 3)), [[1.0, 0.0]] * 3)
+    assert [p.status for p in plans] == [SolveStatus.FALLBACK_BRAKE] * 3
+    monkeypatch.undo()
+    plans = mpc.solve_many(np.zeros((3, 3)), [[1.0, 0.0]] * 3, ids=[5, 6, 7])
+    assert all(p.solved for p in plans)
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda m: m.solve([0, 0, 0], [1, 0], robot_id=[1]), "robot_id must be hashable"),
+        (lambda m: m.solve("abc", [1, 0]), "state must be numeric"),
+        (lambda m: m.solve([0, 0, 0], [1, 0], v_max="fast"), "v_max must be numeric"),
+        (lambda m: m.solve([0, 0, 0], [1, 0], omega_max={}), "omega_max must be numeric"),
+        (lambda m: m.solve_many(np.zeros((3, 2)), [[1, 0], [0, 1]], ids=5), "ids must be a seq"),
+        (lambda m: m.solve_many(np.zeros((3, 2)), [[1, 0], [0, 1]], ids="ab"), "ids must be a"),
+        (lambda m: m.solve_many(np.zeros((3, 2)), [[1, 0], [0, 1]], ids=[[1], [2]]), "hashable"),
+        (lambda m: m.solve_many(np.zeros((3, 2)), None), "references must be a list or tuple"),
+        (lambda m: m.solve_many(np.zeros((3, 2)), 7), "references must be a list or tuple"),
+        (lambda m: m.solve_many([["a"]], [[1, 0]]), "states must be numeric"),
+    ],
+)
+def test_bad_arguments_name_themselves(call, message):
+    with pytest.raises(ValueError, match=message):
+        call(UnicycleMPC(MPCSettings(horizon=5)))
