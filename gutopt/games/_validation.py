@@ -105,6 +105,36 @@ def as_mixed_strategy(value: ArrayLike, size: int, name: str) -> np.ndarray:
     return arr
 
 
+def as_tolerance(value: float, name: str) -> float:
+    """Return ``value`` as a float if it is a finite real number ``>= 0``.
+
+    Raises
+    ------
+    ValueError
+        If the value is not a real number (a string, None, an array, a bool), not finite,
+        or negative.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    out = float(value)
+    if not (np.isfinite(out) and out >= 0.0):
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    return out
+
+
+def as_count(value: int, name: str) -> int:
+    """Return ``value`` as an int if it is an integer ``>= 1`` (numpy integers accepted).
+
+    Raises
+    ------
+    ValueError
+        If the value is not an integer (None, a float, a string, a bool) or is below 1.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
 def as_labels(
     labels: Sequence[str] | None, size: int, default_prefix: str, name: str
 ) -> tuple[str, ...]:
@@ -135,7 +165,12 @@ def as_labels(
         return default_labels(size, default_prefix)
     if isinstance(labels, str):
         raise ValueError(f"{name} must be a sequence of strings, got the string {labels!r}")
-    out = tuple(labels)
+    try:
+        out = tuple(labels)
+    except TypeError:
+        raise ValueError(
+            f"{name} must be a sequence of {size} strings or None, got {labels!r}"
+        ) from None
     if len(out) != size:
         raise ValueError(f"{name} must have {size} entries, got {len(out)}")
     for lab in out:

@@ -9,17 +9,35 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from gutopt.games._validation import as_mixed_strategy, as_payoff_matrix, as_payoff_pair
+from gutopt.games._validation import (
+    as_mixed_strategy,
+    as_payoff_matrix,
+    as_payoff_pair,
+    as_tolerance,
+)
 
 #: Relative tolerance of the solvers' own certificate check: an answer is accepted when no
-#: pure deviation gains more than ``CERTIFICATE_RTOL * max(1, max|payoff|)`` (payoff units).
+#: pure deviation gains a player more than ``CERTIFICATE_RTOL`` times that player's largest
+#: absolute payoff (each player in its own payoff units: a player whose payoffs are 1e10
+#: cannot loosen the check of one whose payoffs are 1, and payoffs of 1e-10 are checked at
+#: 1e-19, not at an absolute 1e-9 that would certify anything).
 CERTIFICATE_RTOL = 1e-9
 
 
-def certificate_tol(*payoffs: np.ndarray) -> float:
-    """Absolute certificate tolerance for the given payoff matrices (payoff units)."""
-    scale = max(float(np.max(np.abs(p))) for p in payoffs)
-    return CERTIFICATE_RTOL * max(1.0, scale)
+def certificate_tol(payoff: np.ndarray) -> float:
+    """Certificate tolerance of one player, ``CERTIFICATE_RTOL * max|payoff|`` (its units).
+
+    Parameters
+    ----------
+    payoff : numpy.ndarray
+        That player's payoff matrix (finite).
+
+    Returns
+    -------
+    float
+        The tolerance (0 for an all-zero payoff, whose regrets are exactly 0).
+    """
+    return CERTIFICATE_RTOL * float(np.max(np.abs(payoff)))
 
 
 def nash_regrets(A: ArrayLike, B: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[float, float]:
@@ -74,8 +92,7 @@ def is_nash(A: ArrayLike, B: ArrayLike, x: ArrayLike, y: ArrayLike, tol: float =
     ValueError
         On invalid payoffs, wrong strategy shapes, non-finite values or ``tol < 0``.
     """
-    if not np.isfinite(tol) or tol < 0:
-        raise ValueError(f"tol must be a finite number >= 0, got {tol!r}")
+    tol = as_tolerance(tol, "tol")
     a, b = as_payoff_pair(A, B)
     xv = as_mixed_strategy(x, a.shape[0], "x")
     yv = as_mixed_strategy(y, a.shape[1], "y")
@@ -131,8 +148,7 @@ def is_correlated_equilibrium(A: ArrayLike, B: ArrayLike, P: ArrayLike, tol: flo
     bool
         ``True`` if ``P >= -tol``, ``|sum(P) - 1| <= tol`` and no obedience gain exceeds ``tol``.
     """
-    if not np.isfinite(tol) or tol < 0:
-        raise ValueError(f"tol must be a finite number >= 0, got {tol!r}")
+    tol = as_tolerance(tol, "tol")
     row_gain, col_gain = obedience_violations(A, B, P)
     p = np.asarray(P, dtype=float)
     if not _is_distribution(p.ravel(), tol):

@@ -50,8 +50,12 @@ def correlated_equilibrium(
     """Find the correlated equilibrium of ``(A, B)`` maximising a linear objective (one LP).
 
     Variables: the joint distribution ``P`` (m x n, ``P >= 0``, ``sum P = 1``) subject to the
-    ``m(m-1) + n(n-1)`` obedience constraints (see :func:`_obedience_rows`). Payoffs are scaled
-    to ``max|.| = 1`` inside the LP; the answer is verified against the original payoffs.
+    ``m(m-1) + n(n-1)`` obedience constraints (see :func:`_obedience_rows`). Inside the LP each
+    player's obedience rows are scaled by that player's largest absolute payoff, and the
+    objective is formed from scaled payoffs (``"welfare"`` maximises ``sum P (A + B) / s``
+    with ``s = max(max|A|, max|B|)``, computed as ``A / s + B / s``, so payoffs near the float
+    limit do not overflow); the answer is verified against the original payoffs, each
+    player's obedience to its own ``row_tol`` / ``col_tol``.
 
     Parameters
     ----------
@@ -86,14 +90,18 @@ def correlated_equilibrium(
                 f"objective must be one of {OBJECTIVES} or an m x n array, got {objective!r}"
             )
         name = objective
-        W = {"welfare": a + b, "row": a, "col": b}.get(name)
     else:
+        name = "custom"
+    sa = float(np.max(np.abs(a))) or 1.0
+    sb = float(np.max(np.abs(b))) or 1.0
+    scale = max(sa, sb)
+    if name == "custom":
         W = as_payoff_matrix(objective, "objective")
         if W.shape != a.shape:
             raise ValueError(f"objective weight matrix must have shape {a.shape}, got {W.shape}")
-        name = "custom"
-    scale = float(max(np.max(np.abs(a)), np.max(np.abs(b)))) or 1.0
-    G = _obedience_rows(a / scale, b / scale)
+    else:
+        W = {"welfare": a / scale + b / scale, "row": a / sa, "col": b / sb}.get(name)
+    G = _obedience_rows(a / sa, b / sb)
     nv = m * n
     if name == "egalitarian":
         # extra variable w <= row value, w <= col value; maximise w
@@ -118,15 +126,24 @@ def correlated_equilibrium(
     if not sol.success:
         raise SolverError(f"correlated-equilibrium LP ({m}x{n}) failed: status {sol.status!r}")
     p = clean_distribution(sol.x[:nv]).reshape(m, n)
-    tol = certificate_tol(a, b)
+    row_tol, col_tol = certificate_tol(a), certificate_tol(b)
     row_gain, col_gain = obedience_violations(a, b, p)
-    violation = max(float(row_gain.max()), float(col_gain.max()), 0.0)
-    if not violation <= tol:  # NaN fails too
+    row_excess, col_excess = float(row_gain.max()), float(col_gain.max())
+    if not (row_excess <= row_tol and col_excess <= col_tol):  # NaN fails too
         raise SolverError(
-            f"correlated-equilibrium answer violates obedience by {violation:.3g} > tol {tol:.3g}"
+            f"correlated-equilibrium answer violates obedience: row player by {row_excess:.3g} "
+            f"(tol {row_tol:.3g}), column player by {col_excess:.3g} (tol {col_tol:.3g})"
         )
+    violation = max(row_excess, col_excess, 0.0)
     row_value, col_value = float((p * a).sum()), float((p * b).sum())
-    value = min(row_value, col_value) if name == "egalitarian" else float((p * W).sum())
+    if name == "egalitarian":
+        value = min(row_value, col_value)
+    elif name == "welfare":
+        value = row_value + col_value
+    elif name == "custom":
+        value = float((p * W).sum())
+    else:
+        value = row_value if name == "row" else col_value
     return CorrelatedEquilibrium(
         distribution=p,
         row_value=row_value,
@@ -136,6 +153,7 @@ def correlated_equilibrium(
         max_violation=violation,
         status=sol.status,
         solve_time=time.perf_counter() - start,
-        tol=tol,
+        row_tol=row_tol,
+        col_tol=col_tol,
         backend=sol.backend,
     )

@@ -47,8 +47,10 @@ class Equilibrium:
         singular (a continuum of equilibria). Then the equilibria found are extreme points
         and the enumeration may not list every equilibrium. Always ``False`` from
         :func:`~gutopt.games.solve_zero_sum` (optimal strategies need not be unique there).
-    tol : float
-        Absolute tolerance (payoff units) at which the certificate was checked.
+    row_tol, col_tol : float
+        Tolerance (that player's payoff units) at which each player's regret was checked:
+        ``1e-9`` times the largest absolute payoff of that player (see
+        :data:`~gutopt.games.certificates.CERTIFICATE_RTOL`).
     backend : str
         LP backend used (``"highspy"`` or ``"scipy"``).
     """
@@ -61,7 +63,8 @@ class Equilibrium:
     solve_time: float
     method: str
     degenerate: bool = False
-    tol: float = 0.0
+    row_tol: float = 0.0
+    col_tol: float = 0.0
     backend: str = ""
 
     def __post_init__(self) -> None:
@@ -69,6 +72,11 @@ class Equilibrium:
         object.__setattr__(self, "col_strategy", _frozen(self.col_strategy))
         object.__setattr__(self, "row_value", float(self.row_value))
         object.__setattr__(self, "col_value", float(self.col_value))
+
+    @property
+    def tol(self) -> float:
+        """The looser of ``row_tol`` and ``col_tol`` (one tolerance for :func:`is_nash`)."""
+        return max(self.row_tol, self.col_tol)
 
     @property
     def row_support(self) -> tuple[int, ...]:
@@ -109,14 +117,15 @@ class CorrelatedEquilibrium:
     objective_value : float
         Attained value of that objective (payoff units).
     max_violation : float
-        Largest violation of an obedience constraint, ``>= 0`` after clipping (payoff units);
-        at most ``tol``.
+        Largest violation of an obedience constraint, ``>= 0`` after clipping (payoff units
+        of the player concerned); each player's at most its ``row_tol`` / ``col_tol``.
     status : str
         ``"optimal"``: the LP was solved and every obedience constraint holds within ``tol``.
     solve_time : float
         Wall-clock time of the call, including set-up and verification (s).
-    tol : float
-        Absolute tolerance of the obedience check (payoff units).
+    row_tol, col_tol : float
+        Tolerance of each player's obedience check, ``1e-9`` times that player's largest
+        absolute payoff (its payoff units).
     backend : str
         LP backend used.
     """
@@ -129,11 +138,17 @@ class CorrelatedEquilibrium:
     max_violation: float
     status: str
     solve_time: float
-    tol: float
+    row_tol: float
+    col_tol: float
     backend: str
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "distribution", _frozen(self.distribution))
+
+    @property
+    def tol(self) -> float:
+        """The looser of ``row_tol`` and ``col_tol``."""
+        return max(self.row_tol, self.col_tol)
 
     @property
     def row_marginal(self) -> np.ndarray:

@@ -139,7 +139,8 @@ def solve_lp(
     -------
     LPSolution
         The answer with HiGHS' status; a non-optimal status is reported, not raised, so the
-        caller decides (support enumeration expects infeasible LPs).
+        caller decides (support enumeration expects infeasible LPs). An exception inside the
+        backend becomes the status ``"error: <type>: <message>"``.
     """
     name = resolve_backend(backend)
     c = np.asarray(c, dtype=float)
@@ -164,4 +165,16 @@ def solve_lp(
         from gutopt.games import _lp_highspy as impl
     else:
         from gutopt.games import _lp_scipy as impl
-    return impl.solve(c, G, h, A, b, lb, ub)
+    try:
+        return impl.solve(c, G, h, A, b, lb, ub)
+    except Exception as exc:  # a solver exception is a failed solve, reported as a status
+        nan = np.full(n, np.nan)
+        return LPSolution(
+            nan,
+            np.full(G.shape[0], np.nan),
+            np.full(A.shape[0], np.nan),
+            float("nan"),
+            f"error: {type(exc).__name__}: {exc}",
+            0.0,
+            name,
+        )

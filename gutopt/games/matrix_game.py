@@ -111,7 +111,8 @@ class MatrixGame:
         - ``"welfare"``: highest ``row_value + col_value``, then highest ``row_value``;
         - ``"first"``: the first in enumeration order.
 
-        Remaining ties (within ``1e-9`` relative) go to the first in enumeration order.
+        Values within ``1e-9`` of the player's largest absolute payoff count as tied;
+        remaining ties go to the first in enumeration order.
 
         Parameters
         ----------
@@ -135,14 +136,18 @@ class MatrixGame:
         candidates = nash_equilibria(self._A, self._B, backend=backend)
         if selection == "first":
             return candidates[0]
+        # Values within 1e-9 of their own payoff scale count as tied (per player).
+        row_tol = 1e-9 * float(np.max(np.abs(self._A)))
+        col_tol = 1e-9 * float(np.max(np.abs(self._B)))
         if selection == "row":
             keys = [(e.row_value, e.col_value) for e in candidates]
+            tols = (row_tol, col_tol)
         else:
             keys = [(e.row_value + e.col_value, e.row_value) for e in candidates]
-        tol = 1e-9 * max(1.0, float(np.max(np.abs(self._A))), float(np.max(np.abs(self._B))))
+            tols = (row_tol + col_tol, row_tol)
         best = 0
         for k in range(1, len(candidates)):
-            if _lexicographically_greater(keys[k], keys[best], tol):
+            if _lexicographically_greater(keys[k], keys[best], tols):
                 best = k
         return candidates[best]
 
@@ -184,9 +189,11 @@ class MatrixGame:
         )
 
 
-def _lexicographically_greater(a: tuple[float, float], b: tuple[float, float], tol: float) -> bool:
-    """Return ``a > b`` lexicographically, treating components within ``tol`` as equal."""
-    for u, v in zip(a, b, strict=True):
+def _lexicographically_greater(
+    a: tuple[float, float], b: tuple[float, float], tols: tuple[float, float]
+) -> bool:
+    """Return ``a > b`` lexicographically, treating components within ``tols`` as equal."""
+    for u, v, tol in zip(a, b, tols, strict=True):
         if u > v + tol:
             return True
         if u < v - tol:

@@ -96,6 +96,7 @@ def solve_zero_sum(A: ArrayLike, *, backend: str = "auto") -> Equilibrium:
         solve_time=time.perf_counter() - start,
         method="zero-sum-lp",
         degenerate=False,
-        tol=tol,
+        row_tol=tol,
+        col_tol=tol,
         backend=sol.backend,
     )

@@ -57,8 +57,10 @@ def test_unknown_names():
 
 
 def test_support_pair_cap():
+    rng = np.random.default_rng(0)  # Gaussian payoffs: nondegenerate, so the cap applies
+    A, B = rng.normal(size=(12, 12)), rng.normal(size=(12, 12))
     with pytest.raises(ValueError, match="support pairs"):
-        nash_equilibria(np.zeros((12, 12)), np.zeros((12, 12)), max_support_pairs=1000)
+        nash_equilibria(A, B, max_support_pairs=1000)
 
 
 def test_is_nash_checks():
