@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from gutopt.arena import random_initial_poses
 from gutopt.geometry import ARENA, Box
+from gutopt.pursuit._validation import as_array
 
 __all__ = ["Scenario", "default_scenario", "random_scenario"]
 
@@ -30,13 +31,25 @@ class Scenario:
     Attributes
     ----------
     pursuers : numpy.ndarray, shape (3, N)
-        Pursuer poses: x (m), y (m), theta (rad).
+        Pursuer poses: x (m), y (m), theta (rad); N >= 1.
     evader : numpy.ndarray, shape (3,)
         Evader pose: x (m), y (m), theta (rad).
+
+    Raises
+    ------
+    ValueError
+        If either is not a finite array of that shape (both are stored as float64 copies).
     """
 
     pursuers: NDArray[np.float64]
     evader: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        pursuers = as_array(self.pursuers, "pursuers", (3, None))
+        if pursuers.shape[1] < 1:
+            raise ValueError("pursuers must hold at least one pose column, got shape (3, 0)")
+        object.__setattr__(self, "pursuers", pursuers)
+        object.__setattr__(self, "evader", as_array(self.evader, "evader", (3,)))
 
     @property
     def n_pursuers(self) -> int:

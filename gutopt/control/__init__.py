@@ -14,12 +14,13 @@ from __future__ import annotations
 from gutopt.control.base import PursuitCommand, PursuitController
 from gutopt.control.baselines import CBPursuit, PPPursuit
 from gutopt.control.estimation import VelocityEstimator
-from gutopt.control.gut_controller import DecisionRecord, GUTPursuit
+from gutopt.control.gut_controller import DecisionFailure, DecisionRecord, GUTPursuit
 from gutopt.control.mpc_tracker import MPCTracker
 from gutopt.control.tracking import ProportionalTracker, Tracker
 
 __all__ = [
     "CBPursuit",
+    "DecisionFailure",
     "DecisionRecord",
     "GUTPursuit",
     "MPCTracker",

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from gutopt import constants
 from gutopt.control.base import TACTIC_BOX, PursuitCommand
+from gutopt.games import SolverError
 from gutopt.geometry import Box
 from gutopt.pursuit import (
     DEFAULT_FORMATION_SETTINGS,
@@ -19,7 +20,10 @@ from gutopt.pursuit import (
 )
 from gutopt.tree import Decision, UtilityTree
 
-__all__ = ["DecisionRecord", "GUTPursuit"]
+__all__ = ["DecisionFailure", "DecisionRecord", "GUTPursuit"]
+
+#: What the GUT controller does when a decision fails and no earlier decision exists.
+BASELINE_TACTIC = "cb"
 
 
 @dataclass(frozen=True)
@@ -48,12 +52,39 @@ class DecisionRecord:
     decision: Decision
 
 
+@dataclass(frozen=True)
+class DecisionFailure:
+    """A GUT decision that failed (a game solver's error), and what was done instead.
+
+    Attributes
+    ----------
+    time : float
+        Episode time of the failed decision (s).
+    error : str
+        The solver's error (``gutopt.games.SolverError`` message).
+    fallback : str
+        ``"kept formation/tactic"`` (the decision in force stayed in force) or
+        ``"cb baseline"`` (no decision yet: every pursuer steered at the evader by constant
+        bearing, as the CB baseline does).
+    """
+
+    time: float
+    error: str
+    fallback: str
+
+
 class GUTPursuit:
     """Pursuers following the most probable strategy path of the pursuit GUT.
 
     The tree is evaluated every ``decision_period`` seconds (the paper's Algorithm 1
     loop); between decisions the chosen formation's slots move with the evader every
     step and the chosen tactic steers each pursuer at its own slot.
+
+    A decision whose games cannot be solved (``gutopt.games.SolverError``: a HiGHS error
+    status, a failed certificate) never stops the pursuers: the decision in force stays in
+    force, or, before the first decision, every pursuer steers at the evader by constant
+    bearing (the CB baseline); the failure is logged in :attr:`failures` and the tree is
+    tried again one ``decision_period`` later.
 
     Parameters
     ----------
@@ -91,8 +122,9 @@ class GUTPursuit:
         self.reset()
 
     def reset(self) -> None:
-        """Forget decisions and slot assignments before a new episode."""
+        """Forget decisions, failures and slot assignments before a new episode."""
         self.decisions: list[DecisionRecord] = []
+        self.failures: list[DecisionFailure] = []
         self._next_decision = -math.inf
         self._slots: FormationSlots | None = None
 
@@ -117,6 +149,19 @@ class GUTPursuit:
         self._next_decision = state.time + self.decision_period - 1e-9
         return record
 
+    def _try_decide(self, state: PursuitState) -> DecisionRecord | None:
+        """Decide; on a solver failure keep the decision in force (None if there is none)."""
+        try:
+            return self._decide(state)
+        except SolverError as exc:
+            current = self.current
+            fallback = (
+                "cb baseline" if current is None else f"kept {current.formation}/{current.tactic}"
+            )
+            self.failures.append(DecisionFailure(state.time, str(exc), fallback))
+            self._next_decision = state.time + self.decision_period - 1e-9
+            return current
+
     def command(self, state: PursuitState) -> PursuitCommand:
         """Re-decide if due, then steer each pursuer at its formation slot by the tactic.
 
@@ -128,10 +173,22 @@ class GUTPursuit:
         Returns
         -------
         PursuitCommand
+            Before any decision could be made (the first one failed), the CB baseline's
+            command (``formation`` None).
         """
         record = self.current
-        if record is None or state.time >= self._next_decision:
-            record = self._decide(state)
+        if state.time >= self._next_decision:  # -inf before the first decision
+            record = self._try_decide(state)
+        if record is None:
+            cmd = tactic_command(
+                BASELINE_TACTIC,
+                state.pursuer_positions,
+                state.evader_position,
+                state.evader_velocity,
+                state.pursuer_speed,
+                box=self.tactic_box,
+            )
+            return PursuitCommand(cmd.reference_points, cmd, None)
         self._slots = plan_formation(
             record.formation,
             state.pursuer_positions,

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
+import numpy as np
+
 from gutopt import constants
-from gutopt._validation import check_choice, check_positive
+from gutopt._validation import check_choice, check_integer, check_positive
 from gutopt.pursuit import APPROACHES, DEFAULT_EVADER_SPEED, PERTURBATIONS
 
 __all__ = ["CAPTURE_RULES", "EVADERS", "METHODS", "TRACKERS", "EpisodeConfig"]
@@ -88,10 +89,10 @@ class EpisodeConfig:
     record_trajectory: bool = False
 
     def __post_init__(self) -> None:
+        # Normalise as well as check: numpy integers become int and numbers become float,
+        # so configs stay hashable, JSON-serialisable and equal to their CSV round trip.
         for name in ("n_pursuers", "max_steps", "mpc_horizon", "seed"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ValueError(f"{name} must be an integer, got {value!r}")
+            object.__setattr__(self, name, check_integer(getattr(self, name), name))
         if not 1 <= self.n_pursuers <= 20:
             raise ValueError(f"n_pursuers must be in [1, 20], got {self.n_pursuers}")
         if self.max_steps < 1:
@@ -100,10 +101,21 @@ class EpisodeConfig:
             raise ValueError(f"mpc_horizon must be >= 2 steps, got {self.mpc_horizon}")
         if self.seed < 0:
             raise ValueError(f"seed must be >= 0, got {self.seed}")
-        check_positive(self.speed_ratio, "speed_ratio", "Vp/Ve")
-        check_positive(self.evader_speed, "evader_speed", "m/s")
-        check_positive(self.capture_distance, "capture_distance", "m")
-        check_positive(self.decision_period, "decision_period", "s")
+        for name, unit, zero in (
+            ("speed_ratio", "Vp/Ve", False),
+            ("evader_speed", "m/s", False),
+            ("capture_distance", "m", False),
+            ("decision_period", "s", False),
+            ("velocity_time_constant", "s", True),
+        ):
+            value = check_positive(getattr(self, name), name, unit, allow_zero=zero)
+            object.__setattr__(self, name, value)
+        if isinstance(self.record_trajectory, np.bool_):
+            object.__setattr__(self, "record_trajectory", bool(self.record_trajectory))
+        if not isinstance(self.record_trajectory, bool):
+            raise ValueError(
+                f"record_trajectory must be True or False, got {self.record_trajectory!r}"
+            )
         if self.evader_speed > constants.MAX_LINEAR_SPEED:
             raise ValueError(
                 f"evader_speed {self.evader_speed} m/s exceeds the robots' "
@@ -118,10 +130,6 @@ class EpisodeConfig:
             raise ValueError(
                 f"decision_period must be >= one control period {constants.DT} s, "
                 f"got {self.decision_period}"
-            )
-        if not math.isfinite(self.velocity_time_constant) or self.velocity_time_constant < 0:
-            raise ValueError(
-                f"velocity_time_constant must be >= 0 s, got {self.velocity_time_constant}"
             )
         check_choice(self.method, "method", METHODS)
         check_choice(self.capture_rule, "capture_rule", CAPTURE_RULES)

@@ -69,10 +69,17 @@ class PursuitEpisode:
         barrier: UnicycleBarrier | None = None,
         scenario: Scenario | None = None,
     ) -> None:
+        if not isinstance(config, EpisodeConfig):
+            raise ValueError(f"config must be an EpisodeConfig, got {type(config).__name__}")
         self.config = config
         pose_seed, evader_seed = np.random.SeedSequence(config.seed).spawn(2)
         if scenario is None:
             scenario = _scenario(config, np.random.default_rng(pose_seed))
+        elif not isinstance(scenario, Scenario):
+            raise ValueError(
+                f"scenario must be a gutopt.scenarios.Scenario or None, got "
+                f"{type(scenario).__name__}"
+            )
         elif scenario.n_pursuers != config.n_pursuers:
             raise ValueError(
                 f"scenario has {scenario.n_pursuers} pursuers, config.n_pursuers is "
@@ -205,6 +212,7 @@ class PursuitEpisode:
             timings=StageTimings(**self._stage),
             wall_time=self._wall,
             trajectory=None if self._trajectory is None else np.stack(self._trajectory),
+            decision_failures=tuple(getattr(self.controller, "failures", ())),
         )
 
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from gutopt.control import DecisionRecord
+from gutopt.control import DecisionFailure, DecisionRecord
 from gutopt.episode.config import EpisodeConfig
 from gutopt.metrics import RobotEnergy
 from gutopt.pursuit import EvaderMode
@@ -70,6 +70,10 @@ class EpisodeResult:
         Wall time of the whole episode (s).
     trajectory : numpy.ndarray or None
         Poses per step, shape (steps + 1, 3, n_pursuers + 1), evader last, if recorded.
+    decision_failures : tuple of DecisionFailure
+        GUT decisions whose games could not be solved, each with the fallback used (the
+        decision in force kept, or the CB baseline); empty for CB and PP.  Not a column of
+        :meth:`summary` (the results-file format is unchanged).
     """
 
     config: EpisodeConfig
@@ -90,6 +94,7 @@ class EpisodeResult:
     timings: StageTimings
     wall_time: float
     trajectory: NDArray[np.float64] | None = None
+    decision_failures: tuple[DecisionFailure, ...] = ()
 
     @property
     def mean_path_length(self) -> float:

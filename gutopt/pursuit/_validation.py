@@ -66,7 +66,7 @@ def as_points(value: ArrayLike, name: str, n: int) -> NDArray[np.float64]:
 
 def check_speed(value: float, name: str) -> float:
     """Return ``value`` as float if it is a speed in (0, MAX_LINEAR_SPEED] m/s, else raise."""
-    v = float(value)
+    v = check_positive(value, name, "m/s")
     if not (math.isfinite(v) and 0.0 < v <= constants.MAX_LINEAR_SPEED):
         raise ValueError(
             f"{name} must be a speed in (0, {constants.MAX_LINEAR_SPEED}] m/s, got {value}"

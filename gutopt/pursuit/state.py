@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from gutopt.geometry import ARENA, Box
-from gutopt.pursuit._validation import as_array, check_speed
+from gutopt.pursuit._validation import as_array, check_positive, check_speed
 
 #: How far (m) a robot centre may lie outside ``box`` and still be accepted. It absorbs the
 #: overshoot of one forward-Euler step at full speed (0.2 m/s * 0.033 s = 0.0066 m) with room.
@@ -68,9 +67,7 @@ class PursuitState:
         velocity = as_array(self.evader_velocity, "evader_velocity", (2,))
         if not isinstance(self.box, Box):
             raise ValueError(f"box must be a gutopt.geometry.Box, got {type(self.box).__name__}")
-        time = float(self.time)
-        if not (math.isfinite(time) and time >= 0.0):
-            raise ValueError(f"time must be a finite non-negative number of seconds, got {time}")
+        time = check_positive(self.time, "time", "s", allow_zero=True)
         loose = Box(
             self.box.xmin - BOX_TOLERANCE,
             self.box.xmax + BOX_TOLERANCE,

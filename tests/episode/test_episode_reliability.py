@@ -1,0 +1,143 @@
+"""A failing decision, tracker or filter never ends an episode; bad configurations are named."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import highspy
+import numpy as np
+import pytest
+
+from gutopt import EpisodeConfig, run_episode
+from gutopt.control import CBPursuit, GUTPursuit
+from gutopt.episode import PursuitEpisode
+from gutopt.pursuit import PursuitState
+from gutopt.scenarios import Scenario, default_scenario
+
+
+def _highs_fails(monkeypatch):
+    """Every HiGHS run from now on returns an error status (HighsStatus.kError)."""
+    monkeypatch.setattr(highspy.Highs, "run", lambda self: highspy.HighsStatus.kError)
+
+
+def test_a_decision_that_fails_keeps_the_decision_in_force(monkeypatch):
+    config = EpisodeConfig(n_pursuers=3, method="gut", tracking="proportional", max_steps=400)
+    episode = PursuitEpisode(config)
+    while episode.arena.time < 2.5:  # decisions at 0, 1 and 2 s
+        episode.step()
+    kept = episode.controller.current
+    with monkeypatch.context() as patch:
+        _highs_fails(patch)
+        while episode.arena.time < 5.5:  # the decisions at 3, 4 and 5 s fail
+            episode.step()
+    result = episode.run()
+    failures = result.decision_failures
+    period = 31 * 0.033  # a decision at the first step at least 1 s after the last one
+    times = [d.time for d in result.decisions]
+    np.testing.assert_allclose(times[:3], [0.0, period, 2 * period])
+    np.testing.assert_allclose([f.time for f in failures], [3 * period, 4 * period, 5 * period])
+    assert all(f.fallback == f"kept {kept.formation}/{kept.tactic}" for f in failures)
+    assert all("status" in f.error for f in failures)
+    assert times[3] == pytest.approx(6 * period)  # the tree is used again
+    assert result.steps > 170 and result.collisions == 0
+
+
+def test_before_any_decision_the_pursuers_follow_the_cb_baseline(monkeypatch):
+    sc = default_scenario(3)
+    state = PursuitState(sc.pursuers, sc.evader, np.array([0.1, 0.0]), 0.126, 0.12, time=0.0)
+    gut = GUTPursuit()
+    with monkeypatch.context() as patch:
+        _highs_fails(patch)
+        command = gut.command(state)
+    assert command.formation is None and gut.current is None
+    assert [f.fallback for f in gut.failures] == ["cb baseline"]
+    np.testing.assert_array_equal(command.references, CBPursuit().command(state).references)
+    later = dataclasses.replace(state, time=1.0)
+    assert gut.command(later).formation in ("circle", "semicircle")  # HiGHS works again
+
+
+def test_a_whole_episode_with_a_broken_decision_layer_still_runs(monkeypatch):
+    _highs_fails(monkeypatch)
+    config = EpisodeConfig(n_pursuers=3, method="gut", tracking="proportional", max_steps=120)
+    result = run_episode(config)
+    assert result.steps == 120 and not result.decisions
+    assert len(result.decision_failures) == 4  # at 0, 1, 2 and 3 s
+    assert result.summary()["n_decisions"] == 0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"speed_ratio": "1.05"}, "speed_ratio must be a finite number"),
+        ({"evader_speed": None}, "evader_speed must be a finite number"),
+        ({"velocity_time_constant": None}, "velocity_time_constant must be a finite number"),
+        ({"decision_period": True}, "decision_period must be a finite number"),
+        ({"method": np.array(["gut"])}, "method must be one of"),
+        ({"method": np.array(["gut", "cb"])}, "method must be one of"),
+        ({"record_trajectory": "yes"}, "record_trajectory must be True or False"),
+        ({"record_trajectory": 1}, "record_trajectory must be True or False"),
+        ({"seed": 3.0}, "seed must be an integer"),
+        ({"n_pursuers": "3"}, "n_pursuers must be an integer"),
+    ],
+)
+def test_bad_configurations_name_the_field(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        EpisodeConfig(**kwargs)
+
+
+def test_numpy_scalars_are_accepted_and_normalised():
+    config = EpisodeConfig(
+        n_pursuers=np.int64(3),
+        seed=np.int64(3),
+        max_steps=np.int32(50),
+        speed_ratio=np.float64(1.05),
+        record_trajectory=np.bool_(False),
+    )
+    plain = EpisodeConfig(n_pursuers=3, seed=3, max_steps=50, speed_ratio=1.05)
+    assert config == plain and hash(config) == hash(plain)
+    assert type(config.seed) is int and type(config.speed_ratio) is float
+    assert json.loads(json.dumps(config.as_dict())) == plain.as_dict()
+    assert type(config.record_trajectory) is bool
+    a = run_episode(dataclasses.replace(config, tracking="proportional"))
+    b = run_episode(dataclasses.replace(plain, tracking="proportional"))
+    assert a.summary() | {"wall_time": 0} == b.summary() | {"wall_time": 0}
+
+
+@pytest.mark.parametrize(
+    ("pursuers", "evader", "message"),
+    [
+        (np.zeros((2, 3)), np.zeros(3), "pursuers must have shape"),
+        (np.zeros((3, 3)), np.zeros(2), "evader must have shape"),
+        ([[0.0, 0.0, 0.0]], [0.0, 0.0, 0.0], "pursuers must have shape"),
+        (np.zeros((3, 0)), np.zeros(3), "at least one pose"),
+        (np.full((3, 3), np.nan), np.zeros(3), "pursuers must be finite"),
+        ("abc", np.zeros(3), "pursuers must be numeric"),
+    ],
+)
+def test_a_wrongly_shaped_scenario_is_named(pursuers, evader, message):
+    with pytest.raises(ValueError, match=message):
+        Scenario(pursuers, evader)
+
+
+def test_the_episode_checks_its_config_and_scenario_types():
+    with pytest.raises(ValueError, match="config must be an EpisodeConfig"):
+        PursuitEpisode({"n_pursuers": 3})
+    with pytest.raises(ValueError, match=r"scenario must be a gutopt\.scenarios\.Scenario"):
+        PursuitEpisode(EpisodeConfig(), scenario=np.zeros((3, 4)))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"pursuer_speed": None}, "pursuer_speed must be a finite number"),
+        ({"pursuer_speed": "0.1"}, "pursuer_speed must be a finite number"),
+        ({"time": None}, "time must be a finite number"),
+        ({"time": "0"}, "time must be a finite number"),
+    ],
+)
+def test_pursuit_state_names_bad_scalars(kwargs, message):
+    sc = default_scenario(3)
+    args = {"pursuer_speed": 0.126, "evader_speed": 0.12, **kwargs}
+    with pytest.raises(ValueError, match=message):
+        PursuitState(sc.pursuers, sc.evader, np.zeros(2), **args)
