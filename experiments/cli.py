@@ -8,16 +8,22 @@ Commands
 ``report``  ``summary.csv`` / ``summary.md`` from a results directory.
 
 Exit codes: 0 success, 1 an episode failed (finished rows are kept; rerun with
-``--resume``), 2 bad arguments or an unusable results directory, 130 interrupted.
+``--resume``), 2 bad arguments or an unusable results directory (one message naming the
+file and the problem: a file in the way, permission denied, a damaged ``results.csv``,
+another run writing to the same ``--out``), 130 interrupted (Ctrl-C), 143 terminated
+(SIGTERM). On an interrupt or SIGTERM the worker processes are stopped at once and every
+finished episode stays saved; workers also exit by themselves if the command is killed.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from experiments.backends import BACKENDS, Backend, TaskFailed, make_backend
@@ -27,11 +33,37 @@ from gutopt.episode import CAPTURE_RULES, EVADERS, METHODS, TRACKERS
 
 __all__ = ["build_parser", "main"]
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 
 
 class UsageError(Exception):
     """A semantic argument error: reported like an argparse error, exit code 2."""
+
+
+class Terminated(BaseException):
+    """Raised in the main thread by SIGTERM, so that cleanup runs (exit code 143).
+
+    A ``BaseException``, like ``KeyboardInterrupt``: code that guards solver calls with
+    ``except Exception`` (an episode running in this process) must not swallow it.
+    """
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated
+
+
+@contextlib.contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """Turn SIGTERM into :class:`Terminated` in the main thread while the command runs."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _positive_int(text: str) -> int:
@@ -325,11 +357,7 @@ def _animate(sweep: SweepConfig, path: Path) -> None:
 
 
 def _run_sweep_command(args: argparse.Namespace) -> int:
-    from experiments.artifacts import write_figures
-    from experiments.report import SUMMARY_MD, write_report
-    from experiments.runner import ResultsExistError, run_sweep
-    from experiments.stats import cell_line
-    from experiments.store import RESULTS_FILE, load_results
+    from experiments.store import results_lock
 
     sweep = sweep_from_args(args)
     out = args.out if args.out is not None else _default_out(args)
@@ -337,12 +365,23 @@ def _run_sweep_command(args: argparse.Namespace) -> int:
         return _dry_run(sweep, out)
     if args.scheduler is not None and args.backend != "dask":
         raise UsageError("--scheduler needs --backend dask")
+    with results_lock(out):  # the whole command: episodes, summary, figures
+        return _sweep_locked(args, sweep, out)
+
+
+def _sweep_locked(args: argparse.Namespace, sweep: SweepConfig, out: Path) -> int:
+    from experiments.artifacts import write_figures
+    from experiments.report import SUMMARY_MD, write_report
+    from experiments.runner import ResultsExistError, run_sweep
+    from experiments.stats import cell_line
+    from experiments.store import RESULTS_FILE, load_results
+
     start = time.perf_counter()
     backend: Backend | None = None
     try:
         try:
             backend = make_backend(args.backend, args.jobs, args.scheduler)
-        except RuntimeError as exc:
+        except (RuntimeError, ValueError) as exc:
             raise UsageError(str(exc)) from None
         try:
             run = run_sweep(
@@ -361,6 +400,11 @@ def _run_sweep_command(args: argparse.Namespace) -> int:
                 f"discarded a partial last line ({run.discarded_bytes} bytes) of "
                 f"{out / RESULTS_FILE}: that episode was run again"
             )
+        if run.repaired_duplicates:
+            _say(
+                f"removed {run.repaired_duplicates} duplicate rows (an episode_key already in "
+                f"the file) from {out / RESULTS_FILE}; the first row of each episode is kept"
+            )
         summary = write_report(out)
         if not args.no_figures:
             figures = write_figures(out, backend=backend)
@@ -368,6 +412,11 @@ def _run_sweep_command(args: argparse.Namespace) -> int:
                 _say(f"warning: {line}")
         if args.command == "run" and args.animate is not None:
             _animate(sweep, args.animate)
+    except BaseException:
+        if backend is not None:  # an error, Ctrl-C or SIGTERM: stop the workers now
+            backend.terminate()
+            backend = None
+        raise
     finally:
         if backend is not None:
             backend.close()
@@ -433,6 +482,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv : sequence of str, optional
         Arguments without the program name (default ``sys.argv[1:]``).
     """
+    from experiments.store import ResultsError
+
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -440,8 +491,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0)
     prog = f"{parser.prog} {args.command}"
     try:
-        return _COMMANDS[args.command](args)
-    except UsageError as exc:
+        with _sigterm_raises():
+            return _COMMANDS[args.command](args)
+    except (UsageError, ResultsError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except (FileNotFoundError, ValueError) as exc:
@@ -465,3 +517,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERRUPTED
+    except Terminated:
+        print(
+            f"{prog}: terminated (SIGTERM); every finished episode is saved, rerun the same "
+            "command with --resume to continue",
+            file=sys.stderr,
+        )
+        return EXIT_TERMINATED

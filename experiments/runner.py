@@ -2,6 +2,11 @@
 
 A results directory holds ``results.csv`` (one row per episode, see
 :mod:`experiments.store`) and ``sweep.json`` (the last sweep run into it, for reference).
+A run holds the directory's lock (:func:`experiments.store.results_lock`) from start to
+end, so a second writer is refused instead of losing or duplicating rows.  A resumed run
+first checks every saved row (:func:`experiments.rows.check_rows`), repairs duplicated
+episode keys, and refuses rows of another version, other shared settings or another base
+seed.
 """
 
 from __future__ import annotations
@@ -17,9 +22,16 @@ from pathlib import Path
 
 import gutopt
 from experiments.backends import Backend, LocalBackend
+from experiments.rows import check_rows
 from experiments.stats import cell_line
-from experiments.store import RESULTS_FILE, ResultStore, write_atomic
-from experiments.sweep import EpisodeSpec, SweepConfig, config_from_row, shared_settings
+from experiments.store import RESULTS_FILE, ResultStore, results_lock, write_atomic
+from experiments.sweep import (
+    EpisodeSpec,
+    SweepConfig,
+    config_from_row,
+    shared_settings,
+    trial_seed,
+)
 from experiments.worker import run_spec
 
 __all__ = ["SWEEP_FILE", "ResultsExistError", "RunSummary", "pending_specs", "run_sweep"]
@@ -56,6 +68,9 @@ class RunSummary:
         and this ratio only measures concurrency.
     steps : int
         Control steps simulated now.
+    repaired_duplicates : int
+        Rows dropped from the results file because an earlier row had the same episode key
+        (a resumed directory that two runs had written to at once).
     """
 
     out_dir: Path
@@ -66,6 +81,7 @@ class RunSummary:
     wall_time: float
     episode_time: float
     steps: int
+    repaired_duplicates: int = 0
 
 
 def pending_specs(specs: Sequence[EpisodeSpec], store: ResultStore) -> list[EpisodeSpec]:
@@ -93,6 +109,20 @@ def _check_settings(store: ResultStore, sweep: SweepConfig) -> None:
             raise ResultsExistError(
                 f"{store.path} holds episodes with other settings ({diff}); their statistics "
                 "would mix, so resume with the same settings or use another --out directory"
+            )
+
+
+def _check_seeds(store: ResultStore, sweep: SweepConfig) -> None:
+    """Refuse rows that were not seeded from this sweep's base seed (pairing would break)."""
+    for row in store.rows():
+        n, ratio, trial = int(row["n_pursuers"]), float(row["speed_ratio"]), int(row["trial"])
+        expected = trial_seed(sweep.base_seed, n, ratio, trial)
+        if int(row["seed"]) != expected:
+            raise ResultsExistError(
+                f"{store.path} holds episodes of another base seed (trial {trial} of "
+                f"{n}v1 at ratio {ratio:g} has seed {row['seed']}, --seed {sweep.base_seed} "
+                "gives it another); resume with the --seed of the first run or use another "
+                "--out directory"
             )
 
 
@@ -144,25 +174,44 @@ def run_sweep(
     Raises
     ------
     ResultsExistError
-        Results exist and ``resume`` is false, or they were written by another version or
-        with other shared settings (``max_steps``, ``tracking``, evader, ...).
+        Results exist and ``resume`` is false, or they were written by another version,
+        with other shared settings (``max_steps``, ``tracking``, evader, ...) or from
+        another base seed.
+    experiments.store.ResultsLockedError
+        Another process is running into ``out_dir``.
+    experiments.store.ResultsError
+        ``out_dir`` or its results file cannot be used (a file in the way, permission
+        denied, a damaged ``results.csv``): the message names the file and the problem.
     experiments.backends.TaskFailed
         When an episode raises; every row finished before is saved, so ``resume`` continues.
     """
+    with results_lock(out_dir) as out:
+        return _run_locked(sweep, out, backend, resume, progress, verbose, log)
+
+
+def _run_locked(
+    sweep: SweepConfig,
+    out: Path,
+    backend: Backend | None,
+    resume: bool,
+    progress: bool,
+    verbose: bool,
+    log: Callable[[str], None] | None,
+) -> RunSummary:
     from tqdm import tqdm
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    store = ResultStore(out / RESULTS_FILE)
+    store = ResultStore(out / RESULTS_FILE, repair=resume)
     if len(store) and not resume:
         raise ResultsExistError(
             f"{store.path} already holds {len(store)} episodes; pass --resume to continue "
             "it or choose another --out directory"
         )
     if len(store):
+        check_rows(store.rows(), store.path)
         _check_versions(store)
         _check_settings(store, sweep)
+        _check_seeds(store, sweep)
     specs = sweep.specs()
     todo = pending_specs(specs, store)
     meta = {"gutopt_version": gutopt.__version__, "sweep": sweep.as_dict()}
@@ -202,6 +251,7 @@ def run_sweep(
         wall_time=time.perf_counter() - start,
         episode_time=episode_time,
         steps=steps,
+        repaired_duplicates=store.dropped_duplicates,
     )
 
 

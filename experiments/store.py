@@ -10,29 +10,61 @@ Guarantees
   the store discards such a trailing partial line (it has no newline yet), so a resumed run
   simply runs that episode again.
 * Every row carries an ``episode_key``; appending a key that is already present raises, so
-  the file never holds a duplicate.
+  the file never holds a duplicate. A file that holds some anyway (written by an older
+  version, or by two runs before the directory lock existed) is refused with a message,
+  except by a store opened with ``repair=True`` (a resumed run), which keeps the first row
+  of each key, rewrites the file atomically and reports how many rows it dropped.
+* A file that cannot be used (a directory, unreadable, not UTF-8, a byte-order mark, NUL
+  bytes, a row with the wrong number of fields, no ``episode_key`` column) raises
+  :class:`ResultsError`, whose message names the file and the problem; nothing is modified.
+* :func:`results_lock` holds an OS lock on a results directory (``fcntl.flock``, or
+  ``msvcrt.locking`` on Windows) for the duration of a run, so a second writer is refused
+  with :class:`ResultsLockedError` instead of interleaving rows with the first.
 """
 
 from __future__ import annotations
 
+import codecs
+import contextlib
 import csv
 import io
 import os
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 from experiments.worker import Row
 
 __all__ = [
     "DISPLAY_ORDER",
+    "LOCK_FILE",
     "RESULTS_FILE",
     "ResultStore",
+    "ResultsError",
+    "ResultsLockedError",
     "load_results",
+    "results_lock",
     "sort_rows",
     "write_atomic",
 ]
 
 #: File name of the per-episode rows inside a results directory.
 RESULTS_FILE = "results.csv"
+
+#: File a run locks inside its results directory (it holds the locking process's id).
+LOCK_FILE = ".gutopt-experiments.lock"
+
+
+class ResultsError(ValueError):
+    """A results directory or file that cannot be used; the message names it and why."""
+
+
+class ResultsLockedError(ResultsError):
+    """Another process is writing to the results directory (it holds the lock)."""
+
+
+def _reason(exc: OSError) -> str:
+    return exc.strerror or type(exc).__name__
 
 #: Order of methods in tables and figures (the paper's bar order).
 DISPLAY_ORDER: tuple[str, ...] = ("cb", "pp", "gut")
@@ -58,18 +90,29 @@ def _fsync_directory(directory: Path) -> None:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and ``os.replace`` (atomic)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write ``text`` to ``path`` through a temporary file and ``os.replace`` (atomic).
+
+    Raises
+    ------
+    ResultsError
+        If the file or its directory cannot be written (naming the path and the reason).
+    """
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
             handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise ResultsError(f"cannot write {path}: {_reason(exc)}") from exc
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
         raise
     _fsync_directory(path.parent)
 
@@ -85,15 +128,20 @@ class ResultStore:
         Open for appending: a trailing partial line is then cut from the file. Read-only
         stores (``writable=False``, for reports while a run may still be writing) ignore
         such a line and never modify the file.
+    repair : bool
+        With ``writable``: keep the first row of each duplicated ``episode_key`` and rewrite
+        the file without the others (see :attr:`dropped_duplicates`) instead of refusing it.
 
     Raises
     ------
-    ValueError
-        If the existing file is damaged other than by a partial last line (a row with the
-        wrong number of fields, a missing ``episode_key`` column, a duplicated key).
+    ResultsError
+        If the file cannot be used (see the module notes): the message names the file, the
+        line where that applies, and the problem.
     """
 
-    def __init__(self, path: str | os.PathLike[str], *, writable: bool = True) -> None:
+    def __init__(
+        self, path: str | os.PathLike[str], *, writable: bool = True, repair: bool = False
+    ) -> None:
         self.path = Path(path)
         self.writable = writable
         self.columns: list[str] | None = None
@@ -101,44 +149,91 @@ class ResultStore:
         self._keys: set[str] = set()
         self._fd: int | None = None
         self.discarded_bytes = 0
-        self._read()
+        self.dropped_duplicates = 0
+        self._read(repair and writable)
 
-    def _read(self) -> None:
-        if not self.path.exists():
+    def _load(self) -> bytes | None:
+        try:
+            if not self.path.exists():
+                return None
+            return self.path.read_bytes()
+        except IsADirectoryError:
+            raise ResultsError(f"{self.path} is a directory, not a results file") from None
+        except OSError as exc:
+            raise ResultsError(f"cannot read {self.path}: {_reason(exc)}") from exc
+
+    def _read(self, repair: bool) -> None:
+        data = self._load()
+        if data is None:
             return
-        data = self.path.read_bytes()
         keep = data.rfind(b"\n") + 1
-        self.discarded_bytes = len(data) - keep
-        if self.discarded_bytes and self.writable:
-            self._cut(keep)
-        reader = csv.reader(io.StringIO(data[:keep].decode("utf-8"), newline=""))
-        header = next(reader, None)
-        if header is None:
+        if data.startswith(codecs.BOM_UTF8):
+            raise ResultsError(
+                f"{self.path} starts with a UTF-8 byte-order mark: it was saved by another "
+                "program (a spreadsheet?), not by gutopt; restore the original file or use "
+                "another --out directory"
+            )
+        try:
+            text = data[:keep].decode("utf-8")
+            lines = list(csv.reader(io.StringIO(text, newline="")))
+        except UnicodeDecodeError as exc:
+            raise ResultsError(
+                f"{self.path} is not a UTF-8 CSV file (undecodable byte at offset {exc.start}); "
+                "not a results file"
+            ) from None
+        except csv.Error as exc:
+            raise ResultsError(f"{self.path} is not a valid CSV file: {exc}") from None
+        if not lines:
+            if keep < len(data) and self.writable:
+                self._cut(keep)
+            self.discarded_bytes = len(data) - keep
             return
+        header = lines[0]
         if "episode_key" not in header:
-            raise ValueError(f"{self.path}: no 'episode_key' column; not a results file")
+            raise ResultsError(f"{self.path}: no 'episode_key' column; not a results file")
         key_index = header.index("episode_key")
-        for line, values in enumerate(reader, start=2):
+        first_line: dict[str, int] = {}
+        duplicates: list[int] = []
+        for line, values in enumerate(lines[1:], start=2):
             if len(values) != len(header):
-                raise ValueError(
+                raise ResultsError(
                     f"{self.path}:{line}: expected {len(header)} fields, got {len(values)}"
                 )
             key = values[key_index]
             if key in self._keys:
-                raise ValueError(f"{self.path}:{line}: duplicate episode_key {key}")
+                if not repair:
+                    raise ResultsError(
+                        f"{self.path}:{line}: duplicate episode_key {key} (first on line "
+                        f"{first_line[key]}); resume the run (--resume) to repair the file"
+                    )
+                duplicates.append(line)
+                continue
+            first_line[key] = line
             self._keys.add(key)
             self._rows.append(dict(zip(header, values, strict=True)))
         self.columns = header
+        self.discarded_bytes = len(data) - keep
+        if duplicates:
+            drop = set(duplicates)
+            raw = data[:keep].split(b"\n")[:-1]  # one entry per line (no line breaks in cells)
+            kept = [line for number, line in enumerate(raw, start=1) if number not in drop]
+            write_atomic(self.path, b"".join(line + b"\n" for line in kept).decode("utf-8"))
+            self.dropped_duplicates = len(duplicates)
+        elif self.discarded_bytes and self.writable:
+            self._cut(keep)
 
     def _cut(self, keep: int) -> None:
         """Drop a trailing partial line (a kill during a write): keep the first bytes."""
-        if keep == 0:  # not even a complete header: start afresh
-            self.path.unlink()
-            return
-        with open(self.path, "r+b") as handle:
-            handle.truncate(keep)
-            handle.flush()
-            os.fsync(handle.fileno())
+        try:
+            if keep == 0:  # not even a complete header: start afresh
+                self.path.unlink()
+                return
+            with open(self.path, "r+b") as handle:
+                handle.truncate(keep)
+                handle.flush()
+                os.fsync(handle.fileno())
+        except OSError as exc:
+            raise ResultsError(f"cannot repair {self.path}: {_reason(exc)}") from exc
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -183,12 +278,15 @@ class ResultStore:
         if any("\n" in s or "\r" in s for s in strings):
             raise ValueError("result values must not contain line breaks")
         data = _format(strings).encode("utf-8")
-        if self._fd is None:
-            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
-        written = os.write(self._fd, data)
-        while written < len(data):  # never for regular files; kept for completeness
-            written += os.write(self._fd, data[written:])
-        os.fsync(self._fd)
+        try:
+            if self._fd is None:
+                self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+            written = os.write(self._fd, data)
+            while written < len(data):  # never for regular files; kept for completeness
+                written += os.write(self._fd, data[written:])
+            os.fsync(self._fd)
+        except OSError as exc:
+            raise ResultsError(f"cannot append to {self.path}: {_reason(exc)}") from exc
         self._keys.add(key)
         self._rows.append(dict(zip(self.columns, strings, strict=True)))
 
@@ -226,12 +324,123 @@ def sort_rows(rows: list[dict[str, str]]) -> list[dict[str, str]]:
 def load_results(directory: str | os.PathLike[str]) -> list[dict[str, str]]:
     """Read the rows of ``DIR/results.csv`` in grid order (a partial last line is ignored).
 
+    Every row is checked first (:func:`experiments.rows.check_rows`).
+
     Raises
     ------
     FileNotFoundError
         If the directory holds no results file.
+    ResultsError
+        If the file cannot be used (the message names it, the line and the problem).
     """
+    from experiments.rows import check_rows  # rows imports this module
+
     path = Path(directory) / RESULTS_FILE
     if not path.exists():
         raise FileNotFoundError(f"no {RESULTS_FILE} in {directory}")
-    return sort_rows(ResultStore(path, writable=False).rows())
+    rows = ResultStore(path, writable=False).rows()
+    check_rows(rows, path)
+    return sort_rows(rows)
+
+
+_LOCKS: dict[str, tuple[int, int]] = {}  # resolved directory -> (fd, depth), this process
+_LOCKS_GUARD = threading.Lock()
+
+
+def _lock_fd(fd: int) -> bool:
+    """Try to take an exclusive lock on ``fd`` without waiting; False if someone holds it."""
+    try:
+        import fcntl
+    except ImportError:  # Windows
+        import msvcrt
+
+        try:
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+        except OSError:
+            return False
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+def _holder(path: Path) -> str:
+    with contextlib.suppress(OSError, ValueError):
+        pid = int(path.read_text(encoding="utf-8").split()[0])
+        return f"process {pid}"
+    return "another process"
+
+
+@contextlib.contextmanager
+def results_lock(directory: str | os.PathLike[str]) -> Iterator[Path]:
+    """Hold the exclusive lock of a results directory (created if needed) while in the block.
+
+    The lock is an OS lock on ``DIR/.gutopt-experiments.lock``: it is released when the block
+    ends and also when the process dies (even by SIGKILL), so a stale lock file never blocks
+    a later run. Re-entrant within a process.
+
+    Parameters
+    ----------
+    directory : str or path-like
+        The results directory.
+
+    Yields
+    ------
+    pathlib.Path
+        The directory.
+
+    Raises
+    ------
+    ResultsLockedError
+        If another process holds the lock.
+    ResultsError
+        If the directory cannot be created or the lock file cannot be opened (a file in
+        the way, permission denied, ...).
+    """
+    out = Path(directory)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise ResultsError(f"cannot use {out} as a results directory: it is a file") from None
+    except NotADirectoryError:
+        raise ResultsError(
+            f"cannot use {out} as a results directory: a part of the path is a file"
+        ) from None
+    except OSError as exc:
+        raise ResultsError(f"cannot create the results directory {out}: {_reason(exc)}") from exc
+    if not out.is_dir():
+        raise ResultsError(f"cannot use {out} as a results directory: it is not a directory")
+    key = str(out.resolve())
+    with _LOCKS_GUARD:
+        held = _LOCKS.get(key)
+        if held is not None:
+            _LOCKS[key] = (held[0], held[1] + 1)
+    if held is None:
+        lock_path = out / LOCK_FILE
+        try:
+            fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError as exc:
+            raise ResultsError(f"cannot lock {out}: {lock_path}: {_reason(exc)}") from exc
+        if not _lock_fd(fd):
+            os.close(fd)
+            raise ResultsLockedError(
+                f"{out} is in use by {_holder(lock_path)} (another gutopt-experiments run is "
+                "writing to it); wait for it to finish, or choose another --out directory"
+            )
+        with contextlib.suppress(OSError):
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+        with _LOCKS_GUARD:
+            _LOCKS[key] = (fd, 1)
+    try:
+        yield out
+    finally:
+        with _LOCKS_GUARD:
+            fd, depth = _LOCKS[key]
+            if depth > 1:
+                _LOCKS[key] = (fd, depth - 1)
+            else:
+                del _LOCKS[key]
+                os.close(fd)  # releases the lock

@@ -111,6 +111,10 @@ class DaskBackend:
             self._client = None
         self._close_cluster()
 
+    def terminate(self) -> None:
+        """Stop at once (the same as :meth:`close` here: cancelling is immediate)."""
+        self.close()
+
     def __enter__(self) -> DaskBackend:
         return self
 
