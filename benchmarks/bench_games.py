@@ -32,7 +32,7 @@ class Case:
 
     name: str
     run: Callable[[], object]
-    baseline: Callable[[], object]
+    baseline: Callable[[], object] | None  # None: time the library call alone
     baseline_name: str
     repeats: int
 
@@ -137,11 +137,66 @@ def pursuit_gut_cases(quick: bool) -> list[Case]:
     ]
 
 
+def _pairwise_unique(points: list[tuple[np.ndarray, np.ndarray]]) -> int:
+    """The previous duplicate removal: compare each answer with every one kept so far."""
+    kept: list[tuple[np.ndarray, np.ndarray]] = []
+    for x, y in points:
+        if not any(
+            np.allclose(x, x0, rtol=0, atol=1e-9) and np.allclose(y, y0, rtol=0, atol=1e-9)
+            for x0, y0 in kept
+        ):
+            kept.append((x, y))
+    return len(kept)
+
+
+def degenerate_cases(quick: bool) -> list[Case]:
+    """nash_equilibria on a 10x10 all-zero game (every strategy pair is an equilibrium), and
+    its duplicate removal against the pairwise one it replaced, on that game's answers."""
+    import warnings
+
+    from gutopt.games import nash_equilibria
+    from gutopt.games.support_enumeration import DegenerateGameWarning, _Found
+
+    zeros = np.zeros((10, 10))
+
+    def solve() -> object:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DegenerateGameWarning)
+            return nash_equilibria(zeros, zeros)
+
+    eqs = solve()
+    points = [(e.row_strategy, e.col_strategy) for e in eqs]
+
+    def hashed() -> int:
+        found = _Found(10, 10)
+        for x, y in points:
+            found.add(x, y, True)
+        return len(found)
+
+    return [
+        Case(
+            name=f"dedupe {len(points)} answers (10x10 all-zero game)",
+            run=hashed,
+            baseline=lambda: _pairwise_unique(points),
+            baseline_name="pairwise allclose",
+            repeats=1,  # the baseline takes seconds
+        ),
+        Case(
+            name="nash_equilibria 10x10 all-zero (capped, 1,100 eq.)",
+            run=solve,
+            baseline=None,
+            baseline_name="",
+            repeats=1 if quick else 3,
+        ),
+    ]
+
+
 #: Benchmark groups, run in order; add one more ``*_cases`` function here to extend.
 CASE_FACTORIES: list[Callable[[bool], list[Case]]] = [
     zero_sum_cases,
     gut_tree_cases,
     pursuit_gut_cases,
+    degenerate_cases,
 ]
 
 
@@ -151,20 +206,21 @@ def time_case(case: Case, block: int = 25) -> tuple[float, float]:
     The two alternate in blocks of ``block`` calls, so both see the same machine state
     over the run while each block keeps its own caches warm.
     """
-    for _ in range(min(20, case.repeats)):
-        case.run()
-        case.baseline()
-    run_t: list[float] = []
-    base_t: list[float] = []
+    calls = [(case.run, [])] + ([] if case.baseline is None else [(case.baseline, [])])
+    for fn, _ in calls:
+        for _ in range(min(20, case.repeats)):
+            fn()
     done = 0
     while done < case.repeats:
         k = min(block, case.repeats - done)
-        for fn, out in ((case.run, run_t), (case.baseline, base_t)):
+        for fn, out in calls:
             for _ in range(k):
                 t0 = time.perf_counter()
                 fn()
                 out.append(time.perf_counter() - t0)
         done += k
+    run_t = calls[0][1]
+    base_t = calls[1][1] if len(calls) > 1 else [float("nan")]
     return statistics.median(run_t), statistics.median(base_t)
 
 
@@ -182,6 +238,9 @@ def main(argv: list[str] | None = None) -> None:
     for factory in CASE_FACTORIES:
         for case in factory(args.quick):
             run, base = time_case(case)
+            if case.baseline is None:
+                print(f"{case.name:<52} {1e6 * run:>8.1f}us {'(no baseline)':>16}")
+                continue
             print(
                 f"{case.name:<52} {1e6 * run:>8.1f}us {case.baseline_name:>16} "
                 f"{1e6 * base:>8.1f}us {base / run:>6.2f}x"
