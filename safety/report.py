@@ -67,10 +67,12 @@ class FilterReport:
         ``max_i ||dx_i - dx_nominal_i||`` [m/s] between returned and nominal single-integrator
         velocities (for the unicycle barrier: of the projection points).
     max_violation : float
-        Largest violation of the exact QP's rows (every pair included) by the returned
-        velocities, measured by the filter, not reported by the solver (row units: m^2/s
-        for pairs, rad/s for wheel rows, m/s for the rest); at most ``feasibility_tol``
-        without a fallback.
+        Largest violation of the exact QP's rows by the returned velocities, measured by the
+        filter, never taken from the solver (row units: m^2/s for pairs, rad/s for wheel
+        rows, m/s for the rest): without a fallback over the rows of the solved QP (at most
+        ``feasibility_tol``) and, in prescale mode, the pairs left out by the screening
+        (with octagon rows those are implied by the speed rows, :mod:`safety.pairs`); after
+        a fallback over every row, every pair included.
     workspace_rebuilt : bool
         Whether a new sparsity pattern had to be set up in this call.
     num_wheel_rows : int
