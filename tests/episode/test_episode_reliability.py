@@ -141,3 +141,45 @@ def test_pursuit_state_names_bad_scalars(kwargs, message):
     args = {"pursuer_speed": 0.126, "evader_speed": 0.12, **kwargs}
     with pytest.raises(ValueError, match=message):
         PursuitState(sc.pursuers, sc.evader, np.zeros(2), **args)
+
+
+def test_a_5v1_episode_survives_every_layer_failing_at_once(monkeypatch):
+    # Steps 30-150: HiGHS returns errors, CasADi's evaluation raises, and OSQP claims
+    # "solved, polished, residual 0" while returning the nominal (the lying solver).
+    import casadi as ca
+
+    from safety.backends import OSQPBackend, QPResult, QPStatus
+
+    def lying_solve(self, budget=None):
+        v = -np.asarray(self._q, dtype=float)
+        return QPResult(v, np.zeros(self._A.shape[0]), QPStatus.SOLVED, 1, 0.0, 0.0, True, "ok")
+
+    real_buffer = ca.Function.buffer
+
+    def failing_buffer(self):
+        buffer, _ = real_buffer(self)
+
+        def evaluate():
+            raise ValueError("injected CasADi failure")
+
+        return buffer, evaluate
+
+    config = EpisodeConfig(n_pursuers=5, method="gut", max_steps=180)
+    episode = PursuitEpisode(config)
+    for _ in range(30):
+        episode.step()
+    with monkeypatch.context() as patch:
+        _highs_fails(patch)
+        patch.setattr(OSQPBackend, "solve", lying_solve)
+        patch.setattr(ca.Function, "buffer", failing_buffer)
+        episode.tracker.mpc._workspaces.clear()  # rebuilt through Function.buffer
+        for _ in range(120):
+            episode.step()
+    episode.tracker.mpc._workspaces.clear()
+    result = episode.run()
+    assert result.steps == 180
+    assert (result.collisions, result.boundary_violations, result.actuator_violations) == (0, 0, 0)
+    assert result.safety_fallbacks >= 100  # every lie was caught (daqp answered instead)
+    assert result.tracking_failures >= 5 * 100
+    assert len(result.decision_failures) == 4
+    assert result.min_pair_distance > 0.12
