@@ -2,7 +2,8 @@
 
 - :func:`solve_zero_sum`: value and both optimal strategies of a zero-sum game (one LP).
 - :func:`nash_equilibria`: all equilibria of a nondegenerate bimatrix game by support
-  enumeration (one LP per support pair), with a ``degenerate`` flag otherwise.
+  enumeration (one LP per support pair), with a ``degenerate`` flag otherwise (and a
+  capped list with a :class:`DegenerateGameWarning` on games with too many).
 - :func:`correlated_equilibrium`: one LP over the joint distribution.
 - :func:`is_nash`, :func:`is_correlated_equilibrium`: certificates; every solver answer
   passes them before it is returned, else :class:`SolverError` is raised.
@@ -24,11 +25,12 @@ from gutopt.games.correlated import correlated_equilibrium
 from gutopt.games.equilibrium import CorrelatedEquilibrium, Equilibrium
 from gutopt.games.lp import LPSolution, SolverError, available_backends, solve_lp
 from gutopt.games.matrix_game import MatrixGame
-from gutopt.games.support_enumeration import nash_equilibria
+from gutopt.games.support_enumeration import DegenerateGameWarning, nash_equilibria
 from gutopt.games.zero_sum import solve_zero_sum
 
 __all__ = [
     "CorrelatedEquilibrium",
+    "DegenerateGameWarning",
     "Equilibrium",
     "LPSolution",
     "MatrixGame",
