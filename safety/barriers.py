@@ -12,7 +12,13 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from safety._validation import as_finite_array, check_same_count, positive_float
+from safety._validation import (
+    as_box,
+    as_finite_array,
+    check_instance,
+    check_same_count,
+    positive_float,
+)
 from safety.engine import BarrierEngine
 from safety.report import FilterReport
 from safety.settings import BarrierSettings, SolverSettings, SpeedLimitMode, WheelLimits
@@ -145,11 +151,12 @@ class SingleIntegratorBarrier(_EngineFacade):
         solver_settings: SolverSettings | None = None,
         unsafe_barrier_gain: float | None = None,
     ) -> None:
+        check_instance(solver_settings, SolverSettings, "solver_settings")
         self._pair_rhs = _unsafe_rhs(unsafe_barrier_gain, barrier_gain)
         settings = BarrierSettings(
             safety_radius=safety_radius,
             barrier_gain=barrier_gain,
-            boundary=None if boundary is None else tuple(boundary),  # type: ignore[arg-type]
+            boundary=None if boundary is None else as_box(boundary, "boundary"),
             boundary_gain=boundary_gain,
             magnitude_limit=magnitude_limit,  # type: ignore[arg-type]
             speed_limit=speed_limit,
@@ -267,11 +274,9 @@ class UnicycleBarrier(_EngineFacade):
         solver_settings: SolverSettings | None = None,
         unsafe_barrier_gain: float | None = None,
     ) -> None:
+        check_instance(wheel_limits, WheelLimits, "wheel_limits")
+        check_instance(solver_settings, SolverSettings, "solver_settings")
         self._pair_rhs = _unsafe_rhs(unsafe_barrier_gain, barrier_gain)
-        if wheel_limits is not None and not isinstance(wheel_limits, WheelLimits):
-            raise ValueError(
-                f"wheel_limits must be a WheelLimits or None, got {type(wheel_limits).__name__}"
-            )
         self.wheel_limits = wheel_limits
         self.safety_radius = positive_float(safety_radius, "safety_radius")
         self.projection_distance = positive_float(projection_distance, "projection_distance")
@@ -289,7 +294,7 @@ class UnicycleBarrier(_EngineFacade):
         settings = BarrierSettings(
             safety_radius=radius,
             barrier_gain=barrier_gain,
-            boundary=None if boundary is None else tuple(boundary),  # type: ignore[arg-type]
+            boundary=None if boundary is None else as_box(boundary, "boundary"),
             boundary_gain=boundary_gain,
             magnitude_limit=magnitude_limit,  # type: ignore[arg-type]
             speed_limit=speed_limit,

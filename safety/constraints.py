@@ -161,11 +161,12 @@ class ConstraintLayout:
         data = np.empty(row.size)
         data[where] = np.concatenate(vals)
         self.A = sp.csc_matrix((data, tagged.indices, tagged.indptr), shape=tagged.shape)
-        # Dense twin of A for the active-set step: entry k of A.data lives at flat index
+        # Column of every stored entry (CSC order), for the matrix-free row check below, and
+        # the dense twin of A for the active-set step: entry k of A.data lives at flat index
         # _flat[k] (row-major), every other entry is a structural zero.
-        cols = np.repeat(np.arange(2 * n), np.diff(tagged.indptr))
-        self._flat = tagged.indices * (2 * n) + cols
-        self._dense = np.zeros((self.num_rows, 2 * n))
+        self._data_col = np.repeat(np.arange(2 * n), np.diff(tagged.indptr))
+        self._flat = tagged.indices * (2 * n) + self._data_col
+        self._dense: NDArray[np.float64] | None = None  # allocated on first use
         self.lower = np.full(self.num_rows, -np.inf)
         self.upper = np.full(self.num_rows, np.inf)
         if wheel_bound is not None:
@@ -180,8 +181,34 @@ class ConstraintLayout:
         numpy.ndarray, shape (num_rows, 2N)
             The constraint matrix.
         """
+        if self._dense is None:
+            self._dense = np.zeros((self.num_rows, self.A.shape[1]))
         self._dense.flat[self._flat] = self.A.data
         return self._dense
+
+    def violation(self, v: NDArray[np.float64]) -> float:
+        """Largest violation of ``l <= A v <= u`` by ``v`` (0 if every row holds; NaN stays NaN).
+
+        Evaluated from the stored entries (``bincount`` over rows), a few microseconds for
+        the filter's sizes: the filter measures every answer itself instead of trusting a
+        solver's reported residual.
+
+        Parameters
+        ----------
+        v : numpy.ndarray, shape (2N,)
+            Interleaved velocities [m/s].
+
+        Returns
+        -------
+        float
+            The violation in row units.
+        """
+        if self.num_rows == 0:
+            return 0.0
+        av = np.bincount(
+            self.A.indices, weights=self.A.data * v.take(self._data_col), minlength=self.num_rows
+        )
+        return float(np.maximum(av - self.upper, self.lower - av).max(initial=0.0))
 
     @property
     def matrix_varies(self) -> bool:

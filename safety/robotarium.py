@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from safety._validation import as_box
 from safety.barriers import SingleIntegratorBarrier, UnicycleBarrier
 from safety.robust import RobustUnicycleBarrier
 from safety.settings import SolverSettings, WheelLimits
@@ -56,12 +57,7 @@ DROPIN_SOLVER_SETTINGS = SolverSettings(active_set=True)
 
 
 def _box(points: ArrayLike | None, default: ArrayLike) -> tuple[float, float, float, float]:
-    box = np.ravel(np.asarray(default if points is None else points, dtype=np.float64))
-    if box.size != 4:
-        raise ValueError(
-            f"boundary_points must be 4 numbers [xmin, xmax, ymin, ymax] (m), got {points!r}"
-        )
-    return (float(box[0]), float(box[1]), float(box[2]), float(box[3]))
+    return as_box(default if points is None else points, "boundary_points")
 
 
 def _count(value: int, name: str) -> int:

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from gutopt.control.base import PursuitCommand, PursuitController
 from gutopt.control.baselines import CBPursuit, PPPursuit
 from gutopt.control.estimation import VelocityEstimator
-from gutopt.control.gut_controller import DecisionRecord, GUTPursuit
+from gutopt.control.gut_controller import DecisionFailure, DecisionRecord, GUTPursuit
 from gutopt.control.tracking import ProportionalTracker, Tracker
 
 if TYPE_CHECKING:
@@ -37,6 +37,7 @@ def __getattr__(name: str) -> object:
 
 __all__ = [
     "CBPursuit",
+    "DecisionFailure",
     "DecisionRecord",
     "GUTPursuit",
     "MPCTracker",
