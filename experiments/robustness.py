@@ -48,7 +48,13 @@ from experiments.game_stats import (
 from experiments.report import write_report
 from experiments.runner import ResultsExistError, pending_specs, run_sweep
 from experiments.scenarios import SCENARIOS
-from experiments.store import RESULTS_FILE, ResultStore, load_results, write_atomic
+from experiments.store import (
+    RESULTS_FILE,
+    ResultStore,
+    load_results,
+    results_lock,
+    write_atomic,
+)
 from experiments.sweep import SweepConfig, episode_key
 from gutopt.episode import CAPTURE_RULES, EVADERS, EpisodeConfig
 
@@ -447,12 +453,25 @@ def run_robustness(
     ------
     ResultsExistError
         Results exist and ``resume`` is false, or they come from other settings.
+    experiments.store.ResultsLockedError
+        Another process is running into ``out_dir`` (the whole study holds its lock).
     experiments.backends.TaskFailed
         When an episode raises; every finished row is saved, ``resume`` continues.
     """
+    with results_lock(out_dir) as out:
+        return _run_locked(config, out, backend, resume, progress, verbose, log)
+
+
+def _run_locked(
+    config: RobustnessConfig,
+    out: Path,
+    backend: Backend | None,
+    resume: bool,
+    progress: bool,
+    verbose: bool,
+    log: Callable[[str], None] | None,
+) -> RobustnessRun:
     start = time.perf_counter()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     if not resume:
         _check_fresh(config, out)
     say = log if log is not None else (lambda line: None)

@@ -175,7 +175,7 @@ def command(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     try:
         backend = make_backend(args.backend, args.jobs, args.scheduler)
-    except RuntimeError as exc:
+    except (RuntimeError, ValueError) as exc:
         raise UsageError(str(exc)) from None
     try:
         run = run_robustness(
@@ -188,9 +188,12 @@ def command(args: argparse.Namespace) -> int:
             log=_say,
         )
     except ResultsExistError as exc:
-        raise UsageError(str(exc)) from None
-    finally:
         backend.close()
+        raise UsageError(str(exc)) from None
+    except BaseException:  # an error, Ctrl-C or SIGTERM: stop the workers now
+        backend.terminate()
+        raise
+    backend.close()
     print(
         f"{run.planned} episodes in {out} ({run.completed} run now, {run.skipped} already "
         f"there; {run.game_episodes} GUT episodes re-run for games.md; {run.steps} steps); "

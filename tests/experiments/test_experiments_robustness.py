@@ -198,3 +198,30 @@ def test_dask_backend_gives_the_same_study(study_dir, tmp_path):
     assert deterministic(load_results(tmp_path / "paper")) == deterministic(
         load_results(study_dir / "paper")
     )
+
+
+def test_a_second_writer_is_refused_while_a_study_runs(tmp_path, capsys):
+    import subprocess
+    import sys
+
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time\n"
+            "from experiments.store import results_lock\n"
+            f"with results_lock({str(tmp_path)!r}):\n"
+            "    print('locked', flush=True)\n"
+            "    time.sleep(60)\n",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        assert main([*TINY_STUDY_ARGS, "--out", str(tmp_path)]) == 2
+        assert "is in use" in capsys.readouterr().err
+        assert not (tmp_path / PLAN_FILE).exists()
+    finally:
+        holder.kill()
+        holder.wait()
