@@ -25,7 +25,8 @@ if TYPE_CHECKING:
     from experiments.backends import DaskBackend, LocalBackend, TaskFailed, make_backend
     from experiments.claims import evaluate_claims
     from experiments.report import write_report
-    from experiments.robustness import ROBUSTNESS, RobustnessConfig, run_robustness
+    from experiments.robustness import ROBUSTNESS, RobustnessConfig
+    from experiments.robustness_run import run_robustness
     from experiments.runner import ResultsExistError, RunSummary, run_sweep
     from experiments.stats import CellSummary, Comparison, Estimate, Summary, describe, summarize
     from experiments.store import ResultStore, load_results
@@ -43,7 +44,7 @@ _HOME = {
     "write_report": "report",
     "ROBUSTNESS": "robustness",
     "RobustnessConfig": "robustness",
-    "run_robustness": "robustness",
+    "run_robustness": "robustness_run",
     "ResultsExistError": "runner",
     "RunSummary": "runner",
     "run_sweep": "runner",

@@ -157,7 +157,7 @@ def command(args: argparse.Namespace) -> int:
     from experiments.backends import make_backend
     from experiments.claims_report import CLAIMS_MD
     from experiments.cli import EXIT_OK, UsageError
-    from experiments.robustness import plan_lines, run_robustness
+    from experiments.robustness_run import plan_lines, run_robustness
     from experiments.runner import ResultsExistError
 
     config = config_from_args(args)

@@ -10,13 +10,8 @@ import pytest
 
 from experiments import SweepConfig, load_results
 from experiments.cli import main
-from experiments.robustness import (
-    GAME_EPISODES_FILE,
-    PLAN_FILE,
-    ROBUSTNESS,
-    RobustnessConfig,
-    run_robustness,
-)
+from experiments.robustness import ROBUSTNESS, RobustnessConfig
+from experiments.robustness_run import GAME_EPISODES_FILE, PLAN_FILE, run_robustness
 from experiments.runner import ResultsExistError
 from tests.experiments._grid import deterministic
 
