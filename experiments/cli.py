@@ -2,10 +2,11 @@
 
 Commands
 --------
-``paper``   the paper's grid (1, 3, 5 pursuers x 0.8, 1.05, 1.5 x CB, PP, GUT x trials);
+``paper``   the paper's grid (1, 3, 5 pursuers x 0.8, 1.05, 1.5 x CB, PP, GUT, Voronoi x trials);
 ``run``     one configuration (optionally animated);
 ``plot``    figures from a results directory;
-``report``  ``summary.csv`` / ``summary.md`` from a results directory.
+``report``  ``summary.csv`` / ``summary.md`` from a results directory;
+``robustness`` the claims under varied settings (:mod:`experiments.robustness_cli`).
 
 Exit codes: 0 success, 1 an episode failed (finished rows are kept; rerun with
 ``--resume``), 2 bad arguments or an unusable results directory (one message naming the
@@ -26,7 +27,9 @@ import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+from experiments import robustness_cli
 from experiments.backends import BACKENDS, Backend, TaskFailed, make_backend
+from experiments.scenarios import SCENARIOS, scenario_overrides
 from experiments.sweep import PAPER_SWEEP, QUICK_SWEEP, SweepConfig
 from gutopt import constants
 from gutopt.episode import CAPTURE_RULES, EVADERS, METHODS, TRACKERS
@@ -164,7 +167,22 @@ def _execution_options() -> argparse.ArgumentParser:
         "--capture-rule",
         choices=CAPTURE_RULES,
         default=None,
-        help="all distances <= 0.3 m (default) or their sum",
+        help="all distances <= the capture distance (default), their sum, or their mean",
+    )
+    # Scenario presets and the capture distance (issue 11): experiments/scenarios.py.
+    e.add_argument(
+        "--scenario",
+        choices=sorted(SCENARIOS),
+        default="paper",
+        help="preset of the settings above: paper (default) or authors (the authors' "
+        "scripts: waypoint evader at 0.1 m/s, mean distance <= 0.33 m); explicit options win",
+    )
+    e.add_argument(
+        "--capture-distance",
+        type=_positive_float,
+        default=None,
+        metavar="D",
+        help="capture distance in m (default 0.3; authors scenario 0.33)",
     )
     return p
 
@@ -182,7 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
         "paper",
         parents=[shared],
         help="the paper's grid of experiments",
-        description="CB, PP and GUT with 1, 3, 5 pursuers at Vp:Ve = 0.8, "
+        description="CB, PP, GUT and Voronoi with 1, 3, 5 pursuers at Vp:Ve = 0.8, "
         "1.05, 1.5, N trials each, then summary and figures.",
     )
     paper.add_argument(
@@ -212,7 +230,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="speed ratios Vp:Ve (default 0.8 1.05 1.5)",
     )
     paper.add_argument(
-        "--methods", choices=METHODS, nargs="+", default=None, help="methods (default cb pp gut)"
+        "--methods",
+        choices=METHODS,
+        nargs="+",
+        default=None,
+        help=f"methods (default {' '.join(PAPER_SWEEP.methods)})",
     )
     paper.add_argument(
         "--dry-run", action="store_true", help="print the plan (episodes, already done) and exit"
@@ -274,16 +296,18 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.95,
         help="confidence level of the intervals (default 0.95)",
     )
+    robustness_cli.add_parser(sub)  # issue 11: experiments/robustness_cli.py
     return parser
 
 
 def _overrides(args: argparse.Namespace) -> tuple[tuple[str, object], ...]:
-    pairs = (
-        ("evader", args.evader),
-        ("initial_poses", args.initial_poses),
-        ("capture_rule", args.capture_rule),
+    return scenario_overrides(
+        args.scenario,
+        evader=args.evader,
+        initial_poses=args.initial_poses,
+        capture_rule=args.capture_rule,
+        capture_distance=args.capture_distance,
     )
-    return tuple((k, v) for k, v in pairs if v is not None)
 
 
 def sweep_from_args(args: argparse.Namespace) -> SweepConfig:
@@ -323,9 +347,10 @@ def sweep_from_args(args: argparse.Namespace) -> SweepConfig:
 
 
 def _default_out(args: argparse.Namespace) -> Path:
+    suffix = "" if args.scenario == "paper" else f"-{args.scenario}"
     if args.command == "paper":
-        return Path("results") / ("quick" if args.quick else "paper")
-    return Path("results") / f"run-{args.pursuers}v1-{args.ratio:g}-{args.method}"
+        return Path("results") / (("quick" if args.quick else "paper") + suffix)
+    return Path("results") / f"run-{args.pursuers}v1-{args.ratio:g}-{args.method}{suffix}"
 
 
 def _say(text: str) -> None:
@@ -471,6 +496,7 @@ _COMMANDS = {
     "run": _run_sweep_command,
     "plot": _plot_command,
     "report": _report_command,
+    "robustness": robustness_cli.command,
 }
 
 

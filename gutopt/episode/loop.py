@@ -1,7 +1,7 @@
 """The closed loop of one pursuit episode.
 
 Per control step: read the poses, test capture, estimate the evader's velocity, let the
-controller (GUT, CB or PP) produce one reference per pursuer, track the references (MPC,
+controller (GUT, CB, PP, Voronoi, ...) produce one reference per pursuer, track the references (MPC,
 speed-limited at ``speed_ratio * v_e``), let the evader policy choose its velocity, filter
 every robot's command together through the barrier certificate, and step the arena.
 """
@@ -123,8 +123,8 @@ class PursuitEpisode:
         return np.hypot(*(self._poses[:2, :n] - self._poses[:2, n : n + 1]))
 
     def _check_capture(self) -> bool:
-        d = self.distances
-        value = d.max() if self.config.capture_rule == "all" else d.sum()
+        d, rule = self.distances, self.config.capture_rule
+        value = d.max() if rule == "all" else d.sum() if rule == "sum" else d.mean()
         if value <= self.config.capture_distance:
             self._capture_time = self.arena.time
             return True

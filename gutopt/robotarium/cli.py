@@ -26,6 +26,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from gutopt.episode.config import METHODS
 from gutopt.robotarium.bundle import BundleError, export
 from gutopt.robotarium.entry import HEADLESS_VARIABLE
 
@@ -51,13 +52,13 @@ runpy.run_path({main!r}, run_name="__main__")
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gutopt-robotarium",
-        description="Put a GUT / CB / PP pursuit experiment on the Robotarium.",
+        description="Put a GUT / CB / PP / Voronoi pursuit experiment on the Robotarium.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
     ex = sub.add_parser("export", help="write main.py and its modules into a flat folder")
     ex.add_argument("--pursuers", type=int, default=3, help="pursuers (1-19; default 3)")
     ex.add_argument("--ratio", type=float, default=1.05, help="speed ratio Vp:Ve (default 1.05)")
-    ex.add_argument("--method", choices=("gut", "cb", "pp"), default="gut")
+    ex.add_argument("--method", choices=METHODS, default="gut")
     ex.add_argument("--seed", type=int, default=0, help="seed of every random draw")
     ex.add_argument("--out", type=Path, required=True, help="folder to write (new or empty)")
     ex.add_argument(

@@ -190,7 +190,14 @@ def run_experiment(
         previous = x
         estimator.update(x[:2, n])
         distances = np.hypot(*(x[:2, :n] - x[:2, n : n + 1]))
-        value = distances.max() if config.capture_rule == "all" else distances.sum()
+        rule = config.capture_rule
+        value = (
+            distances.max()
+            if rule == "all"
+            else distances.sum()
+            if rule == "sum"
+            else distances.mean()
+        )
         if value <= config.capture_distance:
             capture_time = steps * constants.DT
             break

@@ -14,7 +14,7 @@ from gutopt.robotarium import cli
         (["export", "--pursuers", "20"], "--pursuers"),
         (["export", "--pursuers", "4", "--initial", "paper"], "--initial"),
         (["export", "--ratio", "2.0"], "speed_ratio"),
-        (["export", "--method", "voronoi"], "--method"),
+        (["export", "--method", "bogus"], "--method"),
         (["export", "--max-steps", "0"], "--max-steps"),
         (["export", "--evader", "teleport"], "evader"),
     ],
