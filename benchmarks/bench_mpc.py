@@ -36,6 +36,7 @@ over the first row.
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import subprocess
@@ -49,6 +50,8 @@ import numpy as np
 from mpc import MPCSettings, Reference, UnicycleMPC
 
 SPEEDS = np.array([0.096, 0.126, 0.18, 0.2])
+# An older package (``--baseline``) named the per-call speed limit ``v_max``.
+SPEED = "max_speed" if "max_speed" in inspect.signature(UnicycleMPC.solve).parameters else "v_max"
 
 
 def scenario(m: int, seed: int):
@@ -79,10 +82,10 @@ def time_mpc(mpc: UnicycleMPC, m: int, steps: int, batched: bool, cold: bool, se
             mpc.reset()
         start = time.perf_counter()
         if batched:
-            plans = mpc.solve_many(states, refs, v_max=speeds)
+            plans = mpc.solve_many(states, refs, max_speed=speeds)
         else:
             plans = [
-                mpc.solve(states[:, j], refs[j], v_max=speeds[j], robot_id=j) for j in range(m)
+                mpc.solve(states[:, j], refs[j], max_speed=speeds[j], robot_id=j) for j in range(m)
             ]
         times.append(time.perf_counter() - start)
         u = np.stack([p.u0 for p in plans], axis=1)
@@ -100,21 +103,21 @@ class OptiIpopt:
         x = opti.variable(3, n + 1)
         u = opti.variable(2, n)
         self.x0, self.ref = opti.parameter(3), opti.parameter(2, n + 1)
-        self.u_prev, self.v_max = opti.parameter(2), opti.parameter()
+        self.u_prev, self.max_speed = opti.parameter(2), opti.parameter()
         factor = np.linalg.cholesky(mpc.terminal_cost).T
         residuals = []
         prev = self.u_prev
         opti.subject_to(x[:, 0] == self.x0)
         rows = model.constraint_matrix()
-        cap = 2 * s.wheel_radius * s.wheel_speed_max
+        cap = 2 * s.wheel_limits.wheel_radius * s.wheel_limits.max_wheel_speed
         for k in range(n):
             if k > 0:
                 residuals.append(model.state_residual(x[:, k], self.ref[:, k]))
             residuals.append(model.input_residual(u[:, k], prev))
             prev = u[:, k]
             opti.subject_to(x[:, k + 1] == model.step(x[:, k], u[:, k]))
-            opti.subject_to(opti.bounded(-self.v_max, u[0, k], self.v_max))
-            opti.subject_to(opti.bounded(-s.omega_max, u[1, k], s.omega_max))
+            opti.subject_to(opti.bounded(-self.max_speed, u[0, k], self.max_speed))
+            opti.subject_to(opti.bounded(-s.max_angular_speed, u[1, k], s.max_angular_speed))
             opti.subject_to(opti.bounded(-cap, ca.mtimes(ca.DM(rows), u[:, k]), cap))
         residuals.append(model.terminal_residual(x[:, n], self.ref[:, n], factor))
         opti.minimize(ca.sumsqr(ca.vertcat(*residuals)))
@@ -122,11 +125,11 @@ class OptiIpopt:
         self.opti, self.x, self.u, self.n = opti, x, u, n
         self.warm: dict[int, tuple] = {}
 
-    def solve(self, robot: int, state, positions, v_max, warm: bool) -> np.ndarray:
+    def solve(self, robot: int, state, positions, max_speed, warm: bool) -> np.ndarray:
         opti = self.opti
         opti.set_value(self.x0, state)
         opti.set_value(self.ref, positions)
-        opti.set_value(self.v_max, v_max)
+        opti.set_value(self.max_speed, max_speed)
         previous = self.warm.get(robot) if warm else None
         if previous is None:
             opti.set_value(self.u_prev, np.zeros(2))
@@ -200,7 +203,7 @@ def closed_loop_like(mpc, steps: int, seed: int = 0):
         slots = evader[:, None] + 0.25 * np.vstack([np.cos(angles), np.sin(angles)])
         refs = [Reference.point(slots[:, i]) for i in range(m)]
         start = time.perf_counter()
-        plans = mpc.solve_many(states, refs, v_max=speeds)
+        plans = mpc.solve_many(states, refs, **{SPEED: speeds})
         total.append(time.perf_counter() - start)
         inside.append(sum(p.solve_time for p in plans))
         u = np.stack([p.u0 for p in plans], axis=1)

@@ -6,19 +6,21 @@ Stand-alone (imports nothing from gutopt).  Main entry points:
   for one robot, ``solve_many(states, references, ids)`` for a batch in one mapped call;
 * :class:`Reference` -- a fixed point, a point moving at constant velocity, or an explicit
   trajectory over the horizon;
-* :class:`MPCSettings` and :class:`CostWeights` -- horizon, limits, weights and solver
-  (``MPCSettings.real_time(...)``: one line-searched Gauss-Newton step per call);
+* :class:`MPCSettings`, :class:`WheelLimits` and :class:`CostWeights` -- horizon, limits,
+  wheels, weights and solver (``MPCSettings.real_time(...)``: one line-searched
+  Gauss-Newton step per call);
 * :class:`MPCSolution` and :class:`SolveStatus` -- the typed result of a solve;
 * :mod:`mpc.terminal` -- the DARE terminal costs;
 * :mod:`mpc.codegen` -- optional compiled solvers (:class:`mpc.codegen.BuildReport`);
-* :mod:`mpc.workspace` -- zero-copy evaluation of CasADi functions on NumPy arrays.
+* :mod:`mpc.workspace` -- zero-copy evaluation of CasADi functions on NumPy arrays;
+* :mod:`mpc.constants` -- the Robotarium robot's constants the defaults come from.
 """
 
 from __future__ import annotations
 
 from mpc.controller import SingleIntegratorMPC, TrackingMPC, UnicycleMPC
 from mpc.reference import Reference, as_reference
-from mpc.settings import CostWeights, MPCSettings
+from mpc.settings import CostWeights, MPCSettings, WheelLimits
 from mpc.solution import MPCSolution, SolveStatus
 from mpc.terminal import (
     single_integrator_terminal_cost,
@@ -35,6 +37,7 @@ __all__ = [
     "SolveStatus",
     "TrackingMPC",
     "UnicycleMPC",
+    "WheelLimits",
     "as_reference",
     "single_integrator_terminal_cost",
     "unicycle_linearization",

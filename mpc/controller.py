@@ -10,6 +10,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mpc._validation import as_numeric_array, check_hashable, check_instance
 from mpc.codegen import BuildReport, load_compiled
 from mpc.models import RobotModel, SingleIntegratorModel, UnicycleModel
 from mpc.reference import Reference, as_reference, moving_positions
@@ -30,26 +31,6 @@ _STATUSES = (
     SolveStatus.FALLBACK_SHIFTED,
     SolveStatus.FALLBACK_BRAKE,
 )
-
-
-def _numeric(value: ArrayLike, name: str) -> FloatArray:
-    """``value`` as a float array; ValueError naming ``name`` if it is not numeric."""
-    if isinstance(value, str | bytes):
-        raise ValueError(f"{name} must be numeric, got {value!r}")
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be numeric, got {value!r}") from exc
-    return array
-
-
-def _check_hashable(value: object, name: str) -> None:
-    try:
-        hash(value)
-    except TypeError:
-        raise ValueError(
-            f"{name} must be hashable (an int, a string, a tuple, ...), got {value!r}"
-        ) from None
 
 
 class TrackingMPC:
@@ -83,9 +64,9 @@ class TrackingMPC:
     model_class: ClassVar[type[RobotModel]]
 
     def __init__(self, settings: MPCSettings | None = None) -> None:
-        self.settings = settings if settings is not None else MPCSettings()
-        if not isinstance(self.settings, MPCSettings):
-            raise ValueError(f"settings must be an MPCSettings, got {type(self.settings).__name__}")
+        self.settings = check_instance(
+            settings if settings is not None else MPCSettings(), MPCSettings, "settings"
+        )
         self.model = self.model_class(self.settings)
         self.terminal_cost: FloatArray = self._terminal_cost()
         self._problem: Transcription = transcribe(self.model, self.settings, self.terminal_cost)
@@ -140,8 +121,8 @@ class TrackingMPC:
         self,
         state: ArrayLike,
         reference: Reference | ArrayLike,
-        v_max: float | None = None,
-        omega_max: float | None = None,
+        max_speed: float | None = None,
+        max_angular_speed: float | None = None,
         robot_id: Hashable = 0,
     ) -> MPCSolution:
         """Plan for one robot.
@@ -152,11 +133,11 @@ class TrackingMPC:
             Measured state, shape (nx,): (x m, y m, theta rad) or (x m, y m).
         reference : Reference or array_like
             What to track; a plain length-2 array is a fixed point (m).
-        v_max : float, optional
-            Speed limit for this call, m/s, in [0, settings.v_max]; None = settings.v_max.
-        omega_max : float, optional
-            Turn-rate limit for this call, rad/s, in [0, settings.omega_max] (unicycle);
-            None = settings.omega_max.
+        max_speed : float, optional
+            Speed limit for this call, m/s, in [0, settings.max_speed]; None = settings.max_speed.
+        max_angular_speed : float, optional
+            Turn-rate limit for this call, rad/s, in [0, settings.max_angular_speed] (unicycle);
+            None = settings.max_angular_speed.
         robot_id : hashable
             Key of this robot's warm start.
 
@@ -171,19 +152,21 @@ class TrackingMPC:
             On a state of the wrong shape or non-finite, a bad reference or limit.
         """
         nx = self.model.nx
-        x = _numeric(state, "state")
+        x = as_numeric_array(state, "state")
         if x.shape != (nx,):
             raise ValueError(f"state must have shape ({nx},), got shape {x.shape}")
-        _check_hashable(robot_id, "robot_id")
-        return self._solve(x[:, None], [reference], [robot_id], v_max, omega_max, batched=False)[0]
+        check_hashable(robot_id, "robot_id")
+        return self._solve(
+            x[:, None], [reference], [robot_id], max_speed, max_angular_speed, batched=False
+        )[0]
 
     def solve_many(
         self,
         states: ArrayLike,
         references: Sequence[Reference | ArrayLike],
         ids: Sequence[Hashable] | None = None,
-        v_max: float | ArrayLike | None = None,
-        omega_max: float | ArrayLike | None = None,
+        max_speed: float | ArrayLike | None = None,
+        max_angular_speed: float | ArrayLike | None = None,
     ) -> list[MPCSolution]:
         """Plan for M robots in one batched solver call (``casadi.Function.map``).
 
@@ -198,11 +181,11 @@ class TrackingMPC:
             M references (plain length-2 arrays are fixed points, m).
         ids : sequence of hashables, optional
             M distinct robot ids keying the warm starts; default 0..M-1.
-        v_max : float or array_like, optional
-            Speed limit(s) for this call, m/s: None (settings.v_max), one value, or M values,
-            each in [0, settings.v_max].
-        omega_max : float or array_like, optional
-            Turn-rate limit(s) for this call, rad/s, like ``v_max``.
+        max_speed : float or array_like, optional
+            Speed limit(s) for this call, m/s: None (settings.max_speed), one value, or M values,
+            each in [0, settings.max_speed].
+        max_angular_speed : float or array_like, optional
+            Turn-rate limit(s) for this call, rad/s, like ``max_speed``.
 
         Returns
         -------
@@ -216,7 +199,7 @@ class TrackingMPC:
             On inputs of the wrong shape, non-finite values, duplicate ids or bad limits.
         """
         nx = self.model.nx
-        x = _numeric(states, "states")
+        x = as_numeric_array(states, "states")
         if x.ndim != 2 or x.shape[0] != nx or x.shape[1] < 1:
             raise ValueError(f"states must have shape ({nx}, M) with M >= 1, got shape {x.shape}")
         m = x.shape[1]
@@ -241,16 +224,16 @@ class TrackingMPC:
             if len(ids) != m:
                 raise ValueError(f"ids must have {m} entries, got {len(ids)}")
             for robot in ids:
-                _check_hashable(robot, "ids entries")
+                check_hashable(robot, "ids entries")
             if len(set(ids)) != m:
                 raise ValueError(f"ids must be distinct, got {ids!r}")
-        return self._solve(x, list(references), ids, v_max, omega_max, batched=True)
+        return self._solve(x, list(references), ids, max_speed, max_angular_speed, batched=True)
 
     # ------------------------------------------------------------------ internals
     def _limits(self, value: float | ArrayLike | None, cap: float, m: int, name: str) -> FloatArray:
         if value is None:
             return np.full(m, cap)
-        array = _numeric(value, name)
+        array = as_numeric_array(value, name)
         if array.ndim == 0:
             array = np.full(m, float(array))
         if array.shape != (m,):
@@ -339,16 +322,16 @@ class TrackingMPC:
         x0: FloatArray,
         references: list[Reference | ArrayLike],
         ids: list[Hashable],
-        v_max: float | ArrayLike | None,
-        omega_max: float | ArrayLike | None,
+        max_speed: float | ArrayLike | None,
+        max_angular_speed: float | ArrayLike | None,
         batched: bool,
     ) -> list[MPCSolution]:
         settings, model = self.settings, self.model
         m = x0.shape[1]
         if not np.isfinite(x0).all():
             raise ValueError(f"state(s) must be finite, got {x0!r}")
-        v_lim = self._limits(v_max, settings.v_max, m, "v_max")
-        w_lim = self._limits(omega_max, settings.omega_max, m, "omega_max")
+        v_lim = self._limits(max_speed, settings.max_speed, m, "max_speed")
+        w_lim = self._limits(max_angular_speed, settings.max_angular_speed, m, "max_angular_speed")
         refs = self._references(references)
 
         bounds = model.input_bounds(v_lim, w_lim)

@@ -75,7 +75,7 @@ class RobotModel(ABC):
     # ---- numeric pieces --------------------------------------------------------------
     @abstractmethod
     def input_bounds(
-        self, v_max: FloatArray, omega_max: FloatArray
+        self, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Per-robot (lbu, ubu, lbg, ubg), shapes (nu, M), (nu, M), (ng, M), (ng, M)."""
 
@@ -85,7 +85,7 @@ class RobotModel(ABC):
 
     @abstractmethod
     def nominal_input(
-        self, x: FloatArray, r: FloatArray, v_max: FloatArray, omega_max: FloatArray
+        self, x: FloatArray, r: FloatArray, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> FloatArray:
         """Return a simple feedback u (nu, M) towards r (2, M), for cold-start guesses."""
 
@@ -118,7 +118,11 @@ class RobotModel(ABC):
         return cast(FloatArray, u * scale[None, :, :])
 
     def initial_guess(
-        self, x0: FloatArray, references: FloatArray, v_max: FloatArray, omega_max: FloatArray
+        self,
+        x0: FloatArray,
+        references: FloatArray,
+        max_speed: FloatArray,
+        max_angular_speed: FloatArray,
     ) -> FloatArray:
         """Cold-start inputs (nu, N, M): roll out :meth:`nominal_input` along the horizon.
 
@@ -128,7 +132,7 @@ class RobotModel(ABC):
         guess = np.zeros((self.nu, horizon, x0.shape[1]))
         x = x0.copy()
         for k in range(horizon):
-            u = self.nominal_input(x, references[:, k, :], v_max, omega_max)
+            u = self.nominal_input(x, references[:, k, :], max_speed, max_angular_speed)
             guess[:, k, :] = u
             x = self.rollout(x, u[:, None, :])[:, 1, :]
         return guess
@@ -200,24 +204,27 @@ class UnicycleModel(RobotModel):
 
     def constraint_matrix(self) -> FloatArray:
         """Wheel rows [2, L; 2, -L] (|2 v +- L omega| <= 2 r phi_max), or none."""
-        if not self.settings.wheel_limits:
+        wheels = self.settings.wheel_limits
+        if wheels is None:
             return np.zeros((0, 2))
-        length = self.settings.base_length
+        length = wheels.base_length
         return np.array([[2.0, length], [2.0, -length]])
 
     def input_bounds(
-        self, v_max: FloatArray, omega_max: FloatArray
+        self, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Box |v| <= v_max, |omega| <= omega_max and the wheel rows.
+        """Box |v| <= max_speed, |omega| <= max_angular_speed and the wheel rows.
 
         The wheel rows are tightened by a relative 1e-9 (a 2e-10 m/s loss) so that wheel
         speeds recomputed downstream never exceed phi_max by a rounding error.
         """
-        s = self.settings
-        ubu = np.vstack([v_max, omega_max]).astype(float)
-        rows = self.constraint_matrix().shape[0]
-        cap = 2.0 * s.wheel_radius * s.wheel_speed_max * (1.0 - _WHEEL_MARGIN)
-        ubg = np.full((rows, v_max.size), cap)
+        wheels = self.settings.wheel_limits
+        ubu = np.vstack([max_speed, max_angular_speed]).astype(float)
+        if wheels is None:
+            ubg = np.zeros((0, max_speed.size))
+        else:
+            cap = 2.0 * wheels.wheel_radius * wheels.max_wheel_speed * (1.0 - _WHEEL_MARGIN)
+            ubg = np.full((2, max_speed.size), cap)
         return -ubu, ubu, -ubg, ubg
 
     def solver_box(self, lbu: FloatArray, ubu: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -228,10 +235,10 @@ class UnicycleModel(RobotModel):
         is dropped (set to inf) in the solver and enforced afterwards by :meth:`project`,
         which moves the answer by at most 0.1 %.
         """
-        s = self.settings
-        if not s.wheel_limits:
+        wheels = self.settings.wheel_limits
+        if wheels is None:
             return lbu, ubu
-        caps = np.array([[s.wheel_speed_cap], [s.wheel_turn_cap]])
+        caps = np.array([[wheels.max_linear_speed], [wheels.max_angular_speed]])
         relaxed = np.where(ubu >= (1.0 - 1e-3) * caps, np.inf, ubu)
         return -relaxed, relaxed
 
@@ -244,7 +251,7 @@ class UnicycleModel(RobotModel):
         ubg: FloatArray,
     ) -> FloatArray:
         """As :meth:`RobotModel.project`; with no wheel rows, only the box clip."""
-        if not self.settings.wheel_limits:
+        if self.settings.wheel_limits is None:
             return cast(FloatArray, np.clip(inputs, lbu[:, None, :], ubu[:, None, :]))
         return super().project(inputs, lbu, ubu, lbg, ubg)
 
@@ -279,30 +286,35 @@ class UnicycleModel(RobotModel):
         return states
 
     def nominal_input(
-        self, x: FloatArray, r: FloatArray, v_max: FloatArray, omega_max: FloatArray
+        self, x: FloatArray, r: FloatArray, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> FloatArray:
         """Turn towards the bearing of r (ties at pi turn left) and drive when facing it."""
-        s = self.settings
+        wheels = self.settings.wheel_limits
         d = r - x[:2]
         dist = np.hypot(d[0], d[1])
         error = np.arctan2(d[1], d[0]) - x[2]
         error = np.arctan2(np.sin(error), np.cos(error))
         error = np.where(np.abs(error) > np.pi - 1e-6, np.pi, error)  # break the tie
         error = np.where(dist > 1e-9, error, 0.0)
-        w_cap = np.minimum(omega_max, s.wheel_turn_cap) if s.wheel_limits else omega_max
+        w_cap = (
+            max_angular_speed
+            if wheels is None
+            else np.minimum(max_angular_speed, wheels.max_angular_speed)
+        )
         omega = np.clip(4.0 * error, -0.9 * w_cap, 0.9 * w_cap)
-        speed = np.minimum(v_max, 4.0 * dist) * np.maximum(np.cos(error), 0.0)
-        if s.wheel_limits:
+        speed = np.minimum(max_speed, 4.0 * dist) * np.maximum(np.cos(error), 0.0)
+        if wheels is not None:
             # leave room in the wheel polytope for the turn
-            speed = np.minimum(speed, s.wheel_speed_cap - 0.5 * s.base_length * np.abs(omega))
+            room = wheels.max_linear_speed - 0.5 * wheels.base_length * np.abs(omega)
+            speed = np.minimum(speed, room)
         return np.vstack([np.maximum(speed, 0.0), omega])
 
 
 class SingleIntegratorModel(RobotModel):
     """Single integrator x = (x m, y m), u = (vx m/s, vy m/s), x' = u.
 
-    The speed disc |u| <= v_max is replaced by the inscribed regular polygon with
-    ``settings.speed_polygon_sides`` sides, so every returned input has |u| <= v_max.
+    The speed disc |u| <= max_speed is replaced by the inscribed regular polygon with
+    ``settings.speed_polygon_sides`` sides, so every returned input has |u| <= max_speed.
     """
 
     nx = 2
@@ -325,19 +337,19 @@ class SingleIntegratorModel(RobotModel):
         angles = np.pi * np.arange(pairs) / pairs
         return np.column_stack([np.cos(angles), np.sin(angles)])
 
-    def _face_distance(self, v_max: FloatArray) -> FloatArray:
-        # floored at the smallest normal double so that v_max = 0 gives no equality rows
-        distance = v_max * math.cos(math.pi / self.settings.speed_polygon_sides)
+    def _face_distance(self, max_speed: FloatArray) -> FloatArray:
+        # floored at the smallest normal double so that max_speed = 0 gives no equality rows
+        distance = max_speed * math.cos(math.pi / self.settings.speed_polygon_sides)
         return cast(FloatArray, np.maximum(distance, np.finfo(float).tiny))
 
     def input_bounds(
-        self, v_max: FloatArray, omega_max: FloatArray
+        self, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """No box; the polygon rows |n_i . u| <= v_max cos(pi / sides)."""
-        m = v_max.size
+        """No box; the polygon rows |n_i . u| <= max_speed cos(pi / sides)."""
+        m = max_speed.size
         ubu = np.full((2, m), np.inf)
         rows = self.constraint_matrix().shape[0]
-        ubg = np.broadcast_to(self._face_distance(v_max), (rows, m)).astype(float)
+        ubg = np.broadcast_to(self._face_distance(max_speed), (rows, m)).astype(float)
         return -ubu, ubu, -ubg, ubg
 
     def project(
@@ -348,7 +360,7 @@ class SingleIntegratorModel(RobotModel):
         lbg: FloatArray,
         ubg: FloatArray,
     ) -> FloatArray:
-        """As :meth:`RobotModel.project`; a robot with v_max = 0 gets exactly zero."""
+        """As :meth:`RobotModel.project`; a robot with max_speed = 0 gets exactly zero."""
         u = super().project(inputs, lbu, ubu, lbg, ubg)
         u[:, :, ubg[0] <= np.finfo(float).tiny] = 0.0
         return u
@@ -359,12 +371,14 @@ class SingleIntegratorModel(RobotModel):
         return np.concatenate([x0[:, None, :], x0[:, None, :] + steps], axis=1)
 
     def nominal_input(
-        self, x: FloatArray, r: FloatArray, v_max: FloatArray, omega_max: FloatArray
+        self, x: FloatArray, r: FloatArray, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> FloatArray:
         """Proportional feedback 4 (r - x) 1/s, scaled into the speed polygon."""
         u = 4.0 * (r - x)
         rows = np.abs(self.constraint_matrix() @ u)
-        scale = np.minimum(1.0, self._face_distance(v_max) / np.maximum(rows.max(axis=0), 1e-12))
+        scale = np.minimum(
+            1.0, self._face_distance(max_speed) / np.maximum(rows.max(axis=0), 1e-12)
+        )
         return cast(FloatArray, u * scale)
 
 

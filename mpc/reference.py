@@ -8,19 +8,11 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mpc._validation import as_finite_array
+
 __all__ = ["Reference", "as_reference", "moving_positions"]
 
 ReferenceKind = Literal["point", "moving", "trajectory"]
-
-
-def _finite_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{name} must be numeric, got {value!r}") from error
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite, got {array!r}")
-    return array
 
 
 def _zeros2() -> NDArray[np.float64]:
@@ -30,7 +22,7 @@ def _zeros2() -> NDArray[np.float64]:
 
 
 def _vector2(value: ArrayLike, name: str) -> NDArray[np.float64]:
-    array = _finite_array(value, name)
+    array = as_finite_array(value, name)
     if array.shape != (2,):
         raise ValueError(f"{name} must have shape (2,), got shape {array.shape}")
     array.setflags(write=False)
@@ -74,7 +66,7 @@ class Reference:
     @classmethod
     def trajectory(cls, positions: ArrayLike) -> Reference:
         """Make a trajectory from a ``(2, horizon + 1)`` array, column k at step k (m)."""
-        array = _finite_array(positions, "positions")
+        array = as_finite_array(positions, "positions")
         if array.ndim != 2 or array.shape[0] != 2 or array.shape[1] < 1:
             raise ValueError(f"positions must have shape (2, horizon + 1), got shape {array.shape}")
         array.setflags(write=False)
@@ -137,7 +129,7 @@ def as_reference(value: Reference | ArrayLike, name: str = "reference") -> Refer
     """
     if isinstance(value, Reference):
         return value
-    array = _finite_array(value, name)
+    array = as_finite_array(value, name)
     if array.shape != (2,):
         raise ValueError(
             f"{name} must be a Reference or a length-2 point, got an array of shape {array.shape}"

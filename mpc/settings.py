@@ -1,39 +1,82 @@
-"""Settings of the tracking MPC: horizon, limits, cost weights, solver.
+"""Settings of the tracking MPC: horizon, limits, wheels, cost weights, solver.
 
-All settings are frozen dataclasses validated in ``__post_init__``; a bad value raises
-:class:`ValueError` naming the field, what was expected and what was got.
+All settings are frozen dataclasses validated in ``__post_init__`` (:mod:`mpc._validation`);
+a bad value raises :class:`ValueError` naming the field, what was expected and what was got.
 
-Robotarium defaults (``../shared/REFERENCE.md`` section 1): control period 0.033 s,
-|v| <= 0.2 m/s, |omega| <= 3.636 rad/s, wheel radius 0.016 m, base length 0.11 m,
+The defaults are the Robotarium's GRITSBot (:mod:`mpc.constants`): control period
+0.033 s, |v| <= 0.2 m/s, |omega| <= 3.636 rad/s, wheel radius 0.016 m, base length 0.11 m,
 wheel speed <= 12.5 rad/s.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import casadi
 
-__all__ = ["CostWeights", "MPCSettings"]
+from mpc._validation import (
+    check_bool,
+    check_choice,
+    check_instance,
+    check_integer,
+    check_real,
+)
+from mpc.constants import (
+    BASE_LENGTH,
+    DT,
+    MAX_ANGULAR_SPEED,
+    MAX_LINEAR_SPEED,
+    MAX_WHEEL_SPEED,
+    WHEEL_RADIUS,
+)
+
+__all__ = ["CostWeights", "MPCSettings", "WheelLimits"]
 
 Discretization = Literal["exact", "rk4", "euler"]
 _DISCRETIZATIONS = ("exact", "rk4", "euler")
 
 
-def _check_nonnegative(owner: str, name: str, value: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{owner}.{name} must be a real number, got {value!r}")
-    if not math.isfinite(value) or value < 0.0:
-        raise ValueError(f"{owner}.{name} must be finite and >= 0, got {value!r}")
+@dataclass(frozen=True)
+class WheelLimits:
+    """Differential-drive wheel model whose wheel-speed limits become input constraints.
 
+    A unicycle input ``(v, omega)`` drives the wheels at
+    ``phi_L, phi_R = (2 v -+ L omega) / (2 r)`` [rad/s]; the MPC keeps
+    ``|2 v +- L omega| <= 2 r phi_max`` (both wheels within ``phi_max``), a diamond in the
+    ``(v, omega)`` plane with vertices ``v = +-r phi_max`` and ``omega = +-2 r phi_max / L``.
+    Same fields and defaults as :class:`safety.WheelLimits` (``mpc`` stands alone, so it has
+    its own copy; tested equal).
 
-def _check_positive(owner: str, name: str, value: float) -> None:
-    _check_nonnegative(owner, name, value)
-    if value <= 0.0:
-        raise ValueError(f"{owner}.{name} must be > 0, got {value!r}")
+    Attributes
+    ----------
+    wheel_radius : float
+        ``r`` [m].
+    base_length : float
+        ``L``, the distance between the wheels [m].
+    max_wheel_speed : float
+        ``phi_max``, the largest wheel speed the robot accepts [rad/s].
+    """
+
+    wheel_radius: float = WHEEL_RADIUS
+    base_length: float = BASE_LENGTH
+    max_wheel_speed: float = MAX_WHEEL_SPEED
+
+    def __post_init__(self) -> None:
+        for name in ("wheel_radius", "base_length", "max_wheel_speed"):
+            value = check_real(getattr(self, name), f"WheelLimits.{name}")
+            object.__setattr__(self, name, value)
+
+    @property
+    def max_linear_speed(self) -> float:
+        """Largest ``|v|`` the wheels allow (at ``omega = 0``), ``r phi_max`` [m/s]."""
+        return self.wheel_radius * self.max_wheel_speed
+
+    @property
+    def max_angular_speed(self) -> float:
+        """Largest ``|omega|`` the wheels allow (at ``v = 0``), ``2 r phi_max / L`` [rad/s]."""
+        return 2.0 * self.wheel_radius * self.max_wheel_speed / self.base_length
 
 
 @dataclass(frozen=True)
@@ -58,24 +101,24 @@ class CostWeights:
     Attributes
     ----------
     position : float
-        Position error weight, 1/m^2 (> 0).
+        Position error weight (> 0) [1/m^2].
     heading : float
-        Bearing-alignment weight, 1/m^2 (unicycle only; makes the robot turn towards a
-        target behind it instead of reversing to it).  0 disables it.
+        Bearing-alignment weight (unicycle only; makes the robot turn towards a target
+        behind it instead of reversing to it; 0 disables it) [1/m^2].
     heading_fade : float
-        Distance to the reference below which the heading term fades out, m (> 0).
+        Distance to the reference below which the heading term fades out (> 0) [m].
     speed : float
-        Effort weight on the linear speed, s^2/m^2 (> 0).
+        Effort weight on the linear speed (> 0) [s^2/m^2].
     turn : float
-        Effort weight on the turn rate, s^2/rad^2 (> 0; unicycle only).
+        Effort weight on the turn rate (> 0; unicycle only) [s^2/rad^2].
     speed_rate : float
-        Weight on the change of linear speed between steps, s^2/m^2.
+        Weight on the change of linear speed between steps [s^2/m^2].
     turn_rate : float
-        Weight on the change of turn rate between steps, s^2/rad^2 (unicycle only).
+        Weight on the change of turn rate between steps (unicycle only) [s^2/rad^2].
     reverse : float
-        Extra weight on backward speed, s^2/m^2 (unicycle only).
+        Extra weight on backward speed (unicycle only) [s^2/m^2].
     terminal : float
-        Dimensionless scale of the DARE terminal cost (1 = the LQR cost-to-go).
+        Scale of the DARE terminal cost (1 = the LQR cost-to-go).
     """
 
     position: float = 3.0
@@ -89,21 +132,10 @@ class CostWeights:
     terminal: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in (
-            "position",
-            "heading",
-            "speed",
-            "turn",
-            "speed_rate",
-            "turn_rate",
-            "reverse",
-            "terminal",
-        ):
-            _check_nonnegative("CostWeights", name, getattr(self, name))
-        _check_positive("CostWeights", "heading_fade", self.heading_fade)
-        _check_positive("CostWeights", "position", self.position)
-        _check_positive("CostWeights", "speed", self.speed)
-        _check_positive("CostWeights", "turn", self.turn)
+        positive = ("position", "heading_fade", "speed", "turn")
+        for name in (*positive, "heading", "speed_rate", "turn_rate", "reverse", "terminal"):
+            value = check_real(getattr(self, name), f"CostWeights.{name}", strict=name in positive)
+            object.__setattr__(self, name, value)
 
 
 @dataclass(frozen=True)
@@ -118,23 +150,18 @@ class MPCSettings:
     horizon : int
         Number of prediction steps N (>= 1).
     dt : float
-        Step length, s (the Robotarium control period 0.033 s).
-    v_max : float
-        Largest linear speed, m/s.  A call may lower it per robot (never raise it).
-        For the single integrator it bounds the speed |u|.
-    omega_max : float
-        Largest turn rate, rad/s (unicycle): 2 v_max / diameter = 0.4 / 0.11 = 3.636...
-        rad/s, which is also where the wheel polytope's vertex lies.  A call may lower it
-        per robot.
-    wheel_limits : bool
-        Also impose the Robotarium wheel-speed polytope |2 v +- L omega| <= 2 r phi_max
-        (unicycle), so that no command is thresholded by the simulator.
-    wheel_radius : float
-        Wheel radius r, m.
-    base_length : float
-        Distance between the wheels L, m.
-    wheel_speed_max : float
-        Largest wheel speed phi_max, rad/s.
+        Step length (the Robotarium control period 0.033 s) [s].
+    max_speed : float
+        Largest linear speed; a call may lower it per robot (never raise it).  For the
+        single integrator it bounds the speed |u| [m/s].
+    max_angular_speed : float
+        Largest turn rate (unicycle): 2 max_speed / diameter = 0.4 / 0.11 = 3.636..., which
+        is also where the wheel polytope's vertex lies.  A call may lower it per robot
+        [rad/s].
+    wheel_limits : WheelLimits or None
+        The wheel model whose polytope |2 v +- L omega| <= 2 r phi_max is imposed
+        (unicycle), so that no command is thresholded by the simulator; None: no wheel
+        rows.  Default: the Robotarium's wheels, ``WheelLimits()``.
     weights : CostWeights
         Cost weights.
     discretization : {"exact", "rk4", "euler"}
@@ -145,9 +172,9 @@ class MPCSettings:
         for the single integrator (all three coincide).
     nominal_speed : float or None
         Forward speed of the straight-line motion about which the unicycle is
-        linearised for the terminal cost, m/s (> 0); None means ``v_max / 2``.
+        linearised for the terminal cost (> 0); None means ``max_speed / 2`` [m/s].
     speed_polygon_sides : int
-        The single integrator's speed disc |u| <= v_max is replaced by the inscribed
+        The single integrator's speed disc |u| <= max_speed is replaced by the inscribed
         regular polygon with this many sides (even, >= 4); it loses at most a factor
         cos(pi / sides) of speed in the worst direction.
     solver : str
@@ -167,8 +194,8 @@ class MPCSettings:
         line search; 0 (default) takes full Gauss-Newton steps.  The real-time iteration
         needs some: a first step after a jump of the reference often overshoots.
     tolerance : float
-        Stationarity / feasibility tolerance of the solver (dimensionless cost per unit
-        input); a returned plan whose stationarity residual |grad L|_inf exceeds
+        Stationarity / feasibility tolerance of the solver (cost per unit input); a
+        returned plan whose stationarity residual |grad L|_inf exceeds
         ``10 * tolerance`` is reported as not converged.
     dense_hessian : bool
         Form the state-residual block of the Gauss-Newton Hessian J^T J as a dense BLAS
@@ -184,21 +211,19 @@ class MPCSettings:
         serial evaluation, which is best when episodes already run in parallel.
     codegen : bool
         Generate C code for the solver with CasADi, compile it with the system C
-        compiler and load it (cached on disk by a hash of these settings; the first
-        build takes 10-60 s).  Off by default: nothing is compiled unless asked.
+        compiler and load it (cached on disk by a hash of these settings; the first build
+        takes seconds, see ``docs/mpc.md``).  Off by default: nothing is compiled unless
+        asked.
     codegen_dir : str or None
         Cache directory for compiled solvers; None means ``$MPC_CODEGEN_DIR`` or
         ``~/.cache/mpc-codegen``.
     """
 
     horizon: int = 20
-    dt: float = 0.033
-    v_max: float = 0.2
-    omega_max: float = 2.0 * 0.2 / 0.11  # 2 v_max / diameter = 3.636 rad/s
-    wheel_limits: bool = True
-    wheel_radius: float = 0.016
-    base_length: float = 0.11
-    wheel_speed_max: float = 12.5
+    dt: float = DT
+    max_speed: float = MAX_LINEAR_SPEED
+    max_angular_speed: float = MAX_ANGULAR_SPEED
+    wheel_limits: WheelLimits | None = field(default_factory=WheelLimits)
     weights: CostWeights = field(default_factory=CostWeights)
     discretization: Discretization = "exact"
     nominal_speed: float | None = None
@@ -216,57 +241,36 @@ class MPCSettings:
 
     def __post_init__(self) -> None:
         owner = "MPCSettings"
-        for name in ("horizon", "max_iter", "threads", "speed_polygon_sides"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{owner}.{name} must be an integer >= 1, got {value!r}")
-        steps = self.line_search
-        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
-            raise ValueError(f"{owner}.line_search must be an integer >= 0, got {steps!r}")
-        if self.speed_polygon_sides < 4 or self.speed_polygon_sides % 2:
-            raise ValueError(
-                f"{owner}.speed_polygon_sides must be even and >= 4, "
-                f"got {self.speed_polygon_sides!r}"
-            )
-        for name in (
-            "dt",
-            "v_max",
-            "omega_max",
-            "wheel_radius",
-            "base_length",
-            "wheel_speed_max",
-            "tolerance",
-        ):
-            _check_positive(owner, name, getattr(self, name))
+        minimum = {"horizon": 1, "max_iter": 1, "threads": 1, "line_search": 0}
+        for name, least in minimum.items():
+            value = check_integer(getattr(self, name), f"{owner}.{name}", minimum=least)
+            object.__setattr__(self, name, value)
+        sides = self.speed_polygon_sides
+        if check_integer(sides, f"{owner}.speed_polygon_sides", minimum=4) % 2:
+            raise ValueError(f"{owner}.speed_polygon_sides must be even and >= 4, got {sides!r}")
+        object.__setattr__(self, "speed_polygon_sides", int(sides))
+        for name in ("dt", "max_speed", "max_angular_speed", "tolerance"):
+            object.__setattr__(self, name, check_real(getattr(self, name), f"{owner}.{name}"))
         if self.nominal_speed is not None:
-            _check_positive(owner, "nominal_speed", self.nominal_speed)
-        if not isinstance(self.weights, CostWeights):
-            raise ValueError(
-                f"{owner}.weights must be a CostWeights, got {type(self.weights).__name__}"
-            )
-        if self.discretization not in _DISCRETIZATIONS:
-            raise ValueError(
-                f"{owner}.discretization must be one of {_DISCRETIZATIONS}, "
-                f"got {self.discretization!r}"
-            )
+            speed = check_real(self.nominal_speed, f"{owner}.nominal_speed")
+            object.__setattr__(self, "nominal_speed", speed)
+        if self.wheel_limits is not None:
+            check_instance(self.wheel_limits, WheelLimits, f"{owner}.wheel_limits")
+        check_instance(self.weights, CostWeights, f"{owner}.weights")
+        check_choice(self.discretization, f"{owner}.discretization", _DISCRETIZATIONS)
         if not isinstance(self.solver, str) or not casadi.has_nlpsol(self.solver):
             raise ValueError(
-                f"{owner}.solver must name an available CasADi nlpsol plugin "
+                f"{owner}.solver must be an available CasADi nlpsol plugin "
                 f"(e.g. 'sqpmethod', 'ipopt'), got {self.solver!r}"
             )
         if not isinstance(self.qp_solver, str) or not casadi.has_conic(self.qp_solver):
             raise ValueError(
-                f"{owner}.qp_solver must name an available CasADi conic plugin "
+                f"{owner}.qp_solver must be an available CasADi conic plugin "
                 f"(e.g. 'daqp', 'qpoases', 'osqp'), got {self.qp_solver!r}"
             )
-        if not isinstance(self.solver_options, Mapping):
-            raise ValueError(
-                f"{owner}.solver_options must be a mapping, "
-                f"got {type(self.solver_options).__name__}"
-            )
-        for name in ("wheel_limits", "codegen", "dense_hessian"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{owner}.{name} must be bool, got {getattr(self, name)!r}")
+        check_instance(self.solver_options, Mapping, f"{owner}.solver_options")
+        for name in ("codegen", "dense_hessian"):
+            check_bool(getattr(self, name), f"{owner}.{name}")
         if self.codegen_dir is not None and not isinstance(self.codegen_dir, str):
             raise ValueError(f"{owner}.codegen_dir must be a str or None, got {self.codegen_dir!r}")
         # Freeze the options mapping (a copy, so later edits of the caller's dict are moot).
@@ -279,7 +283,7 @@ class MPCSettings:
         One Gauss-Newton SQP step per call (``max_iter=1``) from the shifted previous
         plan, shortened by up to 8 halvings when the full step would raise the cost
         (``line_search=8``).  In closed loop it tracks as the converged solve does at
-        about 60 % of its time (see ``docs/readme/mpc.md``); statuses stay honest:
+        about 60 % of its time (see ``docs/mpc.md``); statuses stay honest:
         ``ITERATION_LIMIT`` when the plan is not yet stationary.
 
         Parameters
@@ -292,16 +296,6 @@ class MPCSettings:
         return cls(**fields)
 
     @property
-    def wheel_speed_cap(self) -> float:
-        """Largest |v| allowed by the wheel polytope, r * phi_max, m/s."""
-        return self.wheel_radius * self.wheel_speed_max
-
-    @property
-    def wheel_turn_cap(self) -> float:
-        """Largest |omega| allowed by the wheel polytope, 2 r phi_max / L, rad/s."""
-        return 2.0 * self.wheel_radius * self.wheel_speed_max / self.base_length
-
-    @property
     def linearization_speed(self) -> float:
-        """Speed of the terminal-cost linearisation, m/s (``nominal_speed`` or v_max/2)."""
-        return self.nominal_speed if self.nominal_speed is not None else 0.5 * self.v_max
+        """Speed of the terminal-cost linearisation (``nominal_speed`` or max_speed / 2) [m/s]."""
+        return self.nominal_speed if self.nominal_speed is not None else 0.5 * self.max_speed

@@ -19,6 +19,7 @@ from safety._validation import (
     check_same_count,
     positive_float,
 )
+from safety.constants import ARENA, MAX_LINEAR_SPEED
 from safety.engine import BarrierEngine
 from safety.report import FilterReport
 from safety.settings import BarrierSettings, SolverSettings, SpeedLimitMode, WheelLimits
@@ -26,8 +27,6 @@ from safety.transforms import _heading, _projection_points, _si_to_uni, _uni_to_
 from safety.wheels import _wheel_map, _wheel_rows
 
 __all__ = ["SingleIntegratorBarrier", "UnicycleBarrier"]
-
-_ARENA = (-1.6, 1.6, -1.0, 1.0)
 
 _PairRhs = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 
@@ -105,7 +104,7 @@ class SingleIntegratorBarrier(_EngineFacade):
         ``(xmin, xmax, ymin, ymax)`` [m]; None disables the boundary rows.
     boundary_gain : float or None, optional
         ``c`` [1/(m^2 s)]; None means ``0.4 * barrier_gain``.
-    magnitude_limit : float or array_like, optional
+    max_speed : float or array_like, optional
         Speed limit [m/s], scalar or one per robot (then the robot count is fixed).
     speed_limit : {"prescale", "octagon", "both"}, optional
         How the limit is applied (see :class:`BarrierSettings`).  Only ``"octagon"`` and
@@ -141,9 +140,9 @@ class SingleIntegratorBarrier(_EngineFacade):
         self,
         safety_radius: float = 0.17,
         barrier_gain: float = 100.0,
-        boundary: tuple[float, float, float, float] | None = _ARENA,
+        boundary: tuple[float, float, float, float] | None = ARENA,
         boundary_gain: float | None = None,
-        magnitude_limit: float | ArrayLike = 0.2,
+        max_speed: float | ArrayLike = MAX_LINEAR_SPEED,
         speed_limit: SpeedLimitMode = "prescale",
         solver: str = "osqp",
         *,
@@ -158,7 +157,7 @@ class SingleIntegratorBarrier(_EngineFacade):
             barrier_gain=barrier_gain,
             boundary=None if boundary is None else as_box(boundary, "boundary"),
             boundary_gain=boundary_gain,
-            magnitude_limit=magnitude_limit,  # type: ignore[arg-type]
+            max_speed=max_speed,  # type: ignore[arg-type]
             speed_limit=speed_limit,
         )
         self._engine = BarrierEngine(
@@ -221,7 +220,7 @@ class UnicycleBarrier(_EngineFacade):
         Box ``(xmin, xmax, ymin, ymax)`` [m] for the projection points.
     boundary_gain : float or None, optional
         ``c`` [1/(m^2 s)]; None means ``0.4 * barrier_gain``.
-    magnitude_limit : float or array_like, optional
+    max_speed : float or array_like, optional
         Speed limit of each projection point [m/s], scalar or one per robot.
     speed_limit : {"prescale", "octagon", "both"}, optional
         As for :class:`SingleIntegratorBarrier` (Robotarium v2 uses ``"octagon"``).
@@ -230,7 +229,7 @@ class UnicycleBarrier(_EngineFacade):
     point_safety_radius : float or None, optional
         Radius [m] kept between projection points.  None means ``Ds + 2 d``, which
         guarantees centre distances ``>= Ds`` (as Robotarium v2; v1 used ``Ds + d``).
-    angular_limit : float or None, optional
+    max_angular_speed : float or None, optional
         Clip ``omega`` to this [rad/s] after the filter (Robotarium v1: pi).  Clipping
         can break the guarantee; None (default) does not clip.
     wheel_limits : WheelLimits or None, optional
@@ -240,7 +239,7 @@ class UnicycleBarrier(_EngineFacade):
         without a fallback, every returned command has ``|phi| <= max_wheel_speed``
         [rad/s] and a strict check such as the Robotarium's counts no actuator
         violation (see :func:`safety.wheels.wheel_speeds`).  None (default)
-        keeps the Robotarium's rows.  (A later ``angular_limit`` clip keeps them: it moves
+        keeps the Robotarium's rows.  (A later ``max_angular_speed`` clip keeps them: it moves
         both wheel speeds towards ``v / r``.)
     num_robots : int or None, optional
         Pin the robot count (see :class:`SingleIntegratorBarrier`).
@@ -261,14 +260,14 @@ class UnicycleBarrier(_EngineFacade):
         safety_radius: float = 0.12,
         barrier_gain: float = 150.0,
         projection_distance: float = 0.03,
-        boundary: Sequence[float] | None = _ARENA,
+        boundary: Sequence[float] | None = ARENA,
         boundary_gain: float | None = None,
-        magnitude_limit: float | ArrayLike = 0.2,
+        max_speed: float | ArrayLike = MAX_LINEAR_SPEED,
         speed_limit: SpeedLimitMode = "octagon",
         solver: str = "osqp",
         *,
         point_safety_radius: float | None = None,
-        angular_limit: float | None = None,
+        max_angular_speed: float | None = None,
         wheel_limits: WheelLimits | None = None,
         num_robots: int | None = None,
         solver_settings: SolverSettings | None = None,
@@ -288,15 +287,17 @@ class UnicycleBarrier(_EngineFacade):
             if point_safety_radius is None
             else positive_float(point_safety_radius, "point_safety_radius")
         )
-        self.angular_limit = (
-            None if angular_limit is None else positive_float(angular_limit, "angular_limit")
+        self.max_angular_speed = (
+            None
+            if max_angular_speed is None
+            else positive_float(max_angular_speed, "max_angular_speed")
         )
         settings = BarrierSettings(
             safety_radius=radius,
             barrier_gain=barrier_gain,
             boundary=None if boundary is None else as_box(boundary, "boundary"),
             boundary_gain=boundary_gain,
-            magnitude_limit=magnitude_limit,  # type: ignore[arg-type]
+            max_speed=max_speed,  # type: ignore[arg-type]
             speed_limit=speed_limit,
         )
         solver_settings = solver_settings or SolverSettings()
@@ -329,7 +330,7 @@ class UnicycleBarrier(_EngineFacade):
         -------
         numpy.ndarray, shape (2, N)
             Safe commands ``(v [m/s], omega [rad/s])``; a nominal that satisfies every row
-            is returned bit for bit (``omega`` clipped if ``angular_limit`` is set).
+            is returned bit for bit (``omega`` clipped if ``max_angular_speed`` is set).
 
         Raises
         ------
@@ -364,6 +365,6 @@ class UnicycleBarrier(_EngineFacade):
         # The round trip u -> point velocity -> u is exact only up to rounding: a nominal
         # that passed every row unchanged is returned bit for bit.
         out = u.copy() if report.max_correction == 0.0 else _si_to_uni(safe, h, d, None)
-        if self.angular_limit is not None:
-            np.clip(out[1], -self.angular_limit, self.angular_limit, out=out[1])
+        if self.max_angular_speed is not None:
+            np.clip(out[1], -self.max_angular_speed, self.max_angular_speed, out=out[1])
         return out

@@ -91,7 +91,7 @@ class BarrierEngine:
                 raise ValueError(f"num_robots must be >= 0, got {num_robots}")
             if fixed is not None and fixed != num_robots:
                 raise ValueError(
-                    f"num_robots = {num_robots} contradicts magnitude_limit with {fixed} entries"
+                    f"num_robots = {num_robots} contradicts max_speed with {fixed} entries"
                 )
         self.settings = settings
         self.solver = solver

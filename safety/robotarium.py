@@ -29,6 +29,13 @@ from numpy.typing import ArrayLike
 
 from safety._validation import as_box
 from safety.barriers import SingleIntegratorBarrier, UnicycleBarrier
+from safety.constants import (
+    ARENA,
+    MAX_LINEAR_SPEED,
+    MAX_WHEEL_SPEED,
+    V1_BASE_LENGTH,
+    WHEEL_RADIUS,
+)
 from safety.robust import RobustUnicycleBarrier
 from safety.settings import SolverSettings, WheelLimits
 
@@ -48,9 +55,9 @@ __all__ = [
     "create_unicycle_differential_drive_barrier_certificate_with_boundary",
 ]
 
-_V1_BOX = np.array([-1.6, 1.6, -1.0, 1.0])
-_V2_SI_BOX = (-1.7, 1.7, -1.1, 1.1)
-_V2_UNI_BOX = (-1.6, 1.6, -1.0, 1.0)
+_V1_BOX = np.array(ARENA)
+_V2_SI_BOX = (-1.7, 1.7, -1.1, 1.1)  # the arena grown by 0.1 m
+_V2_UNI_BOX = ARENA
 _V1_ANGULAR_LIMIT = float(np.pi)  # v1's si-to-uni map clips omega to +-pi
 #: The drop-ins reuse the previous call's active set (KKT-certified; safety.active_set).
 DROPIN_SOLVER_SETTINGS = SolverSettings(active_set=True)
@@ -70,7 +77,9 @@ def _count(value: int, name: str) -> int:
 
 
 def create_si_barrier_certificate(
-    safety_radius: float = 0.15, barrier_gain: float = 100.0, magnitude_limit: float = 0.2
+    safety_radius: float = 0.15,
+    barrier_gain: float = 100.0,
+    magnitude_limit: float = MAX_LINEAR_SPEED,
 ) -> SingleIntegratorBarrier:
     """Build rps V2's single-integrator certificate: pair rows and the octagon speed rows.
 
@@ -92,7 +101,7 @@ def create_si_barrier_certificate(
         safety_radius=safety_radius,
         barrier_gain=barrier_gain,
         boundary=None,
-        magnitude_limit=magnitude_limit,
+        max_speed=magnitude_limit,
         speed_limit="octagon",
         solver_settings=DROPIN_SOLVER_SETTINGS,
     )
@@ -101,7 +110,7 @@ def create_si_barrier_certificate(
 def create_si_barrier_certificate_with_boundary(
     safety_radius: float = 0.15,
     barrier_gain: float = 100.0,
-    magnitude_limit: float = 0.2,
+    magnitude_limit: float = MAX_LINEAR_SPEED,
     boundary_points: ArrayLike | None = None,
 ) -> SingleIntegratorBarrier:
     """Build rps V2's single-integrator certificate with boundary (pair, boundary and octagon rows).
@@ -126,7 +135,7 @@ def create_si_barrier_certificate_with_boundary(
         safety_radius=safety_radius,
         barrier_gain=barrier_gain,
         boundary=_box(boundary_points, _V2_SI_BOX),
-        magnitude_limit=magnitude_limit,
+        max_speed=magnitude_limit,
         speed_limit="octagon",
         solver_settings=DROPIN_SOLVER_SETTINGS,
     )
@@ -136,7 +145,7 @@ def create_uni_barrier_certificate(
     barrier_gain: float = 100.0,
     safety_radius: float = 0.15,
     projection_distance: float = 0.05,
-    velocity_magnitude_limit: float = 0.2,
+    velocity_magnitude_limit: float = MAX_LINEAR_SPEED,
 ) -> UnicycleBarrier:
     """Build rps V2's unicycle certificate (no boundary), through projection points.
 
@@ -165,7 +174,7 @@ def create_uni_barrier_certificate(
         barrier_gain=barrier_gain,
         projection_distance=projection_distance,
         boundary=None,
-        magnitude_limit=velocity_magnitude_limit,
+        max_speed=velocity_magnitude_limit,
         speed_limit="octagon",
         solver_settings=DROPIN_SOLVER_SETTINGS,
     )
@@ -175,7 +184,7 @@ def create_uni_barrier_certificate_with_boundary(
     safety_radius: float = 0.12,
     barrier_gain: float = 150.0,
     projection_distance: float = 0.03,
-    velocity_magnitude_limit: float = 0.2,
+    velocity_magnitude_limit: float = MAX_LINEAR_SPEED,
     boundary_points: ArrayLike | None = None,
 ) -> UnicycleBarrier:
     """Build rps V2's unicycle certificate with boundary and optional static obstacle points.
@@ -207,7 +216,7 @@ def create_uni_barrier_certificate_with_boundary(
         barrier_gain=barrier_gain,
         projection_distance=projection_distance,
         boundary=_box(boundary_points, _V2_UNI_BOX),
-        magnitude_limit=velocity_magnitude_limit,
+        max_speed=velocity_magnitude_limit,
         speed_limit="octagon",
         solver_settings=DROPIN_SOLVER_SETTINGS,
     )
@@ -217,7 +226,9 @@ def create_uni_barrier_certificate_with_boundary(
 
 
 def create_single_integrator_barrier_certificate(
-    barrier_gain: float = 100, safety_radius: float = 0.17, magnitude_limit: float = 0.2
+    barrier_gain: float = 100,
+    safety_radius: float = 0.17,
+    magnitude_limit: float = MAX_LINEAR_SPEED,
 ) -> SingleIntegratorBarrier:
     """v1 single-integrator certificate: pair rows; nominal prescaled to ``magnitude_limit``.
 
@@ -239,7 +250,7 @@ def create_single_integrator_barrier_certificate(
         safety_radius=safety_radius,
         barrier_gain=barrier_gain,
         boundary=None,
-        magnitude_limit=magnitude_limit,
+        max_speed=magnitude_limit,
         speed_limit="prescale",
         solver_settings=DROPIN_SOLVER_SETTINGS,
     )
@@ -248,7 +259,7 @@ def create_single_integrator_barrier_certificate(
 def create_single_integrator_barrier_certificate_with_boundary(
     barrier_gain: float = 100,
     safety_radius: float = 0.17,
-    magnitude_limit: float = 0.2,
+    magnitude_limit: float = MAX_LINEAR_SPEED,
     boundary_points: ArrayLike = _V1_BOX,
 ) -> SingleIntegratorBarrier:
     """v1 single-integrator certificate with boundary (nominal prescaled).
@@ -273,7 +284,7 @@ def create_single_integrator_barrier_certificate_with_boundary(
         safety_radius=safety_radius,
         barrier_gain=barrier_gain,
         boundary=_box(boundary_points, _V1_BOX),
-        magnitude_limit=magnitude_limit,
+        max_speed=magnitude_limit,
         speed_limit="prescale",
         solver_settings=DROPIN_SOLVER_SETTINGS,
     )
@@ -283,7 +294,7 @@ def create_single_integrator_barrier_certificate2(
     barrier_gain: float = 100,
     unsafe_barrier_gain: float = 1e6,
     safety_radius: float = 0.17,
-    magnitude_limit: float = 0.2,
+    magnitude_limit: float = MAX_LINEAR_SPEED,
 ) -> SingleIntegratorBarrier:
     """v1 single-integrator certificate with a second gain inside the unsafe set.
 
@@ -310,7 +321,7 @@ def create_single_integrator_barrier_certificate2(
         safety_radius=safety_radius,
         barrier_gain=barrier_gain,
         boundary=None,
-        magnitude_limit=magnitude_limit,
+        max_speed=magnitude_limit,
         speed_limit="prescale",
         unsafe_barrier_gain=unsafe_barrier_gain,
         solver_settings=DROPIN_SOLVER_SETTINGS,
@@ -331,10 +342,10 @@ def _v1_unicycle(
         barrier_gain=barrier_gain,
         projection_distance=projection_distance,
         boundary=boundary,
-        magnitude_limit=magnitude_limit,
+        max_speed=magnitude_limit,
         speed_limit="prescale",
         point_safety_radius=safety_radius + projection_distance,
-        angular_limit=_V1_ANGULAR_LIMIT,
+        max_angular_speed=_V1_ANGULAR_LIMIT,
         unsafe_barrier_gain=unsafe_barrier_gain,
         solver_settings=DROPIN_SOLVER_SETTINGS,
     )
@@ -344,7 +355,7 @@ def create_unicycle_barrier_certificate(
     barrier_gain: float = 100,
     safety_radius: float = 0.12,
     projection_distance: float = 0.05,
-    magnitude_limit: float = 0.2,
+    magnitude_limit: float = MAX_LINEAR_SPEED,
 ) -> UnicycleBarrier:
     """v1 unicycle certificate (no boundary).
 
@@ -375,7 +386,7 @@ def create_unicycle_barrier_certificate_with_boundary(
     barrier_gain: float = 100,
     safety_radius: float = 0.12,
     projection_distance: float = 0.05,
-    magnitude_limit: float = 0.2,
+    magnitude_limit: float = MAX_LINEAR_SPEED,
     boundary_points: ArrayLike = _V1_BOX,
 ) -> UnicycleBarrier:
     """v1 unicycle certificate with boundary (see :func:`create_unicycle_barrier_certificate`).
@@ -413,7 +424,7 @@ def create_unicycle_barrier_certificate2(
     unsafe_barrier_gain: float = 1e6,
     safety_radius: float = 0.12,
     projection_distance: float = 0.05,
-    magnitude_limit: float = 0.2,
+    magnitude_limit: float = MAX_LINEAR_SPEED,
 ) -> UnicycleBarrier:
     """v1 unicycle certificate with a second gain inside the unsafe set.
 
@@ -476,9 +487,9 @@ def create_unicycle_differential_drive_barrier_certificate(
     max_num_obstacle_points: int = 100,
     max_num_robots: int = 30,
     disturbance: float = 5,
-    wheel_vel_limit: float = 12.5,
-    base_length: float = 0.105,
-    wheel_radius: float = 0.016,
+    wheel_vel_limit: float = MAX_WHEEL_SPEED,
+    base_length: float = V1_BASE_LENGTH,
+    wheel_radius: float = WHEEL_RADIUS,
     projection_distance: float = 0.05,
     barrier_gain: float = 150,
     safety_radius: float = 0.17,
@@ -528,9 +539,9 @@ def create_unicycle_differential_drive_barrier_certificate_with_boundary(
     max_num_obstacle_points: int = 100,
     max_num_robots: int = 30,
     disturbance: float = 5,
-    wheel_vel_limit: float = 12.5,
-    base_length: float = 0.105,
-    wheel_radius: float = 0.016,
+    wheel_vel_limit: float = MAX_WHEEL_SPEED,
+    base_length: float = V1_BASE_LENGTH,
+    wheel_radius: float = WHEEL_RADIUS,
     projection_distance: float = 0.05,
     barrier_gain: float = 150,
     safety_radius: float = 0.17,
@@ -580,9 +591,9 @@ def create_robust_barriers(
     max_num_obstacles: int = 100,
     max_num_robots: int = 30,
     d: float = 5,
-    wheel_vel_limit: float = 12.5,
-    base_length: float = 0.105,
-    wheel_radius: float = 0.016,
+    wheel_vel_limit: float = MAX_WHEEL_SPEED,
+    base_length: float = V1_BASE_LENGTH,
+    wheel_radius: float = WHEEL_RADIUS,
     projection_distance: float = 0.05,
     gamma: float = 150,
     safety_radius: float = 0.12,

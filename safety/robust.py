@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from safety._validation import as_finite_array, check_same_count, positive_float
 from safety.barriers import _EngineFacade, _PairRhs, _static_points
+from safety.constants import V1_BASE_LENGTH
 from safety.constraints import OCTAGON_FACE
 from safety.engine import BarrierEngine
 from safety.pairs import pair_indices
@@ -44,6 +45,8 @@ from safety.wheels import _wheel_map, _wheel_rows
 
 __all__ = ["RobustUnicycleBarrier"]
 
+#: The Robotarium v1 robot's wheels (``base_length = 0.105`` m), the default of rps v1.
+V1_WHEELS = WheelLimits(base_length=V1_BASE_LENGTH)
 _COVER = 1.0 + 1e-6  # the implied octagon is this much larger than the wheels' reach
 
 
@@ -62,7 +65,8 @@ class RobustUnicycleBarrier(_EngineFacade):
         ``delta_max`` [rad/s]: bound of the disturbance of each wheel speed (>= 0).
     wheel_limits : WheelLimits or None, optional
         Wheel radius, base length and ``phi_max`` (the hard wheel rows).  None means the
-        Robotarium v1 robot: ``WheelLimits(0.016, 0.105, 12.5)``.
+        Robotarium v1 robot: ``WheelLimits(base_length=0.105)`` (r = 0.016 m,
+        phi_max = 12.5 rad/s).
     boundary : sequence of 4 floats or None, optional
         ``(xmin, xmax, ymin, ymax)`` [m] for the projection points; None: no boundary rows.
     solver : str, optional
@@ -94,7 +98,7 @@ class RobustUnicycleBarrier(_EngineFacade):
         *,
         solver_settings: SolverSettings | None = None,
     ) -> None:
-        wheels = WheelLimits(0.016, 0.105, 12.5) if wheel_limits is None else wheel_limits
+        wheels = V1_WHEELS if wheel_limits is None else wheel_limits
         if not isinstance(wheels, WheelLimits):
             raise ValueError(
                 f"wheel_limits must be a WheelLimits or None, got {type(wheels).__name__}"
@@ -111,7 +115,7 @@ class RobustUnicycleBarrier(_EngineFacade):
             safety_radius=safety_radius,
             barrier_gain=barrier_gain,
             boundary=None if boundary is None else tuple(boundary),  # type: ignore[arg-type]
-            magnitude_limit=_COVER * reach / OCTAGON_FACE,
+            max_speed=_COVER * reach / OCTAGON_FACE,
             speed_limit="octagon",
         )
         solver_settings = solver_settings or SolverSettings()

@@ -33,6 +33,7 @@ import qpsolvers
 from numpy.typing import ArrayLike, NDArray
 
 from safety._validation import as_box, positive_float
+from safety.constants import ARENA, BASE_LENGTH, MAX_LINEAR_SPEED, MAX_WHEEL_SPEED, WHEEL_RADIUS
 
 __all__ = [
     "SPEED_LIMIT_MODES",
@@ -49,23 +50,23 @@ SPEED_LIMIT_MODES: tuple[str, ...] = ("prescale", "octagon", "both")
 def _limit_tuple(value: float | ArrayLike) -> float | tuple[float, ...]:
     if isinstance(value, str | bytes | bool) or value is None:
         raise ValueError(
-            f"magnitude_limit must be a positive number [m/s] or one per robot, got {value!r}"
+            f"max_speed must be a positive number [m/s] or one per robot, got {value!r}"
         )
     try:
         arr = np.asarray(value, dtype=np.float64) if not isinstance(value, int | float) else None
     except (TypeError, ValueError) as exc:
         raise ValueError(
-            f"magnitude_limit must be a positive number [m/s] or one per robot, got {value!r}"
+            f"max_speed must be a positive number [m/s] or one per robot, got {value!r}"
         ) from exc
     if arr is None or arr.ndim == 0:
-        return positive_float(float(value if arr is None else arr), "magnitude_limit")
+        return positive_float(float(value if arr is None else arr), "max_speed")
     if arr.ndim != 1 or arr.size == 0:
         raise ValueError(
-            f"magnitude_limit must be a positive scalar or a 1-D array with one entry per "
+            f"max_speed must be a positive scalar or a 1-D array with one entry per "
             f"robot, got shape {arr.shape}"
         )
     if not (np.isfinite(arr).all() and (arr > 0).all()):
-        raise ValueError(f"magnitude_limit entries must be finite and positive, got {arr.tolist()}")
+        raise ValueError(f"max_speed entries must be finite and positive, got {arr.tolist()}")
     return tuple(float(a) for a in arr)
 
 
@@ -87,7 +88,7 @@ class BarrierSettings:
     boundary_gain : float or None
         ``c`` [1/(m^2 s)] of the boundary rows; ``None`` means ``0.4 * barrier_gain`` as on
         the Robotarium.
-    magnitude_limit : float or tuple of float
+    max_speed : float or tuple of float
         Speed limit per robot [m/s]: a scalar for all robots or one entry per robot (an
         array input is stored as a tuple; it fixes the robot count).
     speed_limit : {"prescale", "octagon", "both"}
@@ -99,9 +100,9 @@ class BarrierSettings:
 
     safety_radius: float = 0.17
     barrier_gain: float = 100.0
-    boundary: tuple[float, float, float, float] | None = (-1.6, 1.6, -1.0, 1.0)
+    boundary: tuple[float, float, float, float] | None = ARENA
     boundary_gain: float | None = None
-    magnitude_limit: float | tuple[float, ...] = 0.2
+    max_speed: float | tuple[float, ...] = MAX_LINEAR_SPEED
     speed_limit: SpeedLimitMode = "prescale"
 
     def __post_init__(self) -> None:
@@ -113,7 +114,7 @@ class BarrierSettings:
             object.__setattr__(
                 self, "boundary_gain", positive_float(self.boundary_gain, "boundary_gain")
             )
-        object.__setattr__(self, "magnitude_limit", _limit_tuple(self.magnitude_limit))
+        object.__setattr__(self, "max_speed", _limit_tuple(self.max_speed))
         if self.speed_limit not in SPEED_LIMIT_MODES:
             raise ValueError(
                 f"speed_limit must be one of {SPEED_LIMIT_MODES}, got {self.speed_limit!r}"
@@ -144,8 +145,8 @@ class BarrierSettings:
 
     @property
     def fixed_robot_count(self) -> int | None:
-        """Robot count implied by a per-robot ``magnitude_limit`` (None for a scalar)."""
-        return len(self.magnitude_limit) if isinstance(self.magnitude_limit, tuple) else None
+        """Robot count implied by a per-robot ``max_speed`` (None for a scalar)."""
+        return len(self.max_speed) if isinstance(self.max_speed, tuple) else None
 
     def limits(self, num_robots: int) -> NDArray[np.float64]:
         """Per-robot speed limits [m/s] as an array of length ``num_robots``.
@@ -165,14 +166,14 @@ class BarrierSettings:
         ValueError
             If a per-robot limit was given for a different number of robots.
         """
-        if isinstance(self.magnitude_limit, tuple):
-            if len(self.magnitude_limit) != num_robots:
+        if isinstance(self.max_speed, tuple):
+            if len(self.max_speed) != num_robots:
                 raise ValueError(
-                    f"magnitude_limit has {len(self.magnitude_limit)} entries but the call has "
+                    f"max_speed has {len(self.max_speed)} entries but the call has "
                     f"{num_robots} robots"
                 )
-            return np.array(self.magnitude_limit, dtype=np.float64)
-        return np.full(num_robots, float(self.magnitude_limit))
+            return np.array(self.max_speed, dtype=np.float64)
+        return np.full(num_robots, float(self.max_speed))
 
 
 @dataclass(frozen=True)
@@ -298,9 +299,9 @@ class WheelLimits:
         ``phi_max`` [rad/s], the largest wheel speed the robot accepts.
     """
 
-    wheel_radius: float = 0.016
-    base_length: float = 0.11
-    max_wheel_speed: float = 12.5
+    wheel_radius: float = WHEEL_RADIUS
+    base_length: float = BASE_LENGTH
+    max_wheel_speed: float = MAX_WHEEL_SPEED
 
     def __post_init__(self) -> None:
         for name in ("wheel_radius", "base_length", "max_wheel_speed"):

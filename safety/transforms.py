@@ -50,15 +50,18 @@ def _uni_to_si(
 
 
 def _si_to_uni(
-    dxi: NDArray[np.float64], heading: NDArray[np.float64], d: float, angular_limit: float | None
+    dxi: NDArray[np.float64],
+    heading: NDArray[np.float64],
+    d: float,
+    max_angular_speed: float | None,
 ) -> NDArray[np.float64]:
     out = np.empty_like(dxi)
     along = heading * dxi
     np.add(along[0], along[1], out=out[0])
     np.subtract(heading[0] * dxi[1], heading[1] * dxi[0], out=out[1])
     out[1] /= d
-    if angular_limit is not None:
-        np.clip(out[1], -angular_limit, angular_limit, out=out[1])
+    if max_angular_speed is not None:
+        np.clip(out[1], -max_angular_speed, max_angular_speed, out=out[1])
     return out
 
 
@@ -119,7 +122,7 @@ def si_to_uni(
     dxi: ArrayLike,
     poses: ArrayLike,
     projection_distance: float,
-    angular_limit: float | None = None,
+    max_angular_speed: float | None = None,
 ) -> NDArray[np.float64]:
     """Unicycle commands that move each projection point with the given velocity.
 
@@ -134,8 +137,8 @@ def si_to_uni(
         Robot poses ``(x [m], y [m], theta [rad])``.
     projection_distance : float
         Distance ``d`` [m] of the projection point ahead of the centre, ``d > 0``.
-    angular_limit : float or None, optional
-        If given, ``omega`` is clipped to ``[-angular_limit, angular_limit]`` [rad/s] (the
+    max_angular_speed : float or None, optional
+        If given, ``omega`` is clipped to ``[-max_angular_speed, max_angular_speed]`` [rad/s] (the
         Robotarium v1 map clips at pi).  Clipping changes the realised point velocity.
 
     Returns
@@ -147,11 +150,15 @@ def si_to_uni(
     ------
     ValueError
         On wrong shapes, mismatched robot counts, non-finite entries, ``d <= 0`` or a
-        non-positive ``angular_limit``.
+        non-positive ``max_angular_speed``.
     """
     v = as_finite_array(dxi, "dxi", 2)
     x = as_finite_array(poses, "poses", 3)
     check_same_count(v, "dxi", x, "poses")
     d = positive_float(projection_distance, "projection_distance")
-    lim = None if angular_limit is None else positive_float(angular_limit, "angular_limit")
+    lim = (
+        None
+        if max_angular_speed is None
+        else positive_float(max_angular_speed, "max_angular_speed")
+    )
     return _si_to_uni(v, _heading(x), d, lim)

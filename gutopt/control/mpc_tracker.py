@@ -65,6 +65,6 @@ class MPCTracker:
             Linear speed limit per robot (m/s).
         """
         refs = [Reference.point(references[:, i]) for i in range(references.shape[1])]
-        plans = self.mpc.solve_many(poses, refs, v_max=max_speed)
+        plans = self.mpc.solve_many(poses, refs, max_speed=max_speed)
         self.last_failures = sum(not plan.solved for plan in plans)
         return np.column_stack([plan.u0 for plan in plans])

@@ -32,4 +32,4 @@ def make_barrier(config: EpisodeConfig) -> UnicycleBarrier:
     """
     limits = np.full(config.n_pursuers + 1, config.pursuer_speed)
     limits[-1] = config.evader_speed
-    return UnicycleBarrier(magnitude_limit=limits, wheel_limits=WheelLimits())
+    return UnicycleBarrier(max_speed=limits, wheel_limits=WheelLimits())

@@ -7,17 +7,17 @@ import numpy as np
 DT = 0.033
 WHEEL_RADIUS = 0.016
 BASE_LENGTH = 0.11
-WHEEL_SPEED_MAX = 12.5
+MAX_WHEEL_SPEED = 12.5
 
 
 def robotarium_step(x: np.ndarray, u: np.ndarray, dt: float = DT) -> np.ndarray:
     """Threshold through the wheels, forward Euler with the old heading, wrap the heading."""
     v, w = float(u[0]), float(u[1])
     phi_l = np.clip(
-        (2 * v - BASE_LENGTH * w) / (2 * WHEEL_RADIUS), -WHEEL_SPEED_MAX, WHEEL_SPEED_MAX
+        (2 * v - BASE_LENGTH * w) / (2 * WHEEL_RADIUS), -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED
     )
     phi_r = np.clip(
-        (2 * v + BASE_LENGTH * w) / (2 * WHEEL_RADIUS), -WHEEL_SPEED_MAX, WHEEL_SPEED_MAX
+        (2 * v + BASE_LENGTH * w) / (2 * WHEEL_RADIUS), -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED
     )
     v = WHEEL_RADIUS * (phi_l + phi_r) / 2
     w = WHEEL_RADIUS * (phi_r - phi_l) / BASE_LENGTH

@@ -55,7 +55,11 @@ def run(mpc: UnicycleMPC, states: np.ndarray | None = None) -> dict[str, np.ndar
         if step == 30:
             mpc.reset("b")
         plans = mpc.solve_many(
-            x, references(step, n, dt), ids=IDS, v_max=SPEEDS, omega_max=2.5 if step < 20 else None
+            x,
+            references(step, n, dt),
+            ids=IDS,
+            max_speed=SPEEDS,
+            max_angular_speed=2.5 if step < 20 else None,
         )
         out["states"].append(x.copy())
         out["inputs"].append(np.stack([p.inputs for p in plans]))

@@ -37,9 +37,10 @@ def test_solve_many_equals_a_loop_of_solve_over_a_closed_loop(pair):
             Reference.moving(targets[:, j] + velocities[:, j] * step * 0.033, velocities[:, j])
             for j in range(m)
         ]
-        many = batch.solve_many(states, refs, ids=ids, v_max=speeds)
+        many = batch.solve_many(states, refs, ids=ids, max_speed=speeds)
         loop = [
-            single.solve(states[:, j], refs[j], v_max=speeds[j], robot_id=ids[j]) for j in range(m)
+            single.solve(states[:, j], refs[j], max_speed=speeds[j], robot_id=ids[j])
+            for j in range(m)
         ]
         for a, b in zip(many, loop, strict=True):
             np.testing.assert_allclose(a.inputs, b.inputs, rtol=0, atol=1e-12)
@@ -57,12 +58,12 @@ def test_per_robot_speed_limits_hold_and_bind(pair):
     states = np.zeros((3, m))
     goals = [np.array([1.0, 0.0])] * m
     caps = np.array([0.05, 0.096, 0.126, 0.18])
-    plans = mpc.solve_many(states, goals, v_max=caps)
+    plans = mpc.solve_many(states, goals, max_speed=caps)
     for plan, cap in zip(plans, caps, strict=True):
         assert np.abs(plan.inputs[0]).max() <= cap + 1e-12
         assert plan.u0[0] == pytest.approx(cap, abs=1e-6)  # a far goal straight ahead: full speed
-    # a scalar applies to all; omega_max as well
-    plans = mpc.solve_many(states, goals, v_max=0.1, omega_max=0.5)
+    # a scalar applies to all; max_angular_speed as well
+    plans = mpc.solve_many(states, goals, max_speed=0.1, max_angular_speed=0.5)
     assert all(np.abs(p.inputs[0]).max() <= 0.1 + 1e-12 for p in plans)
     assert all(np.abs(p.inputs[1]).max() <= 0.5 + 1e-12 for p in plans)
 
@@ -130,7 +131,7 @@ def test_threaded_batches_give_the_serial_answers():
     states, targets, velocities, speeds = _scenario(5, seed=7)
     refs = [Reference.moving(targets[:, j], velocities[:, j]) for j in range(5)]
     for _ in range(2):  # cold, then warm
-        a = serial.solve_many(states, refs, v_max=speeds)
-        b = threaded.solve_many(states, refs, v_max=speeds)
+        a = serial.solve_many(states, refs, max_speed=speeds)
+        b = threaded.solve_many(states, refs, max_speed=speeds)
         for x, y in zip(a, b, strict=True):
             np.testing.assert_array_equal(x.inputs, y.inputs)

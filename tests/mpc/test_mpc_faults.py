@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mpc import CostWeights, MPCSettings, Reference, SolveStatus, UnicycleMPC, as_reference
-from tests.mpc._mpc_plant import WHEEL_SPEED_MAX, wheel_speeds
+from tests.mpc._mpc_plant import MAX_WHEEL_SPEED, wheel_speeds
 
 
 def _broken(real: ca.Function, mode: str) -> ca.Function:
@@ -37,9 +37,9 @@ def _break(mpc: UnicycleMPC, mode: str) -> None:
 def test_failed_solve_falls_back_to_shifted_plan_then_brake(mode):
     mpc = UnicycleMPC()
     x = np.array([0.0, 0.0, 0.0])
-    good = mpc.solve(x, [1.0, 0.0], v_max=0.18)
+    good = mpc.solve(x, [1.0, 0.0], max_speed=0.18)
     _break(mpc, mode)
-    shifted = mpc.solve(x, [1.0, 0.0], v_max=0.12)
+    shifted = mpc.solve(x, [1.0, 0.0], max_speed=0.12)
     assert shifted.status is SolveStatus.FALLBACK_SHIFTED and not shifted.solved
     # the previous plan shifted by one step and projected onto the new, lower speed limit
     expected = np.clip(np.column_stack([good.inputs[:, 1:], good.inputs[:, -1:]]), -0.12, 0.12)
@@ -59,7 +59,7 @@ def test_iteration_limit_is_reported_and_still_feasible():
     assert plan.status is SolveStatus.ITERATION_LIMIT and plan.solved
     assert plan.stationarity > 1e-7
     assert np.all(np.abs(plan.inputs[0]) <= 0.2 + 1e-12)
-    assert all(np.all(np.abs(wheel_speeds(u)) <= WHEEL_SPEED_MAX) for u in plan.inputs.T)
+    assert all(np.all(np.abs(wheel_speeds(u)) <= MAX_WHEEL_SPEED) for u in plan.inputs.T)
     # with enough iterations the same problem converges, to a lower cost
     full = UnicycleMPC(MPCSettings(tolerance=1e-8)).solve([0.0, 0.0, np.pi / 2], [1.0, 0.0])
     assert full.status is SolveStatus.OPTIMAL and full.iterations > 1
@@ -84,12 +84,12 @@ def test_bad_batch_arguments_raise():
         mpc.solve_many(states, [[1, 0]])
     with pytest.raises(ValueError, match="distinct"):
         mpc.solve_many(states, [[1, 0], [0, 1]], ids=[7, 7])
-    with pytest.raises(ValueError, match="v_max"):
-        mpc.solve_many(states, [[1, 0], [0, 1]], v_max=[0.1, 0.3])  # above the robot's 0.2
-    with pytest.raises(ValueError, match="v_max"):
-        mpc.solve_many(states, [[1, 0], [0, 1]], v_max=[0.1, 0.1, 0.1])
-    with pytest.raises(ValueError, match="omega_max"):
-        mpc.solve(states[:, 0], [1, 0], omega_max=-1.0)
+    with pytest.raises(ValueError, match="max_speed"):
+        mpc.solve_many(states, [[1, 0], [0, 1]], max_speed=[0.1, 0.3])  # above the robot's 0.2
+    with pytest.raises(ValueError, match="max_speed"):
+        mpc.solve_many(states, [[1, 0], [0, 1]], max_speed=[0.1, 0.1, 0.1])
+    with pytest.raises(ValueError, match="max_angular_speed"):
+        mpc.solve(states[:, 0], [1, 0], max_angular_speed=-1.0)
     with pytest.raises(ValueError, match=r"references\[1\]"):
         mpc.solve_many(states, [[1, 0], [np.inf, 0]])
 
@@ -117,7 +117,7 @@ def test_reference_validation():
         ({"horizon": 0}, "horizon"),
         ({"horizon": 2.5}, "horizon"),
         ({"dt": -0.1}, "dt"),
-        ({"v_max": float("nan")}, "v_max"),
+        ({"max_speed": float("nan")}, "max_speed"),
         ({"discretization": "midpoint"}, "discretization"),
         ({"solver": "no_such_solver"}, "solver"),
         ({"qp_solver": "no_such_qp"}, "qp_solver"),
@@ -191,8 +191,11 @@ def test_a_failure_while_building_a_batch_solver_is_a_fallback(monkeypatch):
     [
         (lambda m: m.solve([0, 0, 0], [1, 0], robot_id=[1]), "robot_id must be hashable"),
         (lambda m: m.solve("abc", [1, 0]), "state must be numeric"),
-        (lambda m: m.solve([0, 0, 0], [1, 0], v_max="fast"), "v_max must be numeric"),
-        (lambda m: m.solve([0, 0, 0], [1, 0], omega_max={}), "omega_max must be numeric"),
+        (lambda m: m.solve([0, 0, 0], [1, 0], max_speed="fast"), "max_speed must be numeric"),
+        (
+            lambda m: m.solve([0, 0, 0], [1, 0], max_angular_speed={}),
+            "max_angular_speed must be numeric",
+        ),
         (lambda m: m.solve_many(np.zeros((3, 2)), [[1, 0], [0, 1]], ids=5), "ids must be a seq"),
         (lambda m: m.solve_many(np.zeros((3, 2)), [[1, 0], [0, 1]], ids="ab"), "ids must be a"),
         (lambda m: m.solve_many(np.zeros((3, 2)), [[1, 0], [0, 1]], ids=[[1], [2]]), "hashable"),

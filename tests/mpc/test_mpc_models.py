@@ -105,7 +105,7 @@ def test_speed_polygon_loses_at_most_cos_pi_over_sides():
     model = SingleIntegratorModel(MPCSettings(speed_polygon_sides=8))
     _, _, _, ubg = model.input_bounds(np.array([0.2]), np.array([1.0]))
     assert ubg[0, 0] == pytest.approx(0.2 * np.cos(np.pi / 8))
-    # the polygon's vertices lie on the circle of radius v_max
+    # the polygon's vertices lie on the circle of radius max_speed
     normals = model.constraint_matrix()
     vertex = np.linalg.solve(normals[:2], ubg[:2, 0])
     assert np.hypot(*vertex) == pytest.approx(0.2)

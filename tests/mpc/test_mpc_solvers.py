@@ -24,7 +24,7 @@ def test_sqp_gauss_newton_matches_ipopt_exact_hessian():
     for x, ref in _cases(seed=4, count=12):
         sqp.reset()
         ipopt.reset()
-        a, b = sqp.solve(x, ref, v_max=0.15), ipopt.solve(x, ref, v_max=0.15)
+        a, b = sqp.solve(x, ref, max_speed=0.15), ipopt.solve(x, ref, max_speed=0.15)
         assert a.status is SolveStatus.OPTIMAL and b.status is SolveStatus.OPTIMAL
         assert a.cost == pytest.approx(b.cost, rel=1e-8)
         np.testing.assert_allclose(a.inputs, b.inputs, atol=2e-4)

@@ -11,7 +11,7 @@ import pytest
 from mpc import MPCSettings, Reference, SolveStatus, UnicycleMPC
 from mpc.workspace import Workspace
 from tests.mpc import _mpc_recording as recording
-from tests.mpc._mpc_plant import WHEEL_SPEED_MAX, robotarium_step, wheel_speeds
+from tests.mpc._mpc_plant import MAX_WHEEL_SPEED, robotarium_step, wheel_speeds
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +82,7 @@ def test_real_time_iteration_reaches_the_goal_as_the_full_solve_does(heading):
     # every returned input within the limits, and the statuses say what happened
     assert np.all(np.isfinite(inputs))
     assert np.abs(inputs[:, 0]).max() <= 0.2
-    assert all(np.all(np.abs(wheel_speeds(u)) <= WHEEL_SPEED_MAX) for u in inputs[:, :, 0])
+    assert all(np.all(np.abs(wheel_speeds(u)) <= MAX_WHEEL_SPEED) for u in inputs[:, :, 0])
     assert SolveStatus.FALLBACK_BRAKE not in statuses
 
 

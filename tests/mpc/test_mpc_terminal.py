@@ -31,7 +31,7 @@ def test_unicycle_linearization_is_the_hand_derived_one():
 
 def test_unicycle_terminal_cost_is_the_dare_position_block():
     w = CostWeights(position=2.0, speed=0.3, turn=0.01, terminal=1.5)
-    s = MPCSettings(weights=w, dt=0.05, v_max=0.18)  # nominal speed v_max / 2
+    s = MPCSettings(weights=w, dt=0.05, max_speed=0.18)  # nominal speed max_speed / 2
     dt, v0 = 0.05, 0.09
     a = np.array([[1, 0, 0], [0, 1, v0 * dt], [0, 0, 1.0]])
     b = np.array([[dt, 0], [0, v0 * dt**2 / 2], [0, dt]])
@@ -61,7 +61,7 @@ def test_unconstrained_single_integrator_mpc_is_the_lqr(horizon):
     # With the DARE terminal cost the finite-horizon MPC is the infinite-horizon LQR, for any
     # horizon, as long as no constraint is active (large speed limit, no rate cost).
     w = CostWeights(position=3.0, speed=0.1, speed_rate=0.0)
-    s = MPCSettings(horizon=horizon, v_max=50.0, weights=w, tolerance=1e-10)
+    s = MPCSettings(horizon=horizon, max_speed=50.0, weights=w, tolerance=1e-10)
     mpc = SingleIntegratorMPC(s)
     k, _, _ = control.dlqr(np.eye(2), s.dt * np.eye(2), 3.0 * np.eye(2), 0.1 * np.eye(2))
     rng = np.random.default_rng(horizon)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mpc import MPCSettings, Reference, SingleIntegratorMPC, SolveStatus, UnicycleMPC
-from tests.mpc._mpc_plant import DT, WHEEL_SPEED_MAX, robotarium_step, wheel_speeds
+from tests.mpc._mpc_plant import DT, MAX_WHEEL_SPEED, robotarium_step, wheel_speeds
 
 GOAL = np.array([1.0, 0.0])
 
@@ -66,12 +66,12 @@ def test_every_input_within_the_robot_limits_and_per_call_speed(mpc):
             goal = rng.uniform([-1.4, -0.8], [1.4, 0.8])
             v_cap = rng.choice([0.096, 0.126, 0.18, 0.2])
             w_cap = rng.choice([1.0, 3.636])
-        plan = mpc.solve(x, goal, v_max=v_cap, omega_max=w_cap)
+        plan = mpc.solve(x, goal, max_speed=v_cap, max_angular_speed=w_cap)
         v, w = plan.inputs
         assert np.all(np.abs(v) <= v_cap)
         assert np.all(np.abs(w) <= w_cap)
         for k in range(plan.inputs.shape[1]):
-            assert np.all(np.abs(wheel_speeds(plan.inputs[:, k])) <= WHEEL_SPEED_MAX)
+            assert np.all(np.abs(wheel_speeds(plan.inputs[:, k])) <= MAX_WHEEL_SPEED)
         x = robotarium_step(x, plan.u0)
 
 
@@ -123,7 +123,7 @@ def test_moving_point_tracked_with_less_lag_than_the_same_point_fixed(mpc):
 
 
 def test_single_integrator_reaches_goal_within_speed_disc():
-    mpc = SingleIntegratorMPC(MPCSettings(v_max=0.15))
+    mpc = SingleIntegratorMPC(MPCSettings(max_speed=0.15))
     x = np.array([-0.5, 0.3])
     goal = np.array([0.7, -0.4])
     for _ in range(400):  # 1.39 m at about 0.15 m/s: 9.5 s

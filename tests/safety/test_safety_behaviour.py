@@ -33,7 +33,7 @@ def test_inputs_are_not_modified():
 def test_prescale_scales_each_robot_to_its_own_limit():
     pts = np.array([[-1.0, 1.0], [0.0, 0.0]])
     dx = np.array([[0.0, 0.0], [0.5, -0.5]])
-    barrier = SingleIntegratorBarrier(magnitude_limit=[0.1, 0.3], speed_limit="prescale")
+    barrier = SingleIntegratorBarrier(max_speed=[0.1, 0.3], speed_limit="prescale")
     out = barrier(dx, pts)
     assert np.allclose(out, [[0.0, 0.0], [0.1, -0.3]])
 
@@ -43,7 +43,7 @@ def test_octagon_never_exceeds_a_robots_own_limit(mode):
     rng = np.random.default_rng(4)
     n = 12
     limits = rng.uniform(0.05, 0.35, size=n)
-    barrier = SingleIntegratorBarrier(magnitude_limit=limits, speed_limit=mode, boundary=None)
+    barrier = SingleIntegratorBarrier(max_speed=limits, speed_limit=mode, boundary=None)
     for _ in range(20):
         pts = rng.uniform([-1.4, -0.8], [1.4, 0.8], size=(n, 2)).T
         dx = rng.normal(scale=0.5, size=(2, n))

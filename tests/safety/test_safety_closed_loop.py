@@ -125,7 +125,7 @@ def test_wheel_limits_make_every_command_executable_in_the_swap():
 def test_heterogeneous_speed_limits_hold_in_closed_loop(limits):
     poses = np.array([[-1.0, 1.0, 0.0], [0.0, 0.0, 0.6], [0.0, np.pi, -np.pi / 2]])
     goals = np.array([[1.0, -1.0, 0.0], [0.0, 0.0, -0.6]])
-    barrier = UnicycleBarrier(magnitude_limit=limits)
+    barrier = UnicycleBarrier(max_speed=limits)
     d = barrier.projection_distance
     for _ in range(300):
         dxi = 2.0 * (goals - projection_points(poses, d))  # deliberately too fast

@@ -38,7 +38,7 @@ def test_jammed_pair_with_no_room_is_relaxed():
     # Two overlapping robots pinned against the wall in prescale-free octagon mode with a
     # tiny speed limit: separation faster than the limit allows is required.
     pts = np.array([[1.45, 1.5], [0.0, 0.0]])
-    barrier = SingleIntegratorBarrier(speed_limit="octagon", magnitude_limit=0.001)
+    barrier = SingleIntegratorBarrier(speed_limit="octagon", max_speed=0.001)
     out = barrier(np.zeros((2, 2)), pts)
     assert barrier.last_report.fallback is Fallback.RELAXED
     assert np.all(np.linalg.norm(out, axis=0) <= 0.001 + 1e-9)
@@ -161,12 +161,12 @@ def test_unicycle_invalid_input():
         ({"boundary": (0.0, 0.1, -1.0, 1.0)}, "leaves no room"),
         ({"boundary": (0.0, 1.0, np.nan, 1.0)}, "boundary must be 4 finite"),
         ({"boundary_gain": -1.0}, "boundary_gain"),
-        ({"magnitude_limit": -0.2}, "magnitude_limit"),
-        ({"magnitude_limit": [[0.2, 0.2]]}, "magnitude_limit"),
+        ({"max_speed": -0.2}, "max_speed"),
+        ({"max_speed": [[0.2, 0.2]]}, "max_speed"),
         ({"speed_limit": "circle"}, "speed_limit must be one of"),
         ({"solver": "gurobi-dreams"}, "unknown solver 'gurobi-dreams'"),
         ({"num_robots": -1}, "num_robots"),
-        ({"num_robots": 3, "magnitude_limit": [0.1, 0.2]}, "contradicts"),
+        ({"num_robots": 3, "max_speed": [0.1, 0.2]}, "contradicts"),
     ],
 )
 def test_invalid_settings_raise_value_error(kwargs, message):
@@ -190,7 +190,7 @@ def test_invalid_solver_settings_raise_value_error(kwargs, message):
 
 
 def test_per_robot_limit_fixes_the_robot_count():
-    barrier = SingleIntegratorBarrier(magnitude_limit=[0.1, 0.2, 0.3])
+    barrier = SingleIntegratorBarrier(max_speed=[0.1, 0.2, 0.3])
     with pytest.raises(ValueError, match="pinned"):
         barrier(np.zeros((2, 2)), np.zeros((2, 2)))
 

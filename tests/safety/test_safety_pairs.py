@@ -99,9 +99,9 @@ def test_prescale_checks_dropped_pairs_at_the_answer():
     pts = np.array([[-0.2, 0.0, 0.3], [0.0, 0.0, 0.0]])
     dx = np.array([[0.3, 0.0, 0.0], [0.0, 0.0, 0.0]])
     limits = [0.3, 0.01, 0.01]
-    pruned = SingleIntegratorBarrier(magnitude_limit=limits, speed_limit="prescale")
+    pruned = SingleIntegratorBarrier(max_speed=limits, speed_limit="prescale")
     full = SingleIntegratorBarrier(
-        magnitude_limit=limits,
+        max_speed=limits,
         speed_limit="prescale",
         solver_settings=SolverSettings(prune_pairs=False),
     )

@@ -78,7 +78,7 @@ def test_v2_single_integrator_is_exact_with_its_larger_box():
     _si_case(f, 0.15, 100.0, (-1.7, 1.7, -1.1, 1.1), True, 2)
 
 
-def _uni_case(f, ds_points, gamma, d, octagon, angular_limit, seed):
+def _uni_case(f, ds_points, gamma, d, octagon, max_angular_speed, seed):
     rng = np.random.default_rng(seed)
     for k in range(8):
         pts = random_points(rng, 6, ds_points, "cluster" if k % 2 else "spread")
@@ -91,7 +91,7 @@ def _uni_case(f, ds_points, gamma, d, octagon, angular_limit, seed):
         limits = np.full(6, 0.2)
         A, b = robotarium_rows(p, ds_points, gamma, ARENA, limits if octagon else None)
         ref_si = reference_solve(dxi if octagon else prescale(dxi, limits), A, b)
-        ref = si_to_uni(ref_si, poses, d, angular_limit)
+        ref = si_to_uni(ref_si, poses, d, max_angular_speed)
         assert np.abs(out - ref).max() <= 1e-3  # omega = point velocity / d amplifies 1/d
 
 
@@ -99,7 +99,7 @@ def test_v1_unicycle_uses_ds_plus_d_and_clips_omega():
     f = rb.create_unicycle_barrier_certificate_with_boundary()
     assert isinstance(f, UnicycleBarrier)
     assert np.isclose(f.settings.safety_radius, 0.12 + 0.05)
-    assert f.angular_limit == np.pi
+    assert f.max_angular_speed == np.pi
     _uni_case(f, 0.17, 100.0, 0.05, False, np.pi, 3)
 
 

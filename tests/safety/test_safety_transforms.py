@@ -45,9 +45,9 @@ def test_projection_point_geometry():
     assert np.allclose(projection_points(poses, 0.1), [[1.1, 0.0], [2.0, 0.1]])
 
 
-def test_angular_limit_clips_omega():
+def test_max_angular_speed_clips_omega():
     poses = np.zeros((3, 1))
-    out = si_to_uni(np.array([[0.0], [0.2]]), poses, 0.03, angular_limit=np.pi)
+    out = si_to_uni(np.array([[0.0], [0.2]]), poses, 0.03, max_angular_speed=np.pi)
     assert np.isclose(out[1, 0], np.pi) and np.isclose(out[0, 0], 0.0)
     assert np.isclose(si_to_uni(np.array([[0.0], [0.2]]), poses, 0.03)[1, 0], 0.2 / 0.03)
 
@@ -59,7 +59,7 @@ def test_angular_limit_clips_omega():
         (lambda: si_to_uni(np.zeros((2, 2)), np.zeros((3, 2)), 0.0), "projection_distance"),
         (lambda: uni_to_si(np.zeros((2, 2)), np.zeros((2, 2)), 0.03), "poses must be a 3xN"),
         (lambda: projection_points(np.full((3, 1), np.nan), 0.03), "non-finite"),
-        (lambda: si_to_uni(np.zeros((2, 1)), np.zeros((3, 1)), 0.03, -1.0), "angular_limit"),
+        (lambda: si_to_uni(np.zeros((2, 1)), np.zeros((3, 1)), 0.03, -1.0), "max_angular_speed"),
     ],
 )
 def test_invalid_arguments(call, message):
