@@ -35,7 +35,8 @@ def check_real(value: float, name: str, *, minimum: float = 0.0, strict: bool = 
     Parameters
     ----------
     value : float
-        The candidate (numpy scalars accepted; booleans, strings and None are not).
+        The candidate: a real number (numpy scalars and 0-d numeric arrays accepted;
+        booleans, strings and None are not).
     name : str
         Argument name used in the message.
     minimum : float, optional
@@ -53,9 +54,12 @@ def check_real(value: float, name: str, *, minimum: float = 0.0, strict: bool = 
         If the value is not a real number, not finite, or not above ``minimum``.
     """
     bound = f"> {minimum:g}" if strict else f">= {minimum:g}"
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    number = value
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        number = value.item()
+    if isinstance(number, bool) or not isinstance(number, numbers.Real):
         raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
-    out = float(value)
+    out = float(number)
     if not (math.isfinite(out) and (out > minimum if strict else out >= minimum)):
         raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
     return out

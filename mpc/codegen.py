@@ -122,7 +122,7 @@ def load_compiled(
     """
     if settings.solver != "sqpmethod" or settings.qp_solver not in _QP_LIBRARIES:
         raise ValueError(
-            "codegen=True supports solver='sqpmethod' with qp_solver in "
+            "settings with codegen=True must have solver='sqpmethod' and qp_solver in "
             f"{sorted(_QP_LIBRARIES)}, got solver={settings.solver!r}, "
             f"qp_solver={settings.qp_solver!r}"
         )

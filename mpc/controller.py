@@ -206,12 +206,12 @@ class TrackingMPC:
         if not isinstance(references, Sequence) or isinstance(references, str | bytes):
             raise ValueError(
                 f"references must be a list or tuple of {m} references (one per column), got "
-                f"{type(references).__name__}"
+                f"{type(references).__name__} {references!r}"
             )
         if len(references) != m:
             raise ValueError(
                 f"references must be a sequence of {m} references (one per column), got "
-                f"{len(references)}"
+                f"{len(references)} references"
             )
         if ids is None:
             ids = list(range(m))
@@ -222,7 +222,7 @@ class TrackingMPC:
                 )
             ids = list(ids)
             if len(ids) != m:
-                raise ValueError(f"ids must have {m} entries, got {len(ids)}")
+                raise ValueError(f"ids must have {m} entries, got {len(ids)}: {ids!r}")
             for robot in ids:
                 check_hashable(robot, "ids entries")
             if len(set(ids)) != m:

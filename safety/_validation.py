@@ -1,11 +1,29 @@
-"""Input checks shared by the public entry points (ValueError naming the problem)."""
+"""Input checks of the public entry points.
+
+Every check raises :class:`ValueError` with one message style,
+``f"{name} must be {expectation}, got {value!r}"`` (for arrays the shape or the offending
+entry stands for the value), and returns the validated value in its normal form.
+"""
 
 from __future__ import annotations
 
 import math
+import numbers
+import reprlib
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "as_box",
+    "as_finite_array",
+    "check_choice",
+    "check_instance",
+    "check_integer",
+    "check_real",
+    "check_same_count",
+]
 
 
 def as_finite_array(
@@ -30,23 +48,25 @@ def as_finite_array(
     Raises
     ------
     ValueError
-        If the array is not 2-D, has a row count not in ``rows``, or contains NaN/inf.
+        If the array is not numeric, not 2-D, has a row count not in ``rows``, or contains
+        NaN/inf.
     """
+    allowed = (rows,) if isinstance(rows, int) else rows
+    expected = " or ".join(f"{r}xN" for r in allowed)
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array, got {type(value).__name__}") from exc
-    allowed = (rows,) if isinstance(rows, int) else rows
+        raise ValueError(
+            f"{name} must be a numeric {expected} array, got {reprlib.repr(value)}"
+        ) from exc
     if arr.ndim != 2 or arr.shape[0] not in allowed:
-        expected = " or ".join(f"{r}xN" for r in allowed)
         raise ValueError(f"{name} must be a {expected} array, got shape {arr.shape}")
     # One reduction instead of an elementwise test: a NaN or inf makes the sum non-finite
     # (an overflowing sum of finite values is re-checked elementwise).
     if not math.isfinite(arr.sum()) and not np.isfinite(arr).all():
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(
-            f"{name} contains a non-finite value ({arr[tuple(bad)]}) at row {bad[0]}, "
-            f"column (robot) {bad[1]}"
+            f"{name} must be finite, got {arr[tuple(bad)]} at row {bad[0]}, column (robot) {bad[1]}"
         )
     return arr
 
@@ -75,42 +95,73 @@ def check_same_count(
     """
     if a.shape[1] != b.shape[1]:
         raise ValueError(
-            f"{a_name} has {a.shape[1]} columns (robots) but {b_name} has {b.shape[1]}; "
-            "both need one column per robot"
+            f"{a_name} and {b_name} must have one column per robot each, got "
+            f"{a.shape[1]} and {b.shape[1]} columns"
         )
     return int(a.shape[1])
 
 
-def positive_float(value: float, name: str, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float after checking it is finite and positive.
+def check_real(value: float, name: str, *, minimum: float = 0.0, strict: bool = True) -> float:
+    """Return ``value`` as a float if it is a finite real number above ``minimum``.
 
     Parameters
     ----------
     value : float
-        The candidate number.
+        The candidate: a real number (numpy scalars and 0-d numeric arrays accepted;
+        booleans, strings and None are not).
     name : str
-        Argument name used in error messages.
-    allow_zero : bool, optional
-        Accept zero as well.
+        Argument name used in the message.
+    minimum : float, optional
+        Lower bound (default 0).
+    strict : bool, optional
+        Require ``value > minimum`` (default); False allows ``value == minimum``.
 
     Returns
     -------
     float
-        The validated number.
 
     Raises
     ------
     ValueError
-        If the value is not a finite positive (or non-negative) real number.
+        If the value is not a real number, not finite, or not above ``minimum``.
     """
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real number, got {value!r}") from exc
-    if not np.isfinite(out) or out < 0.0 or (out == 0.0 and not allow_zero):
-        kind = "non-negative" if allow_zero else "positive"
-        raise ValueError(f"{name} must be a finite {kind} number, got {value!r}")
+    bound = f"> {minimum:g}" if strict else f">= {minimum:g}"
+    number = value
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        number = value.item()
+    if isinstance(number, bool) or not isinstance(number, numbers.Real):
+        raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
+    out = float(number)
+    if not (math.isfinite(out) and (out > minimum if strict else out >= minimum)):
+        raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
     return out
+
+
+def check_integer(value: int, name: str, *, minimum: int) -> int:
+    """Return ``value`` as an int if it is an integer ``>= minimum`` (numpy integers accepted).
+
+    Raises
+    ------
+    ValueError
+        If the value is not an integer (booleans, floats such as ``3.0``, strings and None
+        are refused) or is below ``minimum``.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def check_choice(value: str, name: str, choices: tuple[str, ...]) -> str:
+    """Return ``value`` if it is one of ``choices``.
+
+    Raises
+    ------
+    ValueError
+        Naming the choices.
+    """
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name} must be one of {choices}, got {value!r}")
+    return value
 
 
 def as_box(value: ArrayLike, name: str) -> tuple[float, float, float, float]:
@@ -133,23 +184,23 @@ def as_box(value: ArrayLike, name: str) -> tuple[float, float, float, float]:
         If the value is a string, holds non-numbers, is a scalar, has another number of
         entries, or a NaN/inf.
     """
-    wanted = f"{name} must be 4 finite numbers (xmin, xmax, ymin, ymax) [m]"
+    wanted = f"{name} must be 4 finite numbers (xmin, xmax, ymin, ymax) [m], got {value!r}"
     if isinstance(value, str | bytes):
-        raise ValueError(f"{wanted}, got the string {value!r}")
+        raise ValueError(wanted)
     try:
         arr = np.asarray(value)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{wanted}, got {value!r}") from exc
+        raise ValueError(wanted) from exc
     if arr.dtype.kind not in "iuf":
-        raise ValueError(f"{wanted}, got {value!r}")
+        raise ValueError(wanted)
     box = arr.astype(np.float64).ravel()
     if box.size != 4 or not np.isfinite(box).all():
-        raise ValueError(f"{wanted}, got {value!r}")
+        raise ValueError(wanted)
     return (float(box[0]), float(box[1]), float(box[2]), float(box[3]))
 
 
-def check_instance(value: object, kind: type, name: str) -> None:
-    """Raise ``ValueError`` unless ``value`` is None or an instance of ``kind``.
+def check_instance(value: Any, kind: type, name: str, *, optional: bool = True) -> None:
+    """Raise ``ValueError`` unless ``value`` is an instance of ``kind`` (or None if optional).
 
     Parameters
     ----------
@@ -159,8 +210,10 @@ def check_instance(value: object, kind: type, name: str) -> None:
         Its expected type.
     name : str
         Argument name used in the message.
+    optional : bool, optional
+        Whether None is accepted (default True).
     """
-    if value is not None and not isinstance(value, kind):
-        raise ValueError(
-            f"{name} must be a {kind.__name__} or None, got {type(value).__name__} {value!r}"
-        )
+    if (value is None and optional) or isinstance(value, kind):
+        return
+    expectation = f"a {kind.__name__} or None" if optional else f"a {kind.__name__}"
+    raise ValueError(f"{name} must be {expectation}, got {type(value).__name__} {value!r}")

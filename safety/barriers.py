@@ -16,8 +16,8 @@ from safety._validation import (
     as_box,
     as_finite_array,
     check_instance,
+    check_real,
     check_same_count,
-    positive_float,
 )
 from safety.constants import ARENA, MAX_LINEAR_SPEED
 from safety.engine import BarrierEngine
@@ -35,9 +35,7 @@ def _unsafe_rhs(unsafe_gain: float | None, gain: float) -> _PairRhs | None:
     """Pair right sides with ``unsafe_gain h^3`` where ``h < 0`` (None: unchanged)."""
     if unsafe_gain is None:
         return None
-    ratio = positive_float(unsafe_gain, "unsafe_barrier_gain") / positive_float(
-        gain, "barrier_gain"
-    )
+    ratio = check_real(unsafe_gain, "unsafe_barrier_gain") / check_real(gain, "barrier_gain")
 
     def rhs(e: NDArray[np.float64], values: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.where(values < 0.0, values * ratio, values)
@@ -277,20 +275,20 @@ class UnicycleBarrier(_EngineFacade):
         check_instance(solver_settings, SolverSettings, "solver_settings")
         self._pair_rhs = _unsafe_rhs(unsafe_barrier_gain, barrier_gain)
         self.wheel_limits = wheel_limits
-        self.safety_radius = positive_float(safety_radius, "safety_radius")
-        self.projection_distance = positive_float(projection_distance, "projection_distance")
+        self.safety_radius = check_real(safety_radius, "safety_radius")
+        self.projection_distance = check_real(projection_distance, "projection_distance")
         self._wheel_map = (
             None if wheel_limits is None else _wheel_map(self.projection_distance, wheel_limits)
         )
         radius = (
             self.safety_radius + 2.0 * self.projection_distance
             if point_safety_radius is None
-            else positive_float(point_safety_radius, "point_safety_radius")
+            else check_real(point_safety_radius, "point_safety_radius")
         )
         self.max_angular_speed = (
             None
             if max_angular_speed is None
-            else positive_float(max_angular_speed, "max_angular_speed")
+            else check_real(max_angular_speed, "max_angular_speed")
         )
         settings = BarrierSettings(
             safety_radius=radius,

@@ -15,6 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from safety._validation import check_instance, check_integer
 from safety.active_set import active_set_solve
 from safety.backends import (
     QPBackend,
@@ -73,25 +74,19 @@ class BarrierEngine:
         num_robots: int | None = None,
         wheel_bound: float | None = None,
     ) -> None:
-        if not isinstance(settings, BarrierSettings):
-            raise ValueError(f"settings must be a BarrierSettings, got {type(settings).__name__}")
-        if not isinstance(solver_settings, SolverSettings):
-            raise ValueError(
-                f"solver_settings must be a SolverSettings, got {type(solver_settings).__name__}"
-            )
+        check_instance(settings, BarrierSettings, "settings", optional=False)
+        check_instance(solver_settings, SolverSettings, "solver_settings", optional=False)
         # Backends are created (and their options validated) here, never in the loop; a
         # backend object survives robot-count changes (setup() builds a new workspace).
         self._backend: QPBackend = make_backend(solver, solver_settings)
         self._relaxed_chain = self._make_relaxed_chain(solver, solver_settings)
         fixed = settings.fixed_robot_count
         if num_robots is not None:
-            if isinstance(num_robots, bool) or not isinstance(num_robots, int | np.integer):
-                raise ValueError(f"num_robots must be an integer or None, got {num_robots!r}")
-            if num_robots < 0:
-                raise ValueError(f"num_robots must be >= 0, got {num_robots}")
+            num_robots = check_integer(num_robots, "num_robots", minimum=0)
             if fixed is not None and fixed != num_robots:
                 raise ValueError(
-                    f"num_robots = {num_robots} contradicts max_speed with {fixed} entries"
+                    f"num_robots must be None or the {fixed} robots of the per-robot "
+                    f"max_speed, got {num_robots}"
                 )
         self.settings = settings
         self.solver = solver
@@ -237,7 +232,10 @@ class BarrierEngine:
         fallback) and their boundary rows are lifted (a static point may sit on a wall).
         """
         if self._face is None:
-            raise ValueError("static points need the octagon speed rows (speed_limit='octagon')")
+            raise ValueError(
+                f"num_static must be 0 without the octagon speed rows (speed_limit="
+                f"'octagon' or 'both'), got {num_static}"
+            )
         face = self._face.copy()
         face[n - num_static :] = 0.0
         if box is not None:
@@ -537,9 +535,7 @@ class BarrierEngine:
         n = points.shape[1]
         if n != self._n:
             if self.pinned is not None:
-                raise ValueError(
-                    f"this barrier was built for {self.pinned} robots (pinned) but got {n}"
-                )
+                raise ValueError(f"the number of robots must be the pinned {self.pinned}, got {n}")
             self._reset(n)
         s, ss = self.settings, self.solver_settings
         if n == 0:
@@ -557,8 +553,9 @@ class BarrierEngine:
             box, face = self._pin_static(n, num_static, box)
         rebuilt = self._choose_pairs(dist, rhs)
         iterations, solve_time = 0, 0.0
-        if self.wheel_bound is not None:
-            assert wheel_coef is not None and wheel_coef.shape == (n, 2, 2)
+        if self.wheel_bound is not None and (wheel_coef is None or wheel_coef.shape != (n, 2, 2)):
+            got = None if wheel_coef is None else f"shape {wheel_coef.shape}"
+            raise ValueError(f"wheel_coef must be an array of shape ({n}, 2, 2), got {got}")
         budget = WorkBudget(ss.work_limit)
         budget.reserve_fallback()
         lhs: NDArray[np.float64] | None = None

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from safety._validation import as_box
+from safety._validation import as_box, check_integer
 from safety.barriers import SingleIntegratorBarrier, UnicycleBarrier
 from safety.constants import (
     ARENA,
@@ -65,12 +65,6 @@ DROPIN_SOLVER_SETTINGS = SolverSettings(active_set=True)
 
 def _box(points: ArrayLike | None, default: ArrayLike) -> tuple[float, float, float, float]:
     return as_box(default if points is None else points, "boundary_points")
-
-
-def _count(value: int, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
-        raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
-    return int(value)
 
 
 # --- rps V2.0.0 -------------------------------------------------------------------------
@@ -468,8 +462,8 @@ def _robust(
     safety_radius: float,
     boundary: tuple[float, float, float, float] | None,
 ) -> RobustUnicycleBarrier:
-    _count(max_num_obstacles, "max_num_obstacles")
-    _count(max_num_robots, "max_num_robots")
+    check_integer(max_num_obstacles, "max_num_obstacles", minimum=0)
+    check_integer(max_num_robots, "max_num_robots", minimum=0)
     return RobustUnicycleBarrier(
         safety_radius=safety_radius,
         barrier_gain=barrier_gain,

@@ -33,7 +33,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from safety._validation import as_finite_array, check_same_count, positive_float
+from safety._validation import as_finite_array, check_instance, check_real, check_same_count
 from safety.barriers import _EngineFacade, _PairRhs, _static_points
 from safety.constants import V1_BASE_LENGTH
 from safety.constraints import OCTAGON_FACE
@@ -99,13 +99,10 @@ class RobustUnicycleBarrier(_EngineFacade):
         solver_settings: SolverSettings | None = None,
     ) -> None:
         wheels = V1_WHEELS if wheel_limits is None else wheel_limits
-        if not isinstance(wheels, WheelLimits):
-            raise ValueError(
-                f"wheel_limits must be a WheelLimits or None, got {type(wheels).__name__}"
-            )
+        check_instance(wheels, WheelLimits, "wheel_limits")
         self.wheel_limits = wheels
-        self.projection_distance = d = positive_float(projection_distance, "projection_distance")
-        self.disturbance = positive_float(disturbance, "disturbance", allow_zero=True)
+        self.projection_distance = d = check_real(projection_distance, "projection_distance")
+        self.disturbance = check_real(disturbance, "disturbance", strict=False)
         self._wheel_map = _wheel_map(d, wheels)
         r, base = wheels.wheel_radius, wheels.base_length
         # Wheels to projection point velocity in the robot frame: (v, d omega) = K u.

@@ -24,6 +24,7 @@ boundary gain ``c`` [1/(m^2 s)] and box ``[xmin, xmax, ymin, ymax]`` [m]:
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -32,7 +33,7 @@ import numpy as np
 import qpsolvers
 from numpy.typing import ArrayLike, NDArray
 
-from safety._validation import as_box, positive_float
+from safety._validation import as_box, check_choice, check_instance, check_integer, check_real
 from safety.constants import ARENA, BASE_LENGTH, MAX_LINEAR_SPEED, MAX_WHEEL_SPEED, WHEEL_RADIUS
 
 __all__ = [
@@ -47,26 +48,23 @@ SpeedLimitMode = Literal["prescale", "octagon", "both"]
 SPEED_LIMIT_MODES: tuple[str, ...] = ("prescale", "octagon", "both")
 
 
-def _limit_tuple(value: float | ArrayLike) -> float | tuple[float, ...]:
+def _speed_limits(value: float | ArrayLike) -> float | tuple[float, ...]:
+    """``max_speed`` as one float, or a tuple with one positive float per robot."""
+    expectation = "a finite number > 0 [m/s] or a 1-D array of them, one per robot"
     if isinstance(value, str | bytes | bool) or value is None:
-        raise ValueError(
-            f"max_speed must be a positive number [m/s] or one per robot, got {value!r}"
-        )
+        raise ValueError(f"max_speed must be {expectation}, got {value!r}")
+    if isinstance(value, numbers.Real):
+        return check_real(value, "max_speed")
     try:
-        arr = np.asarray(value, dtype=np.float64) if not isinstance(value, int | float) else None
+        arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(
-            f"max_speed must be a positive number [m/s] or one per robot, got {value!r}"
-        ) from exc
-    if arr is None or arr.ndim == 0:
-        return positive_float(float(value if arr is None else arr), "max_speed")
+        raise ValueError(f"max_speed must be {expectation}, got {value!r}") from exc
+    if arr.ndim == 0:
+        return check_real(float(arr), "max_speed")
     if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(
-            f"max_speed must be a positive scalar or a 1-D array with one entry per "
-            f"robot, got shape {arr.shape}"
-        )
+        raise ValueError(f"max_speed must be {expectation}, got shape {arr.shape}")
     if not (np.isfinite(arr).all() and (arr > 0).all()):
-        raise ValueError(f"max_speed entries must be finite and positive, got {arr.tolist()}")
+        raise ValueError(f"max_speed must be {expectation}, got {arr.tolist()}")
     return tuple(float(a) for a in arr)
 
 
@@ -106,25 +104,20 @@ class BarrierSettings:
     speed_limit: SpeedLimitMode = "prescale"
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "safety_radius", positive_float(self.safety_radius, "safety_radius")
-        )
-        object.__setattr__(self, "barrier_gain", positive_float(self.barrier_gain, "barrier_gain"))
+        object.__setattr__(self, "safety_radius", check_real(self.safety_radius, "safety_radius"))
+        object.__setattr__(self, "barrier_gain", check_real(self.barrier_gain, "barrier_gain"))
         if self.boundary_gain is not None:
             object.__setattr__(
-                self, "boundary_gain", positive_float(self.boundary_gain, "boundary_gain")
+                self, "boundary_gain", check_real(self.boundary_gain, "boundary_gain")
             )
-        object.__setattr__(self, "max_speed", _limit_tuple(self.max_speed))
-        if self.speed_limit not in SPEED_LIMIT_MODES:
-            raise ValueError(
-                f"speed_limit must be one of {SPEED_LIMIT_MODES}, got {self.speed_limit!r}"
-            )
+        object.__setattr__(self, "max_speed", _speed_limits(self.max_speed))
+        check_choice(self.speed_limit, "speed_limit", SPEED_LIMIT_MODES)
         if self.boundary is not None:
             xmin, xmax, ymin, ymax = as_box(self.boundary, "boundary")
             if xmax - xmin <= self.safety_radius or ymax - ymin <= self.safety_radius:
                 raise ValueError(
-                    f"boundary {self.boundary!r} leaves no room for a robot: each side must be "
-                    f"longer than safety_radius = {self.safety_radius} m"
+                    f"boundary must have both sides longer than safety_radius = "
+                    f"{self.safety_radius} m (room for a robot), got {self.boundary!r}"
                 )
             object.__setattr__(self, "boundary", (xmin, xmax, ymin, ymax))
 
@@ -248,32 +241,22 @@ class SolverSettings:
 
     def __post_init__(self) -> None:
         for name in ("eps_abs", "eps_rel", "feasibility_tol", "slack_penalty", "active_tol"):
-            object.__setattr__(self, name, positive_float(getattr(self, name), name))
+            object.__setattr__(self, name, check_real(getattr(self, name), name))
         object.__setattr__(
             self,
             "screen_margin",
-            positive_float(self.screen_margin, "screen_margin", allow_zero=True),
+            check_real(self.screen_margin, "screen_margin", strict=False),
         )
         for name in ("max_iter", "check_termination"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
-            object.__setattr__(self, name, int(value))
+            object.__setattr__(self, name, check_integer(getattr(self, name), name, minimum=1))
         if self.time_limit is not None:
-            object.__setattr__(self, "time_limit", positive_float(self.time_limit, "time_limit"))
-        if self.refine_solver is not None:
-            if not isinstance(self.refine_solver, str):
-                raise ValueError(
-                    f"refine_solver must be a string or None, got {self.refine_solver!r}"
-                )
-            if self.refine_solver not in qpsolvers.available_solvers:
-                object.__setattr__(self, "refine_solver", None)
-        if not isinstance(self.solver_options, Mapping):
-            raise ValueError(
-                f"solver_options must be a mapping, got {type(self.solver_options).__name__}"
-            )
+            object.__setattr__(self, "time_limit", check_real(self.time_limit, "time_limit"))
+        check_instance(self.refine_solver, str, "refine_solver")
+        if self.refine_solver not in qpsolvers.available_solvers:  # documented: not installed
+            object.__setattr__(self, "refine_solver", None)
+        check_instance(self.solver_options, Mapping, "solver_options", optional=False)
         if self.work_limit is not None:
-            object.__setattr__(self, "work_limit", positive_float(self.work_limit, "work_limit"))
+            object.__setattr__(self, "work_limit", check_real(self.work_limit, "work_limit"))
 
 
 @dataclass(frozen=True)
@@ -305,7 +288,7 @@ class WheelLimits:
 
     def __post_init__(self) -> None:
         for name in ("wheel_radius", "base_length", "max_wheel_speed"):
-            object.__setattr__(self, name, positive_float(getattr(self, name), name))
+            object.__setattr__(self, name, check_real(getattr(self, name), name))
 
     @property
     def max_linear_speed(self) -> float:

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from safety._validation import as_finite_array, check_same_count, positive_float
+from safety._validation import as_finite_array, check_real, check_same_count
 
 __all__ = ["projection_points", "si_to_uni", "uni_to_si"]
 
@@ -86,7 +86,7 @@ def projection_points(poses: ArrayLike, projection_distance: float) -> NDArray[n
         On a wrong shape, a non-finite entry or a non-positive distance.
     """
     x = as_finite_array(poses, "poses", 3)
-    d = positive_float(projection_distance, "projection_distance")
+    d = check_real(projection_distance, "projection_distance")
     return _projection_points(x, _heading(x), d)
 
 
@@ -115,7 +115,7 @@ def uni_to_si(dxu: ArrayLike, poses: ArrayLike, projection_distance: float) -> N
     u = as_finite_array(dxu, "dxu", 2)
     x = as_finite_array(poses, "poses", 3)
     check_same_count(u, "dxu", x, "poses")
-    return _uni_to_si(u, _heading(x), positive_float(projection_distance, "projection_distance"))
+    return _uni_to_si(u, _heading(x), check_real(projection_distance, "projection_distance"))
 
 
 def si_to_uni(
@@ -155,10 +155,6 @@ def si_to_uni(
     v = as_finite_array(dxi, "dxi", 2)
     x = as_finite_array(poses, "poses", 3)
     check_same_count(v, "dxi", x, "poses")
-    d = positive_float(projection_distance, "projection_distance")
-    lim = (
-        None
-        if max_angular_speed is None
-        else positive_float(max_angular_speed, "max_angular_speed")
-    )
+    d = check_real(projection_distance, "projection_distance")
+    lim = None if max_angular_speed is None else check_real(max_angular_speed, "max_angular_speed")
     return _si_to_uni(v, _heading(x), d, lim)

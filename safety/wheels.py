@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from safety._validation import as_finite_array
+from safety._validation import as_finite_array, check_instance
 from safety.settings import WheelLimits
 
 __all__ = ["wheel_speeds"]
@@ -85,7 +85,6 @@ def wheel_speeds(dxu: ArrayLike, wheels: WheelLimits) -> NDArray[np.float64]:
         On a wrong shape, a non-finite entry, or ``wheels`` not a :class:`WheelLimits`.
     """
     u = as_finite_array(dxu, "dxu", 2)
-    if not isinstance(wheels, WheelLimits):
-        raise ValueError(f"wheels must be a WheelLimits, got {type(wheels).__name__}")
+    check_instance(wheels, WheelLimits, "wheels", optional=False)
     half_turn = 0.5 * wheels.base_length * u[1]
     return np.vstack([u[0] - half_turn, u[0] + half_turn]) / wheels.wheel_radius

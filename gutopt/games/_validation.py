@@ -1,7 +1,14 @@
-"""Input validation shared by the game solvers (payoff matrices, strategies, labels)."""
+"""Input checks of the game solvers (payoff matrices, strategies, labels, numbers, names).
+
+Every check raises :class:`ValueError` with one message style,
+``f"{name} must be {expectation}, got {value!r}"``, and returns the validated value in its
+normal form.
+"""
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -114,25 +121,39 @@ def as_tolerance(value: float, name: str) -> float:
         If the value is not a real number (a string, None, an array, a bool), not finite,
         or negative.
     """
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     out = float(value)
-    if not (np.isfinite(out) and out >= 0.0):
+    if not (math.isfinite(out) and out >= 0.0):
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     return out
 
 
-def as_count(value: int, name: str) -> int:
-    """Return ``value`` as an int if it is an integer ``>= 1`` (numpy integers accepted).
+def check_integer(value: int, name: str, *, minimum: int) -> int:
+    """Return ``value`` as an int if it is an integer ``>= minimum`` (numpy integers accepted).
 
     Raises
     ------
     ValueError
-        If the value is not an integer (None, a float, a string, a bool) or is below 1.
+        If the value is not an integer (None, a float such as ``3.0``, a string, a bool) or
+        is below ``minimum``.
     """
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
+
+
+def check_choice(value: str, name: str, choices: tuple[str, ...]) -> str:
+    """Return ``value`` if it is one of ``choices``.
+
+    Raises
+    ------
+    ValueError
+        Naming the choices.
+    """
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name} must be one of {choices}, got {value!r}")
+    return value
 
 
 def as_labels(

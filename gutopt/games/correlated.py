@@ -98,7 +98,9 @@ def correlated_equilibrium(
     if name == "custom":
         W = as_payoff_matrix(objective, "objective")
         if W.shape != a.shape:
-            raise ValueError(f"objective weight matrix must have shape {a.shape}, got {W.shape}")
+            raise ValueError(
+                f"objective weight matrix must have the payoff shape {a.shape}, got {W.shape}"
+            )
     else:
         W = {"welfare": a / scale + b / scale, "row": a / sa, "col": b / sb}.get(name)
     G = _obedience_rows(a / sa, b / sb)

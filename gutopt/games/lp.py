@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gutopt.games._validation import check_choice
+
 #: Status strings of :class:`LPSolution`.
 OPTIMAL = "optimal"
 INFEASIBLE = "infeasible"
@@ -98,14 +100,11 @@ def resolve_backend(backend: str) -> str:
     ValueError
         If the name is unknown or the backend is not installed.
     """
-    if backend not in _BACKENDS:
-        raise ValueError(f"backend must be one of {_BACKENDS}, got {backend!r}")
+    check_choice(backend, "backend", _BACKENDS)
     available = available_backends()
     if backend == "auto":
         return available[0]
-    if backend not in available:
-        raise ValueError(f"backend {backend!r} is not installed (available: {available})")
-    return backend
+    return check_choice(backend, "backend (an installed one)", ("auto", *available))
 
 
 def solve_lp(

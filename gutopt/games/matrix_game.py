@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import ArrayLike
 
-from gutopt.games._validation import as_labels, as_payoff_matrix, as_payoff_pair
+from gutopt.games._validation import as_labels, as_payoff_matrix, as_payoff_pair, check_choice
 from gutopt.games.certificates import is_nash
 from gutopt.games.correlated import correlated_equilibrium
 from gutopt.games.equilibrium import CorrelatedEquilibrium, Equilibrium
@@ -126,8 +126,7 @@ class MatrixGame:
         Equilibrium
             A verified equilibrium.
         """
-        if selection not in SELECTIONS:
-            raise ValueError(f"selection must be one of {SELECTIONS}, got {selection!r}")
+        check_choice(selection, "selection", SELECTIONS)
         if self._constant is not None:
             eq = solve_zero_sum(self._A, backend=backend)
             if self._zero_sum:
@@ -167,19 +166,11 @@ class MatrixGame:
 
     def row_index(self, label: str) -> int:
         """Index of the row strategy ``label``; ``ValueError`` if unknown."""
-        try:
-            return self._row_labels.index(label)
-        except ValueError:
-            raise ValueError(f"unknown row strategy {label!r}; known: {self._row_labels}") from None
+        return self._row_labels.index(check_choice(label, "label", self._row_labels))
 
     def col_index(self, label: str) -> int:
         """Index of the column strategy ``label``; ``ValueError`` if unknown."""
-        try:
-            return self._col_labels.index(label)
-        except ValueError:
-            raise ValueError(
-                f"unknown column strategy {label!r}; known: {self._col_labels}"
-            ) from None
+        return self._col_labels.index(check_choice(label, "label", self._col_labels))
 
     def __repr__(self) -> str:
         kind = "zero-sum" if self._zero_sum else "general-sum"

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from gutopt.games._strategies import clean_distribution
-from gutopt.games._validation import as_count, as_payoff_pair
+from gutopt.games._validation import as_payoff_pair, check_integer
 from gutopt.games.certificates import certificate_tol, nash_regrets
 from gutopt.games.equilibrium import Equilibrium
 from gutopt.games.lp import INFEASIBLE, SolverError, resolve_backend, solve_lp
@@ -226,16 +226,17 @@ def nash_equilibria(
     start = time.perf_counter()
     a, b = as_payoff_pair(A, B)
     backend = resolve_backend(backend)
-    max_support_pairs = as_count(max_support_pairs, "max_support_pairs")
-    max_degenerate_pairs = as_count(max_degenerate_pairs, "max_degenerate_pairs")
+    max_support_pairs = check_integer(max_support_pairs, "max_support_pairs", minimum=1)
+    max_degenerate_pairs = check_integer(max_degenerate_pairs, "max_degenerate_pairs", minimum=1)
     m, n = a.shape
     row_tol, col_tol = certificate_tol(a), certificate_tol(b)
     degenerate_game = _pure_degenerate(a, b, row_tol, col_tol)
     n_pairs = math.comb(m + n, m) - 1
     if n_pairs > max_support_pairs and not degenerate_game:
         raise ValueError(
-            f"a {m}x{n} game has {n_pairs} support pairs, more than max_support_pairs="
-            f"{max_support_pairs}; raise the cap or use solve_zero_sum/correlated_equilibrium"
+            f"max_support_pairs must be at least the {n_pairs} support pairs of a {m}x{n} "
+            f"game, got {max_support_pairs} (raise the cap, or use solve_zero_sum or "
+            "correlated_equilibrium)"
         )
     sa = float(np.max(np.abs(a))) or 1.0
     sb = float(np.max(np.abs(b))) or 1.0

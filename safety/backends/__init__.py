@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import qpsolvers
 
+from safety._validation import check_instance
 from safety.backends.base import QPBackend, QPResult, QPStatus, max_row_violation
 from safety.backends.osqp_backend import OSQPBackend
 from safety.backends.qpsolvers_backend import QPSolversBackend
@@ -53,10 +54,9 @@ def make_backend(solver: str, settings: SolverSettings) -> QPBackend:
     ValueError
         If the solver name is unknown or not installed.
     """
-    if not isinstance(solver, str):
-        raise ValueError(f"solver must be a string, got {type(solver).__name__}")
+    check_instance(solver, str, "solver", optional=False)
     if solver == "osqp":
         return OSQPBackend(settings)
     if solver not in qpsolvers.available_solvers:
-        raise ValueError(f"unknown solver {solver!r}; available: {available_solvers()}")
+        raise ValueError(f"solver must be one of {available_solvers()}, got {solver!r}")
     return QPSolversBackend(solver, dict(settings.solver_options))

@@ -128,7 +128,10 @@ class OSQPBackend:
             probe = osqp.OSQP(algebra="builtin")
             probe.setup(one, np.zeros(1), one, -np.ones(1), np.ones(1), **self._options)
         except (osqp.OSQPException, ValueError, TypeError, AssertionError) as exc:
-            raise ValueError(f"OSQP rejected the settings {self._options!r}: {exc!r}") from exc
+            raise ValueError(
+                f"solver_options must be settings OSQP accepts, got {self._options!r} "
+                f"(OSQP rejected them: {exc!r})"
+            ) from exc
 
     @property
     def uses_fast_path(self) -> bool:

@@ -41,8 +41,8 @@ class QPSolversBackend:
     def __init__(self, solver: str, options: dict | None = None) -> None:
         if solver not in qpsolvers.available_solvers:
             raise ValueError(
-                f"solver {solver!r} is not available; installed qpsolvers backends: "
-                f"{sorted(qpsolvers.available_solvers)}"
+                f"solver must be an installed qpsolvers backend "
+                f"{sorted(qpsolvers.available_solvers)}, got {solver!r}"
             )
         self.name = solver
         self._dense = solver not in qpsolvers.sparse_solvers
@@ -66,7 +66,8 @@ class QPSolversBackend:
                 qpsolvers.solve_problem(problem, self.name, **self._options)
         except Exception as exc:  # any rejection of the options is a configuration error
             raise ValueError(
-                f"{self.name} rejected the options {self._options!r}: {exc!r}"
+                f"solver_options must be options {self.name} accepts, got {self._options!r} "
+                f"({self.name} rejected them: {exc!r})"
             ) from exc
 
     def setup(
@@ -112,8 +113,7 @@ class QPSolversBackend:
         lower, upper : numpy.ndarray
             Row bounds.
         """
-        assert self._A is not None
-        if A_data is not None and A_data is not self._A.data:
+        if self._A is not None and A_data is not None and A_data is not self._A.data:
             self._A.data[:] = A_data
         self._q, self._lower, self._upper = q, lower, upper
 

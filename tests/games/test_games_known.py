@@ -203,7 +203,7 @@ class TestMatrixGame:
         assert g.row_labels == ("a", "b") and g.col_labels == ("x", "y")
         np.testing.assert_array_equal(g.col_payoff, -SADDLE)
         assert g.row_index("b") == 1 and g.col_index("x") == 0
-        with pytest.raises(ValueError, match="unknown row strategy 'z'"):
+        with pytest.raises(ValueError, match=r"label must be one of \('a', 'b'\), got 'z'"):
             g.row_index("z")
         eq = g.solve()
         assert eq.method == "zero-sum-lp" and eq.row_value == pytest.approx(2.0)

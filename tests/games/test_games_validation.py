@@ -52,7 +52,7 @@ def test_unknown_names():
         solve_zero_sum(np.eye(2), backend="glpk")
     with pytest.raises(ValueError, match="objective must be one of"):
         correlated_equilibrium(np.eye(2), np.eye(2), "utilitarian")
-    with pytest.raises(ValueError, match=r"objective weight matrix must have shape \(2, 2\)"):
+    with pytest.raises(ValueError, match=r"weight matrix must have the payoff shape \(2, 2\)"):
         correlated_equilibrium(np.eye(2), np.eye(2), np.ones((3, 3)))
 
 

@@ -124,11 +124,23 @@ def test_reference_validation():
         ({"speed_polygon_sides": 5}, "speed_polygon_sides"),
         ({"nominal_speed": 0.0}, "nominal_speed"),
         ({"weights": {"position": 1.0}}, "weights"),
+        ({"horizon": True}, r"MPCSettings\.horizon must be an integer >= 1, got True"),
+        ({"dt": True}, r"MPCSettings\.dt must be a finite number > 0, got True"),
+        ({"line_search": -1}, r"MPCSettings\.line_search must be an integer >= 0, got -1"),
+        ({"dense_hessian": 1}, r"MPCSettings\.dense_hessian must be True or False, got 1"),
+        ({"codegen_dir": 3}, r"MPCSettings\.codegen_dir must be a str or None, got 3"),
     ],
 )
 def test_settings_validation(kwargs, field):
     with pytest.raises(ValueError, match=field):
         MPCSettings(**kwargs)
+
+
+def test_numpy_numbers_are_accepted_and_normalised():
+    settings = MPCSettings(horizon=np.int64(5), dt=np.float32(0.05), max_iter=np.int32(3))
+    assert (settings.horizon, settings.max_iter) == (5, 3)
+    assert type(settings.horizon) is int and type(settings.dt) is float
+    assert CostWeights(position=np.int64(2)).position == 2.0
 
 
 @pytest.mark.parametrize("field", ["position", "speed", "turn", "heading_fade"])

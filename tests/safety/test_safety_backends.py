@@ -102,7 +102,7 @@ def test_refinement_reaches_the_exact_optimum_in_a_jam(refine, options, monkeypa
 
 
 def test_qpsolvers_backend_rejects_unknown_solver():
-    with pytest.raises(ValueError, match="not available"):
+    with pytest.raises(ValueError, match="solver must be an installed qpsolvers backend"):
         QPSolversBackend("no-such-solver")
     assert "osqp" in available_solvers()
     assert isinstance(make_backend("osqp", SolverSettings()), OSQPBackend)

@@ -12,6 +12,7 @@ from safety import (
     SingleIntegratorBarrier,
     SolverSettings,
     UnicycleBarrier,
+    WheelLimits,
 )
 from safety.backends import QPResult
 from tests.safety._reference import ARENA, max_violation, robotarium_rows
@@ -131,13 +132,17 @@ def test_solver_exception_is_reported_not_raised(monkeypatch):
 @pytest.mark.parametrize(
     "dxi, x, message",
     [
-        (np.array([[np.nan, 0.0], [0.0, 0.0]]), np.zeros((2, 2)), "dxi contains a non-finite"),
-        (np.zeros((2, 2)), np.array([[np.inf, 0.0], [0.0, 0.0]]), "x contains a non-finite"),
+        (np.array([[np.nan, 0.0], [0.0, 0.0]]), np.zeros((2, 2)), "dxi must be finite, got nan"),
+        (np.zeros((2, 2)), np.array([[np.inf, 0.0], [0.0, 0.0]]), "x must be finite, got inf"),
         (np.zeros((3, 2)), np.zeros((2, 2)), "dxi must be a 2xN"),
         (np.zeros(4), np.zeros((2, 2)), "dxi must be a 2xN"),
         (np.zeros((2, 2)), np.zeros((4, 2)), "x must be a 2xN or 3xN"),
-        (np.zeros((2, 3)), np.zeros((2, 2)), "dxi has 3 columns"),
-        ("fast", np.zeros((2, 2)), "dxi must be a numeric array"),
+        (
+            np.zeros((2, 3)),
+            np.zeros((2, 2)),
+            "dxi and x must have one column per robot each, got 3",
+        ),
+        ("fast", np.zeros((2, 2)), "dxi must be a numeric 2xN array"),
     ],
 )
 def test_invalid_input_raises_value_error_naming_it(dxi, x, message):
@@ -149,7 +154,7 @@ def test_unicycle_invalid_input():
     barrier = UnicycleBarrier()
     with pytest.raises(ValueError, match="x must be a 3xN"):
         barrier(np.zeros((2, 2)), np.zeros((2, 2)))
-    with pytest.raises(ValueError, match="dxu contains a non-finite"):
+    with pytest.raises(ValueError, match="dxu must be finite"):
         barrier(np.array([[0.0, np.nan], [0.0, 0.0]]), np.zeros((3, 2)))
 
 
@@ -158,15 +163,18 @@ def test_unicycle_invalid_input():
     [
         ({"safety_radius": -0.1}, "safety_radius"),
         ({"barrier_gain": 0.0}, "barrier_gain"),
-        ({"boundary": (0.0, 0.1, -1.0, 1.0)}, "leaves no room"),
+        ({"boundary": (0.0, 0.1, -1.0, 1.0)}, "boundary must have both sides longer"),
         ({"boundary": (0.0, 1.0, np.nan, 1.0)}, "boundary must be 4 finite"),
         ({"boundary_gain": -1.0}, "boundary_gain"),
         ({"max_speed": -0.2}, "max_speed"),
         ({"max_speed": [[0.2, 0.2]]}, "max_speed"),
         ({"speed_limit": "circle"}, "speed_limit must be one of"),
-        ({"solver": "gurobi-dreams"}, "unknown solver 'gurobi-dreams'"),
-        ({"num_robots": -1}, "num_robots"),
-        ({"num_robots": 3, "max_speed": [0.1, 0.2]}, "contradicts"),
+        ({"solver": "gurobi-dreams"}, "solver must be one of .*, got 'gurobi-dreams'"),
+        ({"num_robots": -1}, "num_robots must be an integer >= 0, got -1"),
+        ({"num_robots": True}, "num_robots must be an integer >= 0, got True"),
+        ({"safety_radius": True}, "safety_radius must be a finite number > 0, got True"),
+        ({"barrier_gain": "100"}, "barrier_gain must be a finite number > 0, got '100'"),
+        ({"num_robots": 3, "max_speed": [0.1, 0.2]}, "num_robots must be None or the 2 robots"),
     ],
 )
 def test_invalid_settings_raise_value_error(kwargs, message):
@@ -180,6 +188,8 @@ def test_invalid_settings_raise_value_error(kwargs, message):
         ({"eps_abs": 0.0}, "eps_abs"),
         ({"max_iter": 0}, "max_iter"),
         ({"max_iter": 2.5}, "max_iter"),
+        ({"check_termination": False}, "check_termination must be an integer >= 1, got False"),
+        ({"refine_solver": 3}, "refine_solver must be a str or None, got int 3"),
         ({"screen_margin": -1.0}, "screen_margin"),
         ({"solver_options": [1, 2]}, "solver_options"),
     ],
@@ -187,6 +197,24 @@ def test_invalid_settings_raise_value_error(kwargs, message):
 def test_invalid_solver_settings_raise_value_error(kwargs, message):
     with pytest.raises(ValueError, match=message):
         SolverSettings(**kwargs)
+
+
+def test_numpy_numbers_are_accepted_as_settings():
+    settings = SolverSettings(max_iter=np.int64(50), eps_abs=np.float32(1e-5))
+    assert settings.max_iter == 50 and type(settings.max_iter) is int
+    barrier = SingleIntegratorBarrier(safety_radius=np.array(0.17), num_robots=np.int32(2))
+    assert barrier.settings.safety_radius == 0.17 and barrier.num_robots == 2
+
+
+def test_missing_wheel_coefficients_raise_even_without_asserts():
+    # The engine's wheel rows need this call's coefficients: a ValueError, not an assert
+    # that ``python -O`` would remove.
+    engine = UnicycleBarrier(wheel_limits=WheelLimits())._engine
+    points, nominal = np.array([[0.0, 0.5], [0.0, 0.0]]), np.zeros((2, 2))
+    with pytest.raises(ValueError, match=r"wheel_coef must be an array of shape \(2, 2, 2\)"):
+        engine.filter(nominal, points, 0.0)
+    with pytest.raises(ValueError, match="got shape"):
+        engine.filter(nominal, points, 0.0, wheel_coef=np.zeros((3, 2, 2)))
 
 
 def test_per_robot_limit_fixes_the_robot_count():

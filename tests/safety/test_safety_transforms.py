@@ -55,10 +55,13 @@ def test_max_angular_speed_clips_omega():
 @pytest.mark.parametrize(
     "call, message",
     [
-        (lambda: si_to_uni(np.zeros((2, 2)), np.zeros((3, 3)), 0.03), "dxi has 2 columns"),
+        (
+            lambda: si_to_uni(np.zeros((2, 2)), np.zeros((3, 3)), 0.03),
+            "dxi and poses must have one column per robot",
+        ),
         (lambda: si_to_uni(np.zeros((2, 2)), np.zeros((3, 2)), 0.0), "projection_distance"),
         (lambda: uni_to_si(np.zeros((2, 2)), np.zeros((2, 2)), 0.03), "poses must be a 3xN"),
-        (lambda: projection_points(np.full((3, 1), np.nan), 0.03), "non-finite"),
+        (lambda: projection_points(np.full((3, 1), np.nan), 0.03), "poses must be finite"),
         (lambda: si_to_uni(np.zeros((2, 1)), np.zeros((3, 1)), 0.03, -1.0), "max_angular_speed"),
     ],
 )
