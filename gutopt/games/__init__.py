@@ -23,7 +23,14 @@ from gutopt.games.certificates import (
 )
 from gutopt.games.correlated import correlated_equilibrium
 from gutopt.games.equilibrium import CorrelatedEquilibrium, Equilibrium
-from gutopt.games.lp import LPSolution, SolverError, available_backends, solve_lp
+from gutopt.games.lp import (
+    LinearProgram,
+    LPSolution,
+    LPStatus,
+    SolverError,
+    available_backends,
+    solve_lp,
+)
 from gutopt.games.matrix_game import MatrixGame
 from gutopt.games.support_enumeration import DegenerateGameWarning, nash_equilibria
 from gutopt.games.zero_sum import solve_zero_sum
@@ -33,6 +40,8 @@ __all__ = [
     "DegenerateGameWarning",
     "Equilibrium",
     "LPSolution",
+    "LPStatus",
+    "LinearProgram",
     "MatrixGame",
     "SolverError",
     "available_backends",

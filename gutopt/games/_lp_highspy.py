@@ -1,6 +1,6 @@
 """LP backend: HiGHS through ``highspy`` (see :mod:`gutopt.games.lp`).
 
-Builds the row-wise sparse model from the dense ``G``/``A`` and runs the dual simplex
+Builds the row-wise sparse model from the dense ``A_ub``/``A_eq`` and runs the dual simplex
 with presolve off (the game LPs are tiny and dense; presolve only adds overhead).
 """
 
@@ -16,12 +16,12 @@ from collections.abc import Iterator
 import highspy
 import numpy as np
 
-from gutopt.games.lp import FEASIBILITY_TOL, INFEASIBLE, OPTIMAL, UNBOUNDED, LPSolution
+from gutopt.games.lp import FEASIBILITY_TOL, LinearProgram, LPSolution, LPStatus
 
 _STATUS = {
-    highspy.HighsModelStatus.kOptimal: OPTIMAL,
-    highspy.HighsModelStatus.kInfeasible: INFEASIBLE,
-    highspy.HighsModelStatus.kUnbounded: UNBOUNDED,
+    highspy.HighsModelStatus.kOptimal: LPStatus.OPTIMAL,
+    highspy.HighsModelStatus.kInfeasible: LPStatus.INFEASIBLE,
+    highspy.HighsModelStatus.kUnbounded: LPStatus.UNBOUNDED,
 }
 _INF = highspy.kHighsInf
 _LOCAL = threading.local()
@@ -74,28 +74,21 @@ def _solver() -> highspy.Highs:
     return solver
 
 
-def _model(
-    c: np.ndarray,
-    G: np.ndarray,
-    h: np.ndarray,
-    A: np.ndarray,
-    b: np.ndarray,
-    lb: np.ndarray,
-    ub: np.ndarray,
-) -> highspy.HighsLp:
-    """Assemble the HiGHS LP: rows ``[G; A]`` with bounds ``(-inf, h]`` and ``[b, b]``."""
-    M = np.vstack([G, A])
+def _model(problem: LinearProgram) -> highspy.HighsLp:
+    """Assemble the HiGHS LP: rows ``[A_ub; A_eq]``, bounds ``(-inf, b_ub]`` and ``b_eq``."""
+    p = problem
+    M = np.vstack([p.A_ub, p.A_eq])
     rows, cols = np.nonzero(M)
     lp = highspy.HighsLp()
-    lp.num_col_ = c.shape[0]
+    lp.num_col_ = p.num_variables
     lp.num_row_ = M.shape[0]
-    lp.col_cost_ = c
-    lp.col_lower_ = np.where(np.isfinite(lb), lb, -_INF)
-    lp.col_upper_ = np.where(np.isfinite(ub), ub, _INF)
-    lp.row_lower_ = np.concatenate([np.full(G.shape[0], -_INF), b])
-    lp.row_upper_ = np.concatenate([h, b])
+    lp.col_cost_ = p.c
+    lp.col_lower_ = np.where(np.isfinite(p.lower), p.lower, -_INF)
+    lp.col_upper_ = np.where(np.isfinite(p.upper), p.upper, _INF)
+    lp.row_lower_ = np.concatenate([np.full(p.num_inequalities, -_INF), p.b_eq])
+    lp.row_upper_ = np.concatenate([p.b_ub, p.b_eq])
     lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
-    lp.a_matrix_.num_col_ = c.shape[0]
+    lp.a_matrix_.num_col_ = p.num_variables
     lp.a_matrix_.num_row_ = M.shape[0]
     start = np.zeros(M.shape[0] + 1, dtype=np.int32)
     np.cumsum(np.bincount(rows, minlength=M.shape[0]), out=start[1:])
@@ -105,38 +98,34 @@ def _model(
     return lp
 
 
-def solve(
-    c: np.ndarray,
-    G: np.ndarray,
-    h: np.ndarray,
-    A: np.ndarray,
-    b: np.ndarray,
-    lb: np.ndarray,
-    ub: np.ndarray,
-) -> LPSolution:
-    """Solve the LP with HiGHS' dual simplex (arguments: see ``solve_lp``)."""
+def solve(problem: LinearProgram) -> LPSolution:
+    """Solve the LP with HiGHS' dual simplex, presolve off."""
     start = time.perf_counter()
     solver = _solver()
     solver.clearSolver()
-    solver.passModel(_model(c, G, h, A, b, lb, ub))
+    solver.passModel(_model(problem))
     run_status = solver.run()
     model_status = solver.getModelStatus()
-    status = _STATUS.get(model_status)
-    if run_status != highspy.HighsStatus.kOk and status is None:
-        status = f"error: {solver.modelStatusToString(model_status)} (run status {run_status})"
-    elif status is None:
-        status = f"error: {solver.modelStatusToString(model_status)}"
-    n_ineq = G.shape[0]
-    if status == OPTIMAL:
-        sol = solver.getSolution()
-        x = np.asarray(sol.col_value, dtype=float)
-        row_dual = -np.asarray(sol.row_dual, dtype=float)
-        z, y = row_dual[:n_ineq], row_dual[n_ineq:]
-        objective = float(c @ x)
-    else:
-        x = np.full(c.shape[0], np.nan)
-        z = np.full(n_ineq, np.nan)
-        y = np.full(A.shape[0], np.nan)
-        objective = float("nan")
+    status = _STATUS.get(model_status, LPStatus.ERROR)
+    if status is not LPStatus.OPTIMAL:
+        message = ""
+        if status is LPStatus.ERROR:
+            message = solver.modelStatusToString(model_status)
+            if run_status != highspy.HighsStatus.kOk:
+                message += f" (run status {run_status})"
+        elapsed = time.perf_counter() - start
+        return LPSolution.failed(problem, status, message, backend="highspy", solve_time=elapsed)
+    sol = solver.getSolution()
+    x = np.asarray(sol.col_value, dtype=float)
+    row_dual = -np.asarray(sol.row_dual, dtype=float)
+    n_ineq = problem.num_inequalities
     elapsed = time.perf_counter() - start
-    return LPSolution(x, z, y, objective, status, elapsed, "highspy")
+    return LPSolution(
+        x=x,
+        z=row_dual[:n_ineq],
+        y=row_dual[n_ineq:],
+        objective=float(problem.c @ x),
+        status=status,
+        solve_time=elapsed,
+        backend="highspy",
+    )

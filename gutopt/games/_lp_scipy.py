@@ -1,4 +1,4 @@
-"""LP backend: ``scipy.optimize.linprog(method="highs")`` (see :mod:`gutopt.games.lp`)."""
+"""LP backend: ``scipy.optimize.linprog(method="highs-ds")`` (see :mod:`gutopt.games.lp`)."""
 
 from __future__ import annotations
 
@@ -7,29 +7,22 @@ import time
 import numpy as np
 from scipy.optimize import linprog
 
-from gutopt.games.lp import FEASIBILITY_TOL, INFEASIBLE, OPTIMAL, UNBOUNDED, LPSolution
+from gutopt.games.lp import FEASIBILITY_TOL, LinearProgram, LPSolution, LPStatus
 
-_STATUS = {0: OPTIMAL, 2: INFEASIBLE, 3: UNBOUNDED}
+_STATUS = {0: LPStatus.OPTIMAL, 2: LPStatus.INFEASIBLE, 3: LPStatus.UNBOUNDED}
 
 
-def solve(
-    c: np.ndarray,
-    G: np.ndarray,
-    h: np.ndarray,
-    A: np.ndarray,
-    b: np.ndarray,
-    lb: np.ndarray,
-    ub: np.ndarray,
-) -> LPSolution:
-    """Solve the LP with linprog's HiGHS dual simplex (arguments: see ``solve_lp``)."""
+def solve(problem: LinearProgram) -> LPSolution:
+    """Solve the LP with linprog's HiGHS dual simplex, presolve off."""
+    p = problem
     start = time.perf_counter()
     res = linprog(
-        c,
-        A_ub=G if G.shape[0] else None,
-        b_ub=h if G.shape[0] else None,
-        A_eq=A if A.shape[0] else None,
-        b_eq=b if A.shape[0] else None,
-        bounds=np.column_stack([lb, ub]),
+        p.c,
+        A_ub=p.A_ub if p.num_inequalities else None,
+        b_ub=p.b_ub if p.num_inequalities else None,
+        A_eq=p.A_eq if p.num_equalities else None,
+        b_eq=p.b_eq if p.num_equalities else None,
+        bounds=np.column_stack([p.lower, p.upper]),
         method="highs-ds",
         options={
             "presolve": False,
@@ -38,15 +31,16 @@ def solve(
         },
     )
     elapsed = time.perf_counter() - start
-    status = _STATUS.get(res.status, f"error: {res.message}")
-    if status == OPTIMAL:
-        x = np.asarray(res.x, dtype=float)
-        z = -np.asarray(res.ineqlin.marginals, dtype=float) if G.shape[0] else np.zeros(0)
-        y = -np.asarray(res.eqlin.marginals, dtype=float) if A.shape[0] else np.zeros(0)
-        objective = float(res.fun)
-    else:
-        x = np.full(c.shape[0], np.nan)
-        z = np.full(G.shape[0], np.nan)
-        y = np.full(A.shape[0], np.nan)
-        objective = float("nan")
-    return LPSolution(x, z, y, objective, status, elapsed, "scipy")
+    status = _STATUS.get(res.status, LPStatus.ERROR)
+    if status is not LPStatus.OPTIMAL:
+        message = "" if status is not LPStatus.ERROR else str(res.message)
+        return LPSolution.failed(p, status, message, backend="scipy", solve_time=elapsed)
+    return LPSolution(
+        x=np.asarray(res.x, dtype=float),
+        z=-np.asarray(res.ineqlin.marginals, dtype=float) if p.num_inequalities else np.zeros(0),
+        y=-np.asarray(res.eqlin.marginals, dtype=float) if p.num_equalities else np.zeros(0),
+        objective=float(res.fun),
+        status=status,
+        solve_time=elapsed,
+        backend="scipy",
+    )

@@ -11,7 +11,7 @@ from gutopt.games._strategies import clean_distribution
 from gutopt.games._validation import as_payoff_matrix, as_payoff_pair
 from gutopt.games.certificates import certificate_tol, obedience_violations
 from gutopt.games.equilibrium import CorrelatedEquilibrium
-from gutopt.games.lp import SolverError, solve_lp
+from gutopt.games.lp import LinearProgram, SolverError, solve_lp
 
 #: Named objectives of :func:`correlated_equilibrium`.
 OBJECTIVES = ("welfare", "row", "col", "egalitarian")
@@ -124,9 +124,12 @@ def correlated_equilibrium(
         c = -(W / w_scale).ravel()
         A_eq = np.ones((1, nv))
         lb = np.zeros(nv)
-    sol = solve_lp(c, G, np.zeros(G.shape[0]), A_eq, np.ones(1), lb, None, backend=backend)
+    problem = LinearProgram(
+        c=c, A_ub=G, b_ub=np.zeros(G.shape[0]), A_eq=A_eq, b_eq=np.ones(1), lower=lb
+    )
+    sol = solve_lp(problem, backend=backend)
     if not sol.success:
-        raise SolverError(f"correlated-equilibrium LP ({m}x{n}) failed: status {sol.status!r}")
+        raise SolverError(f"correlated-equilibrium LP ({m}x{n}) failed: status {sol.describe()!r}")
     p = clean_distribution(sol.x[:nv]).reshape(m, n)
     row_tol, col_tol = certificate_tol(a), certificate_tol(b)
     row_gain, col_gain = obedience_violations(a, b, p)

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gutopt.games.lp import LPStatus
+
 
 def _frozen(arr: np.ndarray) -> np.ndarray:
     out = np.array(arr, dtype=float)
@@ -19,7 +21,7 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
     return out
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class Equilibrium:
     """A verified Nash equilibrium ``(x, y)`` of a bimatrix game.
 
@@ -33,12 +35,13 @@ class Equilibrium:
         Row player's expected payoff ``x^T A y`` (payoff units).
     col_value : float
         Column player's expected payoff ``x^T B y`` (payoff units); ``-row_value`` when zero-sum.
-    status : str
-        ``"optimal"``: HiGHS solved the LP(s) to optimality and the answer passed
-        :func:`~gutopt.games.is_nash` at tolerance ``tol``.
+    status : LPStatus
+        ``LPStatus.OPTIMAL``: HiGHS solved the LP(s) to optimality and the answer passed
+        :func:`~gutopt.games.is_nash` at tolerance ``tol`` (a failure raises instead).
     solve_time : float
         Wall-clock time of the solver call that produced this equilibrium, including set-up
-        and verification (s); for :func:`~gutopt.games.nash_equilibria` the whole enumeration.
+        and verification; for :func:`~gutopt.games.nash_equilibria` the whole enumeration
+        [s].
     method : str
         ``"zero-sum-lp"`` or ``"support-enumeration"``.
     degenerate : bool
@@ -59,7 +62,7 @@ class Equilibrium:
     col_strategy: np.ndarray
     row_value: float
     col_value: float
-    status: str
+    status: LPStatus
     solve_time: float
     method: str
     degenerate: bool = False
@@ -98,7 +101,7 @@ class Equilibrium:
         )
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class CorrelatedEquilibrium:
     """A verified correlated equilibrium: a joint distribution over strategy pairs.
 
@@ -119,10 +122,11 @@ class CorrelatedEquilibrium:
     max_violation : float
         Largest violation of an obedience constraint, ``>= 0`` after clipping (payoff units
         of the player concerned); each player's at most its ``row_tol`` / ``col_tol``.
-    status : str
-        ``"optimal"``: the LP was solved and every obedience constraint holds within ``tol``.
+    status : LPStatus
+        ``LPStatus.OPTIMAL``: the LP was solved and every obedience constraint holds within
+        ``tol`` (a failure raises instead).
     solve_time : float
-        Wall-clock time of the call, including set-up and verification (s).
+        Wall-clock time of the call, including set-up and verification [s].
     row_tol, col_tol : float
         Tolerance of each player's obedience check, ``1e-9`` times that player's largest
         absolute payoff (its payoff units).
@@ -136,7 +140,7 @@ class CorrelatedEquilibrium:
     objective: str
     objective_value: float
     max_violation: float
-    status: str
+    status: LPStatus
     solve_time: float
     row_tol: float
     col_tol: float

@@ -1,34 +1,43 @@
 """Linear programs for the game solvers, solved by HiGHS through a selectable backend.
 
-Every LP in :mod:`gutopt.games` is written once in this form::
+Every LP in :mod:`gutopt.games` is one :class:`LinearProgram`::
 
     minimise    c^T x
-    subject to  G x <= h        (inequality rows, duals z >= 0)
-                A x  = b        (equality rows, duals y)
-                lb <= x <= ub   (bounds; None = unbounded)
+    subject to  A_ub x <= b_ub      (inequality rows, duals z >= 0)
+                A_eq x  = b_eq      (equality rows, duals y)
+                lower <= x <= upper (bounds; -inf / inf where unbounded)
 
-with the Lagrangian ``c^T x + z^T (G x - h) + y^T (A x - b)``, so at an optimum
-``z = -d(objective)/dh >= 0`` and ``y = -d(objective)/db``.
+with the Lagrangian ``c^T x + z^T (A_ub x - b_ub) + y^T (A_eq x - b_eq)``, so at an optimum
+``z = -d(objective)/d b_ub >= 0`` and ``y = -d(objective)/d b_eq``.
 
-Backends (one file each): ``"highspy"`` (:mod:`gutopt.games._lp_highspy`, HiGHS
-called directly, about 5-10x less overhead on tiny LPs) and ``"scipy"``
-(:mod:`gutopt.games._lp_scipy`, ``scipy.optimize.linprog(method="highs")``).
-``"auto"`` picks ``"highspy"`` when it is importable, else ``"scipy"``.
+Backends (one file each, ``solve(problem) -> LPSolution``): ``"highspy"``
+(:mod:`gutopt.games._lp_highspy`, HiGHS called directly, about 5-10x less overhead on tiny
+LPs) and ``"scipy"`` (:mod:`gutopt.games._lp_scipy`,
+``scipy.optimize.linprog(method="highs-ds")``).  ``"auto"`` picks ``"highspy"`` when it is
+importable, else ``"scipy"``.
 """
 
 from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from gutopt.games._validation import check_choice
 
-#: Status strings of :class:`LPSolution`.
-OPTIMAL = "optimal"
-INFEASIBLE = "infeasible"
-UNBOUNDED = "unbounded"
+__all__ = [
+    "FEASIBILITY_TOL",
+    "LPSolution",
+    "LPStatus",
+    "LinearProgram",
+    "SolverError",
+    "available_backends",
+    "resolve_backend",
+    "solve_lp",
+]
 
 #: Absolute primal and dual feasibility tolerance passed to HiGHS (LP units). Tighter
 #: than HiGHS' default 1e-7: the game LPs are tiny, dense and scaled to |payoff| <= 1.
@@ -39,24 +48,118 @@ class SolverError(RuntimeError):
     """An LP solve failed, or a solver answer failed its equilibrium certificate."""
 
 
-@dataclass(frozen=True, eq=False)
+class LPStatus(str, Enum):
+    """Outcome of one LP solve, normalised across backends."""
+
+    OPTIMAL = "optimal"
+    """HiGHS reported an optimal solution."""
+    INFEASIBLE = "infeasible"
+    """HiGHS proved the rows infeasible."""
+    UNBOUNDED = "unbounded"
+    """HiGHS proved the objective unbounded below."""
+    ERROR = "error"
+    """Anything else: a limit, a numerical failure, an exception (``LPSolution.message``)."""
+
+
+def _vector(value: ArrayLike | None, size: int, fill: float) -> np.ndarray:
+    return np.full(size, fill) if value is None else np.asarray(value, dtype=float)
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class LinearProgram:
+    """One LP in the form of the module docstring (absent parts: no rows, no bounds).
+
+    Attributes
+    ----------
+    c : numpy.ndarray
+        Cost vector, shape ``(n,)``.
+    A_ub, b_ub : numpy.ndarray
+        Inequality rows ``A_ub x <= b_ub``, shapes ``(p, n)`` and ``(p,)`` (``p`` may be 0).
+    A_eq, b_eq : numpy.ndarray
+        Equality rows ``A_eq x = b_eq``, shapes ``(q, n)`` and ``(q,)``.
+    lower, upper : numpy.ndarray
+        Variable bounds, shape ``(n,)``; ``-inf`` / ``inf`` where unbounded.
+
+    Raises
+    ------
+    ValueError
+        If the shapes do not fit together.
+    """
+
+    c: np.ndarray
+    A_ub: np.ndarray | None = None
+    b_ub: np.ndarray | None = None
+    A_eq: np.ndarray | None = None
+    b_eq: np.ndarray | None = None
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        c = np.asarray(self.c, dtype=float)
+        n = c.shape[0] if c.ndim == 1 else 0
+        values = {
+            "c": c,
+            "A_ub": np.zeros((0, n)) if self.A_ub is None else np.asarray(self.A_ub, dtype=float),
+            "b_ub": _vector(self.b_ub, 0, 0.0),
+            "A_eq": np.zeros((0, n)) if self.A_eq is None else np.asarray(self.A_eq, dtype=float),
+            "b_eq": _vector(self.b_eq, 0, 0.0),
+            "lower": _vector(self.lower, n, -np.inf),
+            "upper": _vector(self.upper, n, np.inf),
+        }
+        expected = {
+            "c": (n,),
+            "A_ub": (values["b_ub"].shape[0], n),
+            "b_ub": (values["b_ub"].shape[0],),
+            "A_eq": (values["b_eq"].shape[0], n),
+            "b_eq": (values["b_eq"].shape[0],),
+            "lower": (n,),
+            "upper": (n,),
+        }
+        if c.ndim != 1 or any(values[k].shape != shape for k, shape in expected.items()):
+            got = ", ".join(f"{k} {v.shape}" for k, v in values.items())
+            raise ValueError(
+                "LinearProgram shapes must fit c (n,), A_ub (p, n), b_ub (p,), A_eq (q, n), "
+                f"b_eq (q,), lower (n,), upper (n,); got {got}"
+            )
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+    @property
+    def num_variables(self) -> int:
+        """``n``."""
+        return int(self.c.shape[0])
+
+    @property
+    def num_inequalities(self) -> int:
+        """``p``, the rows of ``A_ub``."""
+        return int(self.A_ub.shape[0])  # type: ignore[union-attr]
+
+    @property
+    def num_equalities(self) -> int:
+        """``q``, the rows of ``A_eq``."""
+        return int(self.A_eq.shape[0])  # type: ignore[union-attr]
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
 class LPSolution:
     """Answer of :func:`solve_lp`.
 
     Attributes
     ----------
     x : numpy.ndarray
-        Primal solution, shape ``(n_var,)`` (NaN-free only when ``status == "optimal"``).
+        Primal solution, shape ``(n,)`` (all NaN unless ``status`` is ``OPTIMAL``).
     z : numpy.ndarray
-        Duals of ``G x <= h``, shape ``(n_ineq,)``, ``>= 0`` at an optimum.
+        Duals of ``A_ub x <= b_ub``, shape ``(p,)``, ``>= 0`` at an optimum.
     y : numpy.ndarray
-        Duals of ``A x = b``, shape ``(n_eq,)``.
+        Duals of ``A_eq x = b_eq``, shape ``(q,)``.
     objective : float
-        ``c^T x`` at the solution.
-    status : str
-        ``"optimal"``, ``"infeasible"``, ``"unbounded"`` or ``"error: <solver message>"``.
+        ``c^T x`` at the solution (NaN without one).
+    status : LPStatus
+        The outcome.
+    message : str
+        The backend's own words for a non-optimal outcome (``""`` when optimal).
     solve_time : float
-        Wall-clock time of the backend call, including model set-up (s).
+        Wall-clock time of the backend call, including model set-up [s].
     backend : str
         Backend that produced the answer (``"highspy"`` or ``"scipy"``).
     """
@@ -65,14 +168,41 @@ class LPSolution:
     z: np.ndarray
     y: np.ndarray
     objective: float
-    status: str
+    status: LPStatus
+    message: str = ""
     solve_time: float
     backend: str
+
+    @classmethod
+    def failed(
+        cls,
+        problem: LinearProgram,
+        status: LPStatus,
+        message: str,
+        *,
+        backend: str,
+        solve_time: float = 0.0,
+    ) -> LPSolution:
+        """Return the answer of a solve without a solution: NaN vectors, NaN objective."""
+        return cls(
+            x=np.full(problem.num_variables, np.nan),
+            z=np.full(problem.num_inequalities, np.nan),
+            y=np.full(problem.num_equalities, np.nan),
+            objective=float("nan"),
+            status=status,
+            message=message,
+            solve_time=solve_time,
+            backend=backend,
+        )
 
     @property
     def success(self) -> bool:
         """Whether HiGHS reported an optimal solution."""
-        return self.status == OPTIMAL
+        return self.status is LPStatus.OPTIMAL
+
+    def describe(self) -> str:
+        """``status`` and, for an error, the backend's message (for error messages)."""
+        return self.status.value if not self.message else f"{self.status.value}: {self.message}"
 
 
 @functools.cache
@@ -107,30 +237,13 @@ def resolve_backend(backend: str) -> str:
     return check_choice(backend, "backend (an installed one)", ("auto", *available))
 
 
-def solve_lp(
-    c: np.ndarray,
-    G: np.ndarray | None = None,
-    h: np.ndarray | None = None,
-    A: np.ndarray | None = None,
-    b: np.ndarray | None = None,
-    lb: np.ndarray | None = None,
-    ub: np.ndarray | None = None,
-    *,
-    backend: str = "auto",
-) -> LPSolution:
-    """Solve one LP in the form of this module's docstring with HiGHS (dual simplex).
+def solve_lp(problem: LinearProgram, *, backend: str = "auto") -> LPSolution:
+    """Solve one LP with HiGHS (dual simplex).
 
     Parameters
     ----------
-    c : numpy.ndarray
-        Cost vector, shape ``(n,)``.
-    G, h : numpy.ndarray, optional
-        Inequality rows ``G x <= h``, shapes ``(p, n)`` and ``(p,)``.
-    A, b : numpy.ndarray, optional
-        Equality rows ``A x = b``, shapes ``(q, n)`` and ``(q,)``.
-    lb, ub : numpy.ndarray, optional
-        Variable bounds, shape ``(n,)``; entries may be ``-inf``/``inf``. ``None`` means
-        unbounded on that side.
+    problem : LinearProgram
+        The LP.
     backend : str
         ``"auto"``, ``"highspy"`` or ``"scipy"``.
 
@@ -139,41 +252,23 @@ def solve_lp(
     LPSolution
         The answer with HiGHS' status; a non-optimal status is reported, not raised, so the
         caller decides (support enumeration expects infeasible LPs). An exception inside the
-        backend becomes the status ``"error: <type>: <message>"``.
+        backend becomes ``LPStatus.ERROR`` with the message ``"<type>: <message>"``.
+
+    Raises
+    ------
+    ValueError
+        If ``problem`` is not a :class:`LinearProgram` or the backend is unknown.
     """
     name = resolve_backend(backend)
-    c = np.asarray(c, dtype=float)
-    n = c.shape[0]
-    G = np.zeros((0, n)) if G is None else np.asarray(G, dtype=float)
-    h = np.zeros(0) if h is None else np.asarray(h, dtype=float)
-    A = np.zeros((0, n)) if A is None else np.asarray(A, dtype=float)
-    b = np.zeros(0) if b is None else np.asarray(b, dtype=float)
-    lb = np.full(n, -np.inf) if lb is None else np.asarray(lb, dtype=float)
-    ub = np.full(n, np.inf) if ub is None else np.asarray(ub, dtype=float)
-    if (
-        G.shape != (h.shape[0], n)
-        or A.shape != (b.shape[0], n)
-        or lb.shape != (n,)
-        or ub.shape != (n,)
-    ):
-        raise ValueError(
-            f"inconsistent LP shapes: c {c.shape}, G {G.shape}, h {h.shape}, A {A.shape}, "
-            f"b {b.shape}, lb {lb.shape}, ub {ub.shape}"
-        )
+    if not isinstance(problem, LinearProgram):
+        raise ValueError(f"problem must be a LinearProgram, got {type(problem).__name__}")
     if name == "highspy":
         from gutopt.games import _lp_highspy as impl
     else:
         from gutopt.games import _lp_scipy as impl
     try:
-        return impl.solve(c, G, h, A, b, lb, ub)
+        return impl.solve(problem)
     except Exception as exc:  # a solver exception is a failed solve, reported as a status
-        nan = np.full(n, np.nan)
-        return LPSolution(
-            nan,
-            np.full(G.shape[0], np.nan),
-            np.full(A.shape[0], np.nan),
-            float("nan"),
-            f"error: {type(exc).__name__}: {exc}",
-            0.0,
-            name,
+        return LPSolution.failed(
+            problem, LPStatus.ERROR, f"{type(exc).__name__}: {exc}", backend=name
         )

@@ -15,7 +15,7 @@ from gutopt.games._strategies import clean_distribution
 from gutopt.games._validation import as_payoff_pair, check_integer
 from gutopt.games.certificates import certificate_tol, nash_regrets
 from gutopt.games.equilibrium import Equilibrium
-from gutopt.games.lp import INFEASIBLE, SolverError, resolve_backend, solve_lp
+from gutopt.games.lp import LinearProgram, LPStatus, SolverError, resolve_backend, solve_lp
 
 #: Default cap on the number of support pairs, ``C(m + n, m) - 1`` (one LP each).
 MAX_SUPPORT_PAIRS = 100_000
@@ -76,12 +76,15 @@ def _support_lp(
     lb[iu] = lb[iv] = -np.inf
     ub = np.ones(nv)
     ub[iu] = ub[iv] = np.inf
-    sol = solve_lp(c, G, np.zeros(G.shape[0]), A_eq, b_eq, lb, ub, backend=backend)
-    if sol.status == INFEASIBLE:
+    problem = LinearProgram(
+        c=c, A_ub=G, b_ub=np.zeros(G.shape[0]), A_eq=A_eq, b_eq=b_eq, lower=lb, upper=ub
+    )
+    sol = solve_lp(problem, backend=backend)
+    if sol.status is LPStatus.INFEASIBLE:
         return None
     if not sol.success:
         raise SolverError(
-            f"support LP for rows {rows}, columns {cols} failed: status {sol.status!r}"
+            f"support LP for rows {rows}, columns {cols} failed: status {sol.describe()!r}"
         )
     x = np.zeros(m)
     y = np.zeros(n)
@@ -314,7 +317,7 @@ def _equilibria(
             col_strategy=y,
             row_value=float(x @ a @ y),
             col_value=float(x @ b @ y),
-            status="optimal",
+            status=LPStatus.OPTIMAL,
             solve_time=elapsed,
             method="support-enumeration",
             degenerate=deg,

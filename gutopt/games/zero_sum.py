@@ -11,7 +11,7 @@ from gutopt.games._strategies import clean_distribution, first_occurrences
 from gutopt.games._validation import as_payoff_matrix
 from gutopt.games.certificates import certificate_tol, nash_regrets
 from gutopt.games.equilibrium import Equilibrium
-from gutopt.games.lp import SolverError, solve_lp
+from gutopt.games.lp import LinearProgram, SolverError, solve_lp
 
 
 def solve_zero_sum(A: ArrayLike, *, backend: str = "auto") -> Equilibrium:
@@ -69,9 +69,10 @@ def solve_zero_sum(A: ArrayLike, *, backend: str = "auto") -> Equilibrium:
     A_eq[0, :m] = 1.0
     lb = np.zeros(m + 1)
     lb[-1] = -np.inf
-    sol = solve_lp(c, G, np.zeros(n), A_eq, np.ones(1), lb, None, backend=backend)
+    problem = LinearProgram(c=c, A_ub=G, b_ub=np.zeros(n), A_eq=A_eq, b_eq=np.ones(1), lower=lb)
+    sol = solve_lp(problem, backend=backend)
     if not sol.success:
-        raise SolverError(f"zero-sum LP ({m}x{n}) failed: HiGHS status {sol.status!r}")
+        raise SolverError(f"zero-sum LP ({m}x{n}) failed: HiGHS status {sol.describe()!r}")
     x = np.zeros(a.shape[0])
     y = np.zeros(a.shape[1])
     x[rows] = clean_distribution(sol.x[:m])

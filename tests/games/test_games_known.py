@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from gutopt.games import (
+    LPStatus,
     MatrixGame,
     available_backends,
     correlated_equilibrium,
@@ -65,7 +66,7 @@ def test_pure_saddle_point(backend):
     assert eq.col_value == pytest.approx(-2.0)
     _assert_strategies(eq, [0.0, 1.0], [0.0, 1.0])
     assert eq.row_support == (1,) and eq.col_support == (1,)
-    assert eq.method == "zero-sum-lp" and eq.status == "optimal" and eq.backend == backend
+    assert eq.method == "zero-sum-lp" and eq.status is LPStatus.OPTIMAL and eq.backend == backend
     assert eq.solve_time > 0
 
 

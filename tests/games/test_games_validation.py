@@ -7,8 +7,11 @@ import pytest
 
 import gutopt.games.zero_sum as zero_sum_module
 from gutopt.games import (
+    LinearProgram,
     LPSolution,
+    LPStatus,
     SolverError,
+    available_backends,
     correlated_equilibrium,
     is_nash,
     nash_equilibria,
@@ -77,53 +80,76 @@ def test_is_nash_checks():
         is_nash(A, -A, [0.5, 0.5], [0.5, 0.5], tol=-1.0)
 
 
-def _failed(status):
-    def fake(c, G=None, h=None, A=None, b=None, lb=None, ub=None, *, backend="auto"):
-        n = len(c)
-        nan = np.full(n, np.nan)
-        z = np.full(len(h), np.nan)
-        return LPSolution(nan, z, np.full(1, np.nan), np.nan, status, 0.0, "x")
+def _failed(status, message):
+    def fake(problem, *, backend="auto"):
+        return LPSolution.failed(problem, status, message, backend="x")
 
     return fake
 
 
 def test_solver_failure_raises(monkeypatch):
-    monkeypatch.setattr(zero_sum_module, "solve_lp", _failed("error: Time limit reached"))
-    with pytest.raises(SolverError, match="Time limit reached"):
+    monkeypatch.setattr(zero_sum_module, "solve_lp", _failed(LPStatus.ERROR, "Time limit reached"))
+    with pytest.raises(SolverError, match="error: Time limit reached"):
         solve_zero_sum(np.eye(2))
 
 
-def test_wrong_answer_fails_certificate(monkeypatch):
-    # An "optimal" answer that is not an equilibrium must be rejected, not returned.
-    def garbage(c, G=None, h=None, A=None, b=None, lb=None, ub=None, *, backend="auto"):
-        x = np.array([1.0, 0.0, 0.5])  # row 0 pure, claimed value 0.5
-        return LPSolution(x, np.array([0.5, 0.5]), np.zeros(1), -0.5, "optimal", 0.0, "x")
+def _optimal(x, z, objective):
+    def fake(problem, *, backend="auto"):
+        return LPSolution(
+            x=x, z=z, y=np.zeros(1), objective=objective, status=LPStatus.OPTIMAL,
+            solve_time=0.0, backend="x",
+        )  # fmt: skip
 
+    return fake
+
+
+def test_wrong_answer_fails_certificate(monkeypatch):
+    # An "optimal" answer that is not an equilibrium must be rejected, not returned:
+    # row 0 pure, claimed value 0.5.
+    garbage = _optimal(np.array([1.0, 0.0, 0.5]), np.array([0.5, 0.5]), -0.5)
     monkeypatch.setattr(zero_sum_module, "solve_lp", garbage)
     with pytest.raises(SolverError, match="certificate"):
         solve_zero_sum(np.array([[1.0, -1.0], [-1.0, 1.0]]))
 
 
 def test_nan_answer_fails_certificate(monkeypatch):
-    def nan_answer(c, G=None, h=None, A=None, b=None, lb=None, ub=None, *, backend="auto"):
-        return LPSolution(
-            np.full(3, np.nan), np.full(2, np.nan), np.zeros(1), np.nan, "optimal", 0.0, "x"
-        )
-
+    nan_answer = _optimal(np.full(3, np.nan), np.full(2, np.nan), np.nan)
     monkeypatch.setattr(zero_sum_module, "solve_lp", nan_answer)
     with pytest.raises(SolverError, match="certificate"):
         solve_zero_sum(np.array([[1.0, -1.0], [-1.0, 1.0]]))
 
 
-def test_solve_lp_shapes_and_status():
+@pytest.mark.parametrize("backend", available_backends())
+def test_solve_lp_shapes_and_status(backend):
     # min -x0 - x1 s.t. x0 + x1 <= 1, x >= 0  -> objective -1, dual z = 1
-    sol = solve_lp(np.array([-1.0, -1.0]), np.ones((1, 2)), np.ones(1), lb=np.zeros(2))
-    assert sol.success and sol.objective == pytest.approx(-1.0)
-    assert sol.z == pytest.approx([1.0])
-    infeasible = solve_lp(np.zeros(1), np.ones((1, 1)), -np.ones(1), lb=np.zeros(1), ub=np.ones(1))
-    assert infeasible.status == "infeasible" and not infeasible.success
-    assert np.all(np.isnan(infeasible.x))
-    unbounded = solve_lp(np.array([-1.0]), lb=np.zeros(1))
-    assert unbounded.status in ("unbounded", "error: Primal unbounded or infeasible")
-    with pytest.raises(ValueError, match="inconsistent LP shapes"):
-        solve_lp(np.zeros(2), np.ones((1, 3)), np.ones(1))
+    lp = LinearProgram(c=[-1.0, -1.0], A_ub=np.ones((1, 2)), b_ub=np.ones(1), lower=np.zeros(2))
+    sol = solve_lp(lp, backend=backend)
+    assert sol.success and sol.status is LPStatus.OPTIMAL and sol.backend == backend
+    assert sol.objective == pytest.approx(-1.0) and sol.message == ""
+    assert sol.z == pytest.approx([1.0]) and sol.y.shape == (0,)
+    infeasible = LinearProgram(
+        c=np.zeros(1), A_ub=np.ones((1, 1)), b_ub=-np.ones(1), lower=np.zeros(1), upper=np.ones(1)
+    )
+    sol = solve_lp(infeasible, backend=backend)
+    assert sol.status is LPStatus.INFEASIBLE and not sol.success
+    assert np.all(np.isnan(sol.x)) and sol.z.shape == (1,) and np.isnan(sol.objective)
+    unbounded = solve_lp(LinearProgram(c=[-1.0], lower=np.zeros(1)), backend=backend)
+    # HiGHS without presolve may only tell "unbounded or infeasible" (an error status)
+    assert unbounded.status in (LPStatus.UNBOUNDED, LPStatus.ERROR) and not unbounded.success
+    assert unbounded.status is LPStatus.UNBOUNDED or "unbounded" in unbounded.message.lower()
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"c": np.zeros(2), "A_ub": np.ones((1, 3)), "b_ub": np.ones(1)},
+        {"c": np.zeros(2), "A_eq": np.ones((2, 2)), "b_eq": np.ones(1)},
+        {"c": np.zeros(2), "lower": np.zeros(3)},
+        {"c": np.zeros((2, 2))},
+    ],
+)
+def test_linear_program_shapes_must_fit(kwargs):
+    with pytest.raises(ValueError, match="LinearProgram shapes must fit"):
+        LinearProgram(**kwargs)
+    with pytest.raises(ValueError, match="problem must be a LinearProgram"):
+        solve_lp(kwargs)
