@@ -67,7 +67,7 @@ def _compiler() -> str:
     raise RuntimeError("MPCSettings(codegen=True) needs a C compiler ($CC, gcc or cc); none found")
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class BuildReport:
     """How a compiled solver was obtained.
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
 from typing import ClassVar
 
 import casadi as ca
@@ -24,13 +25,53 @@ __all__ = ["SingleIntegratorMPC", "TrackingMPC", "UnicycleMPC"]
 
 FloatArray = NDArray[np.float64]
 _BOUND_SLACK = 1e-7  # absolute slack when checking solver output against the bounds
-_OPTIMAL, _ITERATION_LIMIT, _FALLBACK_SHIFTED, _FALLBACK_BRAKE = range(4)
-_STATUSES = (
-    SolveStatus.OPTIMAL,
-    SolveStatus.ITERATION_LIMIT,
-    SolveStatus.FALLBACK_SHIFTED,
-    SolveStatus.FALLBACK_BRAKE,
-)
+
+
+@dataclass(slots=True, eq=False)
+class _BatchOutputs:
+    """What the solver returned for a batch of M robots (copies, one column per robot).
+
+    ``inputs`` (nu, N, M) plans; ``lam_x`` (nu N, M) and ``lam_g`` (ng N, M) multipliers;
+    ``states`` (nx, N + 1, M) predictions; ``cost``, ``cost_guess`` (the cost of the
+    initial guess) and ``stationarity`` (M,).
+    """
+
+    inputs: FloatArray
+    lam_x: FloatArray
+    lam_g: FloatArray
+    states: FloatArray
+    cost: FloatArray
+    cost_guess: FloatArray
+    stationarity: FloatArray
+
+    @classmethod
+    def read(cls, work: Workspace, m: int, dims: tuple[int, int, int]) -> _BatchOutputs:
+        """Copy the outputs of an evaluated fused solver (rows per robot) into columns."""
+        n, nu, nx = dims
+        u, lam_x, lam_g, states, cost, cost_guess, stationarity = work.outputs
+        return cls(
+            inputs=u.reshape(m, n, nu).T.copy(),
+            lam_x=lam_x.T.copy(),
+            lam_g=lam_g.T.copy(),
+            states=states.reshape(m, n + 1, nx).T.copy(),
+            cost=cost[:, 0].copy(),
+            cost_guess=cost_guess[:, 0].copy(),
+            stationarity=stationarity[:, 0].copy(),
+        )
+
+    @classmethod
+    def failed(cls, m: int, dims: tuple[int, int, int], n_rows: int) -> _BatchOutputs:
+        """Return the outputs of a failed evaluation: NaN plans and costs, zero multipliers."""
+        n, nu, nx = dims
+        return cls(
+            inputs=np.full((nu, n, m), np.nan),
+            lam_x=np.zeros((nu * n, m)),
+            lam_g=np.zeros((n_rows, m)),
+            states=np.full((nx, n + 1, m), np.nan),
+            cost=np.full(m, np.nan),
+            cost_guess=np.full(m, np.nan),
+            stationarity=np.full(m, np.nan),
+        )
 
 
 class TrackingMPC:
@@ -391,36 +432,6 @@ class TrackingMPC:
         except Exception:
             return None
 
-    def _outputs(
-        self, work: Workspace | None, m: int
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Copy the solver's outputs: (U (nu, N, M), lam_x, lam_g, states, f, f_guess, stat).
-
-        ``work`` None (a failed evaluation) gives NaN plans and zero multipliers.
-        """
-        n, nu, nx = self._dims
-        if work is None:
-            nan = np.full(m, np.nan)
-            return (
-                np.full((nu, n, m), np.nan),
-                np.zeros((nu * n, m)),
-                np.zeros((self._problem.n_rows, m)),
-                np.full((nx, n + 1, m), np.nan),
-                nan,
-                nan.copy(),
-                nan.copy(),
-            )
-        u, lam_x, lam_g, states, cost, cost_guess, stationarity = work.outputs
-        return (
-            u.reshape(m, n, nu).T.copy(),
-            lam_x.T.copy(),
-            lam_g.T.copy(),
-            states.reshape(m, n + 1, nx).T.copy(),
-            cost[:, 0].copy(),
-            cost_guess[:, 0].copy(),
-            stationarity[:, 0].copy(),
-        )
-
     def _results(
         self,
         x0: FloatArray,
@@ -434,66 +445,127 @@ class TrackingMPC:
         iterations: int | None,
     ) -> list[MPCSolution]:
         """Check each robot's answer, pick its plan or fallback, store warm starts."""
-        model, tolerance = self.model, self.settings.tolerance
-        n, nu, _ = self._dims
         m = x0.shape[1]
-        raw, lam_x, lam_g, predicted, cost, cost_guess, stationarity = self._outputs(work, m)
+        out = (
+            _BatchOutputs.failed(m, self._dims, self._problem.n_rows)
+            if work is None
+            else _BatchOutputs.read(work, m, self._dims)
+        )
+        good = self._acceptable(out, was_warm, bounds, solver_box)
+        self._choose_plans(x0, out, good, was_warm, guess, bounds)
+        statuses = self._statuses(out.stationarity, good, was_warm)
+        store = self._store_warm_starts(ids, out, good)
+        n, nu, _ = self._dims
+        size = nu * n
+        u0 = out.inputs[:, 0, :].T.copy()
+        predicted = out.states.transpose(2, 0, 1).copy()
+        per_robot_time = elapsed / m
+        return [
+            MPCSolution(
+                u0=u0[j],
+                inputs=store[j, :size].reshape(nu, n),
+                predicted_states=predicted[j],
+                status=statuses[j],
+                iterations=iterations,
+                solve_time=per_robot_time,
+                cost=float(out.cost[j]),
+                stationarity=float(out.stationarity[j]),
+            )
+            for j in range(m)
+        ]
 
+    def _acceptable(
+        self,
+        out: _BatchOutputs,
+        was_warm: NDArray[np.bool_],
+        bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        solver_box: tuple[FloatArray, FloatArray],
+    ) -> NDArray[np.bool_]:
+        """Return per robot whether its answer may be used.
+
+        That is a finite plan and prediction inside the bounds and, for a warm start, no
+        costlier than the shifted previous plan it started from.
+        """
+        raw, cost, cost_guess = out.inputs, out.cost, out.cost_guess
         with np.errstate(invalid="ignore"):
-            finite = np.isfinite(raw).all(axis=(0, 1))
             good = (
-                finite
-                & np.isfinite(predicted).all(axis=(0, 1))
+                np.isfinite(raw).all(axis=(0, 1))
+                & np.isfinite(out.states).all(axis=(0, 1))
                 & np.isfinite(cost)
                 & self._inside(raw, solver_box[0], solver_box[1], bounds[2], bounds[3])
             )
-            # A warm plan must not cost more than the shifted previous plan it started from.
             good &= ~was_warm | (cost <= cost_guess + 1e-9 * np.maximum(1.0, np.abs(cost_guess)))
-            if not finite.all():
+        return good
+
+    def _choose_plans(
+        self,
+        x0: FloatArray,
+        out: _BatchOutputs,
+        good: NDArray[np.bool_],
+        was_warm: NDArray[np.bool_],
+        guess: FloatArray,
+        bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+    ) -> None:
+        """Project the plans into the bounds, put the fallbacks in place, re-predict.
+
+        A failed robot gets its shifted previous plan (its guess; the cost of that guess)
+        or, without one, zero input (NaN cost).  Fallbacks and plans the projection moved
+        are rolled out again.
+        """
+        raw = out.inputs
+        with np.errstate(invalid="ignore"):
+            if not np.isfinite(raw).all():
                 raw = np.where(np.isfinite(raw), raw, 0.0)
-            plans = model.project(raw, *bounds)
+            plans = self.model.project(raw, *bounds)
             repredict = ~good | (np.abs(plans - raw).max(axis=(0, 1)) > 1e-12)
-        failed = not good.all()
-        shifted = ~good & was_warm
-        if failed:
+        if not good.all():
+            shifted = ~good & was_warm
             plans[:, :, shifted] = guess[:, :, shifted]
             plans[:, :, ~good & ~was_warm] = 0.0
-            cost = np.where(good, cost, np.where(shifted, cost_guess, np.nan))
-            stationarity = np.where(good, stationarity, np.nan)
+            out.cost = np.where(good, out.cost, np.where(shifted, out.cost_guess, np.nan))
+            out.stationarity = np.where(good, out.stationarity, np.nan)
         if repredict.any():  # fallbacks and plans nudged into the bounds
-            predicted[:, :, repredict] = model.rollout(x0[:, repredict], plans[:, :, repredict])
-        status = np.where(stationarity <= 10.0 * tolerance, _OPTIMAL, _ITERATION_LIMIT)
-        if failed:
-            status = np.where(good, status, np.where(shifted, _FALLBACK_SHIFTED, _FALLBACK_BRAKE))
+            out.states[:, :, repredict] = self.model.rollout(
+                x0[:, repredict], plans[:, :, repredict]
+            )
+        out.inputs = plans
 
-        # Warm starts: one row per robot (plan row-major, lam_x, lam_g); no NaN kept.
-        size = nu * n
-        store = np.empty((m, 2 * size + lam_g.shape[0]))
-        store[:, :size] = plans.transpose(2, 0, 1).reshape(m, size)
-        store[:, size : 2 * size] = lam_x.T
-        store[:, 2 * size :] = lam_g.T
+    def _statuses(
+        self,
+        stationarity: FloatArray,
+        good: NDArray[np.bool_],
+        was_warm: NDArray[np.bool_],
+    ) -> list[SolveStatus]:
+        """Return per robot: converged, feasible but not converged, or which fallback."""
+        limit = 10.0 * self.settings.tolerance
+        return [
+            (SolveStatus.OPTIMAL if value <= limit else SolveStatus.ITERATION_LIMIT)
+            if ok
+            else (SolveStatus.FALLBACK_SHIFTED if warm else SolveStatus.FALLBACK_BRAKE)
+            for value, ok, warm in zip(
+                stationarity.tolist(), good.tolist(), was_warm.tolist(), strict=True
+            )
+        ]
+
+    def _store_warm_starts(
+        self, ids: list[Hashable], out: _BatchOutputs, good: NDArray[np.bool_]
+    ) -> FloatArray:
+        """Keep each robot's plan and multipliers (zero where failed or not finite).
+
+        Returns the stored rows, one per robot: (plan (nu, N) row-major, lam_x, lam_g).
+        """
+        m = len(ids)
+        size = out.lam_x.shape[0]
+        store = np.empty((m, 2 * size + out.lam_g.shape[0]))
+        store[:, :size] = out.inputs.transpose(2, 0, 1).reshape(m, size)
+        store[:, size : 2 * size] = out.lam_x.T
+        store[:, 2 * size :] = out.lam_g.T
         multipliers = store[:, size:]
-        if failed or not np.isfinite(multipliers).all():
+        if not good.all() or not np.isfinite(multipliers).all():
             multipliers[...] = np.where(good[:, None] & np.isfinite(multipliers), multipliers, 0.0)
-        u0 = plans[:, 0, :].T.copy()
-        predicted = predicted.transpose(2, 0, 1).copy()
-        per_robot_time = elapsed / m
-        solutions = []
         for j, robot in enumerate(ids):
             self._warm[robot] = store[j]
-            solutions.append(
-                MPCSolution(
-                    u0=u0[j],
-                    inputs=store[j, :size].reshape(nu, n),
-                    predicted_states=predicted[j],
-                    status=_STATUSES[status[j]],
-                    iterations=iterations,
-                    solve_time=per_robot_time,
-                    cost=float(cost[j]),
-                    stationarity=float(stationarity[j]),
-                )
-            )
-        return solutions
+        return store
 
     def _inside(
         self, plans: FloatArray, lbu: FloatArray, ubu: FloatArray, lbg: FloatArray, ubg: FloatArray

@@ -29,7 +29,7 @@ def _vector2(value: ArrayLike, name: str) -> NDArray[np.float64]:
     return array
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class Reference:
     """A planar position reference over the prediction horizon (world frame).
 
@@ -53,7 +53,7 @@ class Reference:
     @classmethod
     def point(cls, xy: ArrayLike) -> Reference:
         """Make a fixed point ``xy`` (m), the same at every prediction step."""
-        return cls("point", _vector2(xy, "xy"), _zeros2())
+        return cls(kind="point", position=_vector2(xy, "xy"), velocity=_zeros2())
 
     @classmethod
     def moving(cls, xy: ArrayLike, velocity: ArrayLike) -> Reference:
@@ -61,7 +61,9 @@ class Reference:
 
         Prediction step k is at ``xy + k * dt * velocity``.
         """
-        return cls("moving", _vector2(xy, "xy"), _vector2(velocity, "velocity"))
+        return cls(
+            kind="moving", position=_vector2(xy, "xy"), velocity=_vector2(velocity, "velocity")
+        )
 
     @classmethod
     def trajectory(cls, positions: ArrayLike) -> Reference:
@@ -70,7 +72,7 @@ class Reference:
         if array.ndim != 2 or array.shape[0] != 2 or array.shape[1] < 1:
             raise ValueError(f"positions must have shape (2, horizon + 1), got shape {array.shape}")
         array.setflags(write=False)
-        return cls("trajectory", array, _zeros2())
+        return cls(kind="trajectory", position=array, velocity=_zeros2())
 
     def positions(self, horizon: int, dt: float) -> NDArray[np.float64]:
         """Return the positions at prediction steps 0..horizon, shape ``(2, horizon + 1)``, m.

@@ -42,7 +42,7 @@ class SolveStatus(str, Enum):
         return self in (SolveStatus.OPTIMAL, SolveStatus.ITERATION_LIMIT)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, kw_only=True, eq=False)
 class MPCSolution:
     """Plan of one robot from one MPC solve.
 

@@ -38,7 +38,7 @@ _QUIET_QP: dict[str, dict[str, Any]] = {
 }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Transcription:
     """The compiled problem of one model and settings.
 

@@ -3,6 +3,19 @@
 :class:`BarrierEngine` works on points and single-integrator velocities only; the public
 barriers in :mod:`safety.barriers` validate inputs and map unicycles to projection points
 (and, with wheel limits, hand over the heading-dependent wheel-row coefficients).
+
+One call (:meth:`BarrierEngine.filter`) is a pipeline of six stages:
+
+1. **workspace**: a new robot count gets a fresh layout (:meth:`~BarrierEngine._workspace`);
+2. **prepare**: prescale the nominal, compute the pair terms, the boundary bounds and the
+   static points' rows (:meth:`~BarrierEngine._prepare`, a :class:`_Call`);
+3. **screen and solve**: choose the pairs that may bind, solve the exact QP, check the
+   answer, and in prescale mode add the pairs it violates and solve again
+   (:meth:`~BarrierEngine._solve_screened`, an :class:`_Exact`);
+4. **accept** the checked answer (:meth:`~BarrierEngine._accept`), or
+5. **fall back** to the relaxed QP, then the scaled nominal
+   (:meth:`~BarrierEngine._fall_back`), either way an :class:`_Answer`;
+6. **report** what happened (:meth:`~BarrierEngine._report`, a :class:`FilterReport`).
 """
 
 from __future__ import annotations
@@ -10,6 +23,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -39,6 +53,62 @@ _RELAXED_TOL_FACTOR = 100.0  # fallback answers are accepted with 100x feasibili
 _MODERATE_PENALTY = 100.0  # slack weight of the last relaxed attempt (well scaled for ADMM)
 _SHRINK_INTERVAL = 50  # calls between checks whether the kept pair set became too large
 _SHRINK_SLACK = 8  # ... it is rebuilt when larger than 1.5x the fresh set plus this
+
+_Box = tuple[NDArray[np.float64], NDArray[np.float64]]
+_PairRhs = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
+
+
+@dataclass(slots=True, eq=False)
+class _Call:
+    """The values of one call's rows (everything but the pair screening).
+
+    ``nominal`` is the caller's (2, N); ``v_nom`` the interleaved (2N,) nominal after the
+    prescale; ``e``, ``dist``, ``rhs`` the pair terms of every pair
+    (:func:`safety.pairs.pair_terms`, right sides possibly replaced); ``box`` the boundary
+    rows' bounds; ``face`` the octagon faces (the engine's own array unless static points
+    changed it); ``wheel_coef`` the wheel rows' coefficients.
+    """
+
+    nominal: NDArray[np.float64]
+    v_nom: NDArray[np.float64]
+    e: NDArray[np.float64]
+    dist: NDArray[np.float64]
+    rhs: NDArray[np.float64]
+    box: _Box | None
+    face: NDArray[np.float64] | None
+    wheel_coef: NDArray[np.float64] | None
+
+
+@dataclass(slots=True, eq=False)
+class _Exact:
+    """The exact QP after the screening: its last result and whether it passed the check.
+
+    ``violation`` is the measured violation of the solved rows; ``lhs`` the left sides of
+    every pair row at the answer when the prescale check computed them (else None);
+    ``iterations`` and ``solve_time`` [s] are summed over the attempts.
+    """
+
+    result: QPResult
+    accepted: bool
+    violation: float
+    why: str
+    lhs: NDArray[np.float64] | None
+    iterations: int
+    solve_time: float
+    rebuilt: bool
+
+
+@dataclass(slots=True, eq=False)
+class _Answer:
+    """The velocities returned (interleaved, (2N,)) and how they were obtained."""
+
+    v: NDArray[np.float64]
+    fallback: Fallback
+    violation: float
+    num_active: int
+    iterations: int
+    solve_time: float
+    detail: str
 
 
 class BarrierEngine:
@@ -129,7 +199,207 @@ class BarrierEngine:
         self._y_prev: NDArray[np.float64] | None = None
         self._stale_iterate = False
 
-    # -- per-call pieces -------------------------------------------------------------
+    # -- the call, as its pipeline -----------------------------------------------------
+    def filter(
+        self,
+        nominal: NDArray[np.float64],
+        points: NDArray[np.float64],
+        t_start: float,
+        wheel_coef: NDArray[np.float64] | None = None,
+        pair_rhs: _PairRhs | None = None,
+        num_static: int = 0,
+    ) -> NDArray[np.float64]:
+        """Filter validated single-integrator velocities of validated points.
+
+        Parameters
+        ----------
+        nominal : numpy.ndarray, shape (2, N)
+            Nominal point velocities (finite) [m/s].
+        points : numpy.ndarray, shape (2, N)
+            Point positions (finite) [m].
+        t_start : float
+            ``time.perf_counter()`` at the start of the public call, for the report [s].
+        wheel_coef : numpy.ndarray, shape (N, 2, 2), or None
+            Wheel-row coefficients ``[robot, (left, right), (ux, uy)]`` of this call;
+            required when the engine has a ``wheel_bound``, ignored otherwise [rad/m].
+        pair_rhs : callable or None
+            ``pair_rhs(e, rhs) -> rhs``: replaces the right sides ``gamma h^3`` of the pair
+            rows (all pairs, :func:`safety.pairs.pair_terms` order) for this call, e.g. a
+            robustness margin or a second gain inside the unsafe set [m^2/s].  The
+            screening, the fallback and the report all use the replaced values.
+        num_static : int
+            The last ``num_static`` points are static obstacles: velocity held at exactly 0,
+            no boundary rows (needs the octagon rows).  Their nominal must be 0.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2, N)
+            Safe velocities [m/s]; sets :attr:`last_report`.
+
+        Raises
+        ------
+        ValueError
+            If N differs from a pinned robot count (or from a per-robot limit's length), if
+            the wheel coefficients are missing or misshapen, or if static points come
+            without octagon rows.
+        """
+        n = points.shape[1]
+        self._workspace(n)
+        if n == 0:
+            self.last_report = FilterReport.empty(self.solver, time.perf_counter() - t_start)
+            return np.zeros((2, 0))
+        call = self._prepare(nominal, points, wheel_coef, pair_rhs, num_static)
+        budget = WorkBudget(self.solver_settings.work_limit)
+        budget.reserve_fallback()
+        exact = self._solve_screened(call, budget)
+        if exact.accepted:
+            answer = self._accept(call, exact)
+        else:
+            budget.release()
+            answer = self._fall_back(call, exact, budget)
+        out = answer.v.reshape(n, 2).T.copy()
+        self.last_report = self._report(out, call, exact, answer, t_start)
+        return out
+
+    def _workspace(self, n: int) -> None:
+        """Stage 1: keep the workspace for ``n`` robots, or build a fresh one."""
+        if n != self._n:
+            if self.pinned is not None:
+                raise ValueError(f"the number of robots must be the pinned {self.pinned}, got {n}")
+            self._reset(n)
+
+    def _prepare(
+        self,
+        nominal: NDArray[np.float64],
+        points: NDArray[np.float64],
+        wheel_coef: NDArray[np.float64] | None,
+        pair_rhs: _PairRhs | None,
+        num_static: int,
+    ) -> _Call:
+        """Stage 2: the prescaled nominal, the pair terms, the boundary and static rows."""
+        s, n = self.settings, points.shape[1]
+        if self.wheel_bound is not None and (wheel_coef is None or wheel_coef.shape != (n, 2, 2)):
+            got = None if wheel_coef is None else f"shape {wheel_coef.shape}"
+            raise ValueError(f"wheel_coef must be an array of shape ({n}, 2, 2), got {got}")
+        v_nom = self._prescale(nominal) if s.prescale else nominal
+        e, dist, rhs = pair_terms(points, self._i, self._j, s.safety_radius, s.barrier_gain)
+        if pair_rhs is not None:
+            rhs = pair_rhs(e, rhs)
+        box = None
+        if self._corners is not None:
+            box = boundary_bounds(points, *self._corners, s.effective_boundary_gain)
+        face = self._face
+        if num_static:
+            box, face = self._pin_static(n, num_static, box)
+        return _Call(nominal, v_nom.T.ravel(), e, dist, rhs, box, face, wheel_coef)
+
+    def _solve_screened(self, call: _Call, budget: WorkBudget) -> _Exact:
+        """Stage 3: the exact QP over the pairs that may bind, checked at its answer.
+
+        In prescale mode the answer is not speed-limited, so the screening is checked at
+        the answer: pairs it violates are added (on the third attempt: all pairs) and the
+        QP is solved again.  With octagon rows the screening is a proof (:mod:`safety.pairs`).
+        """
+        tol = self.solver_settings.feasibility_tol
+        rebuilt = self._choose_pairs(call.dist, call.rhs)
+        iterations, solve_time = 0, 0.0
+        for attempt in range(3):
+            self._fill(call)
+            res = self._solve_exact(call.v_nom, budget)
+            iterations += res.iterations
+            solve_time += res.solve_time
+            accepted, violation, why = self._check(res)
+            lhs = None
+            if not (self._verify and accepted):
+                break
+            assert res.x is not None  # accepted
+            lhs = pair_lhs(call.e, self._i, self._j, res.x.reshape(-1, 2).T)
+            missed = ~self._kept & (lhs > call.rhs + tol)
+            if not missed.any():
+                break
+            if attempt == 1:
+                missed = np.ones_like(missed)
+            rebuilt = self._choose_pairs(call.dist, call.rhs, extra=missed) or rebuilt
+        return _Exact(res, accepted, violation, why, lhs, iterations, solve_time, rebuilt)
+
+    def _accept(self, call: _Call, exact: _Exact) -> _Answer:
+        """Stage 4: the exact QP's checked answer; it warm-starts the next call."""
+        res = exact.result
+        assert res.x is not None  # accepted
+        # Measured on the rows of the solved QP; screened-out pairs were checked at the
+        # answer (prescale) or are implied by the octagon rows (a proof, safety.pairs).
+        violation = exact.violation
+        if exact.lhs is not None:
+            violation = max(violation, float((exact.lhs - call.rhs).max(initial=0.0)))
+        y = res.y
+        active = (
+            0 if y is None else int(np.count_nonzero(np.abs(y) > self.solver_settings.active_tol))
+        )
+        self._x_prev, self._y_prev = res.x, y
+        return _Answer(
+            v=res.x,
+            fallback=Fallback.NONE,
+            violation=violation,
+            num_active=active,
+            iterations=exact.iterations,
+            solve_time=exact.solve_time,
+            detail="",
+        )
+
+    def _fall_back(self, call: _Call, exact: _Exact, budget: WorkBudget) -> _Answer:
+        """Stage 5: the relaxed QP, then the scaled nominal, then the brake (reported)."""
+        self._stale_iterate = True
+        fallback, v, relaxed, refused = self._fallback_chain(call, budget)
+        iterations, solve_time, why = exact.iterations, exact.solve_time, exact.why
+        if relaxed is not None:
+            iterations += relaxed.iterations
+            solve_time += relaxed.solve_time
+        if refused:
+            why = f"{why}; relaxed: {refused}"
+        self._x_prev, self._y_prev = v, None
+        return _Answer(
+            v=v,
+            fallback=fallback,
+            violation=self._violation(v, call),
+            num_active=0,
+            iterations=iterations,
+            solve_time=solve_time,
+            detail=why,
+        )
+
+    def _report(
+        self,
+        out: NDArray[np.float64],
+        call: _Call,
+        exact: _Exact,
+        answer: _Answer,
+        t_start: float,
+    ) -> FilterReport:
+        """Stage 6: what the call did."""
+        layout = self._layout
+        assert layout is not None
+        diff = out - call.nominal
+        diff *= diff
+        return FilterReport(
+            status=exact.result.status,
+            fallback=answer.fallback,
+            solver=self.solver,
+            iterations=answer.iterations,
+            solve_time=answer.solve_time,
+            total_time=time.perf_counter() - t_start,
+            num_robots=out.shape[1],
+            num_rows=layout.num_rows,
+            num_pairs=int(self._i.size),
+            num_pairs_kept=layout.num_pairs,
+            num_active=answer.num_active,
+            max_correction=math.sqrt(float((diff[0] + diff[1]).max())),
+            max_violation=answer.violation,
+            workspace_rebuilt=exact.rebuilt,
+            num_wheel_rows=layout.num_wheel_rows,
+            detail=answer.detail,
+        )
+
+    # -- screening and assembly -----------------------------------------------------------
     def _prescale(self, nominal: NDArray[np.float64]) -> NDArray[np.float64]:
         norms = np.hypot(nominal[0], nominal[1])
         over = norms > self._limits
@@ -190,28 +460,22 @@ class BarrierEngine:
         margin = self.solver_settings.screen_margin
         return need | with_margin(dist, self._speed_sum, s.safety_radius, s.barrier_gain, margin)
 
-    def _fill(
-        self,
-        e: NDArray[np.float64],
-        rhs: NDArray[np.float64],
-        box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
-        wheel_coef: NDArray[np.float64] | None,
-        face: NDArray[np.float64] | None,
-    ) -> None:
+    def _fill(self, call: _Call) -> None:
         """Write this call's values into the current layout."""
         layout = self._layout
         assert layout is not None
-        layout.set_pairs(e, rhs)
+        layout.set_pairs(call.e, call.rhs)
         if layout.wheels:
-            assert wheel_coef is not None
-            layout.set_wheels(wheel_coef)
+            assert call.wheel_coef is not None  # checked in _prepare
+            layout.set_wheels(call.wheel_coef)
+        box, face = call.box, call.face
         # Without a boundary the per-robot rows are the octagon's constant bounds: written once
         # per layout.
         constant = box is None and face is self._face
         if layout.robot_rows and not (constant and self._constant_rows is layout):
             face2 = self._face2 if face is self._face else np.repeat(face, 2)
             if face2 is None:
-                assert box is not None
+                assert box is not None  # robot rows come from the boundary or the octagon
                 ax_lo, ax_hi = box
             elif box is None:
                 ax_lo, ax_hi = -face2, face2
@@ -245,62 +509,86 @@ class BarrierEngine:
             box = (lo, hi)
         return box, face
 
+    # -- the exact QP -----------------------------------------------------------------------
     def _solve_exact(self, v_nom: NDArray[np.float64], budget: WorkBudget) -> QPResult:
+        """Solve the exact QP on the current layout: without a solver where possible."""
         layout = self._layout
         assert layout is not None
         if layout.num_rows == 0:
-            return QPResult(v_nom, None, QPStatus.SKIPPED, 0, 0.0, 0.0, True, "no rows")
+            return QPResult(
+                x=v_nom,
+                y=None,
+                status=QPStatus.SKIPPED,
+                primal_residual=0.0,
+                polished=True,
+                raw_status="no rows",
+            )
+        dense = layout.dense() if self.solver_settings.active_set else None
+        av = dense @ v_nom if dense is not None else layout.A @ v_nom
+        shortcut = self._without_solver(layout, v_nom, dense, av)
+        if shortcut is not None:
+            return shortcut
+        result = self._backend_solve(layout, v_nom, budget)
+        if dense is not None and result.status.usable and result.x is not None:
+            result = self._polished(result, layout, dense, v_nom, av)
+        return result
+
+    def _without_solver(
+        self,
+        layout: ConstraintLayout,
+        v_nom: NDArray[np.float64],
+        dense: NDArray[np.float64] | None,
+        av: NDArray[np.float64],
+    ) -> QPResult | None:
+        """Return the answer when no solve is needed, else None.
+
+        That is a feasible nominal, the previous call's active set (with ``active_set``),
+        or rows that no velocity satisfies (``l > u``).
+        """
         lower, upper = layout.lower, layout.upper
-        warm = self.solver_settings.active_set
-        if warm:
-            dense = layout.dense()
-            av = dense @ v_nom
-        else:
-            if (lower > upper).any():
-                return QPResult(None, None, QPStatus.INFEASIBLE, 0, 0.0, np.inf, False, "l > u")
-            av = layout.A @ v_nom
         if ((av <= upper) & (av >= lower)).all():
             # The unconstrained minimiser is feasible, hence the optimum: no solve needed.
             self._stale_iterate = True
             return QPResult(
-                v_nom,
-                np.zeros(layout.num_rows),
-                QPStatus.SOLVED,
-                0,
-                0.0,
-                0.0,
-                True,
-                "nominal feasible",
+                x=v_nom,
+                y=np.zeros(layout.num_rows),
+                status=QPStatus.SOLVED,
+                primal_residual=0.0,
+                polished=True,
+                raw_status="nominal feasible",
             )
-        tol = self.solver_settings.feasibility_tol
-        if warm:
-            if self._y_prev is not None and self._y_prev.shape == (layout.num_rows,):
-                # Closed loops keep their active set for many calls: try the previous one.
-                guess = active_set_solve(dense, lower, upper, v_nom, self._y_prev, tol, av)
-                if guess is not None:
-                    self._stale_iterate = True
-                    return QPResult(
-                        *guess[:2], QPStatus.SOLVED, 0, 0.0, guess[2], True, "active set"
-                    )
-            if (lower > upper).any():  # (a feasible answer above implies l <= u)
-                return QPResult(None, None, QPStatus.INFEASIBLE, 0, 0.0, np.inf, False, "l > u")
+        previous = self._y_prev
+        if dense is not None and previous is not None and previous.shape == (layout.num_rows,):
+            # Closed loops keep their active set for many calls: try the previous one.
+            tol = self.solver_settings.feasibility_tol
+            guess = active_set_solve(dense, lower, upper, v_nom, previous, tol, av)
+            if guess is not None:
+                self._stale_iterate = True
+                return QPResult(
+                    x=guess[0],
+                    y=guess[1],
+                    status=QPStatus.SOLVED,
+                    primal_residual=guess[2],
+                    polished=True,
+                    raw_status="active set",
+                )
+        if (lower > upper).any():
+            return QPResult.failed("l > u", status=QPStatus.INFEASIBLE)
+        return None
+
+    def _backend_solve(
+        self, layout: ConstraintLayout, v_nom: NDArray[np.float64], budget: WorkBudget
+    ) -> QPResult:
+        """One solve on the persistent workspace (set up for a new layout, else updated)."""
         backend, q = self._backend, -v_nom
+        lower, upper = layout.lower, layout.upper
         try:
             if self._backend_layout is not layout:
                 self._backend_layout = None
                 if not getattr(backend, "dense", False):
                     size = layout.A.nnz + layout.num_rows + 2 * (self._n or 0)
                     if not budget.sparse_affordable(size):
-                        return QPResult(
-                            None,
-                            None,
-                            QPStatus.FAILED,
-                            0,
-                            0.0,
-                            np.inf,
-                            False,
-                            "over the work budget",
-                        )
+                        return QPResult.failed("over the work budget")
                     budget.charge_setup(size)
                 backend.setup(self._P, q, layout.A, lower, upper)
                 self._backend_layout = layout
@@ -314,27 +602,37 @@ class BarrierEngine:
             self._stale_iterate = False
             result = backend.solve(budget)
         except Exception as exc:  # a backend must never take the command path down
-            result = QPResult(
-                None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, f"backend error: {exc!r}"
-            )
+            result = QPResult.failed(f"backend error: {exc!r}")
         if result.status is QPStatus.FAILED:
             self._backend_layout = None  # start from a fresh workspace next time
-        elif warm and result.status.usable and result.x is not None and result.y is not None:
-            # OSQP's active set, solved exactly: its answer to rounding (kept if certified).
-            y = np.where(np.abs(result.y) > self.solver_settings.active_tol, result.y, 0.0)
-            exact = active_set_solve(dense, lower, upper, v_nom, y, tol, av)
-            if exact is not None:
-                result = QPResult(
-                    exact[0],
-                    exact[1],
-                    QPStatus.SOLVED,
-                    result.iterations,
-                    result.solve_time,
-                    exact[2],
-                    True,
-                    f"{result.raw_status}; active set",
-                )
         return result
+
+    def _polished(
+        self,
+        result: QPResult,
+        layout: ConstraintLayout,
+        dense: NDArray[np.float64],
+        v_nom: NDArray[np.float64],
+        av: NDArray[np.float64],
+    ) -> QPResult:
+        """Solve the solver's active set exactly: its answer to rounding, if certified."""
+        if result.y is None:
+            return result
+        tol = self.solver_settings.feasibility_tol
+        y = np.where(np.abs(result.y) > self.solver_settings.active_tol, result.y, 0.0)
+        exact = active_set_solve(dense, layout.lower, layout.upper, v_nom, y, tol, av)
+        if exact is None:
+            return result
+        return QPResult(
+            x=exact[0],
+            y=exact[1],
+            status=QPStatus.SOLVED,
+            iterations=result.iterations,
+            solve_time=result.solve_time,
+            primal_residual=exact[2],
+            polished=True,
+            raw_status=f"{result.raw_status}; active set",
+        )
 
     def _check(self, res: QPResult) -> tuple[bool, float, str]:
         """Whether the exact QP's answer may be returned, measured on the rows it solved.
@@ -360,6 +658,7 @@ class BarrierEngine:
             )
         return True, violation, ""
 
+    # -- the fallbacks ------------------------------------------------------------------------
     @staticmethod
     def _make_relaxed_chain(solver: str, ss: SolverSettings) -> list[tuple[QPBackend, float]]:
         """Return the (backend, slack weight) attempts of the relaxed QP (`safety.fallback`)."""
@@ -373,16 +672,14 @@ class BarrierEngine:
             chain.append((own, _MODERATE_PENALTY))
         return chain
 
-    def _violation(
-        self, v: NDArray[np.float64], e: NDArray[np.float64], rhs: NDArray[np.float64]
-    ) -> float:
+    def _violation(self, v: NDArray[np.float64], call: _Call) -> float:
         """Measured violation of every exact-QP row (dropped pairs included) by ``v``."""
         layout = self._layout
         assert layout is not None
         worst = layout.violation(v)
-        if rhs.size and not self._kept.all():
-            lhs = pair_lhs(e, self._i, self._j, v.reshape(-1, 2).T)
-            worst = max(worst, float(np.max(lhs - rhs)))
+        if call.rhs.size and not self._kept.all():
+            lhs = pair_lhs(call.e, self._i, self._j, v.reshape(-1, 2).T)
+            worst = max(worst, float(np.max(lhs - call.rhs)))
         return worst
 
     def _row_set(self, layout: ConstraintLayout, face: NDArray[np.float64] | None) -> RowSet:
@@ -395,16 +692,15 @@ class BarrierEngine:
             hard_hi[layout.axis_start : layout.diag_start] = face2
         rest = slice(layout.diag_start, None)
         hard_lo[rest], hard_hi[rest] = layout.lower[rest], layout.upper[rest]
-        return RowSet(layout.A, layout.lower, layout.upper, hard_lo, hard_hi)
+        return RowSet(
+            A=layout.A,
+            lower=layout.lower,
+            upper=layout.upper,
+            hard_lower=hard_lo,
+            hard_upper=hard_hi,
+        )
 
-    def _all_pair_rows(
-        self,
-        e: NDArray[np.float64],
-        rhs: NDArray[np.float64],
-        box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
-        wheel_coef: NDArray[np.float64] | None,
-        face: NDArray[np.float64] | None,
-    ) -> RowSet:
+    def _all_pair_rows(self, call: _Call) -> RowSet:
         """Return the exact QP's rows with every pair (prescale-mode relaxed re-solve)."""
         full = ConstraintLayout(
             self._n or 0,
@@ -416,31 +712,25 @@ class BarrierEngine:
         current = self._layout
         try:
             self._layout = full
-            self._fill(e, rhs, box, wheel_coef, face)
+            self._fill(call)
         finally:
             self._layout = current
-        return self._row_set(full, face)
+        return self._row_set(full, call.face)
 
-    def _fallback(
-        self,
-        v_flat: NDArray[np.float64],
-        e: NDArray[np.float64],
-        rhs: NDArray[np.float64],
-        box: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
-        wheel_coef: NDArray[np.float64] | None,
-        face: NDArray[np.float64] | None,
-        budget: WorkBudget,
+    def _fallback_chain(
+        self, call: _Call, budget: WorkBudget
     ) -> tuple[Fallback, NDArray[np.float64], QPResult | None, str]:
         """Relaxed QP, then the scaled nominal; returns (fallback, v, relaxed result, why)."""
         layout = self._layout
         assert layout is not None
-        rows = self._row_set(layout, face)
+        v_flat = call.v_nom
+        rows = self._row_set(layout, call.face)
         tol = _RELAXED_TOL_FACTOR * self.solver_settings.feasibility_tol
         screened = self._verify and not self._kept.all()
 
         def dropped_ok(v: NDArray[np.float64]) -> bool:
-            lhs = pair_lhs(e, self._i, self._j, v.reshape(-1, 2).T)
-            return not (~self._kept & (lhs > rhs + tol)).any()
+            lhs = pair_lhs(call.e, self._i, self._j, v.reshape(-1, 2).T)
+            return not (~self._kept & (lhs > call.rhs + tol)).any()
 
         relaxed: QPResult | None = None
         why = ""
@@ -449,7 +739,7 @@ class BarrierEngine:
                 self._relaxed_chain,
                 v_flat,
                 rows,
-                (lambda: self._all_pair_rows(e, rhs, box, wheel_coef, face)) if screened else None,
+                (lambda: self._all_pair_rows(call)) if screened else None,
                 dropped_ok if screened else None,
                 tol,
                 budget,
@@ -468,166 +758,3 @@ class BarrierEngine:
         except Exception as exc:
             why = f"{why}; scaled nominal error: {exc!r}"
         return Fallback.BRAKE, np.zeros_like(v_flat), relaxed, why
-
-    def _empty(self, t_start: float) -> NDArray[np.float64]:
-        self.last_report = FilterReport(
-            QPStatus.SKIPPED,
-            Fallback.NONE,
-            self.solver,
-            0,
-            0.0,
-            time.perf_counter() - t_start,
-            0,
-            0,
-            0,
-            0,
-            0,
-            0.0,
-            0.0,
-            False,
-            0,
-        )
-        return np.zeros((2, 0))
-
-    # -- the call ------------------------------------------------------------------
-    def filter(
-        self,
-        nominal: NDArray[np.float64],
-        points: NDArray[np.float64],
-        t_start: float,
-        wheel_coef: NDArray[np.float64] | None = None,
-        pair_rhs: Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
-        | None = None,
-        num_static: int = 0,
-    ) -> NDArray[np.float64]:
-        """Filter validated single-integrator velocities of validated points.
-
-        Parameters
-        ----------
-        nominal : numpy.ndarray, shape (2, N)
-            Nominal point velocities [m/s] (finite).
-        points : numpy.ndarray, shape (2, N)
-            Point positions [m] (finite).
-        t_start : float
-            ``time.perf_counter()`` at the start of the public call (for the report).
-        wheel_coef : numpy.ndarray, shape (N, 2, 2), or None
-            Wheel-row coefficients ``[robot, (left, right), (ux, uy)]`` [rad/m] of this call;
-            required when the engine has a ``wheel_bound``, ignored otherwise.
-        pair_rhs : callable or None
-            ``pair_rhs(e, rhs) -> rhs``: replaces the right sides ``gamma h^3`` [m^2/s] of
-            the pair rows (all pairs, :func:`safety.pairs.pair_terms` order) for this call,
-            e.g. a robustness margin or a second gain inside the unsafe set.  The screening,
-            the fallback and the report all use the replaced values.
-        num_static : int
-            The last ``num_static`` points are static obstacles: velocity held at exactly 0,
-            no boundary rows (needs the octagon rows).  Their nominal must be 0.
-
-        Returns
-        -------
-        numpy.ndarray, shape (2, N)
-            Safe velocities [m/s]; sets :attr:`last_report`.
-
-        Raises
-        ------
-        ValueError
-            If N differs from a pinned robot count (or from a per-robot limit's length).
-        """
-        n = points.shape[1]
-        if n != self._n:
-            if self.pinned is not None:
-                raise ValueError(f"the number of robots must be the pinned {self.pinned}, got {n}")
-            self._reset(n)
-        s, ss = self.settings, self.solver_settings
-        if n == 0:
-            return self._empty(t_start)
-        v_nom = self._prescale(nominal) if s.prescale else nominal
-        v_flat = v_nom.T.ravel()
-        e, dist, rhs = pair_terms(points, self._i, self._j, s.safety_radius, s.barrier_gain)
-        if pair_rhs is not None:
-            rhs = pair_rhs(e, rhs)
-        box = None
-        if self._corners is not None:
-            box = boundary_bounds(points, *self._corners, s.effective_boundary_gain)
-        face = self._face
-        if num_static:
-            box, face = self._pin_static(n, num_static, box)
-        rebuilt = self._choose_pairs(dist, rhs)
-        iterations, solve_time = 0, 0.0
-        if self.wheel_bound is not None and (wheel_coef is None or wheel_coef.shape != (n, 2, 2)):
-            got = None if wheel_coef is None else f"shape {wheel_coef.shape}"
-            raise ValueError(f"wheel_coef must be an array of shape ({n}, 2, 2), got {got}")
-        budget = WorkBudget(ss.work_limit)
-        budget.reserve_fallback()
-        lhs: NDArray[np.float64] | None = None
-        for attempt in range(3):
-            self._fill(e, rhs, box, wheel_coef, face)
-            res = self._solve_exact(v_flat, budget)
-            iterations += res.iterations
-            solve_time += res.solve_time
-            accepted, layout_violation, why = self._check(res)
-            lhs = None
-            if not (self._verify and accepted):
-                break
-            # Prescale only: the answer is not speed-limited, so the screening is checked at
-            # the answer; missed pairs are added (finally: all pairs) and the QP re-solved.
-            assert res.x is not None
-            lhs = pair_lhs(e, self._i, self._j, res.x.reshape(-1, 2).T)
-            missed = ~self._kept & (lhs > rhs + ss.feasibility_tol)
-            if not missed.any():
-                break
-            if attempt == 1:
-                missed = np.ones_like(missed)
-            rebuilt = self._choose_pairs(dist, rhs, extra=missed) or rebuilt
-        layout = self._layout
-        assert layout is not None
-
-        fallback = Fallback.NONE
-        if accepted:
-            assert res.x is not None
-            v = res.x
-            # Measured on the rows of the solved QP; screened-out pairs were checked at the
-            # answer (prescale) or are implied by the octagon rows (a proof, safety.pairs).
-            violation = layout_violation
-            if lhs is not None:
-                violation = max(violation, float((lhs - rhs).max(initial=0.0)))
-            y = res.y
-            active = 0 if y is None else int(np.count_nonzero(np.abs(y) > ss.active_tol))
-            self._x_prev, self._y_prev = v, y
-            why = ""
-        else:
-            active = 0
-            self._stale_iterate = True
-            budget.release()
-            fallback, v, relaxed, refused = self._fallback(
-                v_flat, e, rhs, box, wheel_coef, face, budget
-            )
-            if relaxed is not None:
-                iterations += relaxed.iterations
-                solve_time += relaxed.solve_time
-            if refused:
-                why = f"{why}; relaxed: {refused}"
-            violation = self._violation(v, e, rhs)
-            self._x_prev, self._y_prev = v, None
-        out = v.reshape(n, 2).T.copy()
-        diff = out - nominal
-        diff *= diff
-        correction = math.sqrt(float((diff[0] + diff[1]).max()))
-        self.last_report = FilterReport(
-            status=res.status,
-            fallback=fallback,
-            solver=self.solver,
-            iterations=iterations,
-            solve_time=solve_time,
-            total_time=time.perf_counter() - t_start,
-            num_robots=n,
-            num_rows=layout.num_rows,
-            num_pairs=int(self._i.size),
-            num_pairs_kept=layout.num_pairs,
-            num_active=active,
-            max_correction=correction,
-            max_violation=violation,
-            workspace_rebuilt=rebuilt,
-            num_wheel_rows=layout.num_wheel_rows,
-            detail=why,
-        )
-        return out

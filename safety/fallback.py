@@ -41,7 +41,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from safety.backends.base import QPBackend, QPResult, QPStatus
+from safety.backends.base import QPBackend, QPResult
 from safety.budget import WorkBudget
 
 __all__ = ["MAX_SLACK_ROWS", "RelaxedProblem", "RowSet", "relaxed_problem", "solve_relaxed"]
@@ -50,7 +50,7 @@ MAX_SLACK_ROWS = 256
 """At most this many violated rows get a slack; further violated rows are held."""
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class RowSet:
     """The exact QP's rows, as the fallbacks need them.
 
@@ -78,7 +78,7 @@ class RowSet:
         return np.maximum(above, below), above > 0.0
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class RelaxedProblem:
     """The rows of one relaxed QP (see the module notes) and what answers are checked against.
 
@@ -179,7 +179,15 @@ def relaxed_problem(rows: RowSet) -> RelaxedProblem:
     else:
         A_rel, lo_rel, up_rel = A, lower, upper
     return RelaxedProblem(
-        A_rel, lo_rel, up_rel, rows, lower, upper, slack, slack_upper, violation[slack]
+        A=A_rel,
+        lower=lo_rel,
+        upper=up_rel,
+        rows=rows,
+        kept_lower=lower,
+        kept_upper=upper,
+        slack_rows=slack,
+        slack_upper=slack_upper,
+        slack_at_rest=violation[slack],
     )
 
 
@@ -252,12 +260,21 @@ def solve_relaxed(
                 ok = False
             if ok:
                 return (
-                    QPResult(v, None, res.status, iterations, solve_time, 0.0, res.polished, last),
+                    QPResult(
+                        x=v,
+                        y=None,
+                        status=res.status,
+                        iterations=iterations,
+                        solve_time=solve_time,
+                        primal_residual=0.0,
+                        polished=res.polished,
+                        raw_status=last,
+                    ),
                     "",
                 )
             break
     return (
-        QPResult(None, None, QPStatus.FAILED, iterations, solve_time, np.inf, False, last),
+        QPResult.failed(last, iterations=iterations, solve_time=solve_time),
         reason,
     )
 
@@ -273,11 +290,9 @@ def _attempt(
     try:
         if not getattr(backend, "dense", False):
             if not budget.sparse_affordable(problem.size):
-                return QPResult(
-                    None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, "over the work budget"
-                )
+                return QPResult.failed("over the work budget")
             budget.charge_setup(problem.size)
         backend.setup(P, q, problem.A, problem.lower, problem.upper)
         return backend.solve(budget)
     except Exception as exc:  # a backend must never take the command path down
-        return QPResult(None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, f"error: {exc!r}")
+        return QPResult.failed(f"error: {exc!r}")

@@ -34,7 +34,7 @@ class Fallback(str, Enum):
     """All velocities zero (the scaled nominal with every factor zero)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class FilterReport:
     """Diagnostics of one barrier call (``barrier.last_report``).
 
@@ -100,6 +100,34 @@ class FilterReport:
     workspace_rebuilt: bool
     num_wheel_rows: int = 0
     detail: str = ""
+
+    @classmethod
+    def empty(cls, solver: str, total_time: float) -> FilterReport:
+        """Return the report of a call without robots (no QP, nothing returned).
+
+        Parameters
+        ----------
+        solver : str
+            Backend name.
+        total_time : float
+            Wall time of the call [s].
+        """
+        return cls(
+            status=QPStatus.SKIPPED,
+            fallback=Fallback.NONE,
+            solver=solver,
+            iterations=0,
+            solve_time=0.0,
+            total_time=total_time,
+            num_robots=0,
+            num_rows=0,
+            num_pairs=0,
+            num_pairs_kept=0,
+            num_active=0,
+            max_correction=0.0,
+            max_violation=0.0,
+            workspace_rebuilt=False,
+        )
 
     @property
     def fallback_used(self) -> bool:

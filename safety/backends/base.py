@@ -41,7 +41,7 @@ class QPStatus(str, Enum):
         return self in (QPStatus.SOLVED, QPStatus.INACCURATE, QPStatus.SKIPPED)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class QPResult:
     """Answer of one QP solve.
 
@@ -68,11 +68,44 @@ class QPResult:
     x: NDArray[np.float64] | None
     y: NDArray[np.float64] | None
     status: QPStatus
-    iterations: int
-    solve_time: float
+    iterations: int = 0
+    solve_time: float = 0.0
     primal_residual: float
     polished: bool
     raw_status: str
+
+    @classmethod
+    def failed(
+        cls,
+        reason: str,
+        *,
+        status: QPStatus = QPStatus.FAILED,
+        iterations: int = 0,
+        solve_time: float = 0.0,
+    ) -> QPResult:
+        """Return a result without an answer (``x = y = None``, infinite residual).
+
+        Parameters
+        ----------
+        reason : str
+            Why (stored as ``raw_status``): the solver's status, an exception, the budget.
+        status : QPStatus, optional
+            ``FAILED`` (default), ``INFEASIBLE`` or ``MAX_ITER``.
+        iterations : int, optional
+            Iterations spent before the failure.
+        solve_time : float, optional
+            Time spent before the failure [s].
+        """
+        return cls(
+            x=None,
+            y=None,
+            status=status,
+            iterations=iterations,
+            solve_time=solve_time,
+            primal_residual=np.inf,
+            polished=False,
+            raw_status=reason,
+        )
 
 
 def max_row_violation(

@@ -273,12 +273,10 @@ class OSQPBackend:
             ``QPStatus.FAILED``.
         """
         if self._solver is None:
-            return QPResult(None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, self._error)
+            return QPResult.failed(self._error)
         cap = self._max_iter if budget is None else budget.iterations(self._size, self._max_iter)
         if cap < 1:
-            return QPResult(
-                None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, "work budget exhausted"
-            )
+            return QPResult.failed("work budget exhausted")
         t0 = time.perf_counter()
         try:
             self._limit_iterations(cap)
@@ -298,33 +296,35 @@ class OSQPBackend:
                 refined = self._refine(tighten=status.usable, budget=budget)
                 if refined is not None:
                     return QPResult(
-                        refined.x,
-                        refined.y,
-                        QPStatus.SOLVED,
-                        iterations + refined.iterations,
-                        solve_time + refined.solve_time,
-                        refined.primal_residual,
-                        True,
-                        f"{raw_status}; refined ({refined.raw_status})",
+                        x=refined.x,
+                        y=refined.y,
+                        status=QPStatus.SOLVED,
+                        iterations=iterations + refined.iterations,
+                        solve_time=solve_time + refined.solve_time,
+                        primal_residual=refined.primal_residual,
+                        polished=True,
+                        raw_status=f"{raw_status}; refined ({refined.raw_status})",
                     )
         except Exception as exc:  # reported, never raised: see the module notes
             self._solver, self._raw = None, None
             self._error = f"osqp error in an earlier solve: {exc!r}"
-            return QPResult(
-                None,
-                None,
-                QPStatus.FAILED,
-                0,
-                time.perf_counter() - t0,
-                np.inf,
-                False,
-                f"osqp error: {exc!r}",
-            )
+            return QPResult.failed(f"osqp error: {exc!r}", solve_time=time.perf_counter() - t0)
         if status.usable and not (np.isfinite(x).all() and np.isfinite(residual)):
             status = QPStatus.FAILED
         if not status.usable:
-            return QPResult(None, None, status, iterations, solve_time, np.inf, False, raw_status)
-        return QPResult(x, y, status, iterations, solve_time, residual, polished, raw_status)
+            return QPResult.failed(
+                raw_status, status=status, iterations=iterations, solve_time=solve_time
+            )
+        return QPResult(
+            x=x,
+            y=y,
+            status=status,
+            iterations=iterations,
+            solve_time=solve_time,
+            primal_residual=residual,
+            polished=polished,
+            raw_status=raw_status,
+        )
 
     def _certified(self, info: Any) -> bool:
         """Polished with primal and dual residuals below ``feasibility_tol`` (near-exact KKT)."""
@@ -370,12 +370,12 @@ class OSQPBackend:
         if not self._certified(info) or not np.isfinite(x).all():
             return None
         return QPResult(
-            x,
-            y,
-            QPStatus.SOLVED,
-            int(info.iter),
-            float(info.solve_time + info.polish_time),
-            float(info.prim_res),
-            True,
-            "osqp tightened",
+            x=x,
+            y=y,
+            status=QPStatus.SOLVED,
+            iterations=int(info.iter),
+            solve_time=float(info.solve_time + info.polish_time),
+            primal_residual=float(info.prim_res),
+            polished=True,
+            raw_status="osqp tightened",
         )

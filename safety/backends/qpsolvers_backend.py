@@ -150,14 +150,12 @@ class QPSolversBackend:
             The answer; solver exceptions are reported as ``QPStatus.FAILED``.
         """
         if self._A is None or self._P is None:
-            return QPResult(None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, "no problem")
+            return QPResult.failed("no problem")
         A, lower, upper = self._A, self._lower, self._upper
         if budget is not None and self._dense:
             rows = A.shape[0]
             if not budget.dense_affordable(rows, A.shape[1]):
-                return QPResult(
-                    None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, "over the work budget"
-                )
+                return QPResult.failed("over the work budget")
             budget.charge_dense(rows, A.shape[1])
         fin_u, fin_l = np.flatnonzero(np.isfinite(upper)), np.flatnonzero(np.isfinite(lower))
         G = sp.vstack([A[fin_u], -A[fin_l]], format="csc")
@@ -174,19 +172,11 @@ class QPSolversBackend:
                     problem, self.name, initvals=self._x0, **self._options
                 )
         except Exception as exc:  # solver libraries raise many types; report, never crash
-            return QPResult(
-                None,
-                None,
-                QPStatus.FAILED,
-                0,
-                time.perf_counter() - t0,
-                np.inf,
-                False,
-                f"{self.name} error: {exc!r}",
-            )
+            elapsed = time.perf_counter() - t0
+            return QPResult.failed(f"{self.name} error: {exc!r}", solve_time=elapsed)
         elapsed = time.perf_counter() - t0
         if not sol.found or sol.x is None or not np.isfinite(sol.x).all():
-            return QPResult(None, None, QPStatus.FAILED, 0, elapsed, np.inf, False, "not found")
+            return QPResult.failed("not found", solve_time=elapsed)
         x = np.asarray(sol.x, dtype=np.float64)
         y = np.zeros(A.shape[0])
         if sol.z is not None and h.size:
@@ -195,4 +185,12 @@ class QPSolversBackend:
             np.subtract.at(y, fin_l, z[fin_u.size :])
         self._x0 = x
         violation = max_row_violation(A, x, lower, upper)
-        return QPResult(x, y, QPStatus.SOLVED, 0, elapsed, violation, True, "found")
+        return QPResult(
+            x=x,
+            y=y,
+            status=QPStatus.SOLVED,
+            solve_time=elapsed,
+            primal_residual=violation,
+            polished=True,
+            raw_status="found",
+        )

@@ -152,7 +152,15 @@ def test_a_5v1_episode_survives_every_layer_failing_at_once(monkeypatch):
 
     def lying_solve(self, budget=None):
         v = -np.asarray(self._q, dtype=float)
-        return QPResult(v, np.zeros(self._A.shape[0]), QPStatus.SOLVED, 1, 0.0, 0.0, True, "ok")
+        return QPResult(
+            x=v,
+            y=np.zeros(self._A.shape[0]),
+            status=QPStatus.SOLVED,
+            iterations=1,
+            primal_residual=0.0,
+            polished=True,
+            raw_status="ok",
+        )
 
     real_buffer = ca.Function.buffer
 

@@ -61,7 +61,7 @@ class _Failing:
         pass
 
     def solve(self, budget=None):
-        return QPResult(None, None, QPStatus.FAILED, 3, 1e-6, np.inf, False, "mock failure")
+        return QPResult.failed("mock failure", iterations=3, solve_time=1e-6)
 
 
 def test_solver_failure_falls_back_to_relaxed_then_the_scaled_nominal(monkeypatch):

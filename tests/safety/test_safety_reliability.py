@@ -8,6 +8,8 @@ rows assembled independently in ``tests/safety/_reference.py``.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import osqp
 import pytest
@@ -43,7 +45,15 @@ def _lie(kind):
         v = -np.asarray(self._q, dtype=float)  # P = I: -q is the nominal (slacks 0)
         x = np.full_like(v, np.nan) if kind == "nan" else v
         rows = self._A.shape[0]
-        return QPResult(x, np.zeros(rows), QPStatus.SOLVED, 1, 0.0, 0.0, True, "solved")
+        return QPResult(
+            x=x,
+            y=np.zeros(rows),
+            status=QPStatus.SOLVED,
+            iterations=1,
+            primal_residual=0.0,
+            polished=True,
+            raw_status="solved",
+        )
 
     return solve
 
@@ -90,7 +100,7 @@ def test_the_reported_violation_is_measured_not_the_solvers(monkeypatch):
         res = real(self, budget)
         x = res.x.copy()
         x[0] += push  # robot 0 a little faster towards robot 1
-        return QPResult(x, res.y, res.status, res.iterations, res.solve_time, 0.0, True, "ok")
+        return dataclasses.replace(res, x=x, primal_residual=0.0, polished=True, raw_status="ok")
 
     monkeypatch.setattr(OSQPBackend, "solve", slightly_off)
     barrier = SingleIntegratorBarrier()
@@ -241,7 +251,7 @@ def test_a_robot_leaving_a_jam_keeps_moving_when_the_solvers_fail(monkeypatch):
     # Three robots on one spot, one of them commanded away from the others: with every
     # solver failing, the scaled nominal lets that one go and stops the two closing in.
     def failing(self, budget=None):
-        return QPResult(None, None, QPStatus.FAILED, 0, 0.0, np.inf, False, "injected")
+        return QPResult.failed("injected")
 
     monkeypatch.setattr(OSQPBackend, "solve", failing)
     monkeypatch.setattr(QPSolversBackend, "solve", failing)
