@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import cast
+from collections.abc import Callable
+from typing import Any, cast
 
 import casadi as ca
 import numpy as np
@@ -22,17 +23,77 @@ from numpy.typing import NDArray
 
 from mpc.settings import MPCSettings
 
-__all__ = ["RobotModel", "SingleIntegratorModel", "UnicycleModel"]
+__all__ = ["RobotModel", "SingleIntegratorModel", "UnicycleModel", "unicycle_step"]
 
 FloatArray = NDArray[np.float64]
 _NORM_EPS = 1e-4  # m, smoothing of |d| in the heading term (keeps it C^2 at d = 0)
 _WHEEL_MARGIN = 1e-9  # relative tightening of the wheel rows against rounding
 
 
-def _sinc_taylor(z: ca.SX) -> ca.SX:
+#: The functions a discrete step needs, for symbolic (CasADi) and numeric (NumPy) use.
+_CASADI = (ca.cos, ca.sin)
+_NUMPY = (np.cos, np.sin)
+Elementwise = Callable[[Any], Any]
+Components = tuple[Any, ...]
+
+
+def _sinc_taylor(z: Any) -> Any:
     """sin(z)/z to degree 4; relative error < z^6/5040 (< 1e-10 for |z| <= 0.06)."""
     z2 = z * z
     return 1.0 - z2 / 6.0 + z2 * z2 / 120.0
+
+
+def _unicycle_rhs(theta: Any, v: Any, w: Any, cos: Elementwise, sin: Elementwise) -> Components:
+    """Continuous unicycle: (x', y', theta') = (v cos theta, v sin theta, omega)."""
+    return v * cos(theta), v * sin(theta), w
+
+
+def unicycle_step(
+    state: Components,
+    inputs: Components,
+    dt: float,
+    method: str,
+    functions: tuple[Elementwise, Elementwise],
+) -> Components:
+    """One discrete unicycle step, written once for CasADi expressions and NumPy arrays.
+
+    Parameters
+    ----------
+    state : tuple
+        ``(x [m], y [m], theta [rad])``: CasADi scalars, or NumPy arrays (one entry per
+        robot).
+    inputs : tuple
+        ``(v [m/s], omega [rad/s])``, held over the step, of the same kind.
+    dt : float
+        Step length [s].
+    method : {"exact", "rk4", "euler"}
+        The discretisation (see :class:`~mpc.settings.MPCSettings`).
+    functions : tuple
+        ``(cos, sin)`` of the kind of the arguments (``casadi.cos``, ``numpy.cos``).
+
+    Returns
+    -------
+    tuple
+        The state after the step, of the same kind.
+    """
+    cos, sin = functions
+    x, y, theta = state
+    v, w = inputs
+    if method == "exact":
+        half = 0.5 * dt * w
+        dist = dt * v * _sinc_taylor(half)
+        mid = theta + half
+        return x + dist * cos(mid), y + dist * sin(mid), theta + dt * w
+    k1 = _unicycle_rhs(theta, v, w, cos, sin)
+    if method == "euler":
+        return x + dt * k1[0], y + dt * k1[1], theta + dt * k1[2]
+    k2 = _unicycle_rhs(theta + 0.5 * dt * k1[2], v, w, cos, sin)
+    k3 = _unicycle_rhs(theta + 0.5 * dt * k2[2], v, w, cos, sin)
+    k4 = _unicycle_rhs(theta + dt * k3[2], v, w, cos, sin)
+    return tuple(
+        s + dt / 6.0 * (a + 2 * b + 2 * c + d)
+        for s, a, b, c, d in zip(state, k1, k2, k3, k4, strict=True)
+    )
 
 
 class RobotModel(ABC):
@@ -47,10 +108,38 @@ class RobotModel(ABC):
         self.settings = settings
         self._rows = self.constraint_matrix()
 
-    # ---- symbolic pieces -------------------------------------------------------------
+    # ---- the dynamics, once for both uses ---------------------------------------------
     @abstractmethod
+    def discrete_step(
+        self,
+        state: Components,
+        inputs: Components,
+        functions: tuple[Elementwise, Elementwise],
+    ) -> Components:
+        """Discrete dynamics x_{k+1} = F(x_k, u_k) over one step dt, componentwise.
+
+        The single definition behind :meth:`step` (CasADi, for the solver) and
+        :meth:`rollout` (NumPy, vectorised over robots): both evaluate the same operations
+        in the same order, so they agree to the last bit.
+        """
+
     def step(self, x: ca.SX, u: ca.SX) -> ca.SX:
-        """Discrete dynamics x_{k+1} = F(x_k, u_k) over one step dt."""
+        """Discrete dynamics x_{k+1} = F(x_k, u_k) over one step dt (CasADi)."""
+        state = tuple(x[i] for i in range(self.nx))
+        return ca.vertcat(*self.discrete_step(state, (u[0], u[1]), _CASADI))
+
+    def rollout(self, x0: FloatArray, inputs: FloatArray) -> FloatArray:
+        """States (nx, N + 1, M) from x0 (nx, M) under inputs (nu, N, M) (NumPy twin of step)."""
+        states = np.empty((self.nx, inputs.shape[1] + 1, x0.shape[1]))
+        states[:, 0, :] = x0
+        x = tuple(x0.astype(float))
+        for k in range(inputs.shape[1]):
+            x = self.discrete_step(x, (inputs[0, k], inputs[1, k]), _NUMPY)
+            for i, row in enumerate(x):
+                states[i, k + 1, :] = row
+        return states
+
+    # ---- symbolic pieces -------------------------------------------------------------
 
     @abstractmethod
     def state_residual(self, x: ca.SX, r: ca.SX) -> ca.SX:
@@ -78,10 +167,6 @@ class RobotModel(ABC):
         self, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Per-robot (lbu, ubu, lbg, ubg), shapes (nu, M), (nu, M), (ng, M), (ng, M)."""
-
-    @abstractmethod
-    def rollout(self, x0: FloatArray, inputs: FloatArray) -> FloatArray:
-        """States (nx, N + 1, M) from x0 (nx, M) under inputs (nu, N, M)."""
 
     @abstractmethod
     def nominal_input(
@@ -146,24 +231,15 @@ class UnicycleModel(RobotModel):
 
     nx = 3
 
-    def step(self, x: ca.SX, u: ca.SX) -> ca.SX:
-        """Discrete dynamics per ``settings.discretization`` (exact, rk4 or euler)."""
-        dt = self.settings.dt
-        method = self.settings.discretization
-        if method == "exact":
-            half = 0.5 * dt * u[1]
-            dist = dt * u[0] * _sinc_taylor(half)
-            mid = x[2] + half
-            return ca.vertcat(
-                x[0] + dist * ca.cos(mid), x[1] + dist * ca.sin(mid), x[2] + dt * u[1]
-            )
-        if method == "euler":
-            return x + dt * _unicycle_rhs(x, u)
-        k1 = _unicycle_rhs(x, u)
-        k2 = _unicycle_rhs(x + 0.5 * dt * k1, u)
-        k3 = _unicycle_rhs(x + 0.5 * dt * k2, u)
-        k4 = _unicycle_rhs(x + dt * k3, u)
-        return x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    def discrete_step(
+        self,
+        state: Components,
+        inputs: Components,
+        functions: tuple[Elementwise, Elementwise],
+    ) -> Components:
+        """Discrete dynamics per ``settings.discretization`` (:func:`unicycle_step`)."""
+        settings = self.settings
+        return unicycle_step(state, inputs, settings.dt, settings.discretization, functions)
 
     def _heading_residual(self, x: ca.SX, d: ca.SX) -> ca.SX:
         w = self.settings.weights
@@ -255,36 +331,6 @@ class UnicycleModel(RobotModel):
             return cast(FloatArray, np.clip(inputs, lbu[:, None, :], ubu[:, None, :]))
         return super().project(inputs, lbu, ubu, lbg, ubg)
 
-    def rollout(self, x0: FloatArray, inputs: FloatArray) -> FloatArray:
-        """NumPy twin of :meth:`step` (same discretisation), vectorised over robots."""
-        dt = self.settings.dt
-        method = self.settings.discretization
-        states = np.empty((3, inputs.shape[1] + 1, x0.shape[1]))
-        states[:, 0, :] = x0
-        x = x0.astype(float)
-        for k in range(inputs.shape[1]):
-            v, w = inputs[0, k], inputs[1, k]
-            if method == "exact":
-                half = 0.5 * dt * w
-                dist = dt * v * (1.0 - half**2 / 6.0 + half**4 / 120.0)
-                x = np.vstack(
-                    [
-                        x[0] + dist * np.cos(x[2] + half),
-                        x[1] + dist * np.sin(x[2] + half),
-                        x[2] + dt * w,
-                    ]
-                )
-            elif method == "euler":
-                x = x + dt * _unicycle_rhs_np(x, v, w)
-            else:
-                k1 = _unicycle_rhs_np(x, v, w)
-                k2 = _unicycle_rhs_np(x + 0.5 * dt * k1, v, w)
-                k3 = _unicycle_rhs_np(x + 0.5 * dt * k2, v, w)
-                k4 = _unicycle_rhs_np(x + dt * k3, v, w)
-                x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            states[:, k + 1, :] = x
-        return states
-
     def nominal_input(
         self, x: FloatArray, r: FloatArray, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> FloatArray:
@@ -319,9 +365,15 @@ class SingleIntegratorModel(RobotModel):
 
     nx = 2
 
-    def step(self, x: ca.SX, u: ca.SX) -> ca.SX:
+    def discrete_step(
+        self,
+        state: Components,
+        inputs: Components,
+        functions: tuple[Elementwise, Elementwise],
+    ) -> Components:
         """Exact discretisation x_{k+1} = x_k + dt u_k."""
-        return x + self.settings.dt * u
+        dt = self.settings.dt
+        return state[0] + dt * inputs[0], state[1] + dt * inputs[1]
 
     def state_residual(self, x: ca.SX, r: ca.SX) -> ca.SX:
         """Position error."""
@@ -365,11 +417,6 @@ class SingleIntegratorModel(RobotModel):
         u[:, :, ubg[0] <= np.finfo(float).tiny] = 0.0
         return u
 
-    def rollout(self, x0: FloatArray, inputs: FloatArray) -> FloatArray:
-        """x_k = x_0 + dt (u_0 + ... + u_{k-1})."""
-        steps = np.cumsum(inputs, axis=1) * self.settings.dt
-        return np.concatenate([x0[:, None, :], x0[:, None, :] + steps], axis=1)
-
     def nominal_input(
         self, x: FloatArray, r: FloatArray, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> FloatArray:
@@ -380,11 +427,3 @@ class SingleIntegratorModel(RobotModel):
             1.0, self._face_distance(max_speed) / np.maximum(rows.max(axis=0), 1e-12)
         )
         return cast(FloatArray, u * scale)
-
-
-def _unicycle_rhs(x: ca.SX, u: ca.SX) -> ca.SX:
-    return ca.vertcat(u[0] * ca.cos(x[2]), u[0] * ca.sin(x[2]), u[1])
-
-
-def _unicycle_rhs_np(x: FloatArray, v: FloatArray, w: FloatArray) -> FloatArray:
-    return np.vstack([v * np.cos(x[2]), v * np.sin(x[2]), w])

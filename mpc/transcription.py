@@ -7,10 +7,16 @@ x_0 the measured state, r_k the reference positions and u_{-1} the previous inpu
 the rate cost).  The cost is a sum of squares f(U) = |res(U, P)|^2; ``sqpmethod``
 gets its Gauss-Newton Hessian 2 J^T J (J = d res / d U, always positive semidefinite,
 so the QPs are convex), formed by a matrix product on J at run time rather than as an
-expanded symbolic expression, and takes full steps (no line search).  The input
+expanded symbolic expression, and by default takes full steps (``line_search`` for the
+real-time iteration).  The input
 constraints are linear: lbx <= U <= ubx (box) and lbg <= (G u_k)_k <= ubg (wheel or
 speed-polygon rows), with all bounds solver inputs, so per-robot speed limits need no
 rebuild.
+
+:func:`transcribe` reads as its pipeline: :func:`_single_shooting` (the symbolic rollout,
+its residuals and rows), the cost ``|res|^2``, :func:`_hessian`, ``nlpsol``, :func:`_post`
+(predicted states, costs and the stationarity check) and :func:`_fused` (both in one
+function, for batches).
 """
 
 from __future__ import annotations
@@ -112,6 +118,34 @@ def _nlpsol_options(settings: MPCSettings, hessian: ca.Function | None) -> dict[
     return options
 
 
+@dataclass(frozen=True, eq=False, kw_only=True)
+class _SingleShooting:
+    """The symbolic problem: decision variables, parameters, states, residuals, rows.
+
+    ``residuals`` stacked is ``res`` (the cost is ``|res|^2``); ``state_terms`` and
+    ``input_terms`` are the same residuals grouped by what they depend on (for the dense
+    Hessian); ``rows`` stacked is ``g``.
+    """
+
+    u: ca.SX
+    p: ca.SX
+    states: list[ca.SX]
+    residuals: list[ca.SX]
+    state_terms: list[ca.SX]
+    input_terms: list[ca.SX]
+    rows: list[ca.SX]
+
+    @property
+    def res(self) -> ca.SX:
+        """All cost residuals, stacked."""
+        return ca.vertcat(*self.residuals)
+
+    @property
+    def g(self) -> ca.SX:
+        """All constraint rows, stacked (an empty column without rows)."""
+        return ca.vertcat(*self.rows) if self.rows else ca.SX(0, 1)
+
+
 def transcribe(
     model: RobotModel, settings: MPCSettings, terminal_cost: NDArray[np.float64]
 ) -> Transcription:
@@ -124,23 +158,43 @@ def transcribe(
     settings : MPCSettings
         Horizon, solver and options.
     terminal_cost : ndarray
-        (2, 2) terminal weight P, 1/m^2.
+        (2, 2) terminal weight P [1/m^2].
+
+    Returns
+    -------
+    Transcription
+        The solver, its post-processing and both fused, with the problem's sizes.
     """
+    ocp = _single_shooting(model, settings, _factor(terminal_cost))
+    res, g = ocp.res, ocp.g
+    cost = ca.sumsqr(res)
+    nlp = {"x": ocp.u, "p": ocp.p, "f": cost, "g": g}
+    hessian = _hessian(ocp, res, g, settings) if settings.solver == "sqpmethod" else None
+    solver = ca.nlpsol("mpc_solver", settings.solver, nlp, _nlpsol_options(settings, hessian))
+    post = _post(ocp, cost, g)
+    n_u, n_p, n_g = int(ocp.u.shape[0]), int(ocp.p.shape[0]), int(g.shape[0])
+    return Transcription(
+        solver=solver,
+        post=post,
+        fused=_fused(solver, post, n_u, n_p, n_g),
+        n_inputs=n_u,
+        n_rows=n_g,
+        n_params=n_p,
+    )
+
+
+def _single_shooting(
+    model: RobotModel, settings: MPCSettings, factor: NDArray[np.float64]
+) -> _SingleShooting:
+    """Roll the model out symbolically over the horizon and collect residuals and rows."""
     n, nx, nu = settings.horizon, model.nx, model.nu
     g_rows = model.constraint_matrix()
-    factor = _factor(terminal_cost)
-
     u = ca.SX.sym("u", nu * n)
     p = ca.SX.sym("p", nx + 2 * (n + 1) + nu)
-    x0 = p[:nx]
+    x = p[:nx]
     ref = ca.reshape(p[nx : nx + 2 * (n + 1)], 2, n + 1)
     u_prev = p[nx + 2 * (n + 1) :]
-
-    x = x0
-    states = [x]
-    residuals = []
-    state_terms, input_terms = [], []  # the same residuals, by what they depend on
-    rows = []
+    states, residuals, state_terms, input_terms, rows = [x], [], [], [], []
     for k in range(n):
         uk = u[k * nu : (k + 1) * nu]
         if k > 0:
@@ -155,45 +209,45 @@ def transcribe(
         states.append(x)
     residuals.append(model.terminal_residual(x, ref[:, n], factor))
     state_terms.append(residuals[-1])
+    return _SingleShooting(
+        u=u,
+        p=p,
+        states=states,
+        residuals=residuals,
+        state_terms=state_terms,
+        input_terms=input_terms,
+        rows=rows,
+    )
 
-    res = ca.vertcat(*residuals)
-    cost = ca.sumsqr(res)
-    g = ca.vertcat(*rows) if rows else ca.SX(0, 1)
-    nlp = {"x": u, "p": p, "f": cost, "g": g}
 
-    hessian = None
-    if settings.solver == "sqpmethod":
-        # Compiled code keeps the sparse product (no BLAS to link into the library).
-        blas = _dense_blas() if settings.dense_hessian and not settings.codegen else None
-        if blas is None:  # the product J^T J of the residuals in their own order
-            hessian = _gauss_newton_hessian(u, p, [res], g.shape[0], None)
-        else:
-            terms = [ca.vertcat(*state_terms), ca.vertcat(*input_terms)]
-            hessian = _gauss_newton_hessian(u, p, terms, g.shape[0], blas)
-    solver = ca.nlpsol("mpc_solver", settings.solver, nlp, _nlpsol_options(settings, hessian))
+def _hessian(ocp: _SingleShooting, res: ca.SX, g: ca.SX, settings: MPCSettings) -> ca.Function:
+    """Return the Gauss-Newton ``hess_lag`` of ``sqpmethod`` (sparse, or a dense BLAS block)."""
+    # Compiled code keeps the sparse product (no BLAS to link into the library).
+    blas = _dense_blas() if settings.dense_hessian and not settings.codegen else None
+    if blas is None:  # the product J^T J of the residuals in their own order
+        return _gauss_newton_hessian(ocp.u, ocp.p, [res], g.shape[0], None)
+    terms = [ca.vertcat(*ocp.state_terms), ca.vertcat(*ocp.input_terms)]
+    return _gauss_newton_hessian(ocp.u, ocp.p, terms, g.shape[0], blas)
 
-    u_guess = ca.SX.sym("u_guess", nu * n)
-    lam_x = ca.SX.sym("lam_x", nu * n)
-    lam_gs = ca.SX.sym("lam_g", g.shape[0])
+
+def _post(ocp: _SingleShooting, cost: ca.SX, g: ca.SX) -> ca.Function:
+    """(U, U_guess, P, lam_x, lam_g) -> (states, f(U), f(U_guess), stationarity)."""
+    u, p = ocp.u, ocp.p
+    n_u = u.shape[0]
+    u_guess = ca.SX.sym("u_guess", n_u)
+    lam_x = ca.SX.sym("lam_x", n_u)
+    lam_g = ca.SX.sym("lam_g", g.shape[0])
     f_fun = ca.Function("mpc_cost", [u, p], [cost])
     grad = ca.gradient(cost, u) + lam_x
     if g.shape[0]:
-        grad += ca.mtimes(ca.jacobian(g, u).T, lam_gs)
-    post = ca.Function(
+        grad += ca.mtimes(ca.jacobian(g, u).T, lam_g)
+    return ca.Function(
         "mpc_post",
-        [u, u_guess, p, lam_x, lam_gs],
-        [ca.horzcat(*states), cost, f_fun(u_guess, p), ca.norm_inf(grad)],
+        [u, u_guess, p, lam_x, lam_g],
+        [ca.horzcat(*ocp.states), cost, f_fun(u_guess, p), ca.norm_inf(grad)],
         ["u", "u_guess", "p", "lam_x", "lam_g"],
         ["states", "cost", "cost_guess", "stationarity"],
         {"cse": True},
-    )
-    return Transcription(
-        solver=solver,
-        post=post,
-        fused=_fused(solver, post, nu * n, int(p.shape[0]), int(g.shape[0])),
-        n_inputs=nu * n,
-        n_rows=int(g.shape[0]),
-        n_params=int(p.shape[0]),
     )
 
 

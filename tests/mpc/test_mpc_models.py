@@ -57,21 +57,28 @@ def test_rk4_close_to_exact_and_euler_is_the_robotarium_step():
         assert np.cos(out[2] - expected[2]) == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("method", ["exact", "rk4", "euler"])
+@pytest.mark.parametrize("method", ["exact", "rk4", "euler", "single integrator"])
 def test_numpy_rollout_equals_casadi_step(method):
-    model = UnicycleModel(MPCSettings(discretization=method, horizon=6))
+    # Both come from one discrete_step; the test keeps them from drifting apart: 200 robots
+    # with random states and inputs beyond the limits, 12 steps, the CasADi step iterated.
+    if method == "single integrator":
+        model = SingleIntegratorModel(MPCSettings(horizon=12))
+    else:
+        model = UnicycleModel(MPCSettings(discretization=method, horizon=12))
     rng = np.random.default_rng(2)
-    x0 = rng.uniform(-1, 1, (3, 4))
-    inputs = rng.uniform(-0.2, 0.2, (2, 6, 4)) * np.array([[[1.0]], [[15.0]]])
+    x0 = rng.uniform(-2.0, 2.0, (model.nx, 200))
+    inputs = rng.uniform(-1.0, 1.0, (2, 12, 200)) * np.array([[[0.3]], [[5.0]]])
     states = model.rollout(x0, inputs)
-    for j in range(4):
-        x = x0[:, j]
-        for k in range(6):
-            x = _step(model, x, inputs[:, k, j])
-            np.testing.assert_allclose(states[:, k + 1, j], x, atol=1e-14)
-    si = SingleIntegratorModel(MPCSettings(horizon=6))
-    states = si.rollout(x0[:2], inputs)
-    np.testing.assert_allclose(states[:, -1], x0[:2] + 0.033 * inputs.sum(axis=1), atol=1e-15)
+    xs, us = ca.SX.sym("x", model.nx), ca.SX.sym("u", 2)
+    step = ca.Function("step", [xs, us], [model.step(xs, us)]).map(200)
+    x = x0
+    np.testing.assert_array_equal(states[:, 0], x0)
+    for k in range(12):
+        x = np.array(step(x, inputs[:, k]))
+        np.testing.assert_allclose(states[:, k + 1], x, rtol=0, atol=1e-12)
+    if method == "single integrator":  # the closed form x_N = x_0 + dt sum(u)
+        expected = x0 + 0.033 * inputs.sum(axis=1)
+        np.testing.assert_allclose(states[:, -1], expected, rtol=0, atol=1e-14)
 
 
 @settings(max_examples=60, deadline=None)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 
@@ -73,16 +71,15 @@ def test_codegen_rejects_solvers_it_cannot_generate_before_compiling():
         UnicycleMPC(MPCSettings(codegen=True, solver="ipopt"))
 
 
-@pytest.mark.skipif(
-    os.environ.get("MPC_TEST_CODEGEN") != "1", reason="compiles C (set MPC_TEST_CODEGEN=1)"
-)
 def test_compiled_solver_gives_the_interpreted_answers(tmp_path):
-    compiled = UnicycleMPC(MPCSettings(codegen=True, codegen_dir=str(tmp_path)))
-    interpreted = UnicycleMPC()
+    # Runs everywhere (CI has gcc): horizon 5 keeps the one C build to about a second.
+    settings = MPCSettings(horizon=5, codegen=True, codegen_dir=str(tmp_path))
+    compiled = UnicycleMPC(settings)
+    interpreted = UnicycleMPC(MPCSettings(horizon=5))
     assert interpreted.codegen_report is None
     report = compiled.codegen_report
     assert report is not None and not report.cached and report.build_time > 0
-    again = UnicycleMPC(MPCSettings(codegen=True, codegen_dir=str(tmp_path))).codegen_report
+    again = UnicycleMPC(settings).codegen_report
     assert again is not None and again.cached and again.build_time == 0.0
     assert again.library == report.library
     states = np.array([[0.0, 0.5, -0.3], [0.0, -0.2, 0.4], [0.0, 2.0, -1.0]])
@@ -96,4 +93,10 @@ def test_compiled_solver_gives_the_interpreted_answers(tmp_path):
     ):
         np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-9)
         assert a.status is b.status
+    for _ in range(10):  # a short closed loop: warm starts from each one's own plans
+        a = compiled.solve_many(states, refs)
+        b = interpreted.solve_many(states, refs)
+        u = np.column_stack([plan.u0 for plan in b])
+        np.testing.assert_allclose(np.column_stack([plan.u0 for plan in a]), u, atol=1e-9)
+        states = interpreted.model.rollout(states, u[:, None, :])[:, 1, :]
     assert len(list(tmp_path.glob("*.so"))) == 1
