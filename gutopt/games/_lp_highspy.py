@@ -98,13 +98,19 @@ def _model(problem: LinearProgram) -> highspy.HighsLp:
     return lp
 
 
-def solve(problem: LinearProgram) -> LPSolution:
-    """Solve the LP with HiGHS' dual simplex, presolve off."""
+def solve(problem: LinearProgram, *, presolve: bool = False) -> LPSolution:
+    """Solve the LP with HiGHS' dual simplex (presolve off unless asked for)."""
     start = time.perf_counter()
     solver = _solver()
     solver.clearSolver()
     solver.passModel(_model(problem))
-    run_status = solver.run()
+    if presolve:
+        solver.setOptionValue("presolve", "on")
+    try:
+        run_status = solver.run()
+    finally:
+        if presolve:
+            solver.setOptionValue("presolve", "off")
     model_status = solver.getModelStatus()
     status = _STATUS.get(model_status, LPStatus.ERROR)
     if status is not LPStatus.OPTIMAL:

@@ -12,8 +12,8 @@ from gutopt.games.lp import FEASIBILITY_TOL, LinearProgram, LPSolution, LPStatus
 _STATUS = {0: LPStatus.OPTIMAL, 2: LPStatus.INFEASIBLE, 3: LPStatus.UNBOUNDED}
 
 
-def solve(problem: LinearProgram) -> LPSolution:
-    """Solve the LP with linprog's HiGHS dual simplex, presolve off."""
+def solve(problem: LinearProgram, *, presolve: bool = False) -> LPSolution:
+    """Solve the LP with linprog's HiGHS dual simplex (presolve off unless asked for)."""
     p = problem
     start = time.perf_counter()
     res = linprog(
@@ -25,7 +25,7 @@ def solve(problem: LinearProgram) -> LPSolution:
         bounds=np.column_stack([p.lower, p.upper]),
         method="highs-ds",
         options={
-            "presolve": False,
+            "presolve": presolve,
             "primal_feasibility_tolerance": FEASIBILITY_TOL,
             "dual_feasibility_tolerance": FEASIBILITY_TOL,
         },

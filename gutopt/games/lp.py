@@ -20,7 +20,7 @@ importable, else ``"scipy"``.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
@@ -251,8 +251,10 @@ def solve_lp(problem: LinearProgram, *, backend: str = "auto") -> LPSolution:
     -------
     LPSolution
         The answer with HiGHS' status; a non-optimal status is reported, not raised, so the
-        caller decides (support enumeration expects infeasible LPs). An exception inside the
-        backend becomes ``LPStatus.ERROR`` with the message ``"<type>: <message>"``.
+        caller decides (support enumeration expects infeasible LPs). A solve that ends
+        without a verdict (``LPStatus.ERROR``) is repeated once with presolve on; an
+        exception inside the backend becomes ``LPStatus.ERROR`` with the message
+        ``"<type>: <message>"``.
 
     Raises
     ------
@@ -267,7 +269,15 @@ def solve_lp(problem: LinearProgram, *, backend: str = "auto") -> LPSolution:
     else:
         from gutopt.games import _lp_scipy as impl
     try:
-        return impl.solve(problem)
+        solution = impl.solve(problem)
+        if solution.status is LPStatus.ERROR:
+            # The dual simplex without presolve can stop with an unknown status on rows
+            # whose entries are 1e-6 apart (a degenerate support LP, tested); presolve
+            # settles them.  Only such failures pay for the second solve.
+            retry = impl.solve(problem, presolve=True)
+            if retry.status is not LPStatus.ERROR:
+                return replace(retry, solve_time=solution.solve_time + retry.solve_time)
+        return solution
     except Exception as exc:  # a solver exception is a failed solve, reported as a status
         return LPSolution.failed(
             problem, LPStatus.ERROR, f"{type(exc).__name__}: {exc}", backend=name

@@ -320,7 +320,7 @@ def _equilibria(
             status=LPStatus.OPTIMAL,
             solve_time=elapsed,
             method="support-enumeration",
-            degenerate=deg,
+            degenerate=bool(deg),
             row_tol=row_tol,
             col_tol=col_tol,
             backend=backend,

@@ -188,13 +188,23 @@ def test_correlated_chicken_max_welfare(backend):
 
 
 def test_backends_agree():
-    if len(BACKENDS) < 2:
-        pytest.skip("only one LP backend installed")
+    # highspy and scipy are both dependencies: both backends run, here and in CI.
+    assert BACKENDS == ("highspy", "scipy")
     rng = np.random.default_rng(7)
     for _ in range(20):
         A = rng.normal(size=(5, 4))
-        v = [solve_zero_sum(A, backend=b).row_value for b in BACKENDS]
-        assert v[0] == pytest.approx(v[1], abs=1e-9)
+        fast, slow = (solve_zero_sum(A, backend=b) for b in BACKENDS)
+        assert (fast.backend, slow.backend) == BACKENDS
+        assert fast.row_value == pytest.approx(slow.row_value, abs=1e-9)
+        # a generic game has unique optimal strategies: both backends find the same ones
+        np.testing.assert_allclose(fast.row_strategy, slow.row_strategy, atol=1e-9)
+        np.testing.assert_allclose(fast.col_strategy, slow.col_strategy, atol=1e-9)
+        B = rng.normal(size=(4, 3))
+        pairs = [nash_equilibria(A[:4, :3], B, backend=b) for b in BACKENDS]
+        assert len(pairs[0]) == len(pairs[1]) and len(pairs[0]) % 2 == 1
+        for e, f in zip(*pairs, strict=True):
+            np.testing.assert_allclose(e.row_strategy, f.row_strategy, atol=1e-9)
+            np.testing.assert_allclose(e.col_strategy, f.col_strategy, atol=1e-9)
 
 
 class TestMatrixGame:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.optimize import linprog
@@ -89,6 +89,7 @@ def test_nondegenerate_games_have_an_odd_number_of_equilibria(seed, m, n):
 
 @settings(max_examples=60, deadline=None)
 @given(matrices(4))
+@example(np.array([[-41.32446102784102, 1e-4, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]))
 def test_zero_sum_equilibria_share_the_value(A):
     # In a zero-sum game every equilibrium pays the game value (interchangeability).
     value = solve_zero_sum(A).row_value

@@ -1,10 +1,6 @@
 import subprocess
 import sys
 
-import pytest
-
-pytest.importorskip("highspy")
-
 
 def test_lp_backend_writes_nothing_to_stdout():
     # highspy >= 1.16 prints a banner from its constructor, at the C level; the backend

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import warnings
 
 import highspy
@@ -13,8 +14,10 @@ from hypothesis.extra.numpy import arrays
 
 import gutopt.games.support_enumeration as se
 from gutopt.games import (
+    LPStatus,
     MatrixGame,
     SolverError,
+    available_backends,
     correlated_equilibrium,
     is_correlated_equilibrium,
     is_nash,
@@ -185,3 +188,29 @@ def test_a_highs_failure_is_a_solver_error(monkeypatch):
 def test_bad_arguments_name_themselves(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+# A zero-sum game that hypothesis found: the support LP for rows (0, 2), columns (0, 1) is
+# infeasible by 6e-8, but HiGHS' dual simplex without presolve stopped with "Unknown"
+# (entries 1e-6 apart), which nash_equilibria raised as a SolverError.
+BADLY_SCALED = np.array([[-41.32446102784102, 0.0001, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_a_solve_without_a_verdict_is_repeated_with_presolve(backend, monkeypatch):
+    calls = []
+    impl = importlib.import_module(f"gutopt.games._lp_{backend}")
+    real = impl.solve
+
+    def spy(problem, *, presolve=False):
+        solution = real(problem, presolve=presolve)
+        calls.append((presolve, solution.status))
+        return solution
+
+    monkeypatch.setattr(impl, "solve", spy)
+    eqs = nash_equilibria(BADLY_SCALED, -BADLY_SCALED, backend=backend)
+    assert (False, LPStatus.ERROR) in calls and (True, LPStatus.INFEASIBLE) in calls
+    value = solve_zero_sum(BADLY_SCALED, backend=backend).row_value
+    assert len(eqs) == 3 and all(abs(e.row_value - value) <= 1e-9 for e in eqs)
+    for e in eqs:
+        assert is_nash(BADLY_SCALED, -BADLY_SCALED, e.row_strategy, e.col_strategy, tol=e.tol)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import ctypes
 import io
 import sys
 
 import numpy as np
 import pytest
+import qpsolvers
 import scipy.sparse as sp
 
 from safety import SingleIntegratorBarrier, SolverSettings, available_solvers
@@ -63,8 +65,7 @@ def test_fast_path_equals_public_api():
     [("daqp", {"polishing": False}), (None, {"polishing": False}), (None, {})],
 )
 def test_refinement_reaches_the_exact_optimum_in_a_jam(refine, options, monkeypatch):
-    if refine is not None:
-        pytest.importorskip(refine)
+    assert refine is None or refine in qpsolvers.available_solvers  # a core dependency
     # With OSQP's own polishing switched off the answer is never certified, so every call
     # goes through the refinement (daqp, or OSQP resumed with tighter tolerances).
     calls = []
@@ -137,8 +138,10 @@ def test_osqp_polish_notice_is_kept_out_of_stdout(capfd):
     control = osqp.OSQP()
     control.setup(P, q, A, lower, upper, verbose=False, polishing=True)
     control.solve(raise_error=False)
-    if POLISH_NOTICE not in capfd.readouterr().out:
-        pytest.skip("this OSQP version does not print the polish notice")
+    printed = capfd.readouterr().out
+    # The installed OSQP (1.x, the dev pin) prints it; if a release stops, this fails on
+    # purpose: safety.backends._quiet is then dead code to remove, not a test to skip.
+    assert POLISH_NOTICE in printed, f"OSQP {osqp.__version__} no longer prints the notice"
     for fast in (True, False):
         backend = OSQPBackend(SolverSettings(), fast_path=fast)
         backend.setup(P, q, A, lower, upper)
@@ -169,6 +172,20 @@ def test_polish_notice_does_not_reach_stdout_from_the_filter(capfd, monkeypatch)
         SingleIntegratorBarrier(speed_limit="octagon")(out + 1e-9 * rng.normal(size=out.shape), pts)
     assert sum(notices) > 0  # the notice's condition really occurred
     assert POLISH_NOTICE not in capfd.readouterr().out
+
+
+def test_quiet_guard_drops_the_notice_written_the_way_osqp_writes_it(capfd):
+    # OSQP writes through CPython's PySys_WriteStdout (to whatever sys.stdout is): call it
+    # directly, independently of any OSQP version or problem.
+    write = ctypes.pythonapi.PySys_WriteStdout
+    write.argtypes = [ctypes.c_char_p]
+    notice = (POLISH_NOTICE + " - no active set detected at optimal point\n").encode()
+    with quiet_polish_notice:
+        write(notice)
+        write(b"other C-level output\n")
+    write(notice)
+    sys.stdout.flush()
+    assert capfd.readouterr().out == "other C-level output\n" + notice.decode()
 
 
 def test_quiet_guard_forwards_other_output_and_restores_stdout(capsys):

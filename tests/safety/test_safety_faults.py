@@ -234,8 +234,7 @@ def test_per_robot_limit_fixes_the_robot_count():
 def test_bad_solver_options_raise_at_construction(solver, options):
     import qpsolvers
 
-    if solver != "osqp" and solver not in qpsolvers.available_solvers:
-        pytest.skip(f"{solver} not installed")
+    assert solver == "osqp" or solver in qpsolvers.available_solvers, f"{solver}: '.[dev]'"
     with pytest.raises(ValueError, match="rejected"):
         SingleIntegratorBarrier(
             solver=solver, solver_settings=SolverSettings(solver_options=options)

@@ -57,8 +57,7 @@ def test_200_random_configurations_match_independent_optimum(mode, ds):
 def test_qpsolvers_backends_give_the_same_optimum(solver):
     import qpsolvers
 
-    if solver not in qpsolvers.available_solvers:
-        pytest.skip(f"{solver} not installed")
+    assert solver in qpsolvers.available_solvers, f"{solver}: pip install -e '.[dev]'"
     options = {
         "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0},
         "cvxopt": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},

@@ -64,8 +64,7 @@ def _reference(poses, p, dxu, wheels=True):
 def test_optimum_with_wheel_rows_matches_an_independent_solver(solver):
     import qpsolvers
 
-    if solver != "osqp" and solver not in qpsolvers.available_solvers:
-        pytest.skip(f"{solver} not installed")
+    assert solver == "osqp" or solver in qpsolvers.available_solvers, f"{solver}: '.[dev]'"
     rng = np.random.default_rng(20250601)
     barrier = UnicycleBarrier(wheel_limits=WheelLimits(), solver=solver)
     worst, wheel_bound_rows, changed = 0.0, 0, 0
