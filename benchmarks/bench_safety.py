@@ -8,7 +8,7 @@ sequence of (nominal, positions):
 * ``safety``: :class:`safety.SingleIntegratorBarrier`, persistent OSQP workspace;
 * ``cvxopt``: the same QP (all pair rows, one-sided, H = 2I) assembled with numpy and solved
   by cvxopt with the Robotarium's options (reltol = feastol = 1e-2, maxiters = 50), written
-  here from REFERENCE.md section 3;
+  here from the Robotarium's rows (docs/safety.md, "Design notes");
 * ``osqp cold``: the same filter, but its OSQP workspace is set up from scratch at every
   call (same assembly, settings and polishing; no persistence, no warm start);
 * ``daqp full``: the full QP solved by daqp (dual active set), the reference optimum.
@@ -40,7 +40,7 @@ LIMIT = 0.2
 
 
 def robotarium_rows(x, ds, octagon):
-    """Dense one-sided rows A v <= b exactly as REFERENCE.md section 3 lists them."""
+    """Dense one-sided rows A v <= b exactly as rps V2.0.0 builds them (docs/safety.md)."""
     n = x.shape[1]
     i, j = np.triu_indices(n, 1)
     k = i.size

@@ -6,7 +6,7 @@ compiler (``$CC``, else ``gcc``/``cc``) and loaded with ``casadi.external``.  Th
 is cached under a key hashing the settings, the model and the CasADi version, in
 ``settings.codegen_dir``, ``$MPC_CODEGEN_DIR`` or ``~/.cache/mpc-codegen``; concurrent
 builds are safe (each compiles to a private file and renames it into place).  Each
-load is described by a :class:`BuildReport` (library path, first-use compile time, s),
+load is described by a :class:`BuildReport` (library path, first-use compile time [s]),
 also logged at INFO level on the ``mpc.codegen`` logger.
 """
 
@@ -76,8 +76,8 @@ class BuildReport:
     library : pathlib.Path
         The shared library loaded.
     build_time : float
-        Wall time spent generating and compiling it in this call, s (0.0 when it was
-        already in the cache).
+        Wall time spent generating and compiling it in this call (0.0 when it was already
+        in the cache) [s].
     cached : bool
         True when the library was found in the cache (nothing was compiled).
     """
@@ -111,7 +111,7 @@ def load_compiled(
     casadi.Function
         The loaded library's function.
     BuildReport
-        Where it came from and how long the first-use build took, s.
+        Where it came from and how long the first-use build took [s].
 
     Raises
     ------

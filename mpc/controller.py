@@ -96,10 +96,10 @@ class TrackingMPC:
     model : RobotModel
         Dynamics, residuals and bounds.
     terminal_cost : ndarray
-        ``(2, 2)`` DARE terminal weight, 1/m^2.
+        ``(2, 2)`` DARE terminal weight [1/m^2].
     codegen_report : mpc.codegen.BuildReport or None
-        With ``settings.codegen``: the compiled library and its first-use compile time,
-        s (0 when it came from the cache); None otherwise.
+        With ``settings.codegen``: the compiled library and its first-use compile time
+        (0 when it came from the cache) [s]; None otherwise.
     """
 
     model_class: ClassVar[type[RobotModel]]
@@ -171,14 +171,15 @@ class TrackingMPC:
         Parameters
         ----------
         state : array_like
-            Measured state, shape (nx,): (x m, y m, theta rad) or (x m, y m).
+            Measured state, shape (nx,): (x [m], y [m], theta [rad]) or (x [m], y [m]).
         reference : Reference or array_like
-            What to track; a plain length-2 array is a fixed point (m).
+            What to track; a plain length-2 array is a fixed point [m].
         max_speed : float, optional
-            Speed limit for this call, m/s, in [0, settings.max_speed]; None = settings.max_speed.
+            Speed limit for this call, in [0, settings.max_speed]; None means
+            settings.max_speed [m/s].
         max_angular_speed : float, optional
-            Turn-rate limit for this call, rad/s, in [0, settings.max_angular_speed] (unicycle);
-            None = settings.max_angular_speed.
+            Turn-rate limit for this call (unicycle), in [0, settings.max_angular_speed];
+            None means settings.max_angular_speed [rad/s].
         robot_id : hashable
             Key of this robot's warm start.
 
@@ -219,14 +220,14 @@ class TrackingMPC:
         states : array_like
             Measured states, shape (nx, M), one column per robot.
         references : sequence of Reference or array_like
-            M references (plain length-2 arrays are fixed points, m).
+            M references (plain length-2 arrays are fixed points [m]).
         ids : sequence of hashables, optional
             M distinct robot ids keying the warm starts; default 0..M-1.
         max_speed : float or array_like, optional
-            Speed limit(s) for this call, m/s: None (settings.max_speed), one value, or M values,
-            each in [0, settings.max_speed].
+            Speed limit(s) for this call: None (settings.max_speed), one value, or M values,
+            each in [0, settings.max_speed] [m/s].
         max_angular_speed : float or array_like, optional
-            Turn-rate limit(s) for this call, rad/s, like ``max_speed``.
+            Turn-rate limit(s) for this call, like ``max_speed`` [rad/s].
 
         Returns
         -------
@@ -304,7 +305,7 @@ class TrackingMPC:
         return work
 
     def _references(self, references: list[Reference | ArrayLike]) -> FloatArray:
-        """Return the validated reference positions (2, N + 1, M) of a batch, m."""
+        """Return the validated reference positions (2, N + 1, M) of a batch [m]."""
         m = len(references)
         start, velocity = np.empty((2, m)), np.zeros((2, m))
         trajectories = []
@@ -587,7 +588,7 @@ class TrackingMPC:
 
 
 class UnicycleMPC(TrackingMPC):
-    """Tracking MPC of a unicycle, state (x, y, theta), input (v m/s, omega rad/s).
+    """Tracking MPC of a unicycle: state (x, y [m], theta [rad]), input (v [m/s], omega [rad/s]).
 
     Examples
     --------
@@ -605,7 +606,7 @@ class UnicycleMPC(TrackingMPC):
 
 
 class SingleIntegratorMPC(TrackingMPC):
-    """Tracking MPC of a single integrator, state (x, y), input (vx, vy) m/s."""
+    """Tracking MPC of a single integrator: state (x, y) [m], input (vx, vy) [m/s]."""
 
     model_class = SingleIntegratorModel
 

@@ -224,7 +224,7 @@ class RobotModel(ABC):
 
 
 class UnicycleModel(RobotModel):
-    """Unicycle x = (x m, y m, theta rad), u = (v m/s, omega rad/s).
+    """Unicycle x = (x [m], y [m], theta [rad]), u = (v [m/s], omega [rad/s]).
 
     Continuous model: x' = v cos(theta), y' = v sin(theta), theta' = omega.
     """
@@ -357,7 +357,7 @@ class UnicycleModel(RobotModel):
 
 
 class SingleIntegratorModel(RobotModel):
-    """Single integrator x = (x m, y m), u = (vx m/s, vy m/s), x' = u.
+    """Single integrator x = (x, y) [m], u = (vx, vy) [m/s], x' = u.
 
     The speed disc |u| <= max_speed is replaced by the inscribed regular polygon with
     ``settings.speed_polygon_sides`` sides, so every returned input has |u| <= max_speed.

@@ -40,10 +40,10 @@ class Reference:
     kind : {"point", "moving", "trajectory"}
         Which constructor made it.
     position : ndarray
-        ``(2,)`` position at prediction step 0 (point, moving), m; or the ``(2, K)``
-        positions at steps 0..K-1 (trajectory), m.
+        ``(2,)`` position at prediction step 0 (point, moving), or the ``(2, K)``
+        positions at steps 0..K-1 (trajectory) [m].
     velocity : ndarray
-        ``(2,)`` constant velocity of a moving point, m/s (zero otherwise).
+        ``(2,)`` constant velocity of a moving point (zero otherwise) [m/s].
     """
 
     kind: ReferenceKind
@@ -52,12 +52,12 @@ class Reference:
 
     @classmethod
     def point(cls, xy: ArrayLike) -> Reference:
-        """Make a fixed point ``xy`` (m), the same at every prediction step."""
+        """Make a fixed point ``xy`` [m], the same at every prediction step."""
         return cls(kind="point", position=_vector2(xy, "xy"), velocity=_zeros2())
 
     @classmethod
     def moving(cls, xy: ArrayLike, velocity: ArrayLike) -> Reference:
-        """Make a point at ``xy`` (m) now, moving with constant ``velocity`` (m/s).
+        """Make a point at ``xy`` [m] now, moving with constant ``velocity`` [m/s].
 
         Prediction step k is at ``xy + k * dt * velocity``.
         """
@@ -67,7 +67,7 @@ class Reference:
 
     @classmethod
     def trajectory(cls, positions: ArrayLike) -> Reference:
-        """Make a trajectory from a ``(2, horizon + 1)`` array, column k at step k (m)."""
+        """Make a trajectory from a ``(2, horizon + 1)`` array, column k at step k [m]."""
         array = as_finite_array(positions, "positions")
         if array.ndim != 2 or array.shape[0] != 2 or array.shape[1] < 1:
             raise ValueError(f"positions must have shape (2, horizon + 1), got shape {array.shape}")
@@ -75,14 +75,14 @@ class Reference:
         return cls(kind="trajectory", position=array, velocity=_zeros2())
 
     def positions(self, horizon: int, dt: float) -> NDArray[np.float64]:
-        """Return the positions at prediction steps 0..horizon, shape ``(2, horizon + 1)``, m.
+        """Return the positions at prediction steps 0..horizon, shape ``(2, horizon + 1)`` [m].
 
         Parameters
         ----------
         horizon : int
             Number of prediction steps N.
         dt : float
-            Step length, s.
+            Step length [s].
 
         Raises
         ------
@@ -104,18 +104,18 @@ class Reference:
 def moving_positions(
     start: NDArray[np.float64], velocity: NDArray[np.float64], horizon: int, dt: float
 ) -> NDArray[np.float64]:
-    """Positions of M points moving at constant velocity, shape ``(2, horizon + 1, M)``, m.
+    """Positions of M points moving at constant velocity, shape ``(2, horizon + 1, M)`` [m].
 
     Parameters
     ----------
     start : ndarray
-        ``(2, M)`` positions at prediction step 0, m.
+        ``(2, M)`` positions at prediction step 0 [m].
     velocity : ndarray
-        ``(2, M)`` velocities, m/s (zero for a fixed point).
+        ``(2, M)`` velocities (zero for a fixed point) [m/s].
     horizon : int
         Number of prediction steps N.
     dt : float
-        Step length, s.
+        Step length [s].
     """
     steps = np.arange(horizon + 1) * dt
     return start[:, None, :] + velocity[:, None, :] * steps[None, :, None]

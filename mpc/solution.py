@@ -49,12 +49,12 @@ class MPCSolution:
     Attributes
     ----------
     u0 : ndarray
-        ``(2,)`` first input, to apply now: (v m/s, omega rad/s) for the unicycle,
-        (vx, vy) m/s for the single integrator.
+        ``(2,)`` first input, to apply now: (v [m/s], omega [rad/s]) for the unicycle,
+        (vx, vy) [m/s] for the single integrator.
     inputs : ndarray
         ``(2, horizon)`` planned inputs, column k applied over step k.
     predicted_states : ndarray
-        ``(nx, horizon + 1)`` predicted states (x m, y m[, theta rad]), column 0 the
+        ``(nx, horizon + 1)`` predicted states (x [m], y [m][, theta [rad]]), column 0 the
         measured state; theta is continuous (not wrapped) along the plan.
     status : SolveStatus
         How the plan was obtained.
@@ -62,10 +62,10 @@ class MPCSolution:
         SQP iterations, or None where CasADi does not report them (batched and
         compiled solves).
     solve_time : float
-        Wall-clock time of the solver call, s (in a batched solve: the batch time divided
-        by the number of robots).
+        Wall-clock time of the solver call (in a batched solve: the batch time divided by
+        the number of robots) [s].
     cost : float
-        Optimal-control cost of the returned plan (dimensionless); NaN when unknown
+        Optimal-control cost of the returned plan; NaN when unknown
         (FALLBACK_BRAKE, or a fallback after a solver exception).
     stationarity : float
         Infinity norm of the gradient of the Lagrangian at the returned plan (NaN for a

@@ -42,7 +42,7 @@ __all__ = [
 
 
 def single_integrator_terminal_cost(settings: MPCSettings) -> NDArray[np.float64]:
-    """Terminal weight P (2x2, 1/m^2) of the single integrator: DARE solution times scale."""
+    """Terminal weight P (2x2) of the single integrator, DARE solution times scale [1/m^2]."""
     import control  # deferred: importing python-control takes about a second
 
     w = settings.weights
@@ -73,7 +73,7 @@ def unicycle_linearization(
 
 
 def unicycle_terminal_cost(settings: MPCSettings) -> NDArray[np.float64]:
-    """Terminal weight P (2x2, 1/m^2, robot frame) of the unicycle; see the module notes."""
+    """Terminal weight P (2x2, robot frame) of the unicycle; see the module notes [1/m^2]."""
     import control  # deferred: importing python-control takes about a second
 
     w = settings.weights

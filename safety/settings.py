@@ -270,16 +270,16 @@ class WheelLimits:
     and the robot can execute it only if ``|phi_L| <= phi_max`` and ``|phi_R| <= phi_max``:
     a diamond in the ``(v, omega)`` plane with vertices ``v = +-r phi_max`` and
     ``omega = +-2 r phi_max / L``.  The defaults are the Robotarium v2 GRITSBot
-    (REFERENCE.md sections 1-2); v1 used ``base_length = 0.105``.
+    (:mod:`safety.constants`, from rps V2.0.0); v1 used ``base_length = 0.105``.
 
     Attributes
     ----------
     wheel_radius : float
-        ``r`` [m].
+        ``r``, the wheel radius [m].
     base_length : float
-        ``L`` [m], the distance between the wheels.
+        ``L``, the distance between the wheels [m].
     max_wheel_speed : float
-        ``phi_max`` [rad/s], the largest wheel speed the robot accepts.
+        ``phi_max``, the largest wheel speed the robot accepts [rad/s].
     """
 
     wheel_radius: float = WHEEL_RADIUS

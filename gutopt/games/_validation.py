@@ -21,7 +21,7 @@ def as_payoff_matrix(value: ArrayLike, name: str) -> np.ndarray:
     Parameters
     ----------
     value : array_like
-        Candidate payoff matrix (payoff units, rows = row player's strategies).
+        Candidate payoff matrix (rows = row player's strategies) [payoff units].
     name : str
         Argument name used in error messages.
 

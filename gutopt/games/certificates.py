@@ -46,14 +46,14 @@ def nash_regrets(A: ArrayLike, B: ArrayLike, x: ArrayLike, y: ArrayLike) -> tupl
     Parameters
     ----------
     A, B : array_like
-        Row and column payoff matrices, shape ``(m, n)`` (payoff units).
+        Row and column payoff matrices, shape ``(m, n)`` [payoff units].
     x, y : array_like
         Row and column mixed strategies, shapes ``(m,)`` and ``(n,)``.
 
     Returns
     -------
     tuple of float
-        ``(max_i (A y)_i - x^T A y, max_j (x^T B)_j - x^T B y)`` (payoff units), each ``>= 0``
+        ``(max_i (A y)_i - x^T A y, max_j (x^T B)_j - x^T B y)`` [payoff units], each ``>= 0``
         up to rounding when ``x`` and ``y`` are distributions.
     """
     a, b = as_payoff_pair(A, B)
@@ -74,11 +74,11 @@ def is_nash(A: ArrayLike, B: ArrayLike, x: ArrayLike, y: ArrayLike, tol: float =
     Parameters
     ----------
     A, B : array_like
-        Row and column payoff matrices, shape ``(m, n)`` (payoff units).
+        Row and column payoff matrices, shape ``(m, n)`` [payoff units].
     x, y : array_like
         Candidate mixed strategies, shapes ``(m,)`` and ``(n,)``.
     tol : float
-        Absolute tolerance (payoff units) on the regrets and on the simplex conditions
+        Absolute tolerance [payoff units] on the regrets and on the simplex conditions
         (``x >= -tol``, ``|sum(x) - 1| <= tol``).
 
     Returns
@@ -108,7 +108,7 @@ def obedience_violations(A: ArrayLike, B: ArrayLike, P: ArrayLike) -> tuple[np.n
     Parameters
     ----------
     A, B : array_like
-        Row and column payoff matrices, shape ``(m, n)`` (payoff units).
+        Row and column payoff matrices, shape ``(m, n)`` [payoff units].
     P : array_like
         Joint distribution over strategy pairs, shape ``(m, n)``.
 
@@ -137,7 +137,7 @@ def is_correlated_equilibrium(A: ArrayLike, B: ArrayLike, P: ArrayLike, tol: flo
     Parameters
     ----------
     A, B : array_like
-        Row and column payoff matrices, shape ``(m, n)`` (payoff units).
+        Row and column payoff matrices, shape ``(m, n)`` [payoff units].
     P : array_like
         Candidate joint distribution, shape ``(m, n)``.
     tol : float

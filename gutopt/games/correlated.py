@@ -60,7 +60,7 @@ def correlated_equilibrium(
     Parameters
     ----------
     A, B : array_like
-        Row and column payoff matrices, shape ``(m, n)`` (payoff units).
+        Row and column payoff matrices, shape ``(m, n)`` [payoff units].
     objective : str or array_like
         ``"welfare"``: maximise ``sum P (A + B)``; ``"row"``/``"col"``: that player's expected
         payoff; ``"egalitarian"``: maximise ``min(row value, col value)``; or an ``m x n``

@@ -32,9 +32,9 @@ class Equilibrium:
     col_strategy : numpy.ndarray
         Column player's mixed strategy ``y``, shape ``(n,)``, on the simplex (read-only).
     row_value : float
-        Row player's expected payoff ``x^T A y`` (payoff units).
+        Row player's expected payoff ``x^T A y`` [payoff units].
     col_value : float
-        Column player's expected payoff ``x^T B y`` (payoff units); ``-row_value`` when zero-sum.
+        Column player's expected payoff ``x^T B y`` [payoff units]; ``-row_value`` when zero-sum.
     status : LPStatus
         ``LPStatus.OPTIMAL``: HiGHS solved the LP(s) to optimality and the answer passed
         :func:`~gutopt.games.is_nash` at tolerance ``tol`` (a failure raises instead).
@@ -111,14 +111,14 @@ class CorrelatedEquilibrium:
         Joint probabilities ``P[i, j]`` of recommending ``(row i, column j)``, shape
         ``(m, n)``, non-negative, summing to 1 (read-only).
     row_value : float
-        Row player's expected payoff ``sum(P * A)`` (payoff units).
+        Row player's expected payoff ``sum(P * A)`` [payoff units].
     col_value : float
-        Column player's expected payoff ``sum(P * B)`` (payoff units).
+        Column player's expected payoff ``sum(P * B)`` [payoff units].
     objective : str
         Name of the maximised objective (``"welfare"``, ``"row"``, ``"col"``,
         ``"egalitarian"`` or ``"custom"``).
     objective_value : float
-        Attained value of that objective (payoff units).
+        Attained value of that objective [payoff units].
     max_violation : float
         Largest violation of an obedience constraint, ``>= 0`` after clipping (payoff units
         of the player concerned); each player's at most its ``row_tol`` / ``col_tol``.

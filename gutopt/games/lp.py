@@ -39,7 +39,7 @@ __all__ = [
     "solve_lp",
 ]
 
-#: Absolute primal and dual feasibility tolerance passed to HiGHS (LP units). Tighter
+#: Absolute primal and dual feasibility tolerance passed to HiGHS [LP units]. Tighter
 #: than HiGHS' default 1e-7: the game LPs are tiny, dense and scaled to |payoff| <= 1.
 FEASIBILITY_TOL = 1e-10
 

@@ -28,7 +28,7 @@ class MatrixGame:
     Parameters
     ----------
     row_payoff : array_like
-        Row player's payoff ``A``, shape ``(m, n)`` (payoff units).
+        Row player's payoff ``A``, shape ``(m, n)`` [payoff units].
     col_payoff : array_like, optional
         Column player's payoff ``B``, shape ``(m, n)``; ``None`` means zero-sum (``B = -A``).
     row_labels, col_labels : sequence of str, optional
@@ -67,7 +67,7 @@ class MatrixGame:
 
     @property
     def row_payoff(self) -> np.ndarray:
-        """Row player's payoff ``A``, shape ``(m, n)`` (read-only, payoff units)."""
+        """Row player's payoff ``A``, shape ``(m, n)`` (read-only) [payoff units]."""
         return self._A
 
     @property

@@ -197,7 +197,7 @@ def nash_equilibria(
     Parameters
     ----------
     A, B : array_like
-        Row and column payoff matrices, shape ``(m, n)`` (payoff units); both maximise.
+        Row and column payoff matrices, shape ``(m, n)`` [payoff units]; both maximise.
     backend : str
         LP backend: ``"auto"``, ``"highspy"`` or ``"scipy"``.
     max_support_pairs : int

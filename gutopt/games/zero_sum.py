@@ -36,7 +36,7 @@ def solve_zero_sum(A: ArrayLike, *, backend: str = "auto") -> Equilibrium:
     Parameters
     ----------
     A : array_like
-        Row player's payoff, shape ``(m, n)`` (payoff units); the column player receives ``-A``.
+        Row player's payoff, shape ``(m, n)`` [payoff units]; the column player receives ``-A``.
     backend : str
         LP backend: ``"auto"``, ``"highspy"`` or ``"scipy"`` (see :mod:`gutopt.games.lp`).
 

@@ -1,4 +1,4 @@
-"""Test helpers: the Robotarium v2 simulator step (REFERENCE.md section 2), written here."""
+"""Test helpers: the Robotarium v2 simulator step (rps V2.0.0, docs/mpc.md), written here."""
 
 from __future__ import annotations
 

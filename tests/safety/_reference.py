@@ -1,8 +1,8 @@
 """Independent reference for the safety tests: the Robotarium's rows and a tight solve.
 
-Written from REFERENCE.md section 3 without using anything from ``safety``: dense one-sided
-rows ``A v <= b`` and the exact QP optimum from clarabel (interior point, tight tolerances)
-through qpsolvers, which the filter never uses.
+Written from the Robotarium's rows (docs/safety.md) without using anything from ``safety``:
+dense one-sided rows ``A v <= b`` and the exact QP optimum from clarabel (interior point,
+tight tolerances) through qpsolvers, which the filter never uses.
 """
 
 from __future__ import annotations
@@ -121,7 +121,8 @@ def random_nominal(rng, points, speed=0.3):
 def wheel_rows(poses, d, r=0.016, base=0.11, phi_max=12.5):
     """Dense rows A u <= b of |2v +- L w| <= 2 r phi_max in point velocity u (4 per robot).
 
-    From REFERENCE.md sections 1-3: v = cos th ux + sin th uy, w = (-sin th ux + cos th uy)/d.
+    The Robotarium's maps (docs/safety.md):
+    v = cos th ux + sin th uy, w = (-sin th ux + cos th uy)/d.
     """
     n = poses.shape[1]
     rows = []
@@ -137,6 +138,6 @@ def wheel_rows(poses, d, r=0.016, base=0.11, phi_max=12.5):
 
 
 def wheel_speeds_reference(dxu, r=0.016, base=0.11):
-    """(phiL, phiR) [rad/s] of 2xN commands, as REFERENCE.md section 2 writes them."""
+    """(phiL, phiR) [rad/s] of 2xN commands, as the rps V2.0.0 simulator computes them."""
     v, w = dxu
     return np.vstack([(2 * v - base * w) / (2 * r), (2 * v + base * w) / (2 * r)])

@@ -1,8 +1,9 @@
 """Closed loop through UnicycleBarrier with the Robotarium v2 step semantics.
 
-The simulator step is written here from REFERENCE.md section 2 (the arena lives in gutopt,
-which the safety tests must not import): wheel thresholding at 12.5 rad/s with r = 0.016 m
-and L = 0.11 m, forward Euler with the old heading, heading wrap.
+The simulator step is written here as rps V2.0.0 steps (docs/safety.md, docs/mpc.md; the
+arena lives in gutopt, which the safety tests must not import): wheel thresholding at
+12.5 rad/s with r = 0.016 m and L = 0.11 m, forward Euler with the old heading, heading
+wrap.
 """
 
 from __future__ import annotations
