@@ -19,13 +19,34 @@ fails the certificate is simply discarded.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg.lapack import dposv
 
-__all__ = ["active_set_solve"]
+__all__ = ["ActiveSetSolution", "active_set_solve"]
 
 _DUAL_TOL = 1e-9  # multiplier sign tolerance [row units]: rounding only
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class ActiveSetSolution:
+    """A KKT-certified optimum from a guessed active set.
+
+    Attributes
+    ----------
+    x : numpy.ndarray, shape (n,)
+        The optimum.
+    y : numpy.ndarray, shape (m,)
+        Row multipliers (nonzero on the active rows).
+    primal_residual : float
+        Largest row violation at ``x`` (``<= tol``, never negative) [row units].
+    """
+
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+    primal_residual: float
 
 
 def active_set_solve(
@@ -36,7 +57,7 @@ def active_set_solve(
     y_guess: NDArray[np.float64],
     tol: float,
     a_nom: NDArray[np.float64] | None = None,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], float] | None:
+) -> ActiveSetSolution | None:
     """Certified optimum for the active set of ``y_guess``, or None.
 
     Parameters
@@ -56,8 +77,8 @@ def active_set_solve(
 
     Returns
     -------
-    tuple or None
-        ``(v, y, primal_residual)`` when certified, else None.
+    ActiveSetSolution or None
+        The optimum when certified, else None.
     """
     active = y_guess.nonzero()[0]
     k = active.size
@@ -91,4 +112,4 @@ def active_set_solve(
         return None
     y = np.zeros(y_guess.size)
     y[active] = y_act
-    return v, y, max(residual, 0.0)
+    return ActiveSetSolution(x=v, y=y, primal_residual=max(residual, 0.0))

@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from safety._validation import (
-    as_box,
     as_finite_array,
     check_instance,
     check_real,
@@ -24,7 +24,7 @@ from safety.engine import BarrierEngine
 from safety.report import FilterReport
 from safety.settings import BarrierSettings, SolverSettings, SpeedLimitMode, WheelLimits
 from safety.transforms import _heading, _projection_points, _si_to_uni, _uni_to_si
-from safety.wheels import _wheel_map, _wheel_rows
+from safety.wheels import _wheel_map, _wheel_rows, wheel_row_bound
 
 __all__ = ["SingleIntegratorBarrier", "UnicycleBarrier"]
 
@@ -51,6 +51,52 @@ def _static_points(obstacles: ArrayLike | None) -> NDArray[np.float64] | None:
     if arr.size == 0:
         return None
     return as_finite_array(arr, "obstacles", (2, 3))[:2]
+
+
+@dataclass(slots=True, eq=False, kw_only=True)
+class _UnicycleCall:
+    """Validated unicycle inputs as the engine's points (static obstacles appended).
+
+    ``commands`` (2, N) ``(v, omega)``; ``heading`` (2, N) ``(cos, sin)`` of the robots;
+    ``nominal`` and ``points`` (2, N + M) projection point velocities and positions;
+    ``wheel_coef`` (N + M, 2, 2) or None; ``num_static`` M.
+    """
+
+    commands: NDArray[np.float64]
+    heading: NDArray[np.float64]
+    nominal: NDArray[np.float64]
+    points: NDArray[np.float64]
+    wheel_coef: NDArray[np.float64] | None
+    num_static: int
+
+
+def _unicycle_call(
+    dxu: ArrayLike,
+    x: ArrayLike,
+    obstacles: ArrayLike | None,
+    projection_distance: float,
+    wheel_map: NDArray[np.float64] | None,
+) -> _UnicycleCall:
+    """Validate a unicycle call and map it to projection points (both unicycle barriers)."""
+    u = as_finite_array(dxu, "dxu", 2)
+    poses = as_finite_array(x, "x", 3)
+    check_same_count(u, "dxu", poses, "x")
+    d = projection_distance
+    h = _heading(poses)
+    wheel_coef = None if wheel_map is None else _wheel_rows(h, wheel_map)
+    nominal = _uni_to_si(u, h, d)
+    points = _projection_points(poses, h, d)
+    static = _static_points(obstacles)
+    m = 0
+    if static is not None:
+        m = static.shape[1]
+        points = np.hstack((points, static))
+        nominal = np.hstack((nominal, np.zeros((2, m))))
+        if wheel_coef is not None:
+            wheel_coef = np.concatenate((wheel_coef, np.zeros((m, 2, 2))))
+    return _UnicycleCall(
+        commands=u, heading=h, nominal=nominal, points=points, wheel_coef=wheel_coef, num_static=m
+    )
 
 
 class _EngineFacade:
@@ -153,7 +199,7 @@ class SingleIntegratorBarrier(_EngineFacade):
         settings = BarrierSettings(
             safety_radius=safety_radius,
             barrier_gain=barrier_gain,
-            boundary=None if boundary is None else as_box(boundary, "boundary"),
+            boundary=boundary,  # type: ignore[arg-type]  (validated by BarrierSettings)
             boundary_gain=boundary_gain,
             max_speed=max_speed,  # type: ignore[arg-type]
             speed_limit=speed_limit,
@@ -293,7 +339,7 @@ class UnicycleBarrier(_EngineFacade):
         settings = BarrierSettings(
             safety_radius=radius,
             barrier_gain=barrier_gain,
-            boundary=None if boundary is None else as_box(boundary, "boundary"),
+            boundary=boundary,  # type: ignore[arg-type]  (validated by BarrierSettings)
             boundary_gain=boundary_gain,
             max_speed=max_speed,  # type: ignore[arg-type]
             speed_limit=speed_limit,
@@ -301,8 +347,7 @@ class UnicycleBarrier(_EngineFacade):
         solver_settings = solver_settings or SolverSettings()
         wheel_bound = None
         if wheel_limits is not None:
-            phi_max = wheel_limits.max_wheel_speed
-            wheel_bound = phi_max * (1.0 - 1e-9) - solver_settings.feasibility_tol
+            wheel_bound = wheel_row_bound(wheel_limits, solver_settings.feasibility_tol)
         self._engine = BarrierEngine(
             settings, solver, solver_settings, num_robots, wheel_bound=wheel_bound
         )
@@ -337,32 +382,20 @@ class UnicycleBarrier(_EngineFacade):
             different from the pinned one.
         """
         t0 = time.perf_counter()
-        u = as_finite_array(dxu, "dxu", 2)
-        poses = as_finite_array(x, "x", 3)
-        check_same_count(u, "dxu", poses, "x")
         d = self.projection_distance
-        h = _heading(poses)
-        wheel_coef = None if self._wheel_map is None else _wheel_rows(h, self._wheel_map)
-        nominal = _uni_to_si(u, h, d)
-        points = _projection_points(poses, h, d)
-        static = _static_points(obstacles)
-        m = 0
-        if static is not None:
-            m = static.shape[1]
-            points = np.hstack((points, static))
-            nominal = np.hstack((nominal, np.zeros((2, m))))
-            if wheel_coef is not None:
-                wheel_coef = np.concatenate((wheel_coef, np.zeros((m, 2, 2))))
+        call = _unicycle_call(dxu, x, obstacles, d, self._wheel_map)
+        m = call.num_static
         safe = self._engine.filter(
-            nominal, points, t0, wheel_coef, pair_rhs=self._pair_rhs, num_static=m
+            call.nominal, call.points, t0, call.wheel_coef, pair_rhs=self._pair_rhs, num_static=m
         )
         if m:
-            safe, nominal = safe[:, :-m], nominal[:, :-m]
+            safe = safe[:, :-m]
         report = self._engine.last_report
         assert report is not None
         # The round trip u -> point velocity -> u is exact only up to rounding: a nominal
         # that passed every row unchanged is returned bit for bit.
-        out = u.copy() if report.max_correction == 0.0 else _si_to_uni(safe, h, d, None)
+        u = call.commands
+        out = u.copy() if report.max_correction == 0.0 else _si_to_uni(safe, call.heading, d, None)
         if self.max_angular_speed is not None:
             np.clip(out[1], -self.max_angular_speed, self.max_angular_speed, out=out[1])
         return out

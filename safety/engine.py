@@ -58,7 +58,7 @@ _Box = tuple[NDArray[np.float64], NDArray[np.float64]]
 _PairRhs = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 
 
-@dataclass(slots=True, eq=False)
+@dataclass(slots=True, eq=False, kw_only=True)
 class _Call:
     """The values of one call's rows (everything but the pair screening).
 
@@ -79,7 +79,7 @@ class _Call:
     wheel_coef: NDArray[np.float64] | None
 
 
-@dataclass(slots=True, eq=False)
+@dataclass(slots=True, eq=False, kw_only=True)
 class _Exact:
     """The exact QP after the screening: its last result and whether it passed the check.
 
@@ -98,7 +98,7 @@ class _Exact:
     rebuilt: bool
 
 
-@dataclass(slots=True, eq=False)
+@dataclass(slots=True, eq=False, kw_only=True)
 class _Answer:
     """The velocities returned (interleaved, (2N,)) and how they were obtained."""
 
@@ -291,7 +291,16 @@ class BarrierEngine:
         face = self._face
         if num_static:
             box, face = self._pin_static(n, num_static, box)
-        return _Call(nominal, v_nom.T.ravel(), e, dist, rhs, box, face, wheel_coef)
+        return _Call(
+            nominal=nominal,
+            v_nom=v_nom.T.ravel(),
+            e=e,
+            dist=dist,
+            rhs=rhs,
+            box=box,
+            face=face,
+            wheel_coef=wheel_coef,
+        )
 
     def _solve_screened(self, call: _Call, budget: WorkBudget) -> _Exact:
         """Stage 3: the exact QP over the pairs that may bind, checked at its answer.
@@ -320,7 +329,16 @@ class BarrierEngine:
             if attempt == 1:
                 missed = np.ones_like(missed)
             rebuilt = self._choose_pairs(call.dist, call.rhs, extra=missed) or rebuilt
-        return _Exact(res, accepted, violation, why, lhs, iterations, solve_time, rebuilt)
+        return _Exact(
+            result=res,
+            accepted=accepted,
+            violation=violation,
+            why=why,
+            lhs=lhs,
+            iterations=iterations,
+            solve_time=solve_time,
+            rebuilt=rebuilt,
+        )
 
     def _accept(self, call: _Call, exact: _Exact) -> _Answer:
         """Stage 4: the exact QP's checked answer; it warm-starts the next call."""
@@ -565,10 +583,10 @@ class BarrierEngine:
             if guess is not None:
                 self._stale_iterate = True
                 return QPResult(
-                    x=guess[0],
-                    y=guess[1],
+                    x=guess.x,
+                    y=guess.y,
                     status=QPStatus.SOLVED,
-                    primal_residual=guess[2],
+                    primal_residual=guess.primal_residual,
                     polished=True,
                     raw_status="active set",
                 )
@@ -624,12 +642,12 @@ class BarrierEngine:
         if exact is None:
             return result
         return QPResult(
-            x=exact[0],
-            y=exact[1],
+            x=exact.x,
+            y=exact.y,
             status=QPStatus.SOLVED,
             iterations=result.iterations,
             solve_time=result.solve_time,
-            primal_residual=exact[2],
+            primal_residual=exact.primal_residual,
             polished=True,
             raw_status=f"{result.raw_status}; active set",
         )

@@ -33,15 +33,15 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from safety._validation import as_finite_array, check_instance, check_real, check_same_count
-from safety.barriers import _EngineFacade, _PairRhs, _static_points
+from safety._validation import check_instance, check_real
+from safety.barriers import _EngineFacade, _PairRhs, _unicycle_call
 from safety.constants import V1_BASE_LENGTH
 from safety.constraints import OCTAGON_FACE
 from safety.engine import BarrierEngine
 from safety.pairs import pair_indices
 from safety.settings import BarrierSettings, SolverSettings, WheelLimits
-from safety.transforms import _heading, _projection_points, _si_to_uni, _uni_to_si
-from safety.wheels import _wheel_map, _wheel_rows
+from safety.transforms import _si_to_uni
+from safety.wheels import _wheel_map, wheel_row_bound
 
 __all__ = ["RobustUnicycleBarrier"]
 
@@ -111,12 +111,12 @@ class RobustUnicycleBarrier(_EngineFacade):
         settings = BarrierSettings(
             safety_radius=safety_radius,
             barrier_gain=barrier_gain,
-            boundary=None if boundary is None else tuple(boundary),  # type: ignore[arg-type]
+            boundary=boundary,  # type: ignore[arg-type]  (validated by BarrierSettings)
             max_speed=_COVER * reach / OCTAGON_FACE,
             speed_limit="octagon",
         )
         solver_settings = solver_settings or SolverSettings()
-        bound = wheels.max_wheel_speed * (1.0 - 1e-9) - solver_settings.feasibility_tol
+        bound = wheel_row_bound(wheels, solver_settings.feasibility_tol)
         self._engine = BarrierEngine(settings, solver, solver_settings, None, wheel_bound=bound)
 
     def _margin_rhs(self, heading: NDArray[np.float64], num_robots: int) -> _PairRhs:
@@ -168,28 +168,16 @@ class RobustUnicycleBarrier(_EngineFacade):
             On wrong shapes, NaN/inf entries or mismatched robot counts.
         """
         t0 = time.perf_counter()
-        u = as_finite_array(dxu, "dxu", 2)
-        poses = as_finite_array(x, "x", 3)
-        check_same_count(u, "dxu", poses, "x")
         d = self.projection_distance
-        n = u.shape[1]
-        h = _heading(poses)
-        nominal = _uni_to_si(u, h, d)
-        points = _projection_points(poses, h, d)
-        wheel_coef = _wheel_rows(h, self._wheel_map)
-        static = _static_points(obstacles)
-        m = 0 if static is None else static.shape[1]
-        heading_all = h
-        if static is not None:
-            points = np.hstack((points, static))
-            nominal = np.hstack((nominal, np.zeros((2, m))))
-            wheel_coef = np.concatenate((wheel_coef, np.zeros((m, 2, 2))))
-            heading_all = np.hstack((h, np.tile([[1.0], [0.0]], m)))
+        call = _unicycle_call(dxu, x, obstacles, d, self._wheel_map)
+        h, m = call.heading, call.num_static
+        n = h.shape[1]
+        heading_all = np.hstack((h, np.tile([[1.0], [0.0]], m))) if m else h
         safe = self._engine.filter(
-            nominal,
-            points,
+            call.nominal,
+            call.points,
             t0,
-            wheel_coef,
+            call.wheel_coef,
             pair_rhs=self._margin_rhs(heading_all, n),
             num_static=m,
         )

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from safety._validation import as_finite_array, check_instance
 from safety.settings import WheelLimits
 
-__all__ = ["wheel_speeds"]
+__all__ = ["wheel_row_bound", "wheel_speeds"]
 
 
 def _wheel_map(d: float, wheels: WheelLimits) -> NDArray[np.float64]:
@@ -61,6 +61,16 @@ def _wheel_entries(num_robots: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]
     rows = 2 * robot + np.tile([0, 0, 1, 1], n)
     cols = 2 * robot + np.tile([0, 1, 0, 1], n)
     return rows, cols
+
+
+def wheel_row_bound(wheels: WheelLimits, feasibility_tol: float) -> float:
+    """Bound of the wheel rows in the QP: ``phi_max`` tightened against rounding [rad/s].
+
+    Tightened by ``feasibility_tol`` (the accepted row violation) plus a relative 1e-9 (the
+    rounding of the (v, omega) round trip), so that every answer accepted without a
+    fallback drives its wheels at most at ``phi_max``.
+    """
+    return wheels.max_wheel_speed * (1.0 - 1e-9) - feasibility_tol
 
 
 def wheel_speeds(dxu: ArrayLike, wheels: WheelLimits) -> NDArray[np.float64]:

@@ -28,7 +28,7 @@ def test_right_active_set_gives_the_optimum_wrong_one_is_rejected():
         active = np.abs(A @ x - upper) < 1e-9
         y = np.where(active, 1.0, 0.0)
         got = active_set_solve(A, lower, upper, v_nom, y, 1e-9)
-        assert got is not None and np.abs(got[0] - x).max() < 1e-9
+        assert got is not None and np.abs(got.x - x).max() < 1e-9
         found += 1
         wrong = y.copy()
         wrong[np.flatnonzero(active)[0]] = 0.0  # drop one active row: primal infeasible
