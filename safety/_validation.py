@@ -52,15 +52,14 @@ def as_finite_array(
         NaN/inf.
     """
     allowed = (rows,) if isinstance(rows, int) else rows
-    expected = " or ".join(f"{r}xN" for r in allowed)
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ValueError(
-            f"{name} must be a numeric {expected} array, got {reprlib.repr(value)}"
+            f"{name} must be a numeric {_shapes(allowed)} array, got {reprlib.repr(value)}"
         ) from exc
     if arr.ndim != 2 or arr.shape[0] not in allowed:
-        raise ValueError(f"{name} must be a {expected} array, got shape {arr.shape}")
+        raise ValueError(f"{name} must be a {_shapes(allowed)} array, got shape {arr.shape}")
     # One reduction instead of an elementwise test: a NaN or inf makes the sum non-finite
     # (an overflowing sum of finite values is re-checked elementwise).
     if not math.isfinite(arr.sum()) and not np.isfinite(arr).all():
@@ -69,6 +68,10 @@ def as_finite_array(
             f"{name} must be finite, got {arr[tuple(bad)]} at row {bad[0]}, column (robot) {bad[1]}"
         )
     return arr
+
+
+def _shapes(rows: tuple[int, ...]) -> str:
+    return " or ".join(f"{r}xN" for r in rows)
 
 
 def check_same_count(

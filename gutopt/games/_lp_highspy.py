@@ -76,22 +76,24 @@ def _solver() -> highspy.Highs:
 
 def _model(problem: LinearProgram) -> highspy.HighsLp:
     """Assemble the HiGHS LP: rows ``[A_ub; A_eq]``, bounds ``(-inf, b_ub]`` and ``b_eq``."""
-    p = problem
-    M = np.vstack([p.A_ub, p.A_eq])
+    c, A_ub, b_ub, A_eq, b_eq = problem.c, problem.A_ub, problem.b_ub, problem.A_eq, problem.b_eq
+    lower, upper = problem.lower, problem.upper
+    M = np.vstack([A_ub, A_eq])
     rows, cols = np.nonzero(M)
     lp = highspy.HighsLp()
-    lp.num_col_ = p.num_variables
-    lp.num_row_ = M.shape[0]
-    lp.col_cost_ = p.c
-    lp.col_lower_ = np.where(np.isfinite(p.lower), p.lower, -_INF)
-    lp.col_upper_ = np.where(np.isfinite(p.upper), p.upper, _INF)
-    lp.row_lower_ = np.concatenate([np.full(p.num_inequalities, -_INF), p.b_eq])
-    lp.row_upper_ = np.concatenate([p.b_ub, p.b_eq])
+    n, m = c.shape[0], M.shape[0]
+    lp.num_col_ = n
+    lp.num_row_ = m
+    lp.col_cost_ = c
+    lp.col_lower_ = np.where(np.isfinite(lower), lower, -_INF)
+    lp.col_upper_ = np.where(np.isfinite(upper), upper, _INF)
+    lp.row_lower_ = np.concatenate([np.full(A_ub.shape[0], -_INF), b_eq])
+    lp.row_upper_ = np.concatenate([b_ub, b_eq])
     lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
-    lp.a_matrix_.num_col_ = p.num_variables
-    lp.a_matrix_.num_row_ = M.shape[0]
-    start = np.zeros(M.shape[0] + 1, dtype=np.int32)
-    np.cumsum(np.bincount(rows, minlength=M.shape[0]), out=start[1:])
+    lp.a_matrix_.num_col_ = n
+    lp.a_matrix_.num_row_ = m
+    start = np.zeros(m + 1, dtype=np.int32)
+    np.cumsum(np.bincount(rows, minlength=m), out=start[1:])
     lp.a_matrix_.start_ = start
     lp.a_matrix_.index_ = cols.astype(np.int32)
     lp.a_matrix_.value_ = M[rows, cols]

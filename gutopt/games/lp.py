@@ -97,32 +97,36 @@ class LinearProgram:
     def __post_init__(self) -> None:
         c = np.asarray(self.c, dtype=float)
         n = c.shape[0] if c.ndim == 1 else 0
-        values = {
-            "c": c,
-            "A_ub": np.zeros((0, n)) if self.A_ub is None else np.asarray(self.A_ub, dtype=float),
-            "b_ub": _vector(self.b_ub, 0, 0.0),
-            "A_eq": np.zeros((0, n)) if self.A_eq is None else np.asarray(self.A_eq, dtype=float),
-            "b_eq": _vector(self.b_eq, 0, 0.0),
-            "lower": _vector(self.lower, n, -np.inf),
-            "upper": _vector(self.upper, n, np.inf),
-        }
-        expected = {
-            "c": (n,),
-            "A_ub": (values["b_ub"].shape[0], n),
-            "b_ub": (values["b_ub"].shape[0],),
-            "A_eq": (values["b_eq"].shape[0], n),
-            "b_eq": (values["b_eq"].shape[0],),
-            "lower": (n,),
-            "upper": (n,),
-        }
-        if c.ndim != 1 or any(values[k].shape != shape for k, shape in expected.items()):
-            got = ", ".join(f"{k} {v.shape}" for k, v in values.items())
+        A_ub = np.zeros((0, n)) if self.A_ub is None else np.asarray(self.A_ub, dtype=float)
+        A_eq = np.zeros((0, n)) if self.A_eq is None else np.asarray(self.A_eq, dtype=float)
+        b_ub = _vector(self.b_ub, 0, 0.0)
+        b_eq = _vector(self.b_eq, 0, 0.0)
+        lower = _vector(self.lower, n, -np.inf)
+        upper = _vector(self.upper, n, np.inf)
+        if (
+            c.ndim != 1
+            or b_ub.ndim != 1
+            or b_eq.ndim != 1
+            or A_ub.shape != (b_ub.shape[0], n)
+            or A_eq.shape != (b_eq.shape[0], n)
+            or lower.shape != (n,)
+            or upper.shape != (n,)
+        ):
+            got = {"c": c, "A_ub": A_ub, "b_ub": b_ub, "A_eq": A_eq, "b_eq": b_eq}
+            got.update(lower=lower, upper=upper)
+            shapes = ", ".join(f"{k} {v.shape}" for k, v in got.items())
             raise ValueError(
                 "LinearProgram shapes must fit c (n,), A_ub (p, n), b_ub (p,), A_eq (q, n), "
-                f"b_eq (q,), lower (n,), upper (n,); got {got}"
+                f"b_eq (q,), lower (n,), upper (n,); got {shapes}"
             )
-        for name, value in values.items():
-            object.__setattr__(self, name, value)
+        set_field = object.__setattr__
+        set_field(self, "c", c)
+        set_field(self, "A_ub", A_ub)
+        set_field(self, "b_ub", b_ub)
+        set_field(self, "A_eq", A_eq)
+        set_field(self, "b_eq", b_eq)
+        set_field(self, "lower", lower)
+        set_field(self, "upper", upper)
 
     @property
     def num_variables(self) -> int:
