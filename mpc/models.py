@@ -197,8 +197,8 @@ class RobotModel(ABC):
         over = magnitude > cap
         if not over.any():  # the common case: nothing to scale
             return cast(FloatArray, u)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(over, cap / magnitude, 1.0)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            ratio = np.where(over, cap / magnitude, 1.0)  # (only where over: finite, < 1)
         scale = np.min(ratio, axis=0, initial=1.0)
         return cast(FloatArray, u * scale[None, :, :])
 
