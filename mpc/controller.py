@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
 from typing import ClassVar
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mpc._validation import as_numeric_array, check_hashable, check_instance
 from mpc.codegen import BuildReport, load_compiled
 from mpc.models import RobotModel, SingleIntegratorModel, UnicycleModel
 from mpc.reference import Reference, as_reference, moving_positions
@@ -23,33 +25,53 @@ __all__ = ["SingleIntegratorMPC", "TrackingMPC", "UnicycleMPC"]
 
 FloatArray = NDArray[np.float64]
 _BOUND_SLACK = 1e-7  # absolute slack when checking solver output against the bounds
-_OPTIMAL, _ITERATION_LIMIT, _FALLBACK_SHIFTED, _FALLBACK_BRAKE = range(4)
-_STATUSES = (
-    SolveStatus.OPTIMAL,
-    SolveStatus.ITERATION_LIMIT,
-    SolveStatus.FALLBACK_SHIFTED,
-    SolveStatus.FALLBACK_BRAKE,
-)
 
 
-def _numeric(value: ArrayLike, name: str) -> FloatArray:
-    """``value`` as a float array; ValueError naming ``name`` if it is not numeric."""
-    if isinstance(value, str | bytes):
-        raise ValueError(f"{name} must be numeric, got {value!r}")
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be numeric, got {value!r}") from exc
-    return array
+@dataclass(slots=True, eq=False)
+class _BatchOutputs:
+    """What the solver returned for a batch of M robots (copies, one column per robot).
 
+    ``inputs`` (nu, N, M) plans; ``lam_x`` (nu N, M) and ``lam_g`` (ng N, M) multipliers;
+    ``states`` (nx, N + 1, M) predictions; ``cost``, ``cost_guess`` (the cost of the
+    initial guess) and ``stationarity`` (M,).
+    """
 
-def _check_hashable(value: object, name: str) -> None:
-    try:
-        hash(value)
-    except TypeError:
-        raise ValueError(
-            f"{name} must be hashable (an int, a string, a tuple, ...), got {value!r}"
-        ) from None
+    inputs: FloatArray
+    lam_x: FloatArray
+    lam_g: FloatArray
+    states: FloatArray
+    cost: FloatArray
+    cost_guess: FloatArray
+    stationarity: FloatArray
+
+    @classmethod
+    def read(cls, work: Workspace, m: int, dims: tuple[int, int, int]) -> _BatchOutputs:
+        """Copy the outputs of an evaluated fused solver (rows per robot) into columns."""
+        n, nu, nx = dims
+        u, lam_x, lam_g, states, cost, cost_guess, stationarity = work.outputs
+        return cls(
+            inputs=u.reshape(m, n, nu).T.copy(),
+            lam_x=lam_x.T.copy(),
+            lam_g=lam_g.T.copy(),
+            states=states.reshape(m, n + 1, nx).T.copy(),
+            cost=cost[:, 0].copy(),
+            cost_guess=cost_guess[:, 0].copy(),
+            stationarity=stationarity[:, 0].copy(),
+        )
+
+    @classmethod
+    def failed(cls, m: int, dims: tuple[int, int, int], n_rows: int) -> _BatchOutputs:
+        """Return the outputs of a failed evaluation: NaN plans and costs, zero multipliers."""
+        n, nu, nx = dims
+        return cls(
+            inputs=np.full((nu, n, m), np.nan),
+            lam_x=np.zeros((nu * n, m)),
+            lam_g=np.zeros((n_rows, m)),
+            states=np.full((nx, n + 1, m), np.nan),
+            cost=np.full(m, np.nan),
+            cost_guess=np.full(m, np.nan),
+            stationarity=np.full(m, np.nan),
+        )
 
 
 class TrackingMPC:
@@ -74,18 +96,18 @@ class TrackingMPC:
     model : RobotModel
         Dynamics, residuals and bounds.
     terminal_cost : ndarray
-        ``(2, 2)`` DARE terminal weight, 1/m^2.
+        ``(2, 2)`` DARE terminal weight [1/m^2].
     codegen_report : mpc.codegen.BuildReport or None
-        With ``settings.codegen``: the compiled library and its first-use compile time,
-        s (0 when it came from the cache); None otherwise.
+        With ``settings.codegen``: the compiled library and its first-use compile time
+        (0 when it came from the cache) [s]; None otherwise.
     """
 
     model_class: ClassVar[type[RobotModel]]
 
     def __init__(self, settings: MPCSettings | None = None) -> None:
-        self.settings = settings if settings is not None else MPCSettings()
-        if not isinstance(self.settings, MPCSettings):
-            raise ValueError(f"settings must be an MPCSettings, got {type(self.settings).__name__}")
+        self.settings = check_instance(
+            settings if settings is not None else MPCSettings(), MPCSettings, "settings"
+        )
         self.model = self.model_class(self.settings)
         self.terminal_cost: FloatArray = self._terminal_cost()
         self._problem: Transcription = transcribe(self.model, self.settings, self.terminal_cost)
@@ -140,8 +162,8 @@ class TrackingMPC:
         self,
         state: ArrayLike,
         reference: Reference | ArrayLike,
-        v_max: float | None = None,
-        omega_max: float | None = None,
+        max_speed: float | None = None,
+        max_angular_speed: float | None = None,
         robot_id: Hashable = 0,
     ) -> MPCSolution:
         """Plan for one robot.
@@ -149,14 +171,15 @@ class TrackingMPC:
         Parameters
         ----------
         state : array_like
-            Measured state, shape (nx,): (x m, y m, theta rad) or (x m, y m).
+            Measured state, shape (nx,): (x [m], y [m], theta [rad]) or (x [m], y [m]).
         reference : Reference or array_like
-            What to track; a plain length-2 array is a fixed point (m).
-        v_max : float, optional
-            Speed limit for this call, m/s, in [0, settings.v_max]; None = settings.v_max.
-        omega_max : float, optional
-            Turn-rate limit for this call, rad/s, in [0, settings.omega_max] (unicycle);
-            None = settings.omega_max.
+            What to track; a plain length-2 array is a fixed point [m].
+        max_speed : float, optional
+            Speed limit for this call, in [0, settings.max_speed]; None means
+            settings.max_speed [m/s].
+        max_angular_speed : float, optional
+            Turn-rate limit for this call (unicycle), in [0, settings.max_angular_speed];
+            None means settings.max_angular_speed [rad/s].
         robot_id : hashable
             Key of this robot's warm start.
 
@@ -171,19 +194,21 @@ class TrackingMPC:
             On a state of the wrong shape or non-finite, a bad reference or limit.
         """
         nx = self.model.nx
-        x = _numeric(state, "state")
+        x = as_numeric_array(state, "state")
         if x.shape != (nx,):
             raise ValueError(f"state must have shape ({nx},), got shape {x.shape}")
-        _check_hashable(robot_id, "robot_id")
-        return self._solve(x[:, None], [reference], [robot_id], v_max, omega_max, batched=False)[0]
+        check_hashable(robot_id, "robot_id")
+        return self._solve(
+            x[:, None], [reference], [robot_id], max_speed, max_angular_speed, batched=False
+        )[0]
 
     def solve_many(
         self,
         states: ArrayLike,
         references: Sequence[Reference | ArrayLike],
         ids: Sequence[Hashable] | None = None,
-        v_max: float | ArrayLike | None = None,
-        omega_max: float | ArrayLike | None = None,
+        max_speed: float | ArrayLike | None = None,
+        max_angular_speed: float | ArrayLike | None = None,
     ) -> list[MPCSolution]:
         """Plan for M robots in one batched solver call (``casadi.Function.map``).
 
@@ -195,14 +220,14 @@ class TrackingMPC:
         states : array_like
             Measured states, shape (nx, M), one column per robot.
         references : sequence of Reference or array_like
-            M references (plain length-2 arrays are fixed points, m).
+            M references (plain length-2 arrays are fixed points [m]).
         ids : sequence of hashables, optional
             M distinct robot ids keying the warm starts; default 0..M-1.
-        v_max : float or array_like, optional
-            Speed limit(s) for this call, m/s: None (settings.v_max), one value, or M values,
-            each in [0, settings.v_max].
-        omega_max : float or array_like, optional
-            Turn-rate limit(s) for this call, rad/s, like ``v_max``.
+        max_speed : float or array_like, optional
+            Speed limit(s) for this call: None (settings.max_speed), one value, or M values,
+            each in [0, settings.max_speed] [m/s].
+        max_angular_speed : float or array_like, optional
+            Turn-rate limit(s) for this call, like ``max_speed`` [rad/s].
 
         Returns
         -------
@@ -216,19 +241,19 @@ class TrackingMPC:
             On inputs of the wrong shape, non-finite values, duplicate ids or bad limits.
         """
         nx = self.model.nx
-        x = _numeric(states, "states")
+        x = as_numeric_array(states, "states")
         if x.ndim != 2 or x.shape[0] != nx or x.shape[1] < 1:
             raise ValueError(f"states must have shape ({nx}, M) with M >= 1, got shape {x.shape}")
         m = x.shape[1]
         if not isinstance(references, Sequence) or isinstance(references, str | bytes):
             raise ValueError(
                 f"references must be a list or tuple of {m} references (one per column), got "
-                f"{type(references).__name__}"
+                f"{type(references).__name__} {references!r}"
             )
         if len(references) != m:
             raise ValueError(
                 f"references must be a sequence of {m} references (one per column), got "
-                f"{len(references)}"
+                f"{len(references)} references"
             )
         if ids is None:
             ids = list(range(m))
@@ -239,18 +264,18 @@ class TrackingMPC:
                 )
             ids = list(ids)
             if len(ids) != m:
-                raise ValueError(f"ids must have {m} entries, got {len(ids)}")
+                raise ValueError(f"ids must have {m} entries, got {len(ids)}: {ids!r}")
             for robot in ids:
-                _check_hashable(robot, "ids entries")
+                check_hashable(robot, "ids entries")
             if len(set(ids)) != m:
                 raise ValueError(f"ids must be distinct, got {ids!r}")
-        return self._solve(x, list(references), ids, v_max, omega_max, batched=True)
+        return self._solve(x, list(references), ids, max_speed, max_angular_speed, batched=True)
 
     # ------------------------------------------------------------------ internals
     def _limits(self, value: float | ArrayLike | None, cap: float, m: int, name: str) -> FloatArray:
         if value is None:
             return np.full(m, cap)
-        array = _numeric(value, name)
+        array = as_numeric_array(value, name)
         if array.ndim == 0:
             array = np.full(m, float(array))
         if array.shape != (m,):
@@ -280,7 +305,7 @@ class TrackingMPC:
         return work
 
     def _references(self, references: list[Reference | ArrayLike]) -> FloatArray:
-        """Return the validated reference positions (2, N + 1, M) of a batch, m."""
+        """Return the validated reference positions (2, N + 1, M) of a batch [m]."""
         m = len(references)
         start, velocity = np.empty((2, m)), np.zeros((2, m))
         trajectories = []
@@ -339,16 +364,16 @@ class TrackingMPC:
         x0: FloatArray,
         references: list[Reference | ArrayLike],
         ids: list[Hashable],
-        v_max: float | ArrayLike | None,
-        omega_max: float | ArrayLike | None,
+        max_speed: float | ArrayLike | None,
+        max_angular_speed: float | ArrayLike | None,
         batched: bool,
     ) -> list[MPCSolution]:
         settings, model = self.settings, self.model
         m = x0.shape[1]
         if not np.isfinite(x0).all():
             raise ValueError(f"state(s) must be finite, got {x0!r}")
-        v_lim = self._limits(v_max, settings.v_max, m, "v_max")
-        w_lim = self._limits(omega_max, settings.omega_max, m, "omega_max")
+        v_lim = self._limits(max_speed, settings.max_speed, m, "max_speed")
+        w_lim = self._limits(max_angular_speed, settings.max_angular_speed, m, "max_angular_speed")
         refs = self._references(references)
 
         bounds = model.input_bounds(v_lim, w_lim)
@@ -408,36 +433,6 @@ class TrackingMPC:
         except Exception:
             return None
 
-    def _outputs(
-        self, work: Workspace | None, m: int
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Copy the solver's outputs: (U (nu, N, M), lam_x, lam_g, states, f, f_guess, stat).
-
-        ``work`` None (a failed evaluation) gives NaN plans and zero multipliers.
-        """
-        n, nu, nx = self._dims
-        if work is None:
-            nan = np.full(m, np.nan)
-            return (
-                np.full((nu, n, m), np.nan),
-                np.zeros((nu * n, m)),
-                np.zeros((self._problem.n_rows, m)),
-                np.full((nx, n + 1, m), np.nan),
-                nan,
-                nan.copy(),
-                nan.copy(),
-            )
-        u, lam_x, lam_g, states, cost, cost_guess, stationarity = work.outputs
-        return (
-            u.reshape(m, n, nu).T.copy(),
-            lam_x.T.copy(),
-            lam_g.T.copy(),
-            states.reshape(m, n + 1, nx).T.copy(),
-            cost[:, 0].copy(),
-            cost_guess[:, 0].copy(),
-            stationarity[:, 0].copy(),
-        )
-
     def _results(
         self,
         x0: FloatArray,
@@ -451,66 +446,127 @@ class TrackingMPC:
         iterations: int | None,
     ) -> list[MPCSolution]:
         """Check each robot's answer, pick its plan or fallback, store warm starts."""
-        model, tolerance = self.model, self.settings.tolerance
-        n, nu, _ = self._dims
         m = x0.shape[1]
-        raw, lam_x, lam_g, predicted, cost, cost_guess, stationarity = self._outputs(work, m)
+        out = (
+            _BatchOutputs.failed(m, self._dims, self._problem.n_rows)
+            if work is None
+            else _BatchOutputs.read(work, m, self._dims)
+        )
+        good = self._acceptable(out, was_warm, bounds, solver_box)
+        self._choose_plans(x0, out, good, was_warm, guess, bounds)
+        statuses = self._statuses(out.stationarity, good, was_warm)
+        store = self._store_warm_starts(ids, out, good)
+        n, nu, _ = self._dims
+        size = nu * n
+        u0 = out.inputs[:, 0, :].T.copy()
+        predicted = out.states.transpose(2, 0, 1).copy()
+        per_robot_time = elapsed / m
+        return [
+            MPCSolution(
+                u0=u0[j],
+                inputs=store[j, :size].reshape(nu, n),
+                predicted_states=predicted[j],
+                status=statuses[j],
+                iterations=iterations,
+                solve_time=per_robot_time,
+                cost=float(out.cost[j]),
+                stationarity=float(out.stationarity[j]),
+            )
+            for j in range(m)
+        ]
 
+    def _acceptable(
+        self,
+        out: _BatchOutputs,
+        was_warm: NDArray[np.bool_],
+        bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        solver_box: tuple[FloatArray, FloatArray],
+    ) -> NDArray[np.bool_]:
+        """Return per robot whether its answer may be used.
+
+        That is a finite plan and prediction inside the bounds and, for a warm start, no
+        costlier than the shifted previous plan it started from.
+        """
+        raw, cost, cost_guess = out.inputs, out.cost, out.cost_guess
         with np.errstate(invalid="ignore"):
-            finite = np.isfinite(raw).all(axis=(0, 1))
             good = (
-                finite
-                & np.isfinite(predicted).all(axis=(0, 1))
+                np.isfinite(raw).all(axis=(0, 1))
+                & np.isfinite(out.states).all(axis=(0, 1))
                 & np.isfinite(cost)
                 & self._inside(raw, solver_box[0], solver_box[1], bounds[2], bounds[3])
             )
-            # A warm plan must not cost more than the shifted previous plan it started from.
             good &= ~was_warm | (cost <= cost_guess + 1e-9 * np.maximum(1.0, np.abs(cost_guess)))
-            if not finite.all():
+        return good
+
+    def _choose_plans(
+        self,
+        x0: FloatArray,
+        out: _BatchOutputs,
+        good: NDArray[np.bool_],
+        was_warm: NDArray[np.bool_],
+        guess: FloatArray,
+        bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+    ) -> None:
+        """Project the plans into the bounds, put the fallbacks in place, re-predict.
+
+        A failed robot gets its shifted previous plan (its guess; the cost of that guess)
+        or, without one, zero input (NaN cost).  Fallbacks and plans the projection moved
+        are rolled out again.
+        """
+        raw = out.inputs
+        with np.errstate(invalid="ignore"):
+            if not np.isfinite(raw).all():
                 raw = np.where(np.isfinite(raw), raw, 0.0)
-            plans = model.project(raw, *bounds)
+            plans = self.model.project(raw, *bounds)
             repredict = ~good | (np.abs(plans - raw).max(axis=(0, 1)) > 1e-12)
-        failed = not good.all()
-        shifted = ~good & was_warm
-        if failed:
+        if not good.all():
+            shifted = ~good & was_warm
             plans[:, :, shifted] = guess[:, :, shifted]
             plans[:, :, ~good & ~was_warm] = 0.0
-            cost = np.where(good, cost, np.where(shifted, cost_guess, np.nan))
-            stationarity = np.where(good, stationarity, np.nan)
+            out.cost = np.where(good, out.cost, np.where(shifted, out.cost_guess, np.nan))
+            out.stationarity = np.where(good, out.stationarity, np.nan)
         if repredict.any():  # fallbacks and plans nudged into the bounds
-            predicted[:, :, repredict] = model.rollout(x0[:, repredict], plans[:, :, repredict])
-        status = np.where(stationarity <= 10.0 * tolerance, _OPTIMAL, _ITERATION_LIMIT)
-        if failed:
-            status = np.where(good, status, np.where(shifted, _FALLBACK_SHIFTED, _FALLBACK_BRAKE))
+            out.states[:, :, repredict] = self.model.rollout(
+                x0[:, repredict], plans[:, :, repredict]
+            )
+        out.inputs = plans
 
-        # Warm starts: one row per robot (plan row-major, lam_x, lam_g); no NaN kept.
-        size = nu * n
-        store = np.empty((m, 2 * size + lam_g.shape[0]))
-        store[:, :size] = plans.transpose(2, 0, 1).reshape(m, size)
-        store[:, size : 2 * size] = lam_x.T
-        store[:, 2 * size :] = lam_g.T
+    def _statuses(
+        self,
+        stationarity: FloatArray,
+        good: NDArray[np.bool_],
+        was_warm: NDArray[np.bool_],
+    ) -> list[SolveStatus]:
+        """Return per robot: converged, feasible but not converged, or which fallback."""
+        limit = 10.0 * self.settings.tolerance
+        return [
+            (SolveStatus.OPTIMAL if value <= limit else SolveStatus.ITERATION_LIMIT)
+            if ok
+            else (SolveStatus.FALLBACK_SHIFTED if warm else SolveStatus.FALLBACK_BRAKE)
+            for value, ok, warm in zip(
+                stationarity.tolist(), good.tolist(), was_warm.tolist(), strict=True
+            )
+        ]
+
+    def _store_warm_starts(
+        self, ids: list[Hashable], out: _BatchOutputs, good: NDArray[np.bool_]
+    ) -> FloatArray:
+        """Keep each robot's plan and multipliers (zero where failed or not finite).
+
+        Returns the stored rows, one per robot: (plan (nu, N) row-major, lam_x, lam_g).
+        """
+        m = len(ids)
+        size = out.lam_x.shape[0]
+        store = np.empty((m, 2 * size + out.lam_g.shape[0]))
+        store[:, :size] = out.inputs.transpose(2, 0, 1).reshape(m, size)
+        store[:, size : 2 * size] = out.lam_x.T
+        store[:, 2 * size :] = out.lam_g.T
         multipliers = store[:, size:]
-        if failed or not np.isfinite(multipliers).all():
+        if not good.all() or not np.isfinite(multipliers).all():
             multipliers[...] = np.where(good[:, None] & np.isfinite(multipliers), multipliers, 0.0)
-        u0 = plans[:, 0, :].T.copy()
-        predicted = predicted.transpose(2, 0, 1).copy()
-        per_robot_time = elapsed / m
-        solutions = []
         for j, robot in enumerate(ids):
             self._warm[robot] = store[j]
-            solutions.append(
-                MPCSolution(
-                    u0=u0[j],
-                    inputs=store[j, :size].reshape(nu, n),
-                    predicted_states=predicted[j],
-                    status=_STATUSES[status[j]],
-                    iterations=iterations,
-                    solve_time=per_robot_time,
-                    cost=float(cost[j]),
-                    stationarity=float(stationarity[j]),
-                )
-            )
-        return solutions
+        return store
 
     def _inside(
         self, plans: FloatArray, lbu: FloatArray, ubu: FloatArray, lbg: FloatArray, ubg: FloatArray
@@ -532,7 +588,7 @@ class TrackingMPC:
 
 
 class UnicycleMPC(TrackingMPC):
-    """Tracking MPC of a unicycle, state (x, y, theta), input (v m/s, omega rad/s).
+    """Tracking MPC of a unicycle: state (x, y [m], theta [rad]), input (v [m/s], omega [rad/s]).
 
     Examples
     --------
@@ -550,7 +606,7 @@ class UnicycleMPC(TrackingMPC):
 
 
 class SingleIntegratorMPC(TrackingMPC):
-    """Tracking MPC of a single integrator, state (x, y), input (vx, vy) m/s."""
+    """Tracking MPC of a single integrator: state (x, y) [m], input (vx, vy) [m/s]."""
 
     model_class = SingleIntegratorModel
 

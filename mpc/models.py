@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import cast
+from collections.abc import Callable
+from typing import Any, cast
 
 import casadi as ca
 import numpy as np
@@ -22,17 +23,77 @@ from numpy.typing import NDArray
 
 from mpc.settings import MPCSettings
 
-__all__ = ["RobotModel", "SingleIntegratorModel", "UnicycleModel"]
+__all__ = ["RobotModel", "SingleIntegratorModel", "UnicycleModel", "unicycle_step"]
 
 FloatArray = NDArray[np.float64]
 _NORM_EPS = 1e-4  # m, smoothing of |d| in the heading term (keeps it C^2 at d = 0)
 _WHEEL_MARGIN = 1e-9  # relative tightening of the wheel rows against rounding
 
 
-def _sinc_taylor(z: ca.SX) -> ca.SX:
+#: The functions a discrete step needs, for symbolic (CasADi) and numeric (NumPy) use.
+_CASADI = (ca.cos, ca.sin)
+_NUMPY = (np.cos, np.sin)
+Elementwise = Callable[[Any], Any]
+Components = tuple[Any, ...]
+
+
+def _sinc_taylor(z: Any) -> Any:
     """sin(z)/z to degree 4; relative error < z^6/5040 (< 1e-10 for |z| <= 0.06)."""
     z2 = z * z
     return 1.0 - z2 / 6.0 + z2 * z2 / 120.0
+
+
+def _unicycle_rhs(theta: Any, v: Any, w: Any, cos: Elementwise, sin: Elementwise) -> Components:
+    """Continuous unicycle: (x', y', theta') = (v cos theta, v sin theta, omega)."""
+    return v * cos(theta), v * sin(theta), w
+
+
+def unicycle_step(
+    state: Components,
+    inputs: Components,
+    dt: float,
+    method: str,
+    functions: tuple[Elementwise, Elementwise],
+) -> Components:
+    """One discrete unicycle step, written once for CasADi expressions and NumPy arrays.
+
+    Parameters
+    ----------
+    state : tuple
+        ``(x [m], y [m], theta [rad])``: CasADi scalars, or NumPy arrays (one entry per
+        robot).
+    inputs : tuple
+        ``(v [m/s], omega [rad/s])``, held over the step, of the same kind.
+    dt : float
+        Step length [s].
+    method : {"exact", "rk4", "euler"}
+        The discretisation (see :class:`~mpc.settings.MPCSettings`).
+    functions : tuple
+        ``(cos, sin)`` of the kind of the arguments (``casadi.cos``, ``numpy.cos``).
+
+    Returns
+    -------
+    tuple
+        The state after the step, of the same kind.
+    """
+    cos, sin = functions
+    x, y, theta = state
+    v, w = inputs
+    if method == "exact":
+        half = 0.5 * dt * w
+        dist = dt * v * _sinc_taylor(half)
+        mid = theta + half
+        return x + dist * cos(mid), y + dist * sin(mid), theta + dt * w
+    k1 = _unicycle_rhs(theta, v, w, cos, sin)
+    if method == "euler":
+        return x + dt * k1[0], y + dt * k1[1], theta + dt * k1[2]
+    k2 = _unicycle_rhs(theta + 0.5 * dt * k1[2], v, w, cos, sin)
+    k3 = _unicycle_rhs(theta + 0.5 * dt * k2[2], v, w, cos, sin)
+    k4 = _unicycle_rhs(theta + dt * k3[2], v, w, cos, sin)
+    return tuple(
+        s + dt / 6.0 * (a + 2 * b + 2 * c + d)
+        for s, a, b, c, d in zip(state, k1, k2, k3, k4, strict=True)
+    )
 
 
 class RobotModel(ABC):
@@ -47,10 +108,38 @@ class RobotModel(ABC):
         self.settings = settings
         self._rows = self.constraint_matrix()
 
-    # ---- symbolic pieces -------------------------------------------------------------
+    # ---- the dynamics, once for both uses ---------------------------------------------
     @abstractmethod
+    def discrete_step(
+        self,
+        state: Components,
+        inputs: Components,
+        functions: tuple[Elementwise, Elementwise],
+    ) -> Components:
+        """Discrete dynamics x_{k+1} = F(x_k, u_k) over one step dt, componentwise.
+
+        The single definition behind :meth:`step` (CasADi, for the solver) and
+        :meth:`rollout` (NumPy, vectorised over robots): both evaluate the same operations
+        in the same order, so they agree to the last bit.
+        """
+
     def step(self, x: ca.SX, u: ca.SX) -> ca.SX:
-        """Discrete dynamics x_{k+1} = F(x_k, u_k) over one step dt."""
+        """Discrete dynamics x_{k+1} = F(x_k, u_k) over one step dt (CasADi)."""
+        state = tuple(x[i] for i in range(self.nx))
+        return ca.vertcat(*self.discrete_step(state, (u[0], u[1]), _CASADI))
+
+    def rollout(self, x0: FloatArray, inputs: FloatArray) -> FloatArray:
+        """States (nx, N + 1, M) from x0 (nx, M) under inputs (nu, N, M) (NumPy twin of step)."""
+        states = np.empty((self.nx, inputs.shape[1] + 1, x0.shape[1]))
+        states[:, 0, :] = x0
+        x = tuple(x0.astype(float))
+        for k in range(inputs.shape[1]):
+            x = self.discrete_step(x, (inputs[0, k], inputs[1, k]), _NUMPY)
+            for i, row in enumerate(x):
+                states[i, k + 1, :] = row
+        return states
+
+    # ---- symbolic pieces -------------------------------------------------------------
 
     @abstractmethod
     def state_residual(self, x: ca.SX, r: ca.SX) -> ca.SX:
@@ -75,17 +164,13 @@ class RobotModel(ABC):
     # ---- numeric pieces --------------------------------------------------------------
     @abstractmethod
     def input_bounds(
-        self, v_max: FloatArray, omega_max: FloatArray
+        self, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Per-robot (lbu, ubu, lbg, ubg), shapes (nu, M), (nu, M), (ng, M), (ng, M)."""
 
     @abstractmethod
-    def rollout(self, x0: FloatArray, inputs: FloatArray) -> FloatArray:
-        """States (nx, N + 1, M) from x0 (nx, M) under inputs (nu, N, M)."""
-
-    @abstractmethod
     def nominal_input(
-        self, x: FloatArray, r: FloatArray, v_max: FloatArray, omega_max: FloatArray
+        self, x: FloatArray, r: FloatArray, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> FloatArray:
         """Return a simple feedback u (nu, M) towards r (2, M), for cold-start guesses."""
 
@@ -112,13 +197,17 @@ class RobotModel(ABC):
         over = magnitude > cap
         if not over.any():  # the common case: nothing to scale
             return cast(FloatArray, u)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(over, cap / magnitude, 1.0)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            ratio = np.where(over, cap / magnitude, 1.0)  # (only where over: finite, < 1)
         scale = np.min(ratio, axis=0, initial=1.0)
         return cast(FloatArray, u * scale[None, :, :])
 
     def initial_guess(
-        self, x0: FloatArray, references: FloatArray, v_max: FloatArray, omega_max: FloatArray
+        self,
+        x0: FloatArray,
+        references: FloatArray,
+        max_speed: FloatArray,
+        max_angular_speed: FloatArray,
     ) -> FloatArray:
         """Cold-start inputs (nu, N, M): roll out :meth:`nominal_input` along the horizon.
 
@@ -128,38 +217,29 @@ class RobotModel(ABC):
         guess = np.zeros((self.nu, horizon, x0.shape[1]))
         x = x0.copy()
         for k in range(horizon):
-            u = self.nominal_input(x, references[:, k, :], v_max, omega_max)
+            u = self.nominal_input(x, references[:, k, :], max_speed, max_angular_speed)
             guess[:, k, :] = u
             x = self.rollout(x, u[:, None, :])[:, 1, :]
         return guess
 
 
 class UnicycleModel(RobotModel):
-    """Unicycle x = (x m, y m, theta rad), u = (v m/s, omega rad/s).
+    """Unicycle x = (x [m], y [m], theta [rad]), u = (v [m/s], omega [rad/s]).
 
     Continuous model: x' = v cos(theta), y' = v sin(theta), theta' = omega.
     """
 
     nx = 3
 
-    def step(self, x: ca.SX, u: ca.SX) -> ca.SX:
-        """Discrete dynamics per ``settings.discretization`` (exact, rk4 or euler)."""
-        dt = self.settings.dt
-        method = self.settings.discretization
-        if method == "exact":
-            half = 0.5 * dt * u[1]
-            dist = dt * u[0] * _sinc_taylor(half)
-            mid = x[2] + half
-            return ca.vertcat(
-                x[0] + dist * ca.cos(mid), x[1] + dist * ca.sin(mid), x[2] + dt * u[1]
-            )
-        if method == "euler":
-            return x + dt * _unicycle_rhs(x, u)
-        k1 = _unicycle_rhs(x, u)
-        k2 = _unicycle_rhs(x + 0.5 * dt * k1, u)
-        k3 = _unicycle_rhs(x + 0.5 * dt * k2, u)
-        k4 = _unicycle_rhs(x + dt * k3, u)
-        return x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    def discrete_step(
+        self,
+        state: Components,
+        inputs: Components,
+        functions: tuple[Elementwise, Elementwise],
+    ) -> Components:
+        """Discrete dynamics per ``settings.discretization`` (:func:`unicycle_step`)."""
+        settings = self.settings
+        return unicycle_step(state, inputs, settings.dt, settings.discretization, functions)
 
     def _heading_residual(self, x: ca.SX, d: ca.SX) -> ca.SX:
         w = self.settings.weights
@@ -200,24 +280,27 @@ class UnicycleModel(RobotModel):
 
     def constraint_matrix(self) -> FloatArray:
         """Wheel rows [2, L; 2, -L] (|2 v +- L omega| <= 2 r phi_max), or none."""
-        if not self.settings.wheel_limits:
+        wheels = self.settings.wheel_limits
+        if wheels is None:
             return np.zeros((0, 2))
-        length = self.settings.base_length
+        length = wheels.base_length
         return np.array([[2.0, length], [2.0, -length]])
 
     def input_bounds(
-        self, v_max: FloatArray, omega_max: FloatArray
+        self, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Box |v| <= v_max, |omega| <= omega_max and the wheel rows.
+        """Box |v| <= max_speed, |omega| <= max_angular_speed and the wheel rows.
 
         The wheel rows are tightened by a relative 1e-9 (a 2e-10 m/s loss) so that wheel
         speeds recomputed downstream never exceed phi_max by a rounding error.
         """
-        s = self.settings
-        ubu = np.vstack([v_max, omega_max]).astype(float)
-        rows = self.constraint_matrix().shape[0]
-        cap = 2.0 * s.wheel_radius * s.wheel_speed_max * (1.0 - _WHEEL_MARGIN)
-        ubg = np.full((rows, v_max.size), cap)
+        wheels = self.settings.wheel_limits
+        ubu = np.vstack([max_speed, max_angular_speed]).astype(float)
+        if wheels is None:
+            ubg = np.zeros((0, max_speed.size))
+        else:
+            cap = 2.0 * wheels.wheel_radius * wheels.max_wheel_speed * (1.0 - _WHEEL_MARGIN)
+            ubg = np.full((2, max_speed.size), cap)
         return -ubu, ubu, -ubg, ubg
 
     def solver_box(self, lbu: FloatArray, ubu: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -228,10 +311,10 @@ class UnicycleModel(RobotModel):
         is dropped (set to inf) in the solver and enforced afterwards by :meth:`project`,
         which moves the answer by at most 0.1 %.
         """
-        s = self.settings
-        if not s.wheel_limits:
+        wheels = self.settings.wheel_limits
+        if wheels is None:
             return lbu, ubu
-        caps = np.array([[s.wheel_speed_cap], [s.wheel_turn_cap]])
+        caps = np.array([[wheels.max_linear_speed], [wheels.max_angular_speed]])
         relaxed = np.where(ubu >= (1.0 - 1e-3) * caps, np.inf, ubu)
         return -relaxed, relaxed
 
@@ -244,72 +327,53 @@ class UnicycleModel(RobotModel):
         ubg: FloatArray,
     ) -> FloatArray:
         """As :meth:`RobotModel.project`; with no wheel rows, only the box clip."""
-        if not self.settings.wheel_limits:
+        if self.settings.wheel_limits is None:
             return cast(FloatArray, np.clip(inputs, lbu[:, None, :], ubu[:, None, :]))
         return super().project(inputs, lbu, ubu, lbg, ubg)
 
-    def rollout(self, x0: FloatArray, inputs: FloatArray) -> FloatArray:
-        """NumPy twin of :meth:`step` (same discretisation), vectorised over robots."""
-        dt = self.settings.dt
-        method = self.settings.discretization
-        states = np.empty((3, inputs.shape[1] + 1, x0.shape[1]))
-        states[:, 0, :] = x0
-        x = x0.astype(float)
-        for k in range(inputs.shape[1]):
-            v, w = inputs[0, k], inputs[1, k]
-            if method == "exact":
-                half = 0.5 * dt * w
-                dist = dt * v * (1.0 - half**2 / 6.0 + half**4 / 120.0)
-                x = np.vstack(
-                    [
-                        x[0] + dist * np.cos(x[2] + half),
-                        x[1] + dist * np.sin(x[2] + half),
-                        x[2] + dt * w,
-                    ]
-                )
-            elif method == "euler":
-                x = x + dt * _unicycle_rhs_np(x, v, w)
-            else:
-                k1 = _unicycle_rhs_np(x, v, w)
-                k2 = _unicycle_rhs_np(x + 0.5 * dt * k1, v, w)
-                k3 = _unicycle_rhs_np(x + 0.5 * dt * k2, v, w)
-                k4 = _unicycle_rhs_np(x + dt * k3, v, w)
-                x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            states[:, k + 1, :] = x
-        return states
-
     def nominal_input(
-        self, x: FloatArray, r: FloatArray, v_max: FloatArray, omega_max: FloatArray
+        self, x: FloatArray, r: FloatArray, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> FloatArray:
         """Turn towards the bearing of r (ties at pi turn left) and drive when facing it."""
-        s = self.settings
+        wheels = self.settings.wheel_limits
         d = r - x[:2]
         dist = np.hypot(d[0], d[1])
         error = np.arctan2(d[1], d[0]) - x[2]
         error = np.arctan2(np.sin(error), np.cos(error))
         error = np.where(np.abs(error) > np.pi - 1e-6, np.pi, error)  # break the tie
         error = np.where(dist > 1e-9, error, 0.0)
-        w_cap = np.minimum(omega_max, s.wheel_turn_cap) if s.wheel_limits else omega_max
+        w_cap = (
+            max_angular_speed
+            if wheels is None
+            else np.minimum(max_angular_speed, wheels.max_angular_speed)
+        )
         omega = np.clip(4.0 * error, -0.9 * w_cap, 0.9 * w_cap)
-        speed = np.minimum(v_max, 4.0 * dist) * np.maximum(np.cos(error), 0.0)
-        if s.wheel_limits:
+        speed = np.minimum(max_speed, 4.0 * dist) * np.maximum(np.cos(error), 0.0)
+        if wheels is not None:
             # leave room in the wheel polytope for the turn
-            speed = np.minimum(speed, s.wheel_speed_cap - 0.5 * s.base_length * np.abs(omega))
+            room = wheels.max_linear_speed - 0.5 * wheels.base_length * np.abs(omega)
+            speed = np.minimum(speed, room)
         return np.vstack([np.maximum(speed, 0.0), omega])
 
 
 class SingleIntegratorModel(RobotModel):
-    """Single integrator x = (x m, y m), u = (vx m/s, vy m/s), x' = u.
+    """Single integrator x = (x, y) [m], u = (vx, vy) [m/s], x' = u.
 
-    The speed disc |u| <= v_max is replaced by the inscribed regular polygon with
-    ``settings.speed_polygon_sides`` sides, so every returned input has |u| <= v_max.
+    The speed disc |u| <= max_speed is replaced by the inscribed regular polygon with
+    ``settings.speed_polygon_sides`` sides, so every returned input has |u| <= max_speed.
     """
 
     nx = 2
 
-    def step(self, x: ca.SX, u: ca.SX) -> ca.SX:
+    def discrete_step(
+        self,
+        state: Components,
+        inputs: Components,
+        functions: tuple[Elementwise, Elementwise],
+    ) -> Components:
         """Exact discretisation x_{k+1} = x_k + dt u_k."""
-        return x + self.settings.dt * u
+        dt = self.settings.dt
+        return state[0] + dt * inputs[0], state[1] + dt * inputs[1]
 
     def state_residual(self, x: ca.SX, r: ca.SX) -> ca.SX:
         """Position error."""
@@ -325,19 +389,19 @@ class SingleIntegratorModel(RobotModel):
         angles = np.pi * np.arange(pairs) / pairs
         return np.column_stack([np.cos(angles), np.sin(angles)])
 
-    def _face_distance(self, v_max: FloatArray) -> FloatArray:
-        # floored at the smallest normal double so that v_max = 0 gives no equality rows
-        distance = v_max * math.cos(math.pi / self.settings.speed_polygon_sides)
+    def _face_distance(self, max_speed: FloatArray) -> FloatArray:
+        # floored at the smallest normal double so that max_speed = 0 gives no equality rows
+        distance = max_speed * math.cos(math.pi / self.settings.speed_polygon_sides)
         return cast(FloatArray, np.maximum(distance, np.finfo(float).tiny))
 
     def input_bounds(
-        self, v_max: FloatArray, omega_max: FloatArray
+        self, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """No box; the polygon rows |n_i . u| <= v_max cos(pi / sides)."""
-        m = v_max.size
+        """No box; the polygon rows |n_i . u| <= max_speed cos(pi / sides)."""
+        m = max_speed.size
         ubu = np.full((2, m), np.inf)
         rows = self.constraint_matrix().shape[0]
-        ubg = np.broadcast_to(self._face_distance(v_max), (rows, m)).astype(float)
+        ubg = np.broadcast_to(self._face_distance(max_speed), (rows, m)).astype(float)
         return -ubu, ubu, -ubg, ubg
 
     def project(
@@ -348,29 +412,18 @@ class SingleIntegratorModel(RobotModel):
         lbg: FloatArray,
         ubg: FloatArray,
     ) -> FloatArray:
-        """As :meth:`RobotModel.project`; a robot with v_max = 0 gets exactly zero."""
+        """As :meth:`RobotModel.project`; a robot with max_speed = 0 gets exactly zero."""
         u = super().project(inputs, lbu, ubu, lbg, ubg)
         u[:, :, ubg[0] <= np.finfo(float).tiny] = 0.0
         return u
 
-    def rollout(self, x0: FloatArray, inputs: FloatArray) -> FloatArray:
-        """x_k = x_0 + dt (u_0 + ... + u_{k-1})."""
-        steps = np.cumsum(inputs, axis=1) * self.settings.dt
-        return np.concatenate([x0[:, None, :], x0[:, None, :] + steps], axis=1)
-
     def nominal_input(
-        self, x: FloatArray, r: FloatArray, v_max: FloatArray, omega_max: FloatArray
+        self, x: FloatArray, r: FloatArray, max_speed: FloatArray, max_angular_speed: FloatArray
     ) -> FloatArray:
         """Proportional feedback 4 (r - x) 1/s, scaled into the speed polygon."""
         u = 4.0 * (r - x)
         rows = np.abs(self.constraint_matrix() @ u)
-        scale = np.minimum(1.0, self._face_distance(v_max) / np.maximum(rows.max(axis=0), 1e-12))
+        scale = np.minimum(
+            1.0, self._face_distance(max_speed) / np.maximum(rows.max(axis=0), 1e-12)
+        )
         return cast(FloatArray, u * scale)
-
-
-def _unicycle_rhs(x: ca.SX, u: ca.SX) -> ca.SX:
-    return ca.vertcat(u[0] * ca.cos(x[2]), u[0] * ca.sin(x[2]), u[1])
-
-
-def _unicycle_rhs_np(x: FloatArray, v: FloatArray, w: FloatArray) -> FloatArray:
-    return np.vstack([v * np.cos(x[2]), v * np.sin(x[2]), w])

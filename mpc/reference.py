@@ -8,19 +8,11 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mpc._validation import as_finite_array
+
 __all__ = ["Reference", "as_reference", "moving_positions"]
 
 ReferenceKind = Literal["point", "moving", "trajectory"]
-
-
-def _finite_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{name} must be numeric, got {value!r}") from error
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite, got {array!r}")
-    return array
 
 
 def _zeros2() -> NDArray[np.float64]:
@@ -30,14 +22,14 @@ def _zeros2() -> NDArray[np.float64]:
 
 
 def _vector2(value: ArrayLike, name: str) -> NDArray[np.float64]:
-    array = _finite_array(value, name)
+    array = as_finite_array(value, name)
     if array.shape != (2,):
         raise ValueError(f"{name} must have shape (2,), got shape {array.shape}")
     array.setflags(write=False)
     return array
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class Reference:
     """A planar position reference over the prediction horizon (world frame).
 
@@ -48,10 +40,10 @@ class Reference:
     kind : {"point", "moving", "trajectory"}
         Which constructor made it.
     position : ndarray
-        ``(2,)`` position at prediction step 0 (point, moving), m; or the ``(2, K)``
-        positions at steps 0..K-1 (trajectory), m.
+        ``(2,)`` position at prediction step 0 (point, moving), or the ``(2, K)``
+        positions at steps 0..K-1 (trajectory) [m].
     velocity : ndarray
-        ``(2,)`` constant velocity of a moving point, m/s (zero otherwise).
+        ``(2,)`` constant velocity of a moving point (zero otherwise) [m/s].
     """
 
     kind: ReferenceKind
@@ -60,35 +52,37 @@ class Reference:
 
     @classmethod
     def point(cls, xy: ArrayLike) -> Reference:
-        """Make a fixed point ``xy`` (m), the same at every prediction step."""
-        return cls("point", _vector2(xy, "xy"), _zeros2())
+        """Make a fixed point ``xy`` [m], the same at every prediction step."""
+        return cls(kind="point", position=_vector2(xy, "xy"), velocity=_zeros2())
 
     @classmethod
     def moving(cls, xy: ArrayLike, velocity: ArrayLike) -> Reference:
-        """Make a point at ``xy`` (m) now, moving with constant ``velocity`` (m/s).
+        """Make a point at ``xy`` [m] now, moving with constant ``velocity`` [m/s].
 
         Prediction step k is at ``xy + k * dt * velocity``.
         """
-        return cls("moving", _vector2(xy, "xy"), _vector2(velocity, "velocity"))
+        return cls(
+            kind="moving", position=_vector2(xy, "xy"), velocity=_vector2(velocity, "velocity")
+        )
 
     @classmethod
     def trajectory(cls, positions: ArrayLike) -> Reference:
-        """Make a trajectory from a ``(2, horizon + 1)`` array, column k at step k (m)."""
-        array = _finite_array(positions, "positions")
+        """Make a trajectory from a ``(2, horizon + 1)`` array, column k at step k [m]."""
+        array = as_finite_array(positions, "positions")
         if array.ndim != 2 or array.shape[0] != 2 or array.shape[1] < 1:
             raise ValueError(f"positions must have shape (2, horizon + 1), got shape {array.shape}")
         array.setflags(write=False)
-        return cls("trajectory", array, _zeros2())
+        return cls(kind="trajectory", position=array, velocity=_zeros2())
 
     def positions(self, horizon: int, dt: float) -> NDArray[np.float64]:
-        """Return the positions at prediction steps 0..horizon, shape ``(2, horizon + 1)``, m.
+        """Return the positions at prediction steps 0..horizon, shape ``(2, horizon + 1)`` [m].
 
         Parameters
         ----------
         horizon : int
             Number of prediction steps N.
         dt : float
-            Step length, s.
+            Step length [s].
 
         Raises
         ------
@@ -110,18 +104,18 @@ class Reference:
 def moving_positions(
     start: NDArray[np.float64], velocity: NDArray[np.float64], horizon: int, dt: float
 ) -> NDArray[np.float64]:
-    """Positions of M points moving at constant velocity, shape ``(2, horizon + 1, M)``, m.
+    """Positions of M points moving at constant velocity, shape ``(2, horizon + 1, M)`` [m].
 
     Parameters
     ----------
     start : ndarray
-        ``(2, M)`` positions at prediction step 0, m.
+        ``(2, M)`` positions at prediction step 0 [m].
     velocity : ndarray
-        ``(2, M)`` velocities, m/s (zero for a fixed point).
+        ``(2, M)`` velocities (zero for a fixed point) [m/s].
     horizon : int
         Number of prediction steps N.
     dt : float
-        Step length, s.
+        Step length [s].
     """
     steps = np.arange(horizon + 1) * dt
     return start[:, None, :] + velocity[:, None, :] * steps[None, :, None]
@@ -137,7 +131,7 @@ def as_reference(value: Reference | ArrayLike, name: str = "reference") -> Refer
     """
     if isinstance(value, Reference):
         return value
-    array = _finite_array(value, name)
+    array = as_finite_array(value, name)
     if array.shape != (2,):
         raise ValueError(
             f"{name} must be a Reference or a length-2 point, got an array of shape {array.shape}"

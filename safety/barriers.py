@@ -8,26 +8,25 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from safety._validation import (
-    as_box,
     as_finite_array,
     check_instance,
+    check_real,
     check_same_count,
-    positive_float,
 )
+from safety.constants import ARENA, MAX_LINEAR_SPEED
 from safety.engine import BarrierEngine
 from safety.report import FilterReport
 from safety.settings import BarrierSettings, SolverSettings, SpeedLimitMode, WheelLimits
 from safety.transforms import _heading, _projection_points, _si_to_uni, _uni_to_si
-from safety.wheels import _wheel_map, _wheel_rows
+from safety.wheels import _wheel_map, _wheel_rows, wheel_row_bound
 
 __all__ = ["SingleIntegratorBarrier", "UnicycleBarrier"]
-
-_ARENA = (-1.6, 1.6, -1.0, 1.0)
 
 _PairRhs = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 
@@ -36,9 +35,7 @@ def _unsafe_rhs(unsafe_gain: float | None, gain: float) -> _PairRhs | None:
     """Pair right sides with ``unsafe_gain h^3`` where ``h < 0`` (None: unchanged)."""
     if unsafe_gain is None:
         return None
-    ratio = positive_float(unsafe_gain, "unsafe_barrier_gain") / positive_float(
-        gain, "barrier_gain"
-    )
+    ratio = check_real(unsafe_gain, "unsafe_barrier_gain") / check_real(gain, "barrier_gain")
 
     def rhs(e: NDArray[np.float64], values: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.where(values < 0.0, values * ratio, values)
@@ -54,6 +51,52 @@ def _static_points(obstacles: ArrayLike | None) -> NDArray[np.float64] | None:
     if arr.size == 0:
         return None
     return as_finite_array(arr, "obstacles", (2, 3))[:2]
+
+
+@dataclass(slots=True, eq=False, kw_only=True)
+class _UnicycleCall:
+    """Validated unicycle inputs as the engine's points (static obstacles appended).
+
+    ``commands`` (2, N) ``(v, omega)``; ``heading`` (2, N) ``(cos, sin)`` of the robots;
+    ``nominal`` and ``points`` (2, N + M) projection point velocities and positions;
+    ``wheel_coef`` (N + M, 2, 2) or None; ``num_static`` M.
+    """
+
+    commands: NDArray[np.float64]
+    heading: NDArray[np.float64]
+    nominal: NDArray[np.float64]
+    points: NDArray[np.float64]
+    wheel_coef: NDArray[np.float64] | None
+    num_static: int
+
+
+def _unicycle_call(
+    dxu: ArrayLike,
+    x: ArrayLike,
+    obstacles: ArrayLike | None,
+    projection_distance: float,
+    wheel_map: NDArray[np.float64] | None,
+) -> _UnicycleCall:
+    """Validate a unicycle call and map it to projection points (both unicycle barriers)."""
+    u = as_finite_array(dxu, "dxu", 2)
+    poses = as_finite_array(x, "x", 3)
+    check_same_count(u, "dxu", poses, "x")
+    d = projection_distance
+    h = _heading(poses)
+    wheel_coef = None if wheel_map is None else _wheel_rows(h, wheel_map)
+    nominal = _uni_to_si(u, h, d)
+    points = _projection_points(poses, h, d)
+    static = _static_points(obstacles)
+    m = 0
+    if static is not None:
+        m = static.shape[1]
+        points = np.hstack((points, static))
+        nominal = np.hstack((nominal, np.zeros((2, m))))
+        if wheel_coef is not None:
+            wheel_coef = np.concatenate((wheel_coef, np.zeros((m, 2, 2))))
+    return _UnicycleCall(
+        commands=u, heading=h, nominal=nominal, points=points, wheel_coef=wheel_coef, num_static=m
+    )
 
 
 class _EngineFacade:
@@ -105,7 +148,7 @@ class SingleIntegratorBarrier(_EngineFacade):
         ``(xmin, xmax, ymin, ymax)`` [m]; None disables the boundary rows.
     boundary_gain : float or None, optional
         ``c`` [1/(m^2 s)]; None means ``0.4 * barrier_gain``.
-    magnitude_limit : float or array_like, optional
+    max_speed : float or array_like, optional
         Speed limit [m/s], scalar or one per robot (then the robot count is fixed).
     speed_limit : {"prescale", "octagon", "both"}, optional
         How the limit is applied (see :class:`BarrierSettings`).  Only ``"octagon"`` and
@@ -141,9 +184,9 @@ class SingleIntegratorBarrier(_EngineFacade):
         self,
         safety_radius: float = 0.17,
         barrier_gain: float = 100.0,
-        boundary: tuple[float, float, float, float] | None = _ARENA,
+        boundary: tuple[float, float, float, float] | None = ARENA,
         boundary_gain: float | None = None,
-        magnitude_limit: float | ArrayLike = 0.2,
+        max_speed: float | ArrayLike = MAX_LINEAR_SPEED,
         speed_limit: SpeedLimitMode = "prescale",
         solver: str = "osqp",
         *,
@@ -156,9 +199,9 @@ class SingleIntegratorBarrier(_EngineFacade):
         settings = BarrierSettings(
             safety_radius=safety_radius,
             barrier_gain=barrier_gain,
-            boundary=None if boundary is None else as_box(boundary, "boundary"),
+            boundary=boundary,  # type: ignore[arg-type]  (validated by BarrierSettings)
             boundary_gain=boundary_gain,
-            magnitude_limit=magnitude_limit,  # type: ignore[arg-type]
+            max_speed=max_speed,  # type: ignore[arg-type]
             speed_limit=speed_limit,
         )
         self._engine = BarrierEngine(
@@ -221,7 +264,7 @@ class UnicycleBarrier(_EngineFacade):
         Box ``(xmin, xmax, ymin, ymax)`` [m] for the projection points.
     boundary_gain : float or None, optional
         ``c`` [1/(m^2 s)]; None means ``0.4 * barrier_gain``.
-    magnitude_limit : float or array_like, optional
+    max_speed : float or array_like, optional
         Speed limit of each projection point [m/s], scalar or one per robot.
     speed_limit : {"prescale", "octagon", "both"}, optional
         As for :class:`SingleIntegratorBarrier` (Robotarium v2 uses ``"octagon"``).
@@ -230,7 +273,7 @@ class UnicycleBarrier(_EngineFacade):
     point_safety_radius : float or None, optional
         Radius [m] kept between projection points.  None means ``Ds + 2 d``, which
         guarantees centre distances ``>= Ds`` (as Robotarium v2; v1 used ``Ds + d``).
-    angular_limit : float or None, optional
+    max_angular_speed : float or None, optional
         Clip ``omega`` to this [rad/s] after the filter (Robotarium v1: pi).  Clipping
         can break the guarantee; None (default) does not clip.
     wheel_limits : WheelLimits or None, optional
@@ -240,7 +283,7 @@ class UnicycleBarrier(_EngineFacade):
         without a fallback, every returned command has ``|phi| <= max_wheel_speed``
         [rad/s] and a strict check such as the Robotarium's counts no actuator
         violation (see :func:`safety.wheels.wheel_speeds`).  None (default)
-        keeps the Robotarium's rows.  (A later ``angular_limit`` clip keeps them: it moves
+        keeps the Robotarium's rows.  (A later ``max_angular_speed`` clip keeps them: it moves
         both wheel speeds towards ``v / r``.)
     num_robots : int or None, optional
         Pin the robot count (see :class:`SingleIntegratorBarrier`).
@@ -261,14 +304,14 @@ class UnicycleBarrier(_EngineFacade):
         safety_radius: float = 0.12,
         barrier_gain: float = 150.0,
         projection_distance: float = 0.03,
-        boundary: Sequence[float] | None = _ARENA,
+        boundary: Sequence[float] | None = ARENA,
         boundary_gain: float | None = None,
-        magnitude_limit: float | ArrayLike = 0.2,
+        max_speed: float | ArrayLike = MAX_LINEAR_SPEED,
         speed_limit: SpeedLimitMode = "octagon",
         solver: str = "osqp",
         *,
         point_safety_radius: float | None = None,
-        angular_limit: float | None = None,
+        max_angular_speed: float | None = None,
         wheel_limits: WheelLimits | None = None,
         num_robots: int | None = None,
         solver_settings: SolverSettings | None = None,
@@ -278,32 +321,33 @@ class UnicycleBarrier(_EngineFacade):
         check_instance(solver_settings, SolverSettings, "solver_settings")
         self._pair_rhs = _unsafe_rhs(unsafe_barrier_gain, barrier_gain)
         self.wheel_limits = wheel_limits
-        self.safety_radius = positive_float(safety_radius, "safety_radius")
-        self.projection_distance = positive_float(projection_distance, "projection_distance")
+        self.safety_radius = check_real(safety_radius, "safety_radius")
+        self.projection_distance = check_real(projection_distance, "projection_distance")
         self._wheel_map = (
             None if wheel_limits is None else _wheel_map(self.projection_distance, wheel_limits)
         )
         radius = (
             self.safety_radius + 2.0 * self.projection_distance
             if point_safety_radius is None
-            else positive_float(point_safety_radius, "point_safety_radius")
+            else check_real(point_safety_radius, "point_safety_radius")
         )
-        self.angular_limit = (
-            None if angular_limit is None else positive_float(angular_limit, "angular_limit")
+        self.max_angular_speed = (
+            None
+            if max_angular_speed is None
+            else check_real(max_angular_speed, "max_angular_speed")
         )
         settings = BarrierSettings(
             safety_radius=radius,
             barrier_gain=barrier_gain,
-            boundary=None if boundary is None else as_box(boundary, "boundary"),
+            boundary=boundary,  # type: ignore[arg-type]  (validated by BarrierSettings)
             boundary_gain=boundary_gain,
-            magnitude_limit=magnitude_limit,  # type: ignore[arg-type]
+            max_speed=max_speed,  # type: ignore[arg-type]
             speed_limit=speed_limit,
         )
         solver_settings = solver_settings or SolverSettings()
         wheel_bound = None
         if wheel_limits is not None:
-            phi_max = wheel_limits.max_wheel_speed
-            wheel_bound = phi_max * (1.0 - 1e-9) - solver_settings.feasibility_tol
+            wheel_bound = wheel_row_bound(wheel_limits, solver_settings.feasibility_tol)
         self._engine = BarrierEngine(
             settings, solver, solver_settings, num_robots, wheel_bound=wheel_bound
         )
@@ -329,7 +373,7 @@ class UnicycleBarrier(_EngineFacade):
         -------
         numpy.ndarray, shape (2, N)
             Safe commands ``(v [m/s], omega [rad/s])``; a nominal that satisfies every row
-            is returned bit for bit (``omega`` clipped if ``angular_limit`` is set).
+            is returned bit for bit (``omega`` clipped if ``max_angular_speed`` is set).
 
         Raises
         ------
@@ -338,32 +382,20 @@ class UnicycleBarrier(_EngineFacade):
             different from the pinned one.
         """
         t0 = time.perf_counter()
-        u = as_finite_array(dxu, "dxu", 2)
-        poses = as_finite_array(x, "x", 3)
-        check_same_count(u, "dxu", poses, "x")
         d = self.projection_distance
-        h = _heading(poses)
-        wheel_coef = None if self._wheel_map is None else _wheel_rows(h, self._wheel_map)
-        nominal = _uni_to_si(u, h, d)
-        points = _projection_points(poses, h, d)
-        static = _static_points(obstacles)
-        m = 0
-        if static is not None:
-            m = static.shape[1]
-            points = np.hstack((points, static))
-            nominal = np.hstack((nominal, np.zeros((2, m))))
-            if wheel_coef is not None:
-                wheel_coef = np.concatenate((wheel_coef, np.zeros((m, 2, 2))))
+        call = _unicycle_call(dxu, x, obstacles, d, self._wheel_map)
+        m = call.num_static
         safe = self._engine.filter(
-            nominal, points, t0, wheel_coef, pair_rhs=self._pair_rhs, num_static=m
+            call.nominal, call.points, t0, call.wheel_coef, pair_rhs=self._pair_rhs, num_static=m
         )
         if m:
-            safe, nominal = safe[:, :-m], nominal[:, :-m]
+            safe = safe[:, :-m]
         report = self._engine.last_report
         assert report is not None
         # The round trip u -> point velocity -> u is exact only up to rounding: a nominal
         # that passed every row unchanged is returned bit for bit.
-        out = u.copy() if report.max_correction == 0.0 else _si_to_uni(safe, h, d, None)
-        if self.angular_limit is not None:
-            np.clip(out[1], -self.angular_limit, self.angular_limit, out=out[1])
+        u = call.commands
+        out = u.copy() if report.max_correction == 0.0 else _si_to_uni(safe, call.heading, d, None)
+        if self.max_angular_speed is not None:
+            np.clip(out[1], -self.max_angular_speed, self.max_angular_speed, out=out[1])
         return out

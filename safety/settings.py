@@ -24,6 +24,7 @@ boundary gain ``c`` [1/(m^2 s)] and box ``[xmin, xmax, ymin, ymax]`` [m]:
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -32,7 +33,8 @@ import numpy as np
 import qpsolvers
 from numpy.typing import ArrayLike, NDArray
 
-from safety._validation import as_box, positive_float
+from safety._validation import as_box, check_choice, check_instance, check_integer, check_real
+from safety.constants import ARENA, BASE_LENGTH, MAX_LINEAR_SPEED, MAX_WHEEL_SPEED, WHEEL_RADIUS
 
 __all__ = [
     "SPEED_LIMIT_MODES",
@@ -46,26 +48,23 @@ SpeedLimitMode = Literal["prescale", "octagon", "both"]
 SPEED_LIMIT_MODES: tuple[str, ...] = ("prescale", "octagon", "both")
 
 
-def _limit_tuple(value: float | ArrayLike) -> float | tuple[float, ...]:
+def _speed_limits(value: float | ArrayLike) -> float | tuple[float, ...]:
+    """``max_speed`` as one float, or a tuple with one positive float per robot."""
+    expectation = "a finite number > 0 [m/s] or a 1-D array of them, one per robot"
     if isinstance(value, str | bytes | bool) or value is None:
-        raise ValueError(
-            f"magnitude_limit must be a positive number [m/s] or one per robot, got {value!r}"
-        )
+        raise ValueError(f"max_speed must be {expectation}, got {value!r}")
+    if isinstance(value, numbers.Real):
+        return check_real(value, "max_speed")
     try:
-        arr = np.asarray(value, dtype=np.float64) if not isinstance(value, int | float) else None
+        arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(
-            f"magnitude_limit must be a positive number [m/s] or one per robot, got {value!r}"
-        ) from exc
-    if arr is None or arr.ndim == 0:
-        return positive_float(float(value if arr is None else arr), "magnitude_limit")
+        raise ValueError(f"max_speed must be {expectation}, got {value!r}") from exc
+    if arr.ndim == 0:
+        return check_real(float(arr), "max_speed")
     if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(
-            f"magnitude_limit must be a positive scalar or a 1-D array with one entry per "
-            f"robot, got shape {arr.shape}"
-        )
+        raise ValueError(f"max_speed must be {expectation}, got shape {arr.shape}")
     if not (np.isfinite(arr).all() and (arr > 0).all()):
-        raise ValueError(f"magnitude_limit entries must be finite and positive, got {arr.tolist()}")
+        raise ValueError(f"max_speed must be {expectation}, got {arr.tolist()}")
     return tuple(float(a) for a in arr)
 
 
@@ -87,7 +86,7 @@ class BarrierSettings:
     boundary_gain : float or None
         ``c`` [1/(m^2 s)] of the boundary rows; ``None`` means ``0.4 * barrier_gain`` as on
         the Robotarium.
-    magnitude_limit : float or tuple of float
+    max_speed : float or tuple of float
         Speed limit per robot [m/s]: a scalar for all robots or one entry per robot (an
         array input is stored as a tuple; it fixes the robot count).
     speed_limit : {"prescale", "octagon", "both"}
@@ -99,31 +98,26 @@ class BarrierSettings:
 
     safety_radius: float = 0.17
     barrier_gain: float = 100.0
-    boundary: tuple[float, float, float, float] | None = (-1.6, 1.6, -1.0, 1.0)
+    boundary: tuple[float, float, float, float] | None = ARENA
     boundary_gain: float | None = None
-    magnitude_limit: float | tuple[float, ...] = 0.2
+    max_speed: float | tuple[float, ...] = MAX_LINEAR_SPEED
     speed_limit: SpeedLimitMode = "prescale"
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "safety_radius", positive_float(self.safety_radius, "safety_radius")
-        )
-        object.__setattr__(self, "barrier_gain", positive_float(self.barrier_gain, "barrier_gain"))
+        object.__setattr__(self, "safety_radius", check_real(self.safety_radius, "safety_radius"))
+        object.__setattr__(self, "barrier_gain", check_real(self.barrier_gain, "barrier_gain"))
         if self.boundary_gain is not None:
             object.__setattr__(
-                self, "boundary_gain", positive_float(self.boundary_gain, "boundary_gain")
+                self, "boundary_gain", check_real(self.boundary_gain, "boundary_gain")
             )
-        object.__setattr__(self, "magnitude_limit", _limit_tuple(self.magnitude_limit))
-        if self.speed_limit not in SPEED_LIMIT_MODES:
-            raise ValueError(
-                f"speed_limit must be one of {SPEED_LIMIT_MODES}, got {self.speed_limit!r}"
-            )
+        object.__setattr__(self, "max_speed", _speed_limits(self.max_speed))
+        check_choice(self.speed_limit, "speed_limit", SPEED_LIMIT_MODES)
         if self.boundary is not None:
             xmin, xmax, ymin, ymax = as_box(self.boundary, "boundary")
             if xmax - xmin <= self.safety_radius or ymax - ymin <= self.safety_radius:
                 raise ValueError(
-                    f"boundary {self.boundary!r} leaves no room for a robot: each side must be "
-                    f"longer than safety_radius = {self.safety_radius} m"
+                    f"boundary must have both sides longer than safety_radius = "
+                    f"{self.safety_radius} m (room for a robot), got {self.boundary!r}"
                 )
             object.__setattr__(self, "boundary", (xmin, xmax, ymin, ymax))
 
@@ -144,8 +138,8 @@ class BarrierSettings:
 
     @property
     def fixed_robot_count(self) -> int | None:
-        """Robot count implied by a per-robot ``magnitude_limit`` (None for a scalar)."""
-        return len(self.magnitude_limit) if isinstance(self.magnitude_limit, tuple) else None
+        """Robot count implied by a per-robot ``max_speed`` (None for a scalar)."""
+        return len(self.max_speed) if isinstance(self.max_speed, tuple) else None
 
     def limits(self, num_robots: int) -> NDArray[np.float64]:
         """Per-robot speed limits [m/s] as an array of length ``num_robots``.
@@ -165,14 +159,14 @@ class BarrierSettings:
         ValueError
             If a per-robot limit was given for a different number of robots.
         """
-        if isinstance(self.magnitude_limit, tuple):
-            if len(self.magnitude_limit) != num_robots:
+        if isinstance(self.max_speed, tuple):
+            if len(self.max_speed) != num_robots:
                 raise ValueError(
-                    f"magnitude_limit has {len(self.magnitude_limit)} entries but the call has "
+                    f"max_speed has {len(self.max_speed)} entries but the call has "
                     f"{num_robots} robots"
                 )
-            return np.array(self.magnitude_limit, dtype=np.float64)
-        return np.full(num_robots, float(self.magnitude_limit))
+            return np.array(self.max_speed, dtype=np.float64)
+        return np.full(num_robots, float(self.max_speed))
 
 
 @dataclass(frozen=True)
@@ -247,32 +241,22 @@ class SolverSettings:
 
     def __post_init__(self) -> None:
         for name in ("eps_abs", "eps_rel", "feasibility_tol", "slack_penalty", "active_tol"):
-            object.__setattr__(self, name, positive_float(getattr(self, name), name))
+            object.__setattr__(self, name, check_real(getattr(self, name), name))
         object.__setattr__(
             self,
             "screen_margin",
-            positive_float(self.screen_margin, "screen_margin", allow_zero=True),
+            check_real(self.screen_margin, "screen_margin", strict=False),
         )
         for name in ("max_iter", "check_termination"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
-            object.__setattr__(self, name, int(value))
+            object.__setattr__(self, name, check_integer(getattr(self, name), name, minimum=1))
         if self.time_limit is not None:
-            object.__setattr__(self, "time_limit", positive_float(self.time_limit, "time_limit"))
-        if self.refine_solver is not None:
-            if not isinstance(self.refine_solver, str):
-                raise ValueError(
-                    f"refine_solver must be a string or None, got {self.refine_solver!r}"
-                )
-            if self.refine_solver not in qpsolvers.available_solvers:
-                object.__setattr__(self, "refine_solver", None)
-        if not isinstance(self.solver_options, Mapping):
-            raise ValueError(
-                f"solver_options must be a mapping, got {type(self.solver_options).__name__}"
-            )
+            object.__setattr__(self, "time_limit", check_real(self.time_limit, "time_limit"))
+        check_instance(self.refine_solver, str, "refine_solver")
+        if self.refine_solver not in qpsolvers.available_solvers:  # documented: not installed
+            object.__setattr__(self, "refine_solver", None)
+        check_instance(self.solver_options, Mapping, "solver_options", optional=False)
         if self.work_limit is not None:
-            object.__setattr__(self, "work_limit", positive_float(self.work_limit, "work_limit"))
+            object.__setattr__(self, "work_limit", check_real(self.work_limit, "work_limit"))
 
 
 @dataclass(frozen=True)
@@ -286,25 +270,25 @@ class WheelLimits:
     and the robot can execute it only if ``|phi_L| <= phi_max`` and ``|phi_R| <= phi_max``:
     a diamond in the ``(v, omega)`` plane with vertices ``v = +-r phi_max`` and
     ``omega = +-2 r phi_max / L``.  The defaults are the Robotarium v2 GRITSBot
-    (REFERENCE.md sections 1-2); v1 used ``base_length = 0.105``.
+    (:mod:`safety.constants`, from rps V2.0.0); v1 used ``base_length = 0.105``.
 
     Attributes
     ----------
     wheel_radius : float
-        ``r`` [m].
+        ``r``, the wheel radius [m].
     base_length : float
-        ``L`` [m], the distance between the wheels.
+        ``L``, the distance between the wheels [m].
     max_wheel_speed : float
-        ``phi_max`` [rad/s], the largest wheel speed the robot accepts.
+        ``phi_max``, the largest wheel speed the robot accepts [rad/s].
     """
 
-    wheel_radius: float = 0.016
-    base_length: float = 0.11
-    max_wheel_speed: float = 12.5
+    wheel_radius: float = WHEEL_RADIUS
+    base_length: float = BASE_LENGTH
+    max_wheel_speed: float = MAX_WHEEL_SPEED
 
     def __post_init__(self) -> None:
         for name in ("wheel_radius", "base_length", "max_wheel_speed"):
-            object.__setattr__(self, name, positive_float(getattr(self, name), name))
+            object.__setattr__(self, name, check_real(getattr(self, name), name))
 
     @property
     def max_linear_speed(self) -> float:

@@ -24,10 +24,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from safety._validation import as_finite_array
+from safety._validation import as_finite_array, check_instance
 from safety.settings import WheelLimits
 
-__all__ = ["wheel_speeds"]
+__all__ = ["wheel_row_bound", "wheel_speeds"]
 
 
 def _wheel_map(d: float, wheels: WheelLimits) -> NDArray[np.float64]:
@@ -63,6 +63,16 @@ def _wheel_entries(num_robots: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]
     return rows, cols
 
 
+def wheel_row_bound(wheels: WheelLimits, feasibility_tol: float) -> float:
+    """Bound of the wheel rows in the QP: ``phi_max`` tightened against rounding [rad/s].
+
+    Tightened by ``feasibility_tol`` (the accepted row violation) plus a relative 1e-9 (the
+    rounding of the (v, omega) round trip), so that every answer accepted without a
+    fallback drives its wheels at most at ``phi_max``.
+    """
+    return wheels.max_wheel_speed * (1.0 - 1e-9) - feasibility_tol
+
+
 def wheel_speeds(dxu: ArrayLike, wheels: WheelLimits) -> NDArray[np.float64]:
     """Wheel speeds commanded by unicycle commands.
 
@@ -85,7 +95,6 @@ def wheel_speeds(dxu: ArrayLike, wheels: WheelLimits) -> NDArray[np.float64]:
         On a wrong shape, a non-finite entry, or ``wheels`` not a :class:`WheelLimits`.
     """
     u = as_finite_array(dxu, "dxu", 2)
-    if not isinstance(wheels, WheelLimits):
-        raise ValueError(f"wheels must be a WheelLimits, got {type(wheels).__name__}")
+    check_instance(wheels, WheelLimits, "wheels", optional=False)
     half_turn = 0.5 * wheels.base_length * u[1]
     return np.vstack([u[0] - half_turn, u[0] + half_turn]) / wheels.wheel_radius

@@ -12,10 +12,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from gutopt.games._strategies import clean_distribution
-from gutopt.games._validation import as_count, as_payoff_pair
+from gutopt.games._validation import as_payoff_pair, check_integer
 from gutopt.games.certificates import certificate_tol, nash_regrets
 from gutopt.games.equilibrium import Equilibrium
-from gutopt.games.lp import INFEASIBLE, SolverError, resolve_backend, solve_lp
+from gutopt.games.lp import LinearProgram, LPStatus, SolverError, resolve_backend, solve_lp
 
 #: Default cap on the number of support pairs, ``C(m + n, m) - 1`` (one LP each).
 MAX_SUPPORT_PAIRS = 100_000
@@ -76,12 +76,15 @@ def _support_lp(
     lb[iu] = lb[iv] = -np.inf
     ub = np.ones(nv)
     ub[iu] = ub[iv] = np.inf
-    sol = solve_lp(c, G, np.zeros(G.shape[0]), A_eq, b_eq, lb, ub, backend=backend)
-    if sol.status == INFEASIBLE:
+    problem = LinearProgram(
+        c=c, A_ub=G, b_ub=np.zeros(G.shape[0]), A_eq=A_eq, b_eq=b_eq, lower=lb, upper=ub
+    )
+    sol = solve_lp(problem, backend=backend)
+    if sol.status is LPStatus.INFEASIBLE:
         return None
     if not sol.success:
         raise SolverError(
-            f"support LP for rows {rows}, columns {cols} failed: status {sol.status!r}"
+            f"support LP for rows {rows}, columns {cols} failed: status {sol.describe()!r}"
         )
     x = np.zeros(m)
     y = np.zeros(n)
@@ -194,7 +197,7 @@ def nash_equilibria(
     Parameters
     ----------
     A, B : array_like
-        Row and column payoff matrices, shape ``(m, n)`` (payoff units); both maximise.
+        Row and column payoff matrices, shape ``(m, n)`` [payoff units]; both maximise.
     backend : str
         LP backend: ``"auto"``, ``"highspy"`` or ``"scipy"``.
     max_support_pairs : int
@@ -226,16 +229,17 @@ def nash_equilibria(
     start = time.perf_counter()
     a, b = as_payoff_pair(A, B)
     backend = resolve_backend(backend)
-    max_support_pairs = as_count(max_support_pairs, "max_support_pairs")
-    max_degenerate_pairs = as_count(max_degenerate_pairs, "max_degenerate_pairs")
+    max_support_pairs = check_integer(max_support_pairs, "max_support_pairs", minimum=1)
+    max_degenerate_pairs = check_integer(max_degenerate_pairs, "max_degenerate_pairs", minimum=1)
     m, n = a.shape
     row_tol, col_tol = certificate_tol(a), certificate_tol(b)
     degenerate_game = _pure_degenerate(a, b, row_tol, col_tol)
     n_pairs = math.comb(m + n, m) - 1
     if n_pairs > max_support_pairs and not degenerate_game:
         raise ValueError(
-            f"a {m}x{n} game has {n_pairs} support pairs, more than max_support_pairs="
-            f"{max_support_pairs}; raise the cap or use solve_zero_sum/correlated_equilibrium"
+            f"max_support_pairs must be at least the {n_pairs} support pairs of a {m}x{n} "
+            f"game, got {max_support_pairs} (raise the cap, or use solve_zero_sum or "
+            "correlated_equilibrium)"
         )
     sa = float(np.max(np.abs(a))) or 1.0
     sb = float(np.max(np.abs(b))) or 1.0
@@ -313,10 +317,10 @@ def _equilibria(
             col_strategy=y,
             row_value=float(x @ a @ y),
             col_value=float(x @ b @ y),
-            status="optimal",
+            status=LPStatus.OPTIMAL,
             solve_time=elapsed,
             method="support-enumeration",
-            degenerate=deg,
+            degenerate=bool(deg),
             row_tol=row_tol,
             col_tol=col_tol,
             backend=backend,

@@ -1,8 +1,9 @@
 """Closed loop through UnicycleBarrier with the Robotarium v2 step semantics.
 
-The simulator step is written here from REFERENCE.md section 2 (the arena lives in gutopt,
-which the safety tests must not import): wheel thresholding at 12.5 rad/s with r = 0.016 m
-and L = 0.11 m, forward Euler with the old heading, heading wrap.
+The simulator step is written here as rps V2.0.0 steps (docs/safety.md, docs/mpc.md; the
+arena lives in gutopt, which the safety tests must not import): wheel thresholding at
+12.5 rad/s with r = 0.016 m and L = 0.11 m, forward Euler with the old heading, heading
+wrap.
 """
 
 from __future__ import annotations
@@ -125,7 +126,7 @@ def test_wheel_limits_make_every_command_executable_in_the_swap():
 def test_heterogeneous_speed_limits_hold_in_closed_loop(limits):
     poses = np.array([[-1.0, 1.0, 0.0], [0.0, 0.0, 0.6], [0.0, np.pi, -np.pi / 2]])
     goals = np.array([[1.0, -1.0, 0.0], [0.0, 0.0, -0.6]])
-    barrier = UnicycleBarrier(magnitude_limit=limits)
+    barrier = UnicycleBarrier(max_speed=limits)
     d = barrier.projection_distance
     for _ in range(300):
         dxi = 2.0 * (goals - projection_points(poses, d))  # deliberately too fast
