@@ -1,37 +1,45 @@
-"""Pursuit controllers and tracking layers of the closed loop.
+"""The two stages between a pursuit state and the robots' commands.
 
-- Controllers turn a :class:`~gutopt.pursuit.PursuitState` into one reference point per
-  pursuer (:class:`PursuitCommand`): :class:`CBPursuit` and :class:`PPPursuit` (the
-  baselines, every pursuer chasing the evader itself) and :class:`GUTPursuit` (the
-  Game-theoretic Utility Tree choosing a formation and a tactic) and :class:`VoronoiPursuit`
-  (the cooperative Voronoi-partition baseline).
-- Trackers turn reference points into unicycle commands: :class:`MPCTracker` (per-robot
-  CasADi MPC, the default; imported lazily) or :class:`ProportionalTracker` (the
-  Robotarium's plain single-integrator-to-unicycle mapping, for ablations and hardware).
+- :mod:`gutopt.control.controllers` (decision -> references): :class:`GUTPursuit`,
+  :class:`CBPursuit`, :class:`PPPursuit`, :class:`VoronoiPursuit`, each a
+  :class:`PursuitController` turning a :class:`~gutopt.pursuit.PursuitState` into one
+  reference point per pursuer (:class:`PursuitCommand`);
+- :mod:`gutopt.control.tracking` (references -> commands): :class:`MPCTracker` (per-robot
+  CasADi MPC, the default; imported lazily) and :class:`ProportionalTracker` (the
+  Robotarium's go-to-point law), each a :class:`Tracker`;
+- :class:`VelocityEstimator` (:mod:`gutopt.control.estimation`): the evader-velocity
+  estimate the state carries.
 
-Everything but :class:`MPCTracker` runs on numpy and scipy alone.
+Every name is re-exported here, the import path to use. Everything but
+:class:`MPCTracker` runs on numpy and scipy alone.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from gutopt.control.base import PursuitCommand, PursuitController
-from gutopt.control.baselines import CBPursuit, PPPursuit
+from gutopt.control.controllers import (
+    CBPursuit,
+    DecisionFailure,
+    DecisionRecord,
+    GUTPursuit,
+    PPPursuit,
+    PursuitCommand,
+    PursuitController,
+    VoronoiPursuit,
+)
 from gutopt.control.estimation import VelocityEstimator
-from gutopt.control.gut_controller import DecisionFailure, DecisionRecord, GUTPursuit
 from gutopt.control.tracking import ProportionalTracker, Tracker
-from gutopt.control.voronoi import VoronoiPursuit
 
 if TYPE_CHECKING:
-    from gutopt.control.mpc_tracker import MPCTracker
+    from gutopt.control.tracking.mpc_tracker import MPCTracker
 
 
 def __getattr__(name: str) -> object:
     # MPCTracker needs CasADi: imported on first use, so that the controllers, the estimator
     # and the proportional tracker run where only numpy and scipy exist (the Robotarium).
     if name == "MPCTracker":
-        from gutopt.control.mpc_tracker import MPCTracker
+        from gutopt.control.tracking.mpc_tracker import MPCTracker
 
         return MPCTracker
     raise AttributeError(f"module 'gutopt.control' has no attribute {name!r}")

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from gutopt.control.base import PursuitController
-from gutopt.control.baselines import CBPursuit, PPPursuit
-from gutopt.control.gut_controller import GUTPursuit
-from gutopt.control.voronoi import VoronoiPursuit
+from gutopt.control.controllers.base import PursuitController
+from gutopt.control.controllers.baselines import CBPursuit, PPPursuit
+from gutopt.control.controllers.gut import GUTPursuit
+from gutopt.control.controllers.voronoi import VoronoiPursuit
 from gutopt.episode.config import EpisodeConfig
 from gutopt.pursuit import (
     AUTHORS_WAYPOINT_SETTINGS,

@@ -55,6 +55,13 @@ from gutopt.pursuit.formations import (
     semicircle,
 )
 from gutopt.pursuit.gut import LEVEL1_NODE, build_pursuit_gut, decide_pursuit, level2_node_name
+from gutopt.pursuit.payoffs import (
+    AGGREGATES,
+    FormationCosts,
+    PursuitUtilityCoefficients,
+    PursuitUtilityModel,
+    TacticCosts,
+)
 from gutopt.pursuit.state import BOX_TOLERANCE, PursuitState
 from gutopt.pursuit.tactics import (
     STATIC_SPEED,
@@ -68,13 +75,6 @@ from gutopt.pursuit.tactics import (
     pure_pursuit,
     pure_pursuit_capture_time,
     tactic_command,
-)
-from gutopt.pursuit.utilities import (
-    AGGREGATES,
-    FormationCosts,
-    PursuitUtilityCoefficients,
-    PursuitUtilityModel,
-    TacticCosts,
 )
 from gutopt.pursuit.voronoi import (
     EvaderCell,

@@ -6,7 +6,7 @@ node per formation, ``"tactic|circle"`` and ``"tactic|semicircle"``, hanging und
 strategy whatever the evader does): team ``pp`` / ``cb`` against evader
 ``change_direction`` / ``change_speed``, team payoff ``-beta_b d_t(b)`` (expected distance).
 All games are zero-sum (one LP each). The payoffs come from
-:class:`~gutopt.pursuit.utilities.PursuitUtilityModel`.
+:class:`~gutopt.pursuit.payoffs.PursuitUtilityModel`.
 
 The decision's ``team_path`` is ``(formation, tactic)``, e.g. ``("circle", "cb")``. Exact
 ties go to the first strategy in :data:`~gutopt.pursuit.formations.FORMATIONS` (circle) /
@@ -22,9 +22,9 @@ import numpy as np
 
 from gutopt.pursuit.evaders import APPROACHES, PERTURBATIONS, EvaderSettings
 from gutopt.pursuit.formations import FORMATIONS, FormationSettings
+from gutopt.pursuit.payoffs import PursuitUtilityCoefficients, PursuitUtilityModel
 from gutopt.pursuit.state import PursuitState
 from gutopt.pursuit.tactics import TACTICS
-from gutopt.pursuit.utilities import PursuitUtilityCoefficients, PursuitUtilityModel
 from gutopt.tree import Decision, GameNode, UtilityTree
 
 #: Name of the level-1 node.

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from gutopt import constants
 from gutopt.control.estimation import VelocityEstimator
-from gutopt.control.tracking import ProportionalTracker
+from gutopt.control.tracking.proportional import ProportionalTracker
 from gutopt.episode.components import make_controller, make_evader
 from gutopt.episode.config import EpisodeConfig
 from gutopt.geometry import ARENA

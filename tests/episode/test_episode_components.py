@@ -5,7 +5,7 @@ import pytest
 
 from gutopt import constants
 from gutopt.control import CBPursuit, GUTPursuit, PPPursuit, ProportionalTracker, VelocityEstimator
-from gutopt.control.tracking import clip_speeds
+from gutopt.control.tracking.proportional import clip_speeds
 from gutopt.metrics import EnergyMeter, pairwise_min_distance
 from gutopt.pursuit import PursuitState
 from gutopt.scenarios import default_scenario, random_scenario

@@ -80,7 +80,7 @@ def test_module_level_import_outside_the_allow_list_is_refused():
     with pytest.raises(bd.BundleError, match="safety"):
         bd.bundle("gutopt.episode.loop")
     with pytest.raises(bd.BundleError, match="mpc"):
-        bd.bundle("gutopt.control.mpc_tracker")
+        bd.bundle("gutopt.control.tracking.mpc_tracker")
 
 
 def test_export_validates_before_writing(tmp_path):

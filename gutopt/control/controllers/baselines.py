@@ -7,7 +7,7 @@ safety layers as the GUT's, so a comparison isolates the decision layer.
 
 from __future__ import annotations
 
-from gutopt.control.base import TACTIC_BOX, PursuitCommand
+from gutopt.control.controllers.base import TACTIC_BOX, PursuitCommand
 from gutopt.geometry import Box
 from gutopt.pursuit import PursuitState, tactic_command
 

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 from gutopt import constants
-from gutopt.control.base import TACTIC_BOX, PursuitCommand
+from gutopt.control.controllers.base import TACTIC_BOX, PursuitCommand
 from gutopt.games import SolverError
 from gutopt.geometry import Box
 from gutopt.pursuit import (

@@ -10,7 +10,7 @@ method's.
 
 from __future__ import annotations
 
-from gutopt.control.base import PursuitCommand
+from gutopt.control.controllers.base import PursuitCommand
 from gutopt.pursuit import EvaderCell, PursuitState, pure_pursuit, voronoi_references
 
 __all__ = ["VoronoiPursuit"]

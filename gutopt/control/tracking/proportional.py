@@ -1,45 +1,15 @@
-"""Tracking layers: from reference points to unicycle commands (v, omega)."""
+"""The Robotarium's go-to-point law as a tracking layer (numpy only)."""
 
 from __future__ import annotations
 
 import math
-from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gutopt.unicycle import projection_points, si_to_uni
 
-__all__ = ["ProportionalTracker", "Tracker", "clip_speeds"]
-
-
-class Tracker(Protocol):
-    """What the closed loop needs from a tracking layer."""
-
-    name: str
-
-    def reset(self) -> None:
-        """Forget all state (warm starts) before a new episode."""
-        ...
-
-    def track(
-        self,
-        poses: NDArray[np.float64],
-        references: NDArray[np.float64],
-        max_speed: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """Unicycle commands, shape (2, N), driving each robot towards its reference.
-
-        Parameters
-        ----------
-        poses : numpy.ndarray, shape (3, N)
-            Robot poses (m, m, rad).
-        references : numpy.ndarray, shape (2, N)
-            Reference points (m).
-        max_speed : numpy.ndarray, shape (N,)
-            Each robot's linear speed limit (m/s), to be respected by the commands.
-        """
-        ...
+__all__ = ["ProportionalTracker", "clip_speeds"]
 
 
 def clip_speeds(dxi: ArrayLike, max_speed: ArrayLike) -> NDArray[np.float64]:
