@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -9,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gutopt import constants
+from gutopt._validation import check_instance, check_number, fail
 
 
 def wrap_angle(theta: ArrayLike) -> NDArray[np.float64]:
@@ -28,6 +30,25 @@ def wrap_angle(theta: ArrayLike) -> NDArray[np.float64]:
     return np.arctan2(np.sin(th), np.cos(th))
 
 
+def rotate(vector: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
+    """Rotate a planar vector counter-clockwise by ``angle`` [rad].
+
+    Parameters
+    ----------
+    vector : numpy.ndarray, shape (2,)
+        The vector (any unit).
+    angle : float
+        Rotation angle [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (2,)
+        ``R(angle) @ vector``.
+    """
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * vector[0] - s * vector[1], s * vector[0] + c * vector[1]])
+
+
 @dataclass(frozen=True)
 class Box:
     """An axis-aligned rectangle, the arena or a margin-shrunk copy of it.
@@ -44,14 +65,11 @@ class Box:
     ymax: float = constants.ARENA_YMAX
 
     def __post_init__(self) -> None:
-        values = (self.xmin, self.xmax, self.ymin, self.ymax)
-        if not all(math.isfinite(v) for v in values):
-            raise ValueError(f"Box limits must be finite, got {values}")
+        for name in ("xmin", "xmax", "ymin", "ymax"):
+            check_number(getattr(self, name), name, "m")
         if not (self.xmin < self.xmax and self.ymin < self.ymax):
-            raise ValueError(
-                f"Box needs xmin < xmax and ymin < ymax, got x [{self.xmin}, {self.xmax}], "
-                f"y [{self.ymin}, {self.ymax}]"
-            )
+            limits = (self.xmin, self.xmax, self.ymin, self.ymax)
+            fail("Box limits (xmin, xmax, ymin, ymax)", "xmin < xmax and ymin < ymax", limits)
 
     @property
     def width(self) -> float:
@@ -75,12 +93,10 @@ class Box:
         ValueError
             If the margin is negative, not finite, or leaves an empty box.
         """
-        if not math.isfinite(margin) or margin < 0.0:
-            raise ValueError(f"margin must be a finite non-negative distance (m), got {margin}")
+        check_number(margin, "margin", "m", minimum=0.0)
         if 2.0 * margin >= min(self.width, self.height):
-            raise ValueError(
-                f"margin {margin} m leaves nothing of a {self.width} m x {self.height} m box"
-            )
+            half = min(self.width, self.height) / 2.0
+            fail("margin", f"< {half:g} m (half the box's shorter side)", margin)
         return Box(self.xmin + margin, self.xmax - margin, self.ymin + margin, self.ymax - margin)
 
     def contains(self, points: ArrayLike) -> NDArray[np.bool_]:
@@ -124,3 +140,22 @@ class Box:
 
 #: The Robotarium arena, 3.2 m x 2.0 m centred at the origin.
 ARENA = Box()
+
+
+@functools.lru_cache(maxsize=64)
+def shrunk(box: Box, margin: float) -> Box:
+    """Return ``box.shrink(margin)`` (``box`` itself for margin 0), cached: boxes are frozen.
+
+    Parameters
+    ----------
+    box : Box
+        The box [m].
+    margin : float
+        Inward offset on every side [m], >= 0.
+    """
+    return box.shrink(margin) if margin > 0.0 else box
+
+
+def check_box(value: object, name: str = "box") -> Box:
+    """Return ``value`` if it is a :class:`Box`, else raise ``ValueError`` naming ``name``."""
+    return check_instance(value, name, Box, "a gutopt.geometry.Box")

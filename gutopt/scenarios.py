@@ -1,7 +1,7 @@
 """Initial poses of the paper's scenarios (1, 3 and 5 pursuers against one evader).
 
-The defaults are the poses of the authors' Robotarium scripts (REFERENCE.md,
-section 4); random valid poses are available for robustness studies.
+The defaults are the poses of the authors' Robotarium scripts (docs/robotarium.md, "The
+authors' scripts"); random valid poses are available for robustness studies.
 """
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from gutopt._validation import as_array, check_integer, fail
 from gutopt.geometry import ARENA, Box
 from gutopt.placement import random_initial_poses
-from gutopt.pursuit._validation import as_array
 
 __all__ = ["Scenario", "default_scenario", "random_scenario"]
 
@@ -45,9 +45,7 @@ class Scenario:
     evader: NDArray[np.float64]
 
     def __post_init__(self) -> None:
-        pursuers = as_array(self.pursuers, "pursuers", (3, None))
-        if pursuers.shape[1] < 1:
-            raise ValueError("pursuers must hold at least one pose column, got shape (3, 0)")
+        pursuers = as_array(self.pursuers, "pursuers", (3, None), nonempty=True)
         object.__setattr__(self, "pursuers", pursuers)
         object.__setattr__(self, "evader", as_array(self.evader, "evader", (3,)))
 
@@ -75,14 +73,11 @@ def default_scenario(n_pursuers: int) -> Scenario:
         For any other team size (use :func:`random_scenario`).
     """
     if n_pursuers == 1:
-        return Scenario(np.array([_PURSUER_1], dtype=float).T, np.array(_EVADER_1))
+        return Scenario(pursuers=np.array([_PURSUER_1], dtype=float).T, evader=np.array(_EVADER_1))
     if n_pursuers in (3, 5):
         table = _PURSUERS_3 if n_pursuers == 3 else _PURSUERS_5
-        return Scenario(np.array(table, dtype=float).T, np.array(_EVADER_MULTI))
-    raise ValueError(
-        f"the paper defines initial poses for 1, 3 or 5 pursuers, got {n_pursuers}; "
-        "use random_scenario for other team sizes"
-    )
+        return Scenario(pursuers=np.array(table, dtype=float).T, evader=np.array(_EVADER_MULTI))
+    fail("n_pursuers", "1, 3 or 5 (the paper's poses; random_scenario for others)", n_pursuers)
 
 
 def random_scenario(
@@ -104,7 +99,6 @@ def random_scenario(
     spacing : float
         Minimum distance between any two robots (m).
     """
-    if n_pursuers < 1:
-        raise ValueError(f"n_pursuers must be >= 1, got {n_pursuers}")
+    check_integer(n_pursuers, "n_pursuers", minimum=1)
     poses = random_initial_poses(n_pursuers + 1, rng, box=box, spacing=spacing)
-    return Scenario(poses[:, :n_pursuers].copy(), poses[:, n_pursuers].copy())
+    return Scenario(pursuers=poses[:, :n_pursuers].copy(), evader=poses[:, n_pursuers].copy())

@@ -35,7 +35,7 @@ def test_decision_layer_and_arena_run_on_the_hardware_allow_list():
         import numpy as np
         import gutopt
         from gutopt.arena import Arena
-        from gutopt.pursuit import PursuitState, decide_pursuit
+        from gutopt.pursuit import decide_pursuit, PursuitState
         p = np.array([[-1.4, 0.0, 1.4], [-0.8, 0.8, -0.8], [0.0, 0.0, 0.0]])
         s = PursuitState(p, np.array([-0.5, 0.121, 0.0]), np.array([0.1, 0.05]),
                          pursuer_speed=0.126, evader_speed=0.12)

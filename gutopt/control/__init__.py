@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 from gutopt.control.controllers import (
     CBPursuit,
     DecisionFailure,
+    DecisionFallback,
     DecisionRecord,
     GUTPursuit,
     PPPursuit,
@@ -48,6 +49,7 @@ def __getattr__(name: str) -> object:
 __all__ = [
     "CBPursuit",
     "DecisionFailure",
+    "DecisionFallback",
     "DecisionRecord",
     "GUTPursuit",
     "MPCTracker",

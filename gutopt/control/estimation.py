@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gutopt import constants
+from gutopt._validation import as_array, check_positive
 
 __all__ = ["VelocityEstimator"]
 
@@ -28,13 +29,10 @@ class VelocityEstimator:
     """
 
     def __init__(self, time_constant: float = 0.25, dt: float = constants.DT) -> None:
-        if not math.isfinite(time_constant) or time_constant < 0.0:
-            raise ValueError(f"time_constant must be >= 0 s, got {time_constant}")
-        if not math.isfinite(dt) or dt <= 0.0:
-            raise ValueError(f"dt must be > 0 s, got {dt}")
-        self.time_constant = time_constant
-        self.dt = dt
-        self._gain = 1.0 if time_constant == 0.0 else 1.0 - math.exp(-dt / time_constant)
+        self.time_constant = check_positive(time_constant, "time_constant", "s", allow_zero=True)
+        self.dt = check_positive(dt, "dt", "s")
+        tau = self.time_constant
+        self._gain = 1.0 if tau == 0.0 else 1.0 - math.exp(-self.dt / tau)
         self._last: NDArray[np.float64] | None = None
         self._velocity = np.zeros(2)
 
@@ -50,9 +48,7 @@ class VelocityEstimator:
 
     def update(self, position: ArrayLike) -> NDArray[np.float64]:
         """Feed the newest position (m), shape (2,), and return the estimate (m/s)."""
-        p = np.array(position, dtype=float).reshape(2)
-        if not np.all(np.isfinite(p)):
-            raise ValueError(f"position must be finite, got {p}")
+        p = as_array(position, "position", (2,))
         if self._last is not None:
             raw = (p - self._last) / self.dt
             self._velocity = self._velocity + self._gain * (raw - self._velocity)

@@ -15,7 +15,6 @@ from gutopt.control.controllers.gut import GUTPursuit
 from gutopt.control.controllers.voronoi import VoronoiPursuit
 from gutopt.episode.config import EpisodeConfig
 from gutopt.pursuit import (
-    AUTHORS_WAYPOINT_SETTINGS,
     EvaderPolicy,
     EvaderSettings,
     PursuitUtilityCoefficients,
@@ -25,8 +24,13 @@ from gutopt.pursuit import (
     SwitchingEvader,
     build_pursuit_gut,
 )
+from gutopt.pursuit.evaders import AUTHORS_WAYPOINT_SETTINGS
 
-__all__ = ["make_controller", "make_evader"]
+__all__ = ["EVADER_PROJECTION_DISTANCE", "make_controller", "make_evader"]
+
+#: Projection distance of the evader's go-to-velocity map [m], the Robotarium's default
+#: (``create_si_to_uni_mapping``); the same in the simulated episodes and on the hardware.
+EVADER_PROJECTION_DISTANCE: float = 0.05
 
 
 def make_evader(config: EpisodeConfig) -> EvaderPolicy:

@@ -5,16 +5,25 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-import numpy as np
-
 from gutopt import constants
-from gutopt._validation import check_choice, check_integer, check_positive
-from gutopt.pursuit import APPROACHES, DEFAULT_EVADER_SPEED, PERTURBATIONS
+from gutopt._validation import (
+    check_choice,
+    check_flag,
+    check_integer,
+    check_positive,
+    check_speed,
+    fail,
+)
+from gutopt.control.controllers.gut import check_decision_period
+from gutopt.control.tracking.base import DEFAULT_HORIZON
+from gutopt.pursuit import APPROACHES, PERTURBATIONS
+from gutopt.pursuit.evaders import DEFAULT_EVADER_SPEED
 
 __all__ = [
     "CAPTURE_RULES",
     "EVADERS",
     "MAX_CAPTURE_DISTANCE",
+    "MAX_PURSUERS",
     "METHODS",
     "TRACKERS",
     "EpisodeConfig",
@@ -37,6 +46,8 @@ EVADERS: tuple[str, ...] = (
     "authors-waypoint",
     *(f"{a}+{p}" for a in APPROACHES for p in PERTURBATIONS),
 )
+#: Largest team in simulation (the Robotarium itself takes 19 pursuers and the evader).
+MAX_PURSUERS: int = 20
 #: Largest capture distance (m): the arena's diagonal; no two robots are ever farther apart.
 MAX_CAPTURE_DISTANCE: float = math.hypot(
     constants.ARENA_XMAX - constants.ARENA_XMIN, constants.ARENA_YMAX - constants.ARENA_YMIN
@@ -103,7 +114,7 @@ class EpisodeConfig:
     evader_speed: float = DEFAULT_EVADER_SPEED
     evader: str = "switching"
     tracking: str = "mpc"
-    mpc_horizon: int = 10
+    mpc_horizon: int = DEFAULT_HORIZON
     decision_period: float = 1.0
     velocity_time_constant: float = 0.25
     initial_poses: str = "paper"
@@ -112,50 +123,39 @@ class EpisodeConfig:
     def __post_init__(self) -> None:
         # Normalise as well as check: numpy integers become int and numbers become float,
         # so configs stay hashable, JSON-serialisable and equal to their CSV round trip.
-        for name in ("n_pursuers", "max_steps", "mpc_horizon", "seed"):
-            object.__setattr__(self, name, check_integer(getattr(self, name), name))
-        if not 1 <= self.n_pursuers <= 20:
-            raise ValueError(f"n_pursuers must be in [1, 20], got {self.n_pursuers}")
-        if self.max_steps < 1:
-            raise ValueError(f"max_steps must be >= 1, got {self.max_steps}")
-        if self.mpc_horizon < 2:
-            raise ValueError(f"mpc_horizon must be >= 2 steps, got {self.mpc_horizon}")
-        if self.seed < 0:
-            raise ValueError(f"seed must be >= 0, got {self.seed}")
+        for name, low, high in (
+            ("n_pursuers", 1, MAX_PURSUERS),
+            ("max_steps", 1, None),
+            ("mpc_horizon", 2, None),
+            ("seed", 0, None),
+        ):
+            object.__setattr__(self, name, check_integer(getattr(self, name), name, low, high))
         for name, unit, zero in (
             ("speed_ratio", "Vp/Ve", False),
             ("evader_speed", "m/s", False),
             ("capture_distance", "m", False),
-            ("decision_period", "s", False),
             ("velocity_time_constant", "s", True),
         ):
             value = check_positive(getattr(self, name), name, unit, allow_zero=zero)
             object.__setattr__(self, name, value)
-        if isinstance(self.record_trajectory, np.bool_):
-            object.__setattr__(self, "record_trajectory", bool(self.record_trajectory))
-        if not isinstance(self.record_trajectory, bool):
-            raise ValueError(
-                f"record_trajectory must be True or False, got {self.record_trajectory!r}"
-            )
+        object.__setattr__(self, "decision_period", check_decision_period(self.decision_period))
+        object.__setattr__(
+            self, "record_trajectory", check_flag(self.record_trajectory, "record_trajectory")
+        )
         if self.capture_distance > MAX_CAPTURE_DISTANCE:
-            raise ValueError(
-                f"capture_distance must be at most the arena's diagonal "
-                f"{MAX_CAPTURE_DISTANCE:.3f} m, got {self.capture_distance}"
+            fail(
+                "capture_distance",
+                f"at most the arena's diagonal {MAX_CAPTURE_DISTANCE:.3f} m",
+                self.capture_distance,
             )
-        if self.evader_speed > constants.MAX_LINEAR_SPEED:
-            raise ValueError(
-                f"evader_speed {self.evader_speed} m/s exceeds the robots' "
-                f"{constants.MAX_LINEAR_SPEED} m/s"
-            )
+        check_speed(self.evader_speed, "evader_speed")
         if self.pursuer_speed > constants.MAX_LINEAR_SPEED + 1e-12:
-            raise ValueError(
-                f"speed_ratio {self.speed_ratio} x evader_speed {self.evader_speed} m/s = "
-                f"{self.pursuer_speed:.4f} m/s exceeds the robots' {constants.MAX_LINEAR_SPEED} m/s"
-            )
-        if self.decision_period < constants.DT:
-            raise ValueError(
-                f"decision_period must be >= one control period {constants.DT} s, "
-                f"got {self.decision_period}"
+            fail(
+                "speed_ratio x evader_speed",
+                f"at most the robots' {constants.MAX_LINEAR_SPEED} m/s",
+                self.pursuer_speed,
+                shown=f"{self.speed_ratio} x {self.evader_speed} m/s = "
+                f"{self.pursuer_speed:.4f} m/s",
             )
         check_choice(self.method, "method", METHODS)
         check_choice(self.capture_rule, "capture_rule", CAPTURE_RULES)
@@ -163,9 +163,10 @@ class EpisodeConfig:
         check_choice(self.tracking, "tracking", TRACKERS)
         check_choice(self.initial_poses, "initial_poses", _INITIAL)
         if self.initial_poses == "paper" and self.n_pursuers not in (1, 3, 5):
-            raise ValueError(
-                f"the paper's initial poses exist for 1, 3 or 5 pursuers, not {self.n_pursuers}; "
-                "use initial_poses='random'"
+            fail(
+                "n_pursuers",
+                "1, 3 or 5 for the paper's initial poses (else initial_poses='random')",
+                self.n_pursuers,
             )
 
     @property

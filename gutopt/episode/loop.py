@@ -8,16 +8,16 @@ every robot's command together through the barrier certificate, and step the are
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from numpy.typing import NDArray
 
 from gutopt.arena import Arena
-from gutopt.control import PursuitController, Tracker, VelocityEstimator
+from gutopt.control import PursuitCommand, PursuitController, Tracker, VelocityEstimator
+from gutopt.episode.components import EVADER_PROJECTION_DISTANCE
 from gutopt.episode.config import EpisodeConfig
 from gutopt.episode.factory import make_barrier, make_controller, make_evader, make_tracker
-from gutopt.episode.result import EpisodeResult, StageTimings
+from gutopt.episode.result import EpisodeResult
+from gutopt.episode.timing import StageClock
 from gutopt.metrics import EnergyMeter, pairwise_min_distance
 from gutopt.pursuit import EvaderMode, EvaderPolicy, PursuitState
 from gutopt.scenarios import Scenario, default_scenario, random_scenario
@@ -25,8 +25,6 @@ from safety import UnicycleBarrier, si_to_uni
 
 __all__ = ["PursuitEpisode", "run_episode"]
 
-#: Projection distance of the evader's own go-to-velocity mapping (m), the Robotarium's default.
-EVADER_PROJECTION_DISTANCE = 0.05
 
 
 def _scenario(config: EpisodeConfig, rng: np.random.Generator) -> Scenario:
@@ -109,11 +107,10 @@ class PursuitEpisode:
             [self._poses.copy()] if config.record_trajectory else None
         )
         self._modes: list[tuple[float, EvaderMode]] = []
-        self._stage = dict.fromkeys(("decision", "tracking", "safety", "arena", "other"), 0.0)
+        self._clock = StageClock()
         self._fallbacks = 0
         self._tracking_failures = 0
         self._capture_time: float | None = None
-        self._wall = 0.0
         self.done = self._check_capture()
 
     @property
@@ -131,13 +128,35 @@ class PursuitEpisode:
         return self.arena.iterations >= self.config.max_steps
 
     def step(self) -> bool:
-        """Advance one control period; return whether the episode is over."""
+        """Advance one control period; return whether the episode is over.
+
+        The six stages of a step, each timed by one :class:`StageClock` lap: the decision
+        (controller), the tracking layer, the evader's command, the safety filter, the arena
+        step and the measurements (metrics, capture test).
+        """
         if self.done:
             return True
-        clock = time.perf_counter
-        t0 = clock()
+        clock = self._clock
+        clock.start()
+        command = self.controller.command(self._state())
+        clock.lap("decision")
+        dxu_pursuers = self._track(command)
+        clock.lap("tracking")
+        dxu_evader = self._evader_command()
+        clock.lap("other")
+        dxu = self._filter(np.hstack((dxu_pursuers, dxu_evader)))
+        clock.lap("safety")
+        self._advance(dxu)
+        clock.lap("arena")
+        self.done = self._measure()
+        clock.lap("other")
+        clock.stop()
+        return self.done
+
+    def _state(self) -> PursuitState:
+        """Snapshot the current poses and the evader-velocity estimate for the controller."""
         cfg, n, poses = self.config, self.config.n_pursuers, self._poses
-        state = PursuitState(
+        return PursuitState(
             poses[:, :n],
             poses[:, n],
             self._estimator.velocity,
@@ -146,43 +165,46 @@ class PursuitEpisode:
             box=self.arena.box,
             time=self.arena.time,
         )
-        command = self.controller.command(state)
-        t1 = clock()
-        dxu_pursuers = self.tracker.track(poses[:, :n], command.references, self._pursuer_limits)
-        self._tracking_failures += int(getattr(self.tracker, "last_failures", 0))
-        t2 = clock()
-        evader_velocity = self.evader.velocity(
+
+    def _track(self, command: PursuitCommand) -> NDArray[np.float64]:
+        """Return the pursuers' commands (2 x n) towards the references, within their top speed."""
+        n = self.config.n_pursuers
+        dxu = self.tracker.track(self._poses[:, :n], command.references, self._pursuer_limits)
+        self._tracking_failures += int(self.tracker.last_failures)
+        return dxu
+
+    def _evader_command(self) -> NDArray[np.float64]:
+        """Return the evader policy's velocity as a unicycle command (2 x 1); log mode changes."""
+        n, poses = self.config.n_pursuers, self._poses
+        velocity = self.evader.velocity(
             poses[:, n], poses[:, :n], self.arena.time, self.arena.box, self._rng
         )
         mode = self.evader.mode
         if not self._modes or self._modes[-1][1] != mode:
             self._modes.append((self.arena.time, mode))
-        dxu_evader = si_to_uni(
-            evader_velocity.reshape(2, 1), poses[:, n : n + 1], EVADER_PROJECTION_DISTANCE
-        )
-        t3 = clock()
-        dxu = self.barrier(np.hstack((dxu_pursuers, dxu_evader)), poses)
+        return si_to_uni(velocity.reshape(2, 1), poses[:, n : n + 1], EVADER_PROJECTION_DISTANCE)
+
+    def _filter(self, dxu: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Filter every robot's command through the barrier certificate together."""
+        safe = self.barrier(dxu, self._poses)
         self._fallbacks += int(self.barrier.last_report.fallback_used)
-        t4 = clock()
+        return safe
+
+    def _advance(self, dxu: NDArray[np.float64]) -> None:
+        """Command the arena, step it and read the new poses."""
         self.arena.set_velocities(self._ids, dxu)
         self.arena.step()
-        self._poses = poses = self.arena.get_poses()
-        t5 = clock()
+        self._poses = self.arena.get_poses()
+
+    def _measure(self) -> bool:
+        """Update the metrics and the velocity estimate; return whether the episode is over."""
+        poses = self._poses
         self._meter.update(poses, self.arena.applied_velocities)
-        self._estimator.update(poses[:2, n])
+        self._estimator.update(poses[:2, self.config.n_pursuers])
         self._min_distance = min(self._min_distance, pairwise_min_distance(poses[:2]))
         if self._trajectory is not None:
             self._trajectory.append(poses.copy())
-        self.done = self._check_capture()
-        t6 = clock()
-        stage = self._stage
-        stage["decision"] += t1 - t0
-        stage["tracking"] += t2 - t1
-        stage["other"] += (t3 - t2) + (t6 - t5)
-        stage["safety"] += t4 - t3
-        stage["arena"] += t5 - t4
-        self._wall += t6 - t0
-        return self.done
+        return self._check_capture()
 
     def run(self) -> EpisodeResult:
         """Step until capture or the step limit and return the result."""
@@ -195,7 +217,6 @@ class PursuitEpisode:
         n = self.config.n_pursuers
         report = self.arena.report()
         energy = self._meter.results()
-        decisions = tuple(getattr(self.controller, "decisions", ()))
         return EpisodeResult(
             config=self.config,
             captured=self._capture_time is not None,
@@ -210,12 +231,12 @@ class PursuitEpisode:
             safety_fallbacks=self._fallbacks,
             tracking_failures=self._tracking_failures,
             final_distances=tuple(float(d) for d in self.distances),
-            decisions=decisions,
+            decisions=tuple(self.controller.decisions),
             evader_modes=tuple(self._modes),
-            timings=StageTimings(**self._stage),
-            wall_time=self._wall,
+            timings=self._clock.timings(),
+            wall_time=self._clock.wall,
             trajectory=None if self._trajectory is None else np.stack(self._trajectory),
-            decision_failures=tuple(getattr(self.controller, "failures", ())),
+            decision_failures=tuple(self.controller.failures),
         )
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,13 +19,17 @@ __all__ = ["EpisodeResult", "StageTimings"]
 
 @dataclass(frozen=True)
 class StageTimings:
-    """Wall time spent per stage of the loop over a whole episode (s)."""
+    """Wall time spent per stage of the loop over a whole episode [s]."""
 
     decision: float
     tracking: float
     safety: float
     arena: float
     other: float
+
+    #: The stages, in field order: the decision (controller), the tracking layer, the
+    #: safety filter, the arena step, and the rest (evader policy, metrics, capture test).
+    STAGES: ClassVar[tuple[str, ...]] = ("decision", "tracking", "safety", "arena", "other")
 
     @property
     def total(self) -> float:

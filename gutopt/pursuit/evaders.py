@@ -42,14 +42,18 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gutopt import constants
-from gutopt.geometry import Box
-from gutopt.pursuit._validation import (
+from gutopt._validation import (
     as_array,
     check_choice,
+    check_flag,
+    check_instance,
+    check_integer,
+    check_number,
     check_positive,
     check_speed,
-    shrunk,
+    fail,
 )
+from gutopt.geometry import Box, check_box, rotate, shrunk
 
 #: Evader level-1 strategies, in the order the GUT lists them.
 APPROACHES: tuple[str, ...] = ("infiltrate", "escape")
@@ -92,10 +96,11 @@ class InfiltrateSettings:
             object.__setattr__(self, "goal", tuple(as_array(self.goal, "goal", (2,)).tolist()))
         check_positive(self.goal_radius, "goal_radius", "m")
         check_positive(self.goal_margin, "goal_margin", "m", allow_zero=True)
-        if not (float(self.sensing_range) > 0.0):
-            raise ValueError(f"sensing_range must be > 0 (m), got {self.sensing_range}")
-        if not (0.0 < float(self.min_gap) <= 2.0 * math.pi):
-            raise ValueError(f"min_gap must be in (0, 2 pi] rad, got {self.min_gap}")
+        if self.sensing_range != math.inf:
+            check_positive(self.sensing_range, "sensing_range", "m")
+        check_number(
+            self.min_gap, "min_gap", "rad", minimum=0.0, maximum=2.0 * math.pi, open_minimum=True
+        )
         check_positive(self.gap_clearance, "gap_clearance", "rad", allow_zero=True)
 
 
@@ -118,10 +123,7 @@ class EscapeSettings:
     wall_weight: float = 1.0
 
     def __post_init__(self) -> None:
-        if isinstance(self.n_headings, bool) or int(self.n_headings) != self.n_headings:
-            raise ValueError(f"n_headings must be an integer, got {self.n_headings!r}")
-        if self.n_headings < 4:
-            raise ValueError(f"n_headings must be >= 4, got {self.n_headings}")
+        check_integer(self.n_headings, "n_headings", minimum=4)
         check_positive(self.lookahead, "lookahead", "s")
         check_positive(self.wall_weight, "wall_weight", "m/m", allow_zero=True)
 
@@ -154,10 +156,8 @@ class PerturbationSettings:
         check_positive(self.direction_rate, "direction_rate", "1/s", allow_zero=True)
         check_positive(self.speed_rate, "speed_rate", "1/s", allow_zero=True)
         check_positive(self.hold, "hold", "s")
-        if not (0.0 <= float(self.max_turn) <= math.pi):
-            raise ValueError(f"max_turn must be in [0, pi] rad, got {self.max_turn}")
-        if not (0.0 <= float(self.min_speed_factor) <= 1.0):
-            raise ValueError(f"min_speed_factor must be in [0, 1], got {self.min_speed_factor}")
+        check_number(self.max_turn, "max_turn", "rad", minimum=0.0, maximum=math.pi)
+        check_number(self.min_speed_factor, "min_speed_factor", minimum=0.0, maximum=1.0)
 
     @property
     def expected_turn(self) -> float:
@@ -206,8 +206,7 @@ class EvaderSettings:
             ("escape", EscapeSettings),
             ("perturbation", PerturbationSettings),
         ):
-            if not isinstance(getattr(self, name), kind):
-                raise ValueError(f"{name} must be a {kind.__name__}")
+            check_instance(getattr(self, name), name, kind)
 
 
 @dataclass(frozen=True)
@@ -227,10 +226,6 @@ class EvaderMode:
 
 
 # --------------------------------------------------------------------------- directions
-
-
-def _inner(box: Box, margin: float) -> Box:
-    return shrunk(box, margin)
 
 
 def _unit(angle: float) -> NDArray[np.float64]:
@@ -263,7 +258,7 @@ def slide_off_walls(
         A unit vector, or the inward direction if the heading pointed straight into a wall
         on which the evader already sits.
     """
-    inner = _inner(box, margin)
+    inner = shrunk(box, margin)
     d = inner.wall_distances(position)  # [xmin, xmax, ymin, ymax], negative outside
     scale = np.minimum(np.maximum(d / influence, 0.0), 1.0)
     out = direction.astype(float).copy()
@@ -411,7 +406,7 @@ def escape_direction(
         clear = np.hypot(diff[0], diff[1]).min(axis=1)
     else:
         clear = np.zeros(angles.size)
-    inner = _inner(box, wall_margin)
+    inner = shrunk(box, wall_margin)
     wall = np.minimum(
         np.minimum(pts[0] - inner.xmin, inner.xmax - pts[0]),
         np.minimum(pts[1] - inner.ymin, inner.ymax - pts[1]),
@@ -459,15 +454,11 @@ def _check_call(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     e = as_array(evader_pose, "evader_pose", (3,))
     p = as_array(pursuer_poses, "pursuer_poses", (3, None))
-    t = float(time)
-    if not math.isfinite(t):
-        raise ValueError(f"time must be finite (s), got {time}")
+    t = check_number(time, "time", "s")
     if last_time is not None and t < last_time:
-        raise ValueError(f"time went backwards ({t} s < {last_time} s); call reset() first")
-    if not isinstance(box, Box):
-        raise ValueError(f"box must be a gutopt.geometry.Box, got {type(box).__name__}")
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        fail("time", f">= the last call's {last_time} s (call reset() first)", time)
+    check_box(box)
+    check_instance(rng, "rng", np.random.Generator, "a numpy.random.Generator")
     return e, p, t
 
 
@@ -527,8 +518,7 @@ class ReactiveEvader:
         settings: EvaderSettings | None = None,
     ) -> None:
         self.settings = settings if settings is not None else EvaderSettings()
-        if not isinstance(self.settings, EvaderSettings):
-            raise ValueError(f"settings must be EvaderSettings, got {type(settings).__name__}")
+        check_instance(self.settings, "settings", EvaderSettings)
         self._mode = EvaderMode(
             check_choice(approach, "approach", APPROACHES),
             check_choice(perturbation, "perturbation", PERTURBATIONS),
@@ -569,7 +559,7 @@ class ReactiveEvader:
             self._goal = box.clip(np.array(s.goal))
             return self._goal
         if self._goal is None or math.dist(e, self._goal) <= s.goal_radius:
-            region = _inner(box, min(s.goal_margin, 0.49 * min(box.width, box.height)))
+            region = shrunk(box, min(s.goal_margin, 0.49 * min(box.width, box.height)))
             self._goal = np.array(
                 [rng.uniform(region.xmin, region.xmax), rng.uniform(region.ymin, region.ymax)]
             )
@@ -611,10 +601,7 @@ class ReactiveEvader:
             )
         turn, factor = self._perturbations[self._mode.perturbation].update(t, rng)
         if turn:
-            c, sn = math.cos(turn), math.sin(turn)
-            direction = np.array(
-                [c * direction[0] - sn * direction[1], sn * direction[0] + c * direction[1]]
-            )
+            direction = rotate(direction, turn)
         direction = slide_off_walls(ex, direction, box, s.wall_margin, s.wall_influence)
         return s.speed * factor * direction
 
@@ -639,7 +626,7 @@ class SwitchingEvader(ReactiveEvader):
     ) -> None:
         self._pairs = [EvaderMode(a, b) for a in APPROACHES for b in PERTURBATIONS]
         if initial_mode is not None and initial_mode not in self._pairs:
-            raise ValueError(f"initial_mode must be one of {self._pairs}, got {initial_mode!r}")
+            fail("initial_mode", f"one of {self._pairs}", initial_mode)
         self._requested = initial_mode
         start = initial_mode if initial_mode is not None else self._pairs[0]
         super().__init__(start.approach, start.perturbation, settings)
@@ -695,13 +682,11 @@ class RandomWaypointSettings:
 
     def __post_init__(self) -> None:
         check_speed(self.speed, "speed")
-        if not isinstance(self.region, Box):
-            raise ValueError(f"region must be a Box, got {type(self.region).__name__}")
+        check_box(self.region, "region")
         check_positive(self.period, "period", "s")
         check_positive(self.gain, "gain", "1/s")
         check_positive(self.margin, "margin", "m", allow_zero=True)
-        if not isinstance(self.clip_to_box, bool):
-            raise ValueError(f"clip_to_box must be True or False, got {self.clip_to_box!r}")
+        object.__setattr__(self, "clip_to_box", check_flag(self.clip_to_box, "clip_to_box"))
 
 
 #: The authors' scripts' evader: 0.1 m/s toward a waypoint drawn uniformly in [-1.4, 1.4]^2
@@ -723,10 +708,7 @@ class RandomWaypointEvader:
 
     def __init__(self, settings: RandomWaypointSettings | None = None) -> None:
         self.settings = settings if settings is not None else RandomWaypointSettings()
-        if not isinstance(self.settings, RandomWaypointSettings):
-            raise ValueError(
-                f"settings must be RandomWaypointSettings, got {type(settings).__name__}"
-            )
+        check_instance(self.settings, "settings", RandomWaypointSettings)
         self.reset()
 
     @property
@@ -764,7 +746,7 @@ class RandomWaypointEvader:
             lo = np.array([s.region.xmin, s.region.ymin])
             hi = np.array([s.region.xmax, s.region.ymax])
             if s.clip_to_box:
-                inner = _inner(box, s.margin)
+                inner = shrunk(box, s.margin)
                 lo = np.maximum(lo, [inner.xmin, inner.ymin])
                 hi = np.minimum(hi, [inner.xmax, inner.ymax])
                 hi = np.maximum(lo, hi)

@@ -33,8 +33,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
-from gutopt.geometry import ARENA, Box
-from gutopt.pursuit._validation import as_array, check_choice, check_positive, shrunk
+from gutopt._validation import (
+    as_array,
+    check_choice,
+    check_instance,
+    check_integer,
+    check_positive,
+    fail,
+)
+from gutopt.geometry import ARENA, Box, check_box, shrunk
 
 #: The formation kinds, in the order the GUT's level 1 lists them.
 FORMATIONS: tuple[str, ...] = ("circle", "semicircle")
@@ -93,19 +100,14 @@ class FormationSettings:
         check_positive(self.reassign_fraction, "reassign_fraction", "1", allow_zero=True)
         check_positive(self.wall_hysteresis, "wall_hysteresis", "m", allow_zero=True)
         if self.initial_radius < self.min_radius:
-            raise ValueError(
-                f"initial_radius ({self.initial_radius} m) must be >= min_radius "
-                f"({self.min_radius} m)"
-            )
+            fail("initial_radius", f">= min_radius ({self.min_radius} m)", self.initial_radius)
 
 
 DEFAULT_FORMATION_SETTINGS = FormationSettings()
 
 
 def _check_n(n_pursuers: int) -> int:
-    if isinstance(n_pursuers, bool) or int(n_pursuers) != n_pursuers or n_pursuers < 1:
-        raise ValueError(f"n_pursuers must be a positive integer, got {n_pursuers!r}")
-    return int(n_pursuers)
+    return check_integer(n_pursuers, "n_pursuers", minimum=1)
 
 
 def slot_spacing(n_pursuers: int, kind: str) -> float:
@@ -176,7 +178,7 @@ def _nearest_walls(
     idx = np.argmin(d, axis=0)
     if previous is not None:
         if previous not in (0, 1, 2, 3):
-            raise ValueError(f"previous wall must be 0, 1, 2, 3 or None, got {previous!r}")
+            fail("previous wall", "0, 1, 2, 3 or None", previous)
         keep = d[previous] - d[idx, np.arange(idx.size)] <= hysteresis
         idx = np.where(keep, previous, idx)
     return idx
@@ -322,8 +324,7 @@ def _geometries(
     previous_wall: int | None = None,
 ) -> list[FormationGeometry]:
     """Slots of ``kind`` around each column of ``centers`` (2, K), in one vectorised pass."""
-    if not isinstance(box, Box):
-        raise ValueError(f"box must be a gutopt.geometry.Box, got {type(box).__name__}")
+    check_box(box)
     radius, rate = _schedule(n, kind, elapsed, settings)
     k = centers.shape[1]
     if kind == "circle":
@@ -450,7 +451,7 @@ def _assign(
         prev = np.asarray(previous)
         n = best.size
         if prev.shape != (n,) or sorted(prev.tolist()) != list(range(n)):
-            raise ValueError(f"previous must be a permutation of 0..{n - 1}, got {prev!r}")
+            fail("previous", f"a permutation of 0..{n - 1}", previous)
         prev = prev.astype(np.intp)
         prev_total = float(cost[rows, prev].sum())
         gain_needed = max(settings.reassign_threshold, settings.reassign_fraction * prev_total)
@@ -552,18 +553,17 @@ def plan_formation(
     FormationSlots
     """
     check_choice(kind, "kind", FORMATIONS)
-    p = as_array(pursuer_positions, "pursuer_positions", (2, None))
+    p = as_array(pursuer_positions, "pursuer_positions", (2, None), nonempty=True)
     n = p.shape[1]
-    if n < 1:
-        raise ValueError("pursuer_positions must hold at least one column, got shape (2, 0)")
     center = as_array(evader_position, "evader_position", (2,))
-    if previous is not None and not isinstance(previous, FormationSlots):
-        raise ValueError(f"previous must be FormationSlots or None, got {type(previous).__name__}")
+    if previous is not None:
+        check_instance(previous, "previous", FormationSlots, "FormationSlots or None")
     same = previous is not None and previous.kind == kind and previous.positions.shape[1] == n
     wall = previous.geometry.wall if same and previous is not None else None
     geometry = _geometry(kind, center, n, elapsed, settings, box, wall)
     prev = previous.assignment.assignment if same and previous is not None else None
-    return FormationSlots(geometry, _assign(travel_matrix(p, geometry.slots), prev, settings))
+    assignment = _assign(travel_matrix(p, geometry.slots), prev, settings)
+    return FormationSlots(geometry=geometry, assignment=assignment)
 
 
 def plan_formations(
@@ -597,14 +597,12 @@ def plan_formations(
         One optimal (no hysteresis) assignment per column of ``evader_positions``.
     """
     check_choice(kind, "kind", FORMATIONS)
-    p = as_array(pursuer_positions, "pursuer_positions", (2, None))
+    p = as_array(pursuer_positions, "pursuer_positions", (2, None), nonempty=True)
     n = p.shape[1]
-    if n < 1:
-        raise ValueError("pursuer_positions must hold at least one column, got shape (2, 0)")
     centers = as_array(evader_positions, "evader_positions", (2, None))
     geometries = _geometries(kind, centers, n, elapsed, settings, box)
     costs = travel_matrix(p, np.stack([g.slots for g in geometries]))
     return tuple(
-        FormationSlots(g, _assign(c, None, settings))
+        FormationSlots(geometry=g, assignment=_assign(c, None, settings))
         for g, c in zip(geometries, costs, strict=True)
     )

@@ -56,8 +56,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from gutopt.geometry import Box
-from gutopt.pursuit._validation import check_choice, check_positive, shrunk
+from gutopt._validation import (
+    check_choice,
+    check_instance,
+    check_integer,
+    check_number,
+    check_positive,
+)
+from gutopt.geometry import rotate, shrunk
 from gutopt.pursuit.evaders import (
     APPROACHES,
     PERTURBATIONS,
@@ -78,9 +84,11 @@ from gutopt.pursuit.state import PursuitState
 from gutopt.pursuit.tactics import (
     STATIC_SPEED,
     TACTICS,
+    TacticStatus,
     constant_bearing_solution,
     is_fallback,
     pure_pursuit_capture_time,
+    statuses,
 )
 
 #: Per-pursuer CB and PP distances closer than this (m) are made equal, so that the same
@@ -148,13 +156,9 @@ class PursuitUtilityCoefficients:
         check_positive(self.beta_direction_std, "beta_direction_std", "1", allow_zero=True)
         check_positive(self.beta_speed_mean, "beta_speed_mean", "1")
         check_positive(self.beta_speed_std, "beta_speed_std", "1", allow_zero=True)
-        k = self.beta_samples
-        if isinstance(k, bool) or int(k) != k or k < 0:
-            raise ValueError(f"beta_samples must be a non-negative integer, got {k!r}")
-        if not (0.0 <= float(self.expected_turn) <= math.pi):
-            raise ValueError(f"expected_turn must be in [0, pi] rad, got {self.expected_turn}")
-        if not (0.0 <= float(self.speed_change) <= 1.0):
-            raise ValueError(f"speed_change must be in [0, 1], got {self.speed_change}")
+        check_integer(self.beta_samples, "beta_samples", minimum=0)
+        check_number(self.expected_turn, "expected_turn", "rad", minimum=0.0, maximum=math.pi)
+        check_number(self.speed_change, "speed_change", minimum=0.0, maximum=1.0)
         check_positive(self.estimation_delay, "estimation_delay", "s", allow_zero=True)
         check_positive(self.horizon, "horizon", "s")
         check_choice(self.aggregate, "aggregate", AGGREGATES)
@@ -237,8 +241,8 @@ class TacticCosts:
         Coefficient per evader perturbation (dimensionless; the means or a Monte Carlo draw).
     costs : numpy.ndarray, shape (2, 2)
         Expected distance ``beta_b * d_t(b)`` (m); the team payoff is ``-costs``.
-    cb_status : numpy.ndarray of int8, shape (N,)
-        CB's :class:`~gutopt.pursuit.tactics.TacticStatus` per pursuer at ``t = 0``.
+    cb_status : tuple of TacticStatus, length N
+        What CB does for each pursuer at ``t = 0``.
     """
 
     formation: str
@@ -246,7 +250,7 @@ class TacticCosts:
     per_pursuer: NDArray[np.float64]
     beta: NDArray[np.float64]
     costs: NDArray[np.float64]
-    cb_status: NDArray[np.int8]
+    cb_status: tuple[TacticStatus, ...]
 
 
 def _aggregate(d: NDArray[np.float64], how: str) -> NDArray[np.float64]:
@@ -255,11 +259,6 @@ def _aggregate(d: NDArray[np.float64], how: str) -> NDArray[np.float64]:
     if how == "max":
         return d.max(axis=-1)
     return d.sum(axis=-1)
-
-
-def _rotate(v: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
 
 
 @dataclass
@@ -299,25 +298,19 @@ class PursuitUtilityModel:
         self.coefficients = coefficients or PursuitUtilityCoefficients()
         self.formation_settings = formation_settings or DEFAULT_FORMATION_SETTINGS
         self.evader_model = evader_model or EvaderSettings()
-        for value, kind, name in (
-            (self.coefficients, PursuitUtilityCoefficients, "coefficients"),
-            (self.formation_settings, FormationSettings, "formation_settings"),
-            (self.evader_model, EvaderSettings, "evader_model"),
-        ):
-            if not isinstance(value, kind):
-                raise ValueError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
-        if rng is not None and not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-        if self.coefficients.beta_samples > 0 and rng is None:
-            raise ValueError("beta_samples > 0 (Monte Carlo) needs a numpy.random.Generator rng")
+        check_instance(self.coefficients, "coefficients", PursuitUtilityCoefficients)
+        check_instance(self.formation_settings, "formation_settings", FormationSettings)
+        check_instance(self.evader_model, "evader_model", EvaderSettings)
+        if rng is not None or self.coefficients.beta_samples > 0:
+            what = "a numpy.random.Generator (beta_samples > 0 draws from it)"
+            check_instance(rng, "rng", np.random.Generator, what)
         self.rng = rng
         self._cache = _Cache()
 
     # ------------------------------------------------------------------ helpers
 
     def _check(self, state: PursuitState) -> None:
-        if not isinstance(state, PursuitState):
-            raise ValueError(f"state must be a PursuitState, got {type(state).__name__}")
+        check_instance(state, "state", PursuitState)
         if state is not self._cache.state:
             self._cache = _Cache(state=state)
 
@@ -339,9 +332,6 @@ class PursuitUtilityModel:
                 gap = widest_gap_direction(e, p, ev.infiltrate.sensing_range)
                 u = gap if gap is not None else self._heading(state, "escape")
         return slide_off_walls(e, u, box, ev.wall_margin, ev.wall_influence)
-
-    def _inner(self, box: Box) -> Box:
-        return shrunk(box, self.evader_model.wall_margin)
 
     def _plans(
         self, state: PursuitState, kind: str, predicted: NDArray[np.float64] | None = None
@@ -373,7 +363,7 @@ class PursuitUtilityModel:
             return self._cache.level1
         c = self.coefficients
         step = state.evader_speed * c.formation_lookahead
-        inner = self._inner(state.box)
+        inner = shrunk(state.box, self.evader_model.wall_margin)
         predicted = np.column_stack(
             [inner.clip(state.evader_position + step * self._heading(state, a)) for a in APPROACHES]
         )
@@ -383,7 +373,13 @@ class PursuitUtilityModel:
             for j, fs in enumerate(plans[: len(APPROACHES)]):
                 slots.append(fs)
                 d[i, j] = _aggregate(fs.assignment.travel, c.aggregate)
-        result = FormationCosts(d, c.alpha, d * c.alpha, predicted, tuple(slots))
+        result = FormationCosts(
+            distances=d,
+            alpha=c.alpha,
+            costs=d * c.alpha,
+            predicted_evader=predicted,
+            formations=tuple(slots),
+        )
         self._cache.level1 = result
         return result
 
@@ -400,8 +396,8 @@ class PursuitUtilityModel:
         fast = min(speed * (1.0 + c.speed_change), state.evader_speed) / speed
         return np.column_stack(
             (
-                _rotate(v0, c.expected_turn),
-                _rotate(v0, -c.expected_turn),
+                rotate(v0, c.expected_turn),
+                rotate(v0, -c.expected_turn),
                 v0 * (1.0 - c.speed_change),
                 v0 * max(fast, 1.0 - c.speed_change),
             )
@@ -434,8 +430,8 @@ class PursuitUtilityModel:
         # CB phase 2: re-solved with the correct velocity (F x S x N).
         sol2 = constant_bearing_solution(p1, q1, v1, vp, box)
         t_cb = tau + sol2.capture_times
-        fell0 = is_fallback(sol0.status)[:, None, :]
-        fell2 = is_fallback(sol2.status)
+        fell0 = is_fallback(sol0.codes)[:, None, :]
+        fell2 = is_fallback(sol2.codes)
         t_cb = np.where(fell0 & fell2, t_pp, t_cb)
         d_pp = vp * np.minimum(t_pp, c.horizon)
         d_cb = vp * np.minimum(t_cb, c.horizon)
@@ -447,7 +443,14 @@ class PursuitUtilityModel:
         out = {}
         for i, kind in enumerate(FORMATIONS):
             d = _aggregate(per[i], c.aggregate)
-            out[kind] = TacticCosts(kind, d, per[i], beta[i], d * beta[i], sol0.status[i])
+            out[kind] = TacticCosts(
+                formation=kind,
+                distances=d,
+                per_pursuer=per[i],
+                beta=beta[i],
+                costs=d * beta[i],
+                cb_status=statuses(sol0.codes[i]),
+            )
         return out
 
     def _beta(self) -> NDArray[np.float64]:

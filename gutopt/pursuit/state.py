@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from gutopt.geometry import ARENA, Box
-from gutopt.pursuit._validation import as_array, check_positive, check_speed
+from gutopt._validation import as_array, check_positive, check_speed, fail
+from gutopt.geometry import ARENA, Box, check_box
 
 #: How far (m) a robot centre may lie outside ``box`` and still be accepted. It absorbs the
 #: overshoot of one forward-Euler step at full speed (0.2 m/s * 0.033 s = 0.0066 m) with room.
@@ -60,13 +60,10 @@ class PursuitState:
     time: float = 0.0
 
     def __post_init__(self) -> None:
-        pursuers = as_array(self.pursuers, "pursuers", (3, None))
-        if pursuers.shape[1] < 1:
-            raise ValueError("pursuers must hold at least one pose column, got shape (3, 0)")
+        pursuers = as_array(self.pursuers, "pursuers", (3, None), nonempty=True)
         evader = as_array(self.evader, "evader", (3,))
         velocity = as_array(self.evader_velocity, "evader_velocity", (2,))
-        if not isinstance(self.box, Box):
-            raise ValueError(f"box must be a gutopt.geometry.Box, got {type(self.box).__name__}")
+        check_box(self.box)
         time = check_positive(self.time, "time", "s", allow_zero=True)
         loose = Box(
             self.box.xmin - BOX_TOLERANCE,
@@ -74,17 +71,13 @@ class PursuitState:
             self.box.ymin - BOX_TOLERANCE,
             self.box.ymax + BOX_TOLERANCE,
         )
+        inside = f"inside the box {self.box.as_array().tolist()} (to {BOX_TOLERANCE} m)"
         outside = np.flatnonzero(~loose.contains(pursuers[:2]))
         if outside.size:
-            raise ValueError(
-                f"pursuers {outside.tolist()} lie outside the box {self.box.as_array().tolist()}: "
-                f"positions {pursuers[:2, outside].T.tolist()}"
-            )
+            where = pursuers[:2, outside].T.tolist()
+            fail("pursuers", inside, self.pursuers, shown=f"pursuers {outside.tolist()} at {where}")
         if not bool(loose.contains(evader[:2])):
-            raise ValueError(
-                f"evader at {evader[:2].tolist()} lies outside the box "
-                f"{self.box.as_array().tolist()}"
-            )
+            fail("evader", inside, self.evader, shown=f"a position {evader[:2].tolist()}")
         object.__setattr__(self, "pursuers", _frozen(pursuers))
         object.__setattr__(self, "evader", _frozen(evader))
         object.__setattr__(self, "evader_velocity", _frozen(velocity))

@@ -39,14 +39,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gutopt.geometry import ARENA, Box
-from gutopt.pursuit._validation import (
+from gutopt._validation import (
     as_array,
     as_points,
     check_choice,
     check_positive,
     check_speed,
 )
+from gutopt.geometry import ARENA, Box, check_box, wrap_angle
 
 #: The tactics, in the order the GUT's level 2 lists them. PP comes first so that exact ties
 #: (CB fell back to PP for every pursuer, or every pursuer already sits on its target) are
@@ -59,38 +59,64 @@ STATIC_SPEED: float = 1e-3
 _AT_TARGET_RANGE = 1e-9
 
 
-class TacticStatus(enum.IntEnum):
+class TacticStatus(str, enum.Enum):
     """What a tactic did for one pursuer (see the module notes)."""
 
-    INTERCEPT = 0
-    PURE_PURSUIT = 1
-    NO_INTERCEPT = 2
-    STATIC_TARGET = 3
-    OUTSIDE_BOX = 4
-    AT_TARGET = 5
+    INTERCEPT = "intercept"
+    PURE_PURSUIT = "pure_pursuit"
+    NO_INTERCEPT = "no_intercept"
+    STATIC_TARGET = "static_target"
+    OUTSIDE_BOX = "outside_box"
+    AT_TARGET = "at_target"
+
+    @property
+    def is_fallback(self) -> bool:
+        """Whether CB fell back to PP (``NO_INTERCEPT``, ``STATIC_TARGET``, ``OUTSIDE_BOX``)."""
+        return self in _FALLBACKS
+
+    @property
+    def code(self) -> int:
+        """Its code in the kernels' int8 arrays: its index in :data:`STATUS_CODES`."""
+        return STATUS_CODES.index(self)
 
 
-# Plain ints for the kernels (enum attribute lookups are slow in tight loops).
-_INTERCEPT, _PURE_PURSUIT, _NO_INTERCEPT, _STATIC_TARGET, _OUTSIDE_BOX, _AT_TARGET = (
-    int(s) for s in TacticStatus
+_FALLBACKS = frozenset(
+    (TacticStatus.NO_INTERCEPT, TacticStatus.STATIC_TARGET, TacticStatus.OUTSIDE_BOX)
 )
 
+#: The encoding of the vectorised kernels (:func:`constant_bearing_solution`): code ``k`` of
+#: an int8 status array stands for ``STATUS_CODES[k]``. One numpy array of codes per call
+#: instead of an object array of enums keeps the payoff model's rollouts vectorised.
+STATUS_CODES: tuple[TacticStatus, ...] = tuple(TacticStatus)
 
-def is_fallback(status: ArrayLike) -> NDArray[np.bool_]:
-    """Tell which :class:`TacticStatus` codes are CB fallbacks to PP.
+# The codes the CB kernel writes (PURE_PURSUIT and the enum itself are for the commands).
+_INTERCEPT_CODE = TacticStatus.INTERCEPT.code
+_NO_INTERCEPT_CODE = TacticStatus.NO_INTERCEPT.code
+_STATIC_TARGET_CODE = TacticStatus.STATIC_TARGET.code
+_OUTSIDE_BOX_CODE = TacticStatus.OUTSIDE_BOX.code
+_AT_TARGET_CODE = TacticStatus.AT_TARGET.code
+_FALLBACK_CODES = np.array([s.is_fallback for s in STATUS_CODES])
+
+
+def is_fallback(codes: ArrayLike) -> NDArray[np.bool_]:
+    """Tell which status codes (:data:`STATUS_CODES`) are CB fallbacks to PP.
 
     Parameters
     ----------
-    status : array_like of int
-        Status codes.
+    codes : array_like of int
+        Status codes of a kernel's output (:attr:`InterceptSolution.codes`).
 
     Returns
     -------
     numpy.ndarray of bool
-        True for ``NO_INTERCEPT``, ``STATIC_TARGET`` and ``OUTSIDE_BOX``.
+        True for ``NO_INTERCEPT``, ``STATIC_TARGET`` and ``OUTSIDE_BOX``, same shape.
     """
-    s = np.asarray(status)
-    return (s >= _NO_INTERCEPT) & (s <= _OUTSIDE_BOX)
+    return _FALLBACK_CODES[np.asarray(codes, dtype=np.intp)]
+
+
+def statuses(codes: ArrayLike) -> tuple[TacticStatus, ...]:
+    """Decode a 1-d array of status codes into :class:`TacticStatus` members."""
+    return tuple(STATUS_CODES[k] for k in np.asarray(codes).tolist())
 
 
 @dataclass(frozen=True)
@@ -107,14 +133,14 @@ class InterceptSolution:
         the fallbacks; ``inf`` where the range does not close.
     points : numpy.ndarray, shape (2, *S)
         Reference points (m): the intercept point, or the target for the fallbacks.
-    status : numpy.ndarray of int8, shape S
-        :class:`TacticStatus` codes.
+    codes : numpy.ndarray of int8, shape S
+        Status codes (:data:`STATUS_CODES`; :func:`is_fallback`, :func:`statuses`).
     """
 
     headings: NDArray[np.float64]
     capture_times: NDArray[np.float64]
     points: NDArray[np.float64]
-    status: NDArray[np.int8]
+    codes: NDArray[np.int8]
 
 
 def _los(
@@ -217,18 +243,20 @@ def constant_bearing_solution(
     px, py = q[0] + v[0] * t_pt, q[1] + v[1] * t_pt
     inside = (px >= box.xmin) & (px <= box.xmax) & (py >= box.ymin) & (py <= box.ymax)
     ok = feasible & inside
-    status = np.where(ok, _INTERCEPT, np.where(feasible, _OUTSIDE_BOX, _NO_INTERCEPT))
-    status = np.where(at_target, _AT_TARGET, np.where(moving, status, _STATIC_TARGET))
+    codes = np.where(
+        ok, _INTERCEPT_CODE, np.where(feasible, _OUTSIDE_BOX_CODE, _NO_INTERCEPT_CODE)
+    )
+    codes = np.where(at_target, _AT_TARGET_CODE, np.where(moving, codes, _STATIC_TARGET_CODE))
     lead = np.where(ok, np.arcsin(np.minimum(np.maximum(sin_d, -1.0), 1.0)), 0.0)
     headings = np.where(at_target, np.arctan2(v[1], v[0]), lam + lead)
     points = np.empty((2, *ok.shape))
     points[0] = np.where(ok, px, q[0])
     points[1] = np.where(ok, py, q[1])
     return InterceptSolution(
-        headings=np.arctan2(np.sin(headings), np.cos(headings)),
+        headings=wrap_angle(headings),
         capture_times=np.where(ok, t_cb, _pp_time(rng, along, speed, pursuer_speed)),
         points=points,
-        status=status.astype(np.int8),
+        codes=codes.astype(np.int8),
     )
 
 
@@ -247,25 +275,20 @@ class TacticCommand:
     capture_times : numpy.ndarray, shape (N,)
         Predicted time to meet the target at full speed (s), ``inf`` if the range does not
         close against the current velocity estimate.
-    status : numpy.ndarray of int8, shape (N,)
-        :class:`TacticStatus` per pursuer.
+    status : tuple of TacticStatus, length N
+        What the law did for each pursuer.
     """
 
     tactic: str
     reference_points: NDArray[np.float64]
     headings: NDArray[np.float64]
     capture_times: NDArray[np.float64]
-    status: NDArray[np.int8]
+    status: tuple[TacticStatus, ...]
 
     @property
     def fallback(self) -> NDArray[np.bool_]:
         """Which pursuers' CB fell back to PP, shape (N,)."""
-        return is_fallback(self.status)
-
-    @property
-    def reasons(self) -> tuple[str, ...]:
-        """The status names per pursuer, for logs."""
-        return tuple(TacticStatus(int(s)).name for s in self.status)
+        return np.array([s.is_fallback for s in self.status], dtype=bool)
 
 
 def _inputs(
@@ -286,7 +309,6 @@ def pure_pursuit(
     target_positions: ArrayLike,
     target_velocities: ArrayLike,
     pursuer_speed: float,
-    box: Box = ARENA,
 ) -> TacticCommand:
     """Pure pursuit: every pursuer steers at its target along the line of sight.
 
@@ -300,8 +322,6 @@ def pure_pursuit(
         Target velocities (m/s); used only for the predicted capture time.
     pursuer_speed : float
         Pursuer top speed (m/s), in (0, 0.2].
-    box : Box
-        Unused; accepted so both tactics share one signature.
 
     Returns
     -------
@@ -312,13 +332,15 @@ def pure_pursuit(
     p, q, v, vp = _inputs(pursuer_positions, target_positions, target_velocities, pursuer_speed)
     rng, lam, _, along = _los(p, q, v)
     at_target = rng <= _AT_TARGET_RANGE
-    status = np.where(at_target, TacticStatus.AT_TARGET, TacticStatus.PURE_PURSUIT)
+    status = tuple(
+        TacticStatus.AT_TARGET if at else TacticStatus.PURE_PURSUIT for at in at_target.tolist()
+    )
     return TacticCommand(
         tactic="pp",
         reference_points=q.copy(),
         headings=np.where(at_target, np.arctan2(v[1], v[0]), lam),
         capture_times=pure_pursuit_capture_time(rng, along, np.hypot(v[0], v[1]), vp),
-        status=status.astype(np.int8),
+        status=status,
     )
 
 
@@ -356,10 +378,15 @@ def constant_bearing(
     """
     p, q, v, vp = _inputs(pursuer_positions, target_positions, target_velocities, pursuer_speed)
     static = check_positive(static_speed, "static_speed", "m/s", allow_zero=True)
-    if not isinstance(box, Box):
-        raise ValueError(f"box must be a gutopt.geometry.Box, got {type(box).__name__}")
+    check_box(box)
     sol = constant_bearing_solution(p, q, v, vp, box, static)
-    return TacticCommand("cb", sol.points, sol.headings, sol.capture_times, sol.status)
+    return TacticCommand(
+        tactic="cb",
+        reference_points=sol.points,
+        headings=sol.headings,
+        capture_times=sol.capture_times,
+        status=statuses(sol.codes),
+    )
 
 
 def tactic_command(
@@ -370,7 +397,13 @@ def tactic_command(
     pursuer_speed: float,
     box: Box = ARENA,
 ) -> TacticCommand:
-    """Dispatch to :func:`pure_pursuit` (``"pp"``) or :func:`constant_bearing` (``"cb"``)."""
+    """Dispatch to :func:`pure_pursuit` (``"pp"``) or :func:`constant_bearing` (``"cb"``).
+
+    ``box`` is CB's (an intercept outside it falls back to PP); PP needs none.
+    """
     check_choice(tactic, "tactic", TACTICS)
-    law = constant_bearing if tactic == "cb" else pure_pursuit
-    return law(pursuer_positions, target_positions, target_velocities, pursuer_speed, box)
+    if tactic == "cb":
+        return constant_bearing(
+            pursuer_positions, target_positions, target_velocities, pursuer_speed, box
+        )
+    return pure_pursuit(pursuer_positions, target_positions, target_velocities, pursuer_speed)

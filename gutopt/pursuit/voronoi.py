@@ -42,8 +42,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import QhullError, Voronoi
 
-from gutopt.geometry import ARENA, Box
-from gutopt.pursuit._validation import as_array
+from gutopt._validation import as_array
+from gutopt.geometry import ARENA, Box, check_box
 
 __all__ = [
     "COINCIDENT",
@@ -135,12 +135,9 @@ def _empty_cell(n: int, evader: NDArray[np.float64], box: Box, fallback: bool) -
 def _inputs(
     pursuer_positions: ArrayLike, evader_position: ArrayLike, box: Box
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    p = as_array(pursuer_positions, "pursuer_positions", (2, None))
+    p = as_array(pursuer_positions, "pursuer_positions", (2, None), nonempty=True)
     e = as_array(evader_position, "evader_position", (2,))
-    if p.shape[1] < 1:
-        raise ValueError("pursuer_positions must hold at least one pursuer, got shape (2, 0)")
-    if not isinstance(box, Box):
-        raise ValueError(f"box must be a gutopt.geometry.Box, got {type(box).__name__}")
+    check_box(box)
     return p, e
 
 

@@ -32,17 +32,15 @@ from numpy.typing import NDArray
 from gutopt import constants
 from gutopt.control.estimation import VelocityEstimator
 from gutopt.control.tracking.proportional import ProportionalTracker
-from gutopt.episode.components import make_controller, make_evader
+from gutopt.episode.components import EVADER_PROJECTION_DISTANCE, make_controller, make_evader
 from gutopt.episode.config import EpisodeConfig
 from gutopt.geometry import ARENA
 from gutopt.pursuit import PursuitState
 from gutopt.scenarios import Scenario, default_scenario, random_scenario
 from gutopt.unicycle import si_to_uni, wheel_factors
 
-__all__ = ["EVADER_PROJECTION_DISTANCE", "HardwareResult", "initial_scenario", "run_experiment"]
+__all__ = ["HardwareResult", "initial_scenario", "run_experiment"]
 
-#: Projection distance of the evader's go-to-velocity map (m), as in the simulated episodes.
-EVADER_PROJECTION_DISTANCE = 0.05
 
 Barrier = Callable[[NDArray[np.float64], NDArray[np.float64]], Any]
 

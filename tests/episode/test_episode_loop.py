@@ -44,17 +44,29 @@ def test_seeded_episodes_are_safe_and_respect_every_limit(n, method):
     assert speeds[:, :n].max() <= cfg.pursuer_speed + 1e-9
     assert speeds[:, n].max() <= cfg.evader_speed + 1e-9
     if method.startswith("gut"):
-        assert len(result.decisions) == int(np.ceil(result.steps / 31))
+        # A decision at t = 0 and then at the first step at least one decision period later,
+        # up to the last step (the state of step k is at time k * DT).
+        times = np.array([d.time for d in result.decisions])
+        period, last = cfg.decision_period, (result.steps - 1) * constants.DT
+        assert times[0] == 0.0
+        assert np.all(np.diff(times) >= period - 1e-9)
+        assert np.all(np.diff(times) < period + constants.DT)
+        assert last - constants.DT < times[-1] + period
     else:
         assert result.decisions == ()
 
 
 def test_same_seed_same_numbers_and_seeds_matter():
-    cfg = EpisodeConfig(n_pursuers=3, method="gut", max_steps=300, seed=11)
+    cfg = EpisodeConfig(n_pursuers=3, method="gut", max_steps=300, seed=11, record_trajectory=True)
     a, b = run_episode(cfg), run_episode(cfg)
     assert comparable(a) == comparable(b)
+    assert np.array_equal(a.trajectory, b.trajectory) and a.evader_modes == b.evader_modes
+    # Another seed draws another evader: other mode switches, and an evader path that parts
+    # from the first by more than a robot's diameter (its top speed is 0.12 m/s).
     c = run_episode(dataclasses.replace(cfg, seed=12))
-    assert c.evader_energy.path_length != a.evader_energy.path_length
+    assert c.evader_modes != a.evader_modes
+    apart = np.hypot(*(c.trajectory[:, :2, 3] - a.trajectory[:, :2, 3]).T)
+    assert apart.max() > constants.ROBOT_DIAMETER
 
 
 def test_capture_rules_all_and_sum():
@@ -118,13 +130,14 @@ class StandStill:
     """References at the proportional law's own projection points: nothing to track."""
 
     name = "still"
+    decisions = failures = ()
 
     def reset(self):
         pass
 
     def command(self, state):
         p = projection_points(state.pursuers, 0.05)
-        return PursuitCommand(p, pure_pursuit(p, p, np.zeros_like(p), 0.1), None)
+        return PursuitCommand(tactic=pure_pursuit(p, p, np.zeros_like(p), 0.1))
 
 
 def test_custom_controller_and_proportional_ablation():
@@ -143,7 +156,7 @@ def test_custom_controller_and_proportional_ablation():
     [
         ({"method": "greedy"}, "method"),
         ({"speed_ratio": 0.0}, "speed_ratio"),
-        ({"speed_ratio": 2.0}, "exceeds"),
+        ({"speed_ratio": 2.0}, "must be at most the robots' 0.2 m/s, got 2.0 x 0.12 m/s"),
         ({"n_pursuers": 4}, "initial poses"),
         ({"n_pursuers": 0}, "n_pursuers"),
         ({"capture_distance": float("nan")}, "capture_distance"),

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 
 import highspy
 import numpy as np
 import pytest
 
 from gutopt import EpisodeConfig, run_episode
-from gutopt.control import CBPursuit, GUTPursuit
+from gutopt.control import CBPursuit, DecisionFallback, GUTPursuit
 from gutopt.episode import PursuitEpisode
 from gutopt.pursuit import PursuitState
 from gutopt.scenarios import Scenario, default_scenario
@@ -37,7 +38,8 @@ def test_a_decision_that_fails_keeps_the_decision_in_force(monkeypatch):
     times = [d.time for d in result.decisions]
     np.testing.assert_allclose(times[:3], [0.0, period, 2 * period])
     np.testing.assert_allclose([f.time for f in failures], [3 * period, 4 * period, 5 * period])
-    assert all(f.fallback == f"kept {kept.formation}/{kept.tactic}" for f in failures)
+    assert all(f.fallback is DecisionFallback.KEPT for f in failures)
+    assert all(f.kept == (kept.formation, kept.tactic) for f in failures)
     assert all("status" in f.error for f in failures)
     assert times[3] == pytest.approx(6 * period)  # the tree is used again
     assert result.steps > 170 and result.collisions == 0
@@ -51,7 +53,8 @@ def test_before_any_decision_the_pursuers_follow_the_cb_baseline(monkeypatch):
         _highs_fails(patch)
         command = gut.command(state)
     assert command.formation is None and gut.current is None
-    assert [f.fallback for f in gut.failures] == ["cb baseline"]
+    assert [f.fallback for f in gut.failures] == [DecisionFallback.CB_BASELINE]
+    assert gut.failures[0].kept is None
     np.testing.assert_array_equal(command.references, CBPursuit().command(state).references)
     later = dataclasses.replace(state, time=1.0)
     assert gut.command(later).formation in ("circle", "semicircle")  # HiGHS works again
@@ -69,10 +72,10 @@ def test_a_whole_episode_with_a_broken_decision_layer_still_runs(monkeypatch):
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"speed_ratio": "1.05"}, "speed_ratio must be a finite number"),
-        ({"evader_speed": None}, "evader_speed must be a finite number"),
-        ({"velocity_time_constant": None}, "velocity_time_constant must be a finite number"),
-        ({"decision_period": True}, "decision_period must be a finite number"),
+        ({"speed_ratio": "1.05"}, "speed_ratio must be a number > 0 (Vp/Ve), got '1.05'"),
+        ({"evader_speed": None}, "evader_speed must be a number > 0 (m/s), got None"),
+        ({"velocity_time_constant": None}, "velocity_time_constant must be a number >= 0 (s)"),
+        ({"decision_period": True}, "decision_period must be a number >= 0.033 (s), got True"),
         ({"method": np.array(["gut"])}, "method must be one of"),
         ({"method": np.array(["gut", "cb"])}, "method must be one of"),
         ({"record_trajectory": "yes"}, "record_trajectory must be True or False"),
@@ -82,7 +85,7 @@ def test_a_whole_episode_with_a_broken_decision_layer_still_runs(monkeypatch):
     ],
 )
 def test_bad_configurations_name_the_field(kwargs, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match=re.escape(message)):
         EpisodeConfig(**kwargs)
 
 
@@ -104,19 +107,22 @@ def test_numpy_scalars_are_accepted_and_normalised():
     assert a.summary() | {"wall_time": 0} == b.summary() | {"wall_time": 0}
 
 
+POSES = "a finite array of shape (3, N), N >= 1"
+
+
 @pytest.mark.parametrize(
     ("pursuers", "evader", "message"),
     [
-        (np.zeros((2, 3)), np.zeros(3), "pursuers must have shape"),
-        (np.zeros((3, 3)), np.zeros(2), "evader must have shape"),
-        ([[0.0, 0.0, 0.0]], [0.0, 0.0, 0.0], "pursuers must have shape"),
-        (np.zeros((3, 0)), np.zeros(3), "at least one pose"),
-        (np.full((3, 3), np.nan), np.zeros(3), "pursuers must be finite"),
-        ("abc", np.zeros(3), "pursuers must be numeric"),
+        (np.zeros((2, 3)), np.zeros(3), f"pursuers must be {POSES}, got shape (2, 3)"),
+        (np.zeros((3, 3)), np.zeros(2), "evader must be a finite array of shape (3,), got shape"),
+        ([[0.0, 0.0, 0.0]], [0.0, 0.0, 0.0], f"pursuers must be {POSES}, got shape (1, 3)"),
+        (np.zeros((3, 0)), np.zeros(3), f"pursuers must be {POSES}, got shape (3, 0)"),
+        (np.full((3, 3), np.nan), np.zeros(3), f"pursuers must be {POSES}, got [[nan, nan, nan]"),
+        ("abc", np.zeros(3), f"pursuers must be {POSES}, got 'abc'"),
     ],
 )
 def test_a_wrongly_shaped_scenario_is_named(pursuers, evader, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match=re.escape(message)):
         Scenario(pursuers, evader)
 
 
@@ -130,16 +136,16 @@ def test_the_episode_checks_its_config_and_scenario_types():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"pursuer_speed": None}, "pursuer_speed must be a finite number"),
-        ({"pursuer_speed": "0.1"}, "pursuer_speed must be a finite number"),
-        ({"time": None}, "time must be a finite number"),
-        ({"time": "0"}, "time must be a finite number"),
+        ({"pursuer_speed": None}, "pursuer_speed must be a number in (0, 0.2] (m/s), got None"),
+        ({"pursuer_speed": "0.1"}, "pursuer_speed must be a number in (0, 0.2] (m/s), got '0.1'"),
+        ({"time": None}, "time must be a number >= 0 (s), got None"),
+        ({"time": "0"}, "time must be a number >= 0 (s), got '0'"),
     ],
 )
 def test_pursuit_state_names_bad_scalars(kwargs, message):
     sc = default_scenario(3)
     args = {"pursuer_speed": 0.126, "evader_speed": 0.12, **kwargs}
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match=re.escape(message)):
         PursuitState(sc.pursuers, sc.evader, np.zeros(2), **args)
 
 

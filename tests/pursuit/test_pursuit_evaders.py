@@ -11,7 +11,6 @@ import pytest
 from gutopt.constants import DT
 from gutopt.geometry import ARENA
 from gutopt.pursuit import (
-    AUTHORS_WAYPOINT_SETTINGS,
     EvaderMode,
     EvaderPolicy,
     EvaderSettings,
@@ -21,6 +20,9 @@ from gutopt.pursuit import (
     RandomWaypointSettings,
     ReactiveEvader,
     SwitchingEvader,
+)
+from gutopt.pursuit.evaders import (
+    AUTHORS_WAYPOINT_SETTINGS,
     escape_direction,
     infiltrate_direction,
     slide_off_walls,
@@ -211,7 +213,7 @@ def test_bad_calls_raise():
     with pytest.raises(ValueError, match="rng"):
         policy.velocity((0.0, 0.0, 0.0), p, 0.0, ARENA, 42)
     policy.velocity((0.0, 0.0, 0.0), p, 1.0, ARENA, rng)
-    with pytest.raises(ValueError, match="backwards"):
+    with pytest.raises(ValueError, match="time must be >= the last call"):
         policy.velocity((0.0, 0.0, 0.0), p, 0.5, ARENA, rng)
     with pytest.raises(ValueError, match="approach"):
         ReactiveEvader("hide", "change_speed")

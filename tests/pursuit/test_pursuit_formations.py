@@ -9,16 +9,13 @@ import numpy as np
 import pytest
 
 from gutopt.geometry import ARENA
-from gutopt.pursuit import (
-    FormationSettings,
+from gutopt.pursuit import FormationSettings, circle, plan_formation, semicircle
+from gutopt.pursuit.formations import (
     assign_slots,
-    circle,
     formation_radius,
     nearest_wall,
-    plan_formation,
     plan_formations,
     radius_floor,
-    semicircle,
 )
 
 S = FormationSettings()

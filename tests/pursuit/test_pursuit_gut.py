@@ -13,6 +13,7 @@ from gutopt.pursuit import (
     PursuitState,
     PursuitUtilityCoefficients,
     PursuitUtilityModel,
+    TacticStatus,
     build_pursuit_gut,
     constant_bearing,
     decide_pursuit,
@@ -122,7 +123,7 @@ def test_level2_picks_cb_when_the_intercept_is_much_shorter():
     d = decide_pursuit(state)
     assert d.team_path[1] == "cb"
     tc = _costs(state, d.team_path[0])
-    assert tc.cb_status[0] == 0  # an intercept exists
+    assert tc.cb_status[0] is TacticStatus.INTERCEPT
     assert np.all(tc.distances[CB] < 0.85 * tc.distances[PP])
 
 
@@ -157,7 +158,7 @@ def test_level2_picks_pp_when_cb_must_fall_back():
     assert d.team_path[1] == "pp"
     for kind in FORMATIONS:
         tc = _costs(state, kind)
-        assert tc.cb_status[0] == 2  # NO_INTERCEPT
+        assert tc.cb_status[0] is TacticStatus.NO_INTERCEPT
         np.testing.assert_array_equal(tc.distances[CB], tc.distances[PP])
 
 

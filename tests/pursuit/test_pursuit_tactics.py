@@ -8,14 +8,8 @@ import numpy as np
 import pytest
 
 from gutopt.geometry import ARENA, Box
-from gutopt.pursuit import (
-    TacticStatus,
-    constant_bearing,
-    constant_bearing_solution,
-    pure_pursuit,
-    pure_pursuit_capture_time,
-    tactic_command,
-)
+from gutopt.pursuit import TacticStatus, constant_bearing, pure_pursuit, tactic_command
+from gutopt.pursuit.tactics import constant_bearing_solution, pure_pursuit_capture_time
 
 BIG = Box(-50.0, 50.0, -50.0, 50.0)  # so that no intercept is rejected for lying outside
 
@@ -38,7 +32,7 @@ def _meet(p, heading, vp, q, v, t):
 def test_cb_meets_a_straight_line_target_at_the_predicted_point_and_time(p, q, v, vp):
     p, q, v = map(np.asarray, (p, q, v))
     cmd = constant_bearing(p[:, None], q, v, vp, box=BIG)
-    assert cmd.status[0] == TacticStatus.INTERCEPT
+    assert cmd.status[0] is TacticStatus.INTERCEPT
     assert not cmd.fallback[0]
     t = cmd.capture_times[0]
     pursuer, target = _meet(p, cmd.headings[0], vp, q, v, t)
@@ -67,7 +61,7 @@ def test_cb_heading_formula_and_quadrants():
             cmd = constant_bearing(p[:, None], target, v, vp, box=BIG)
             lead = math.asin(0.1 / vp * math.sin(th_t - lam))
             expected = math.atan2(math.sin(lam + lead), math.cos(lam + lead))
-            if cmd.status[0] == TacticStatus.INTERCEPT:
+            if cmd.status[0] is TacticStatus.INTERCEPT:
                 assert math.isclose(cmd.headings[0], expected, abs_tol=1e-12)
                 pursuer, tgt = _meet(p, cmd.headings[0], vp, target, v, cmd.capture_times[0])
                 np.testing.assert_allclose(pursuer, tgt, atol=1e-12)
@@ -83,7 +77,7 @@ def test_cb_is_vectorised_and_independent_per_pursuer():
     together = constant_bearing(p, q, v, 0.15, box=BIG)
     for i in range(6):
         alone = constant_bearing(p[:, i : i + 1], q[:, i], v[:, i], 0.15, box=BIG)
-        assert alone.status[0] == together.status[i]
+        assert alone.status[0] is together.status[i]
         np.testing.assert_allclose(alone.headings[0], together.headings[i])
         np.testing.assert_allclose(alone.reference_points[:, 0], together.reference_points[:, i])
     # Higher-dimensional kernel use (as in the GUT model) agrees with the public function.
@@ -95,21 +89,21 @@ def test_cb_fallbacks_report_their_reason():
     p = np.zeros((2, 1))
     # |v_t sin(th_t - lambda)| >= v_p: the crossing target is too fast laterally.
     cmd = constant_bearing(p, (1.0, 0.0), (0.0, 0.12), 0.1)
-    assert cmd.status[0] == TacticStatus.NO_INTERCEPT and cmd.fallback[0]
+    assert cmd.status[0] is TacticStatus.NO_INTERCEPT and cmd.fallback[0]
     # Exactly at the limit counts as no intercept (the intercept would be at infinity).
     cmd = constant_bearing(p, (1.0, 0.0), (0.0, 0.1), 0.1)
-    assert cmd.status[0] == TacticStatus.NO_INTERCEPT
+    assert cmd.status[0] is TacticStatus.NO_INTERCEPT
     # The target outruns the pursuer along the LOS.
     cmd = constant_bearing(p, (0.5, 0.0), (0.12, 0.0), 0.1)
-    assert cmd.status[0] == TacticStatus.NO_INTERCEPT
+    assert cmd.status[0] is TacticStatus.NO_INTERCEPT
     assert math.isinf(cmd.capture_times[0])  # and PP does not close either
     # Static target: plain PP, capture time = range / speed.
     cmd = constant_bearing(p, (0.3, 0.4), (0.0, 0.0), 0.1)
-    assert cmd.status[0] == TacticStatus.STATIC_TARGET
+    assert cmd.status[0] is TacticStatus.STATIC_TARGET
     assert math.isclose(cmd.capture_times[0], 5.0)
     # Intercept beyond the wall: the arena's top is y = 1.
     cmd = constant_bearing(np.array([[0.0], [-0.9]]), (1.0, 0.5), (0.0, 0.12), 0.13, ARENA)
-    assert cmd.status[0] == TacticStatus.OUTSIDE_BOX
+    assert cmd.status[0] is TacticStatus.OUTSIDE_BOX
     # Every fallback steers like PP: reference = target, heading = the LOS angle.
     for q, v, box in (
         ((1.0, 0.0), (0.0, 0.12), BIG),
@@ -125,9 +119,9 @@ def test_cb_fallbacks_report_their_reason():
         np.testing.assert_allclose(cb.capture_times, pp.capture_times)
     # On the target.
     cmd = constant_bearing(np.array([[0.3], [0.4]]), (0.3, 0.4), (0.1, 0.0), 0.1)
-    assert cmd.status[0] == TacticStatus.AT_TARGET and cmd.capture_times[0] == 0.0
+    assert cmd.status[0] is TacticStatus.AT_TARGET and cmd.capture_times[0] == 0.0
     assert not cmd.fallback[0]
-    assert cmd.reasons == ("AT_TARGET",)
+    assert [s.value for s in cmd.status] == ["at_target"]
 
 
 def _simulate_pp(p, q, v, vp, dt=1e-3, t_max=60.0):
@@ -155,7 +149,7 @@ def _simulate_pp(p, q, v, vp, dt=1e-3, t_max=60.0):
 def test_pp_capture_time_matches_the_pursuit_curve(p, q, v, vp):
     v = np.asarray(v)
     cmd = pure_pursuit(np.asarray(p)[:, None], q, v, vp)
-    assert cmd.status[0] == TacticStatus.PURE_PURSUIT
+    assert cmd.status[0] is TacticStatus.PURE_PURSUIT
     np.testing.assert_allclose(cmd.reference_points[:, 0], q)
     assert math.isclose(cmd.headings[0], math.atan2(q[1] - p[1], q[0] - p[0]))
     assert math.isclose(cmd.capture_times[0], _simulate_pp(p, q, v, vp), rel_tol=2e-3)
@@ -175,7 +169,7 @@ def test_cb_is_never_longer_than_pp_against_a_straight_line_target():
     v = rng.uniform(-0.1, 0.1, (2, 200))
     cb = constant_bearing(p, q, v, 0.15, box=BIG)
     pp = pure_pursuit(p, q, v, 0.15)
-    ok = cb.status == TacticStatus.INTERCEPT
+    ok = np.array([s is TacticStatus.INTERCEPT for s in cb.status])
     assert ok.sum() > 150
     assert np.all(cb.capture_times[ok] <= pp.capture_times[ok] + 1e-12)
 

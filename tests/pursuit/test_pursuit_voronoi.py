@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from gutopt.geometry import ARENA, Box
-from gutopt.pursuit import evader_cell, evader_cell_area_gradient, voronoi_references
+from gutopt.pursuit import evader_cell, voronoi_references
 from gutopt.pursuit import voronoi as voronoi_module
-from gutopt.pursuit.voronoi import INSET, polygon_area
+from gutopt.pursuit.voronoi import INSET, evader_cell_area_gradient, polygon_area
 
 
 def _cell(pursuers, evader, box=ARENA):
@@ -187,7 +187,7 @@ def test_a_small_box_and_the_inset():
     [
         (np.array([[np.nan], [0.0]]), np.zeros(2), "pursuer_positions"),
         (np.zeros((3, 2)), np.zeros(2), "pursuer_positions"),
-        (np.zeros((2, 0)), np.zeros(2), "at least one"),
+        (np.zeros((2, 0)), np.zeros(2), r"N >= 1, got shape \(2, 0\)"),
         (np.zeros((2, 1)) + 0.5, np.array([0.0, np.inf]), "evader_position"),
     ],
 )

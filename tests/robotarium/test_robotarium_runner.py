@@ -7,7 +7,6 @@ import pytest
 
 from gutopt import constants
 from gutopt.episode import EpisodeConfig, PursuitEpisode
-from gutopt.episode import loop as episode_loop
 from gutopt.robotarium import runner
 from tests._rps import load_rps, v2_copy
 
@@ -50,7 +49,6 @@ def test_runner_keeps_centres_15_cm_apart_and_captures(rps_v2):
 
 
 def test_runner_uses_the_episode_evader_and_initial_poses():
-    assert runner.EVADER_PROJECTION_DISTANCE == episode_loop.EVADER_PROJECTION_DISTANCE
     for initial, n in (("paper", 3), ("random", 4)):
         config = EpisodeConfig(n_pursuers=n, initial_poses=initial, seed=7, tracking="proportional")
         episode = PursuitEpisode(config)

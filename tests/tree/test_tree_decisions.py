@@ -163,7 +163,17 @@ def test_explain_mentions_the_decision_and_every_node():
     assert "team:      L 0.400, R 0.600" in text
     assert "0.2400  team L > a | adversary d > alpha" in text
     assert "  0.4000  L > a  <- chosen" in text
-    assert len(d.explain(max_paths=3).splitlines()) == len(text.splitlines()) - 7
+    # The path list is the tail: its header counts the listed and all paths, and max_paths
+    # cuts it to the most probable ones, leaving everything above it unchanged.
+    for max_paths, listed in ((None, 10), (3, 3), (100, len(d.paths))):
+        short = d.explain() if max_paths is None else d.explain(max_paths=max_paths)
+        head, _, tail = short.partition("Paths, most probable first")
+        assert head == text.partition("Paths, most probable first")[0]
+        header, *rows = tail.splitlines()
+        assert header == f" ({listed} of {len(d.paths)}):" and len(rows) == listed
+        probabilities = [float(r.split()[0]) for r in rows]
+        assert probabilities == sorted(probabilities, reverse=True)
+        assert probabilities[0] == pytest.approx(max(p.probability for p in d.paths), abs=5e-5)
 
 
 def test_decision_is_immutable():

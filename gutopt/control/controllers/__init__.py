@@ -14,12 +14,14 @@ from __future__ import annotations
 
 from gutopt.control.controllers.base import PursuitCommand, PursuitController
 from gutopt.control.controllers.baselines import CBPursuit, PPPursuit
-from gutopt.control.controllers.gut import DecisionFailure, DecisionRecord, GUTPursuit
+from gutopt.control.controllers.gut import GUTPursuit
+from gutopt.control.controllers.records import DecisionFailure, DecisionFallback, DecisionRecord
 from gutopt.control.controllers.voronoi import VoronoiPursuit
 
 __all__ = [
     "CBPursuit",
     "DecisionFailure",
+    "DecisionFallback",
     "DecisionRecord",
     "GUTPursuit",
     "PPPursuit",

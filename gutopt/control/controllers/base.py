@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+from gutopt.control.controllers.records import DecisionFailure, DecisionRecord
 from gutopt.geometry import ARENA
 from gutopt.pursuit import PursuitState, TacticCommand
 
@@ -24,26 +26,43 @@ class PursuitCommand:
 
     Attributes
     ----------
-    references : numpy.ndarray, shape (2, N)
-        Point each pursuer's tracker steers at (m).
     tactic : TacticCommand
-        The tactic law's full output (headings, predicted capture times, fallbacks).
+        The tactic law's output: reference points, headings, predicted capture times and
+        what the law did per pursuer.
     formation : str or None
         ``"circle"`` / ``"semicircle"`` for the GUT, ``None`` for the baselines.
     """
 
-    references: NDArray[np.float64]
     tactic: TacticCommand
-    formation: str | None
+    formation: str | None = None
+
+    @property
+    def references(self) -> NDArray[np.float64]:
+        """Point each pursuer's tracker steers at [m], shape (2, N): the tactic's."""
+        return self.tactic.reference_points
 
 
 class PursuitController(Protocol):
-    """What the closed loop needs from a pursuit controller."""
+    """What the closed loop needs from a pursuit controller.
+
+    Attributes
+    ----------
+    name : str
+        The method's name in results.
+    decisions : sequence of DecisionRecord
+        The decisions taken since :meth:`reset`, oldest first (empty for a controller that
+        takes none, such as the CB, PP and Voronoi baselines); the episode result keeps them.
+    failures : sequence of DecisionFailure
+        Decisions that failed since :meth:`reset`, each with its fallback (empty for the
+        baselines).
+    """
 
     name: str
+    decisions: Sequence[DecisionRecord]
+    failures: Sequence[DecisionFailure]
 
     def reset(self) -> None:
-        """Forget all state before a new episode."""
+        """Forget all state (decisions, failures) before a new episode."""
         ...
 
     def command(self, state: PursuitState) -> PursuitCommand:

@@ -8,20 +8,21 @@ safety layers as the GUT's, so a comparison isolates the decision layer.
 from __future__ import annotations
 
 from gutopt.control.controllers.base import TACTIC_BOX, PursuitCommand
-from gutopt.geometry import Box
+from gutopt.control.controllers.records import DecisionFailure, DecisionRecord
+from gutopt.geometry import Box, check_box
 from gutopt.pursuit import PursuitState, tactic_command
 
 __all__ = ["CBPursuit", "PPPursuit"]
 
 
 class _EvaderChase:
-    """Every pursuer applies one tactic with the evader as its target."""
+    """Every pursuer applies one tactic with the evader as its target; nothing is decided."""
 
     name = ""
     tactic = ""
-
-    def __init__(self, tactic_box: Box = TACTIC_BOX) -> None:
-        self.tactic_box = tactic_box
+    tactic_box: Box = TACTIC_BOX
+    decisions: tuple[DecisionRecord, ...] = ()
+    failures: tuple[DecisionFailure, ...] = ()
 
     def reset(self) -> None:
         """Nothing to forget: the baselines are memoryless."""
@@ -46,7 +47,7 @@ class _EvaderChase:
             state.pursuer_speed,
             box=self.tactic_box,
         )
-        return PursuitCommand(cmd.reference_points, cmd, None)
+        return PursuitCommand(tactic=cmd)
 
 
 class CBPursuit(_EvaderChase):
@@ -55,21 +56,18 @@ class CBPursuit(_EvaderChase):
     Parameters
     ----------
     tactic_box : Box
-        Intercept points outside this box (m) fall back to pure pursuit.
+        Intercept points outside this box [m] fall back to pure pursuit.
     """
 
     name = "cb"
     tactic = "cb"
 
+    def __init__(self, tactic_box: Box = TACTIC_BOX) -> None:
+        self.tactic_box = check_box(tactic_box, "tactic_box")
+
 
 class PPPursuit(_EvaderChase):
-    """Pure pursuit: each pursuer steers at the evader along the line of sight.
-
-    Parameters
-    ----------
-    tactic_box : Box
-        Unused by PP; kept for a uniform constructor.
-    """
+    """Pure pursuit: each pursuer steers at the evader along the line of sight."""
 
     name = "pp"
     tactic = "pp"

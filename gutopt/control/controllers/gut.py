@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from gutopt import constants
+from gutopt._validation import check_number
 from gutopt.control.controllers.base import TACTIC_BOX, PursuitCommand
+from gutopt.control.controllers.records import DecisionFailure, DecisionRecord
 from gutopt.games import SolverError
-from gutopt.geometry import Box
+from gutopt.geometry import Box, check_box
 from gutopt.pursuit import (
-    DEFAULT_FORMATION_SETTINGS,
     FormationSettings,
     FormationSlots,
     PursuitState,
@@ -18,59 +18,18 @@ from gutopt.pursuit import (
     plan_formation,
     tactic_command,
 )
-from gutopt.tree import Decision, UtilityTree
+from gutopt.pursuit.formations import DEFAULT_FORMATION_SETTINGS
+from gutopt.tree import UtilityTree
 
-__all__ = ["DecisionFailure", "DecisionRecord", "GUTPursuit"]
+__all__ = ["GUTPursuit", "check_decision_period"]
 
 #: What the GUT controller does when a decision fails and no earlier decision exists.
 BASELINE_TACTIC = "cb"
 
 
-@dataclass(frozen=True)
-class DecisionRecord:
-    """One logged GUT decision.
-
-    Attributes
-    ----------
-    time : float
-        Episode time of the decision (s).
-    formation, tactic : str
-        The team's most probable strategy path.
-    probability : float
-        Its probability under the levels' equilibria.
-    adversary_path : tuple of str
-        The evader's most probable (approach, perturbation) along that path.
-    decision : Decision
-        The full decision (path table, every level's equilibrium; ``explain()``).
-    """
-
-    time: float
-    formation: str
-    tactic: str
-    probability: float
-    adversary_path: tuple[str, ...]
-    decision: Decision
-
-
-@dataclass(frozen=True)
-class DecisionFailure:
-    """A GUT decision that failed (a game solver's error), and what was done instead.
-
-    Attributes
-    ----------
-    time : float
-        Episode time of the failed decision (s).
-    error : str
-        The solver's error (``gutopt.games.SolverError`` message).
-    fallback : str
-        ``"kept formation/tactic"`` (the decision in force stayed in force) or
-        ``"cb baseline"`` (no decision yet: every pursuer steered at the evader by constant
-        bearing, as the CB baseline does).
-    """
-
-    time: float
-    error: str
-    fallback: str
+def check_decision_period(value: float) -> float:
+    """Return ``value`` as a float if it is a decision period of at least one control step [s]."""
+    return check_number(value, "decision_period", "s", minimum=constants.DT)
 
 
 class GUTPursuit:
@@ -112,17 +71,12 @@ class GUTPursuit:
         tactic_box: Box = TACTIC_BOX,
         name: str = "gut",
     ) -> None:
-        if not math.isfinite(decision_period) or decision_period < constants.DT:
-            raise ValueError(
-                f"decision_period must be at least one control period ({constants.DT} s), "
-                f"got {decision_period}"
-            )
+        self.decision_period = check_decision_period(decision_period)
         self.tree = (
             tree if tree is not None else build_pursuit_gut(formation_settings=formation_settings)
         )
-        self.decision_period = float(decision_period)
         self.formation_settings = formation_settings
-        self.tactic_box = tactic_box
+        self.tactic_box = check_box(tactic_box, "tactic_box")
         self.name = name
         self.reset()
 
@@ -160,10 +114,12 @@ class GUTPursuit:
             return self._decide(state)
         except SolverError as exc:
             current = self.current
-            fallback = (
-                "cb baseline" if current is None else f"kept {current.formation}/{current.tactic}"
+            failure = (
+                DecisionFailure.baseline(state.time, str(exc))
+                if current is None
+                else DecisionFailure.keeping(state.time, str(exc), current)
             )
-            self.failures.append(DecisionFailure(state.time, str(exc), fallback))
+            self.failures.append(failure)
             self._next_decision = state.time + self.decision_period - 1e-9
             return current
 
@@ -193,7 +149,7 @@ class GUTPursuit:
                 state.pursuer_speed,
                 box=self.tactic_box,
             )
-            return PursuitCommand(cmd.reference_points, cmd, None)
+            return PursuitCommand(tactic=cmd, formation=None)
         self._slots = plan_formation(
             record.formation,
             state.pursuer_positions,
@@ -211,4 +167,4 @@ class GUTPursuit:
             state.pursuer_speed,
             box=self.tactic_box,
         )
-        return PursuitCommand(cmd.reference_points, cmd, record.formation)
+        return PursuitCommand(tactic=cmd, formation=record.formation)

@@ -11,6 +11,7 @@ method's.
 from __future__ import annotations
 
 from gutopt.control.controllers.base import PursuitCommand
+from gutopt.control.controllers.records import DecisionFailure, DecisionRecord
 from gutopt.pursuit import EvaderCell, PursuitState, pure_pursuit, voronoi_references
 
 __all__ = ["VoronoiPursuit"]
@@ -29,6 +30,8 @@ class VoronoiPursuit:
     """
 
     name = "voronoi"
+    decisions: tuple[DecisionRecord, ...] = ()
+    failures: tuple[DecisionFailure, ...] = ()
 
     def __init__(self) -> None:
         self.reset()
@@ -59,4 +62,4 @@ class VoronoiPursuit:
             self.last_cell = cell
             self.fallbacks += int(cell.fallback)
         cmd = pure_pursuit(p, targets, state.evader_velocity, state.pursuer_speed)
-        return PursuitCommand(cmd.reference_points, cmd, None)
+        return PursuitCommand(tactic=cmd)

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gutopt import constants
+from gutopt.control.tracking.base import DEFAULT_HORIZON
 from mpc import MPCSettings, Reference, UnicycleMPC
 
 __all__ = ["MPCTracker"]
@@ -22,7 +23,8 @@ class MPCTracker:
     Parameters
     ----------
     horizon : int
-        Prediction horizon (steps of ``dt``).
+        Prediction horizon [steps of ``dt``]; the episodes' default
+        (:data:`~gutopt.control.tracking.DEFAULT_HORIZON`).
     settings : mpc.MPCSettings, optional
         Full settings; overrides ``horizon`` when given.
 
@@ -35,7 +37,7 @@ class MPCTracker:
 
     name = "mpc"
 
-    def __init__(self, horizon: int = 20, settings: MPCSettings | None = None) -> None:
+    def __init__(self, horizon: int = DEFAULT_HORIZON, settings: MPCSettings | None = None) -> None:
         self.settings = (
             settings if settings is not None else MPCSettings(horizon=horizon, dt=constants.DT)
         )

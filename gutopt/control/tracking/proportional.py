@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gutopt._validation import check_positive
 from gutopt.unicycle import projection_points, si_to_uni
 
 __all__ = ["ProportionalTracker", "clip_speeds"]
@@ -38,18 +37,20 @@ class ProportionalTracker:
     gain : float
         Proportional gain (1/s).
     projection_distance : float
-        Distance of the projection point ahead of the wheel axle (m).
+        Distance of the projection point ahead of the wheel axle [m].
+
+    Attributes
+    ----------
+    last_failures : int
+        Always 0: the law has no solver to fail.
     """
 
     name = "proportional"
+    last_failures = 0
 
     def __init__(self, gain: float = 1.0, projection_distance: float = 0.05) -> None:
-        if not math.isfinite(gain) or gain <= 0.0:
-            raise ValueError(f"gain must be > 0 (1/s), got {gain}")
-        if not math.isfinite(projection_distance) or projection_distance <= 0.0:
-            raise ValueError(f"projection_distance must be > 0 m, got {projection_distance}")
-        self.gain = gain
-        self.projection_distance = projection_distance
+        self.gain = check_positive(gain, "gain", "1/s")
+        self.projection_distance = check_positive(projection_distance, "projection_distance", "m")
 
     def reset(self) -> None:
         """Nothing to forget: the law is memoryless."""
