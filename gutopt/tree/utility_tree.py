@@ -130,6 +130,30 @@ class UtilityTree:
             If an equilibrium LP fails.
         """
         start = time.perf_counter()
+        levels, paths = self._path_table(state)
+        team_path, marginals = self._choose(levels, paths)
+        along = [p for p in paths if p.team == team_path]
+        best = first_max(along, [p.probability for p in along], self._tie_tol)
+        return Decision(
+            team_path=team_path,
+            probability=marginals[team_path],
+            adversary_path=best.adversary,
+            paths=tuple(paths),
+            equilibria=tuple(levels.values()),
+            team_marginals=marginals,
+            chosen=_levels_along(self._root, best, levels),
+            rule=self._rule,
+            solve_time=time.perf_counter() - start,
+        )
+
+    def _path_table(
+        self, state: Any
+    ) -> tuple[dict[tuple[Outcome, ...], LevelEquilibrium], list[PathProbability]]:
+        """Solve every reachable node at ``state``; list every root-to-leaf path.
+
+        Returns the level equilibria by context (the outcomes above each node) and the paths
+        in depth-first label order, each with ``prod_k p_team_k * p_adv_k``.
+        """
         solved: dict[int, tuple[MatrixGame, Equilibrium]] = {}
         levels: dict[tuple[Outcome, ...], LevelEquilibrium] = {}
         paths: list[PathProbability] = []
@@ -137,14 +161,13 @@ class UtilityTree:
         def evaluate(node: GameNode, context: tuple[Outcome, ...]) -> LevelEquilibrium:
             level = levels.get(context)
             if level is None:
-                if id(node) not in solved:
+                if id(node) not in solved:  # a node shared by several outcomes: solved once
                     game = node.game(state)
-                    solved[id(node)] = (
-                        game,
-                        game.solve(self._selection, backend=self._backend),
-                    )
+                    solved[id(node)] = (game, game.solve(self._selection, backend=self._backend))
                 game, eq = solved[id(node)]
-                level = LevelEquilibrium(node.name, len(context), context, game, eq)
+                level = LevelEquilibrium(
+                    node=node.name, depth=len(context), context=context, game=game, equilibrium=eq
+                )
                 levels[context] = level
             return level
 
@@ -163,13 +186,23 @@ class UtilityTree:
                     child, key = node.child(s, a)
                     step = ((*team, s), (*adv, a), (*names, node.name))
                     if child is None:
-                        paths.append(PathProbability(*step, probability=p))
+                        leaf = PathProbability(
+                            team=step[0], adversary=step[1], nodes=step[2], probability=p
+                        )
+                        paths.append(leaf)
                     else:
                         outcome: Outcome = (s, a) if isinstance(key, tuple) else (s, None)
                         visit(child, (*context, outcome), step, p)
 
         visit(self._root, (), ((), (), ()), 1.0)
+        return levels, paths
 
+    def _choose(
+        self,
+        levels: dict[tuple[Outcome, ...], LevelEquilibrium],
+        paths: list[PathProbability],
+    ) -> tuple[tuple[str, ...], dict[tuple[str, ...], float]]:
+        """Return the team path the rule chooses and every team path's marginal probability."""
         marginals: dict[tuple[str, ...], float] = {}
         for p in paths:
             marginals[p.team] = marginals.get(p.team, 0.0) + p.probability
@@ -177,20 +210,7 @@ class UtilityTree:
             team_path = first_max(list(marginals), list(marginals.values()), self._tie_tol)
         else:
             team_path = level_by_level(levels, self._rule, self._tie_tol)
-        along = [p for p in paths if p.team == team_path]
-        best = first_max(along, [p.probability for p in along], self._tie_tol)
-        chosen = _levels_along(self._root, best, levels)
-        return Decision(
-            team_path=team_path,
-            probability=marginals[team_path],
-            adversary_path=best.adversary,
-            paths=tuple(paths),
-            equilibria=tuple(levels.values()),
-            team_marginals=marginals,
-            chosen=chosen,
-            rule=self._rule,
-            solve_time=time.perf_counter() - start,
-        )
+        return team_path, marginals
 
     def __repr__(self) -> str:
         return (
