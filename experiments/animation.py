@@ -12,6 +12,7 @@ from matplotlib.patches import Circle
 from experiments.figures import draw_arena, new_figure
 from experiments.worker import RecordedEpisode
 from gutopt import constants
+from gutopt._validation import check_integer
 
 __all__ = ["animate_episode"]
 
@@ -53,8 +54,7 @@ def animate_episode(
         If ``fps``, ``max_frames``, ``trail`` or ``dpi`` < 1.
     """
     for name, value in (("fps", fps), ("max_frames", max_frames), ("trail", trail), ("dpi", dpi)):
-        if value < 1:
-            raise ValueError(f"{name} must be >= 1, got {value}")
+        check_integer(value, name, minimum=1)
     traj = result.trajectory
     n = result.config.n_pursuers
     stride = max(1, math.ceil((traj.shape[0] - 1) / max_frames))

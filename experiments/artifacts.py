@@ -136,4 +136,4 @@ def write_figures(
             paths += save_figure(
                 trajectory_figure(recorded), target / f"trajectories_{n}v1", formats
             )
-    return FigureReport(tuple(paths), tuple(mismatches))
+    return FigureReport(paths=tuple(paths), mismatches=tuple(mismatches))

@@ -35,6 +35,7 @@ differences with zero spread give p = 1 if their mean is 0 and 0 otherwise (the 
 
 from __future__ import annotations
 
+import enum
 import math
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
@@ -43,6 +44,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from experiments.cells import Cell, cell_of
+from gutopt._validation import check_choice, check_positive, check_probability
 from gutopt.constants import DT
 
 __all__ = [
@@ -56,6 +59,7 @@ __all__ = [
     "Difference",
     "Hypothesis",
     "TestResult",
+    "Verdict",
     "equivalence",
     "evaluate_claims",
     "holm",
@@ -68,8 +72,20 @@ __all__ = [
 CLAIM_METRICS: tuple[str, ...] = ("time_censored", "mean_path_length")
 #: Hypothesis kinds (module notes).
 KINDS: tuple[str, ...] = ("less", "alike", "larger_gap")
-#: Verdicts, in the order tables explain them.
-VERDICTS: tuple[str, ...] = ("held", "not held", "not significant")
+
+
+class Verdict(str, enum.Enum):
+    """What a test (or a claim, over its tests) concluded (module notes)."""
+
+    HELD = "held"
+    NOT_HELD = "not held"
+    NOT_SIGNIFICANT = "not significant"
+    #: A claim none of whose hypotheses could be tested.
+    UNTESTED = "n/a"
+
+
+#: A test's verdicts, in the order tables explain them.
+VERDICTS: tuple[Verdict, ...] = (Verdict.HELD, Verdict.NOT_HELD, Verdict.NOT_SIGNIFICANT)
 
 
 @dataclass(frozen=True)
@@ -241,24 +257,35 @@ class Difference:
     ci_high: float | None
     p: float | None
 
+    @classmethod
+    def untestable(cls, n: int, effect: float | None = None) -> Difference:
+        """Too few samples for an interval and a test (``effect`` as far as it is defined)."""
+        return cls(n=n, effect=effect, ci_low=None, ci_high=None, p=None)
+
+    @classmethod
+    def exact(cls, n: int, effect: float) -> Difference:
+        """No spread: the effect is known exactly; p is 1 if it is zero, else 0 (|t| -> inf)."""
+        p = 1.0 if effect == 0 else 0.0
+        return cls(n=n, effect=effect, ci_low=effect, ci_high=effect, p=p)
+
 
 def paired_difference(d: Sequence[float], confidence: float = 0.95) -> Difference:
     """Paired t-test of the mean of the differences ``d`` (two-sided) and its t interval."""
     x = np.asarray(d, dtype=float)
     n = int(x.size)
     if n == 0:
-        return Difference(0, None, None, None, None)
+        return Difference.untestable(0)
     mean = float(x.mean())
     if n < 2:
-        return Difference(n, mean, None, None, None)
+        return Difference.untestable(n, mean)
     if np.ptp(x) == 0:
-        return Difference(n, float(x[0]), float(x[0]), float(x[0]), 1.0 if x[0] == 0 else 0.0)
+        return Difference.exact(n, float(x[0]))
     sem = float(x.std(ddof=1)) / math.sqrt(n)
     half = float(stats.t.ppf(0.5 + confidence / 2, n - 1)) * sem
     with warnings.catch_warnings():  # scipy's precision note on nearly constant samples
         warnings.simplefilter("ignore", RuntimeWarning)
         p = float(stats.ttest_1samp(x, 0.0).pvalue)
-    return Difference(n, mean, mean - half, mean + half, p)
+    return Difference(n=n, effect=mean, ci_low=mean - half, ci_high=mean + half, p=p)
 
 
 def equivalence(d: Sequence[float], delta: float) -> float | None:
@@ -288,17 +315,17 @@ def welch_difference(
     a, b = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     n = int(min(a.size, b.size))
     if n == 0:
-        return Difference(0, None, None, None, None)
+        return Difference.untestable(0)
     effect = float(a.mean() - b.mean())
     if n < 2:
-        return Difference(n, effect, None, None, None)
+        return Difference.untestable(n, effect)
     va, vb = float(a.var(ddof=1)) / a.size, float(b.var(ddof=1)) / b.size
     if va + vb == 0:
-        return Difference(n, effect, effect, effect, 1.0 if effect == 0 else 0.0)
+        return Difference.exact(n, effect)
     df = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
     half = float(stats.t.ppf(0.5 + confidence / 2, df)) * math.sqrt(va + vb)
     p = float(2 * stats.t.sf(abs(effect) / math.sqrt(va + vb), df))
-    return Difference(n, effect, effect - half, effect + half, p)
+    return Difference(n=n, effect=effect, ci_low=effect - half, ci_high=effect + half, p=p)
 
 
 def holm(pvalues: Sequence[float | None]) -> list[float | None]:
@@ -344,7 +371,7 @@ class TestResult:
         Two-sided p-value of a difference, raw and Holm-adjusted in its family.
     p_equivalence, p_equivalence_holm : float or None
         ``alike`` only: the TOST p-value, raw and Holm-adjusted.
-    verdict : str
+    verdict : Verdict
         One of :data:`VERDICTS`.
     """
 
@@ -363,7 +390,7 @@ class TestResult:
     p_holm: float | None
     p_equivalence: float | None
     p_equivalence_holm: float | None
-    verdict: str
+    verdict: Verdict
 
 
 @dataclass(frozen=True)
@@ -376,8 +403,8 @@ class ClaimVerdict:
         Where and on what.
     claim : Claim
         The claim.
-    verdict : str
-        One of :data:`VERDICTS`, or ``"n/a"`` when none of its hypotheses could be tested.
+    verdict : Verdict
+        One of :data:`VERDICTS`, or ``UNTESTED`` when none of its hypotheses could be tested.
     held, tested : int
         Hypotheses held, and tested.
     """
@@ -385,7 +412,7 @@ class ClaimVerdict:
     variant: str
     metric: str
     claim: Claim
-    verdict: str
+    verdict: Verdict
     held: int
     tested: int
 
@@ -401,11 +428,10 @@ def metric_value(row: Mapping[str, str], metric: str) -> float:
 
 def _samples(
     rows: Iterable[Mapping[str, str]], metric: str
-) -> dict[tuple[int, float, str], dict[int, float]]:
-    out: dict[tuple[int, float, str], dict[int, float]] = {}
+) -> dict[Cell, dict[int, float]]:
+    out: dict[Cell, dict[int, float]] = {}
     for row in rows:
-        key = (int(row["n_pursuers"]), float(row["speed_ratio"]), str(row["method"]))
-        out.setdefault(key, {})[int(row["trial"])] = metric_value(row, metric)
+        out.setdefault(cell_of(row), {})[int(row["trial"])] = metric_value(row, metric)
     return out
 
 
@@ -446,17 +472,17 @@ def _raw(
 
 def _verdict(
     h: Hypothesis, diff: Difference, p_holm: float | None, q_holm: float | None, alpha: float
-) -> str:
+) -> Verdict:
     if h.kind == "alike":
         if q_holm is not None and q_holm < alpha:
-            return "held"
+            return Verdict.HELD
         if p_holm is not None and p_holm < alpha:
-            return "not held"
-        return "not significant"
+            return Verdict.NOT_HELD
+        return Verdict.NOT_SIGNIFICANT
     if p_holm is None or p_holm >= alpha or diff.effect is None or diff.effect == 0:
-        return "not significant"
+        return Verdict.NOT_SIGNIFICANT
     better = diff.effect < 0 if h.kind == "less" else diff.effect > 0
-    return "held" if better else "not held"
+    return Verdict.HELD if better else Verdict.NOT_HELD
 
 
 def _family(
@@ -536,13 +562,10 @@ def evaluate_claims(
     ValueError
         On an invalid ``alpha``, ``margin`` or metric.
     """
-    if not 0.0 < alpha < 1.0:
-        raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
-    if not (math.isfinite(margin) and margin > 0.0):
-        raise ValueError(f"margin must be a finite fraction > 0, got {margin!r}")
+    check_probability(alpha, "alpha")
+    check_positive(margin, "margin", "fraction of the mean")
     for m in metrics:
-        if m not in CLAIM_METRICS:
-            raise ValueError(f"metric must be one of {CLAIM_METRICS}, got {m!r}")
+        check_choice(m, "metric", CLAIM_METRICS)
     tests: list[TestResult] = []
     verdicts: list[ClaimVerdict] = []
     families = list(dict.fromkeys(c.family for c in claims))
@@ -562,13 +585,20 @@ def evaluate_claims(
 def _roll_up(
     variant: str, metric: str, claim: Claim, results: Sequence[TestResult]
 ) -> ClaimVerdict:
-    held = sum(t.verdict == "held" for t in results)
+    held = sum(t.verdict is Verdict.HELD for t in results)
     if not results:
-        verdict = "n/a"
-    elif any(t.verdict == "not held" for t in results):
-        verdict = "not held"
+        verdict = Verdict.UNTESTED
+    elif any(t.verdict is Verdict.NOT_HELD for t in results):
+        verdict = Verdict.NOT_HELD
     elif held == len(results):
-        verdict = "held"
+        verdict = Verdict.HELD
     else:
-        verdict = "not significant"
-    return ClaimVerdict(variant, metric, claim, verdict, held, len(results))
+        verdict = Verdict.NOT_SIGNIFICANT
+    return ClaimVerdict(
+        variant=variant,
+        metric=metric,
+        claim=claim,
+        verdict=verdict,
+        held=held,
+        tested=len(results),
+    )

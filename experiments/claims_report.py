@@ -6,7 +6,7 @@ import csv
 import io
 from collections.abc import Mapping, Sequence
 
-from experiments.claims import CLAIM_METRICS, ClaimVerdict, TestResult
+from experiments.claims import CLAIM_METRICS, ClaimVerdict, TestResult, Verdict
 
 __all__ = [
     "CLAIMS_CSV",
@@ -26,7 +26,12 @@ METRIC_LABELS: Mapping[str, str] = {
     "time_censored": "time to capture, an uncaptured episode counted at the step limit (s)",
     "mean_path_length": "pursuer path length per episode (m)",
 }
-_SYMBOL = {"held": "held", "not held": "**not held**", "not significant": "n.s.", "n/a": "n/a"}
+_SYMBOL = {
+    Verdict.HELD: "held",
+    Verdict.NOT_HELD: "**not held**",
+    Verdict.NOT_SIGNIFICANT: "n.s.",
+    Verdict.UNTESTED: "n/a",
+}
 
 
 def _v(value: float | None) -> str:
@@ -83,7 +88,7 @@ def claims_csv(tests: Sequence[TestResult]) -> str:
                 *(_v(x) for x in (t.effect, t.ci_low, t.ci_high, t.margin, t.p, t.p_holm)),
                 _v(t.p_equivalence),
                 _v(t.p_equivalence_holm),
-                t.verdict,
+                t.verdict.value,
             ]
         )
     return buffer.getvalue()
@@ -104,7 +109,7 @@ def verdicts_csv(verdicts: Sequence[ClaimVerdict]) -> str:
                 v.claim.family,
                 v.claim.key,
                 v.claim.text,
-                v.verdict,
+                v.verdict.value,
                 v.held,
                 v.tested,
             ]
@@ -149,7 +154,7 @@ def verdict_table(
                 cells.append("")
                 continue
             v = found[0]
-            tail = f" ({v.held}/{v.tested})" if v.tested and v.verdict != "held" else ""
+            tail = f" ({v.held}/{v.tested})" if v.tested and v.verdict is not Verdict.HELD else ""
             cells.append(_SYMBOL[v.verdict] + tail)
         lines.append(f"| {claim.text} | " + " | ".join(cells) + " |")
     return lines

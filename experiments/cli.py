@@ -20,27 +20,39 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import signal
 import sys
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from experiments import robustness_cli
-from experiments.backends import BACKENDS, Backend, TaskFailed, make_backend
+from experiments.arguments import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_TERMINATED,
+    EXIT_USAGE,
+    UsageError,
+    add_execution_options,
+    add_run_settings,
+    open_backend,
+    positive_float,
+    positive_int,
+)
+from experiments.backends import Backend, TaskFailed
+from experiments.cells import cell_of
 from experiments.scenarios import SCENARIOS, scenario_overrides
 from experiments.sweep import PAPER_SWEEP, QUICK_SWEEP, SweepConfig
 from gutopt import constants
-from gutopt.episode import CAPTURE_RULES, EVADERS, METHODS, TRACKERS
+from gutopt.episode import CAPTURE_RULES, EVADERS, METHODS
 
-__all__ = ["build_parser", "main"]
+if TYPE_CHECKING:
+    from experiments.runner import RunSummary
+    from experiments.stats import Summary
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
-
-
-class UsageError(Exception):
-    """A semantic argument error: reported like an argparse error, exit code 2."""
+__all__ = ["UsageError", "build_parser", "main"]
 
 
 class Terminated(BaseException):
@@ -69,91 +81,18 @@ def _sigterm_raises() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
-    return value
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text}")
-    return value
-
-
-def _execution_options() -> argparse.ArgumentParser:
+def _shared_options() -> argparse.ArgumentParser:
+    """Build the options ``paper`` and ``run`` share: how to run, the episodes' settings."""
     p = argparse.ArgumentParser(add_help=False)
-    g = p.add_argument_group("execution")
-    g.add_argument(
-        "--jobs",
-        "-j",
-        type=_positive_int,
-        default=None,
-        metavar="J",
-        help="worker processes (default: every usable core)",
-    )
-    g.add_argument(
-        "--backend",
-        choices=BACKENDS,
-        default="local",
-        help="local worker processes (default) or a dask.distributed cluster",
-    )
-    g.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        default=None,
-        help="Dask scheduler address (with --backend dask; default: a LocalCluster "
-        "on 127.0.0.1 with --jobs workers)",
-    )
-    g.add_argument("--out", "-o", type=Path, default=None, metavar="DIR", help="results directory")
-    g.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue DIR: skip the episodes already in results.csv",
-    )
-    g.add_argument("--no-figures", action="store_true", help="skip the figures at the end")
-    g.add_argument(
-        "--verbose",
-        "-v",
-        action="store_true",
-        help="one summary line per finished (team size, ratio, method) cell",
-    )
-    g.add_argument("--no-progress", action="store_true", help="no progress bar")
-    e = p.add_argument_group("episodes")
-    e.add_argument(
-        "--seed",
-        type=_non_negative_int,
-        default=None,
-        metavar="S",
-        help="base seed of the per-trial seeds (default 0)",
-    )
-    e.add_argument(
-        "--tracking", choices=TRACKERS, default=None, help="tracking layer (default mpc)"
-    )
-    e.add_argument(
-        "--max-steps",
-        type=_positive_int,
-        default=None,
-        metavar="N",
-        help=f"step limit per episode, 0.033 s per step (paper: {PAPER_SWEEP.max_steps}, "
+    add_execution_options(p.add_argument_group("execution"), figures=True)
+    _add_episode_options(p.add_argument_group("episodes"))
+    return p
+
+
+def _add_episode_options(e: argparse._ArgumentGroup) -> None:
+    add_run_settings(
+        e,
+        f"step limit per episode, 0.033 s per step (paper: {PAPER_SWEEP.max_steps}, "
         f"--quick: {QUICK_SWEEP.max_steps}, run: {PAPER_SWEEP.max_steps})",
     )
     e.add_argument("--evader", choices=EVADERS, default=None, help="evader policy")
@@ -169,7 +108,6 @@ def _execution_options() -> argparse.ArgumentParser:
         default=None,
         help="all distances <= the capture distance (default), their sum, or their mean",
     )
-    # Scenario presets and the capture distance (issue 11): experiments/scenarios.py.
     e.add_argument(
         "--scenario",
         choices=sorted(SCENARIOS),
@@ -179,12 +117,11 @@ def _execution_options() -> argparse.ArgumentParser:
     )
     e.add_argument(
         "--capture-distance",
-        type=_positive_float,
+        type=positive_float,
         default=None,
         metavar="D",
         help="capture distance in m (default 0.3; authors scenario 0.33)",
     )
-    return p
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -194,8 +131,16 @@ def build_parser() -> argparse.ArgumentParser:
         description="Reproduce and extend the GUT pursuit paper's evaluation.",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    shared = _execution_options()
+    shared = _shared_options()
+    _add_paper_command(sub, shared)
+    _add_run_command(sub, shared)
+    _add_plot_command(sub)
+    _add_report_command(sub)
+    robustness_cli.add_parser(sub)
+    return parser
 
+
+def _add_paper_command(sub: Any, shared: argparse.ArgumentParser) -> None:
     paper = sub.add_parser(
         "paper",
         parents=[shared],
@@ -205,7 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     paper.add_argument(
         "--trials",
-        type=_positive_int,
+        type=positive_int,
         default=None,
         metavar="N",
         help=f"trials per cell (default {PAPER_SWEEP.trials})",
@@ -215,7 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     paper.add_argument(
         "--pursuers",
-        type=_positive_int,
+        type=positive_int,
         nargs="+",
         default=None,
         metavar="N",
@@ -223,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     paper.add_argument(
         "--ratios",
-        type=_positive_float,
+        type=positive_float,
         nargs="+",
         default=None,
         metavar="R",
@@ -240,6 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--dry-run", action="store_true", help="print the plan (episodes, already done) and exit"
     )
 
+
+def _add_run_command(sub: Any, shared: argparse.ArgumentParser) -> None:
     run = sub.add_parser(
         "run",
         parents=[shared],
@@ -247,24 +194,26 @@ def build_parser() -> argparse.ArgumentParser:
         description="Trials of one (team size, ratio, method).",
     )
     run.add_argument(
-        "--pursuers", type=_positive_int, default=3, metavar="N", help="team size (default 3)"
+        "--pursuers", type=positive_int, default=3, metavar="N", help="team size (default 3)"
     )
     run.add_argument(
         "--ratio",
-        type=_positive_float,
+        type=positive_float,
         default=1.05,
         metavar="R",
         help="speed ratio Vp:Ve (default 1.05)",
     )
     run.add_argument("--method", choices=METHODS, default="gut", help="method (default gut)")
     run.add_argument(
-        "--trials", type=_positive_int, default=1, metavar="N", help="trials (default 1)"
+        "--trials", type=positive_int, default=1, metavar="N", help="trials (default 1)"
     )
     run.add_argument(
         "--animate", type=Path, default=None, metavar="FILE", help="write a GIF of the first trial"
     )
     run.add_argument("--dry-run", action="store_true", help=argparse.SUPPRESS)
 
+
+def _add_plot_command(sub: Any) -> None:
     plot = sub.add_parser("plot", help="figures from saved results")
     plot.add_argument("directory", type=Path, metavar="DIR")
     plot.add_argument(
@@ -274,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plot.add_argument(
         "--trajectory-ratio",
-        type=_positive_float,
+        type=positive_float,
         default=None,
         metavar="R",
         help="speed ratio of the trajectory plots (default 1.05)",
@@ -282,12 +231,14 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument(
         "--jobs",
         "-j",
-        type=_positive_int,
+        type=positive_int,
         default=1,
         metavar="J",
         help="processes for the trajectory re-runs (default 1)",
     )
 
+
+def _add_report_command(sub: Any) -> None:
     report = sub.add_parser("report", help="summary.csv and summary.md from saved results")
     report.add_argument("directory", type=Path, metavar="DIR")
     report.add_argument(
@@ -296,8 +247,6 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.95,
         help="confidence level of the intervals (default 0.95)",
     )
-    robustness_cli.add_parser(sub)  # issue 11: experiments/robustness_cli.py
-    return parser
 
 
 def _overrides(args: argparse.Namespace) -> tuple[tuple[str, object], ...]:
@@ -382,86 +331,90 @@ def _animate(sweep: SweepConfig, path: Path) -> None:
 
 
 def _run_sweep_command(args: argparse.Namespace) -> int:
+    """``paper`` / ``run``: the sweep, its summary and figures, in one locked directory."""
+    from experiments.report import SUMMARY_MD
     from experiments.store import results_lock
 
     sweep = sweep_from_args(args)
     out = args.out if args.out is not None else _default_out(args)
     if args.dry_run:
         return _dry_run(sweep, out)
-    if args.scheduler is not None and args.backend != "dask":
+    if args.scheduler is not None and args.backend != "dask":  # before the lock makes DIR
         raise UsageError("--scheduler needs --backend dask")
-    with results_lock(out):  # the whole command: episodes, summary, figures
-        return _sweep_locked(args, sweep, out)
-
-
-def _sweep_locked(args: argparse.Namespace, sweep: SweepConfig, out: Path) -> int:
-    from experiments.artifacts import write_figures
-    from experiments.report import SUMMARY_MD, write_report
-    from experiments.runner import ResultsExistError, run_sweep
-    from experiments.stats import cell_line
-    from experiments.store import RESULTS_FILE, load_results
-
     start = time.perf_counter()
-    backend: Backend | None = None
-    try:
-        try:
-            backend = make_backend(args.backend, args.jobs, args.scheduler)
-        except (RuntimeError, ValueError) as exc:
-            raise UsageError(str(exc)) from None
-        try:
-            run = run_sweep(
-                sweep,
-                out,
-                backend=backend,
-                resume=args.resume,
-                progress=not args.no_progress,
-                verbose=args.verbose,
-                log=_say,
-            )
-        except ResultsExistError as exc:
-            raise UsageError(str(exc)) from None
-        if run.discarded_bytes:
-            _say(
-                f"discarded a partial last line ({run.discarded_bytes} bytes) of "
-                f"{out / RESULTS_FILE}: that episode was run again"
-            )
-        if run.repaired_duplicates:
-            _say(
-                f"removed {run.repaired_duplicates} duplicate rows (an episode_key already in "
-                f"the file) from {out / RESULTS_FILE}; the first row of each episode is kept"
-            )
-        summary = write_report(out)
-        if not args.no_figures:
-            figures = write_figures(out, backend=backend)
-            for line in figures.mismatches:
-                _say(f"warning: {line}")
-        if args.command == "run" and args.animate is not None:
-            _animate(sweep, args.animate)
-    except BaseException:
-        if backend is not None:  # an error, Ctrl-C or SIGTERM: stop the workers now
-            backend.terminate()
-            backend = None
-        raise
-    finally:
-        if backend is not None:
-            backend.close()
+    with results_lock(out), open_backend(args) as backend:  # episodes, summary, figures
+        run = _run_episodes(args, sweep, out, backend)
+        summary = _write_outputs(args, sweep, out, backend)
     if args.command == "run":
-        rows = load_results(out)
-        for cell in sorted({(r["n_pursuers"], r["speed_ratio"], r["method"]) for r in rows}):
-            print(
-                cell_line(
-                    [r for r in rows if (r["n_pursuers"], r["speed_ratio"], r["method"]) == cell]
-                )
-            )
-    workers = backend.workers if backend is not None else 1
+        _print_cells(out)
     print(
         f"{summary.episodes} episodes in {out} ({run.completed} run now, {run.skipped} already "
-        f"there; {run.steps} steps, {run.episode_time:.0f} s of episode time on {workers} "
-        f"workers); summary: {out / SUMMARY_MD}"
+        f"there; {run.steps} steps, {run.episode_time:.0f} s of episode time on "
+        f"{backend.workers} workers); summary: {out / SUMMARY_MD}"
         + ("" if args.no_figures else f"; figures: {out / 'figures'}")
         + f"; {time.perf_counter() - start:.1f} s"
     )
     return EXIT_OK
+
+
+def _run_episodes(
+    args: argparse.Namespace, sweep: SweepConfig, out: Path, backend: Backend
+) -> RunSummary:
+    """Run the sweep's pending episodes into ``out``; say what a resume repaired."""
+    from experiments.runner import ResultsExistError, run_sweep
+    from experiments.store import RESULTS_FILE
+
+    try:
+        run = run_sweep(
+            sweep,
+            out,
+            backend=backend,
+            resume=args.resume,
+            progress=not args.no_progress,
+            verbose=args.verbose,
+            log=_say,
+        )
+    except ResultsExistError as exc:
+        raise UsageError(str(exc)) from None
+    if run.discarded_bytes:
+        _say(
+            f"discarded a partial last line ({run.discarded_bytes} bytes) of "
+            f"{out / RESULTS_FILE}: that episode was run again"
+        )
+    if run.repaired_duplicates:
+        _say(
+            f"removed {run.repaired_duplicates} duplicate rows (an episode_key already in "
+            f"the file) from {out / RESULTS_FILE}; the first row of each episode is kept"
+        )
+    return run
+
+
+def _write_outputs(
+    args: argparse.Namespace, sweep: SweepConfig, out: Path, backend: Backend
+) -> Summary:
+    """Write the summary, the figures (unless ``--no-figures``) and the animation."""
+    from experiments.artifacts import write_figures
+    from experiments.report import write_report
+
+    summary = write_report(out)
+    if not args.no_figures:
+        for line in write_figures(out, backend=backend).mismatches:
+            _say(f"warning: {line}")
+    if args.command == "run" and args.animate is not None:
+        _animate(sweep, args.animate)
+    return summary
+
+
+def _print_cells(out: Path) -> None:
+    """One line per (team size, ratio, method) cell of the results in ``out``."""
+    from experiments.stats import cell_line
+    from experiments.store import load_results
+
+    cells: dict[tuple[int, float, str], list[dict[str, str]]] = {}
+    for row in load_results(out):
+        cells.setdefault(cell_of(row), []).append(row)
+    for cell in sorted(cells):
+        print(cell_line(cells[cell]))
 
 
 def _plot_command(args: argparse.Namespace) -> int:

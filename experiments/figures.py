@@ -97,7 +97,7 @@ def _bars(
         means, low, high, notes = [], [], [], []
         for r in ratios:
             cell = summary.cell(n_pursuers, r, method)
-            e = Estimate(0, None, None, None, None)
+            e = Estimate.empty()
             if cell is not None:
                 e = (
                     cell.capture_rate

@@ -18,6 +18,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import replace
 
 from experiments.worker import cached_tracker
+from gutopt._validation import fail
 from gutopt.episode import EpisodeConfig, run_episode
 from gutopt.tree import has_pure_saddle_point, team_path_by_rule
 
@@ -67,7 +68,7 @@ def decision_statistics(config: EpisodeConfig) -> dict[str, object]:
         If ``config.method`` is not ``"gut"``.
     """
     if config.method != "gut":
-        raise ValueError(f"config.method must be 'gut', got {config.method!r}")
+        fail("config.method", "'gut'", config.method)
     config = replace(config, record_trajectory=False)
     result = run_episode(config, tracker=cached_tracker(config))
     counts = dict.fromkeys(GAME_COLUMNS, 0)

@@ -18,11 +18,17 @@ to count mixed equilibria (``DIR/games.md``, ``games.csv``; per episode in
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass, field, fields, replace
 
 from experiments.scenarios import SCENARIOS
 from experiments.sweep import SweepConfig
+from gutopt._validation import (
+    check_choice,
+    check_distinct,
+    check_integer,
+    check_positive,
+    check_probability,
+)
 from gutopt.episode import CAPTURE_RULES, EVADERS, EpisodeConfig
 
 __all__ = [
@@ -92,16 +98,8 @@ def _describe(values: dict[str, object]) -> str:
 
 def _variant(name: str, values: dict[str, object], note: str = "") -> Variant:
     overrides = tuple((k, v) for k, v in values.items() if v != _DEFAULTS[k])
-    return Variant(name, (note + ": " if note else "") + _describe(values), overrides)
-
-
-def _distinct(values: tuple[object, ...], name: str) -> tuple[object, ...]:
-    items = tuple(values)
-    if not items:
-        raise ValueError(f"{name} must not be empty")
-    if len(set(items)) != len(items):
-        raise ValueError(f"{name} must not repeat a value, got {list(items)}")
-    return items
+    label = (note + ": " if note else "") + _describe(values)
+    return Variant(name=name, label=label, overrides=overrides)
 
 
 @dataclass(frozen=True)
@@ -157,33 +155,21 @@ class RobustnessConfig:
     )
 
     def __post_init__(self) -> None:
-        rules = _distinct(tuple(self.capture_rules), "capture_rules")
-        evaders = _distinct(tuple(self.evaders), "evaders")
-        distances = _distinct(tuple(self.capture_distances), "capture_distances")
+        rules = check_distinct(self.capture_rules, "capture_rules")
+        evaders = check_distinct(self.evaders, "evaders")
+        distances = check_distinct(self.capture_distances, "capture_distances")
         for r in rules:
-            if r not in CAPTURE_RULES:
-                raise ValueError(f"capture_rules must be in {list(CAPTURE_RULES)}, got {r!r}")
+            check_choice(r, "capture_rules", CAPTURE_RULES)
         for e in evaders:
-            if e not in EVADERS:
-                raise ValueError(f"evaders must be in {list(EVADERS)}, got {e!r}")
-        for d in distances:
-            if isinstance(d, bool) or not isinstance(d, int | float) or not math.isfinite(d):
-                raise ValueError(f"capture_distances must be numbers (m), got {d!r}")
-            if d <= 0:
-                raise ValueError(f"capture_distances must be > 0 m, got {d!r}")
-        if self.game_trials is not None and (
-            isinstance(self.game_trials, bool)
-            or not isinstance(self.game_trials, int)
-            or self.game_trials < 0
-        ):
-            raise ValueError(f"game_trials must be an integer >= 0, got {self.game_trials!r}")
-        if not 0.0 < self.alpha < 1.0:
-            raise ValueError(f"alpha must be in (0, 1), got {self.alpha!r}")
-        if not (math.isfinite(self.margin) and self.margin > 0.0):
-            raise ValueError(f"margin must be a finite fraction > 0, got {self.margin!r}")
+            check_choice(e, "evaders", EVADERS)
+        distances = tuple(check_positive(d, "capture_distances", "m") for d in distances)
+        if self.game_trials is not None:
+            check_integer(self.game_trials, "game_trials", minimum=0)
+        check_probability(self.alpha, "alpha")
+        check_positive(self.margin, "margin", "fraction of the mean")
         object.__setattr__(self, "capture_rules", rules)
         object.__setattr__(self, "evaders", evaders)
-        object.__setattr__(self, "capture_distances", tuple(float(d) for d in distances))  # type: ignore[arg-type]
+        object.__setattr__(self, "capture_distances", distances)
         sweeps = []
         for variant in self._variants():
             sweep = SweepConfig(

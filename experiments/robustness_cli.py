@@ -2,7 +2,7 @@
 
 Kept apart from :mod:`experiments.cli`, which only registers it: :func:`add_parser` adds the
 sub-command, :func:`command` runs it and returns the exit code; argument errors raise
-``experiments.cli.UsageError`` (exit code 2).
+:class:`experiments.arguments.UsageError` (exit code 2).
 """
 
 from __future__ import annotations
@@ -13,9 +13,18 @@ import time
 from pathlib import Path
 from typing import Any
 
-from experiments.backends import BACKENDS
+from experiments.arguments import (
+    EXIT_OK,
+    UsageError,
+    add_execution_options,
+    add_run_settings,
+    non_negative_int,
+    open_backend,
+    positive_float,
+    positive_int,
+)
 from experiments.robustness import QUICK_ROBUSTNESS, ROBUSTNESS, ROBUSTNESS_METHODS
-from gutopt.episode import CAPTURE_RULES, EVADERS, METHODS, TRACKERS
+from gutopt.episode import CAPTURE_RULES, EVADERS, METHODS
 
 __all__ = ["add_parser", "command", "config_from_args"]
 
@@ -24,8 +33,6 @@ _DEFAULT_OUT = Path("results") / "robustness"
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     """Add the ``robustness`` sub-command to ``sub`` (an argparse sub-parsers action)."""
-    from experiments.cli import _non_negative_int, _positive_float, _positive_int
-
     d = ROBUSTNESS
     p = sub.add_parser(
         "robustness",
@@ -38,7 +45,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     g = p.add_argument_group("study")
     g.add_argument(
         "--trials",
-        type=_positive_int,
+        type=positive_int,
         default=None,
         metavar="N",
         help=f"trials per cell and variant (default {d.trials}; 30 for publication)",
@@ -50,8 +57,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     g.add_argument("--factorial", action="store_true", help="every combination of the levels")
     g.add_argument("--no-authors", action="store_true", help="leave out the authors' scenario")
-    g.add_argument("--pursuers", type=_positive_int, nargs="+", default=None, metavar="N")
-    g.add_argument("--ratios", type=_positive_float, nargs="+", default=None, metavar="R")
+    g.add_argument("--pursuers", type=positive_int, nargs="+", default=None, metavar="N")
+    g.add_argument("--ratios", type=positive_float, nargs="+", default=None, metavar="R")
     g.add_argument(
         "--methods",
         choices=METHODS,
@@ -76,7 +83,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--capture-distances",
-        type=_positive_float,
+        type=positive_float,
         nargs="+",
         default=None,
         metavar="D",
@@ -85,7 +92,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--game-trials",
-        type=_non_negative_int,
+        type=non_negative_int,
         default=None,
         metavar="N",
         help="GUT episodes per cell re-run for the game statistics (default: --trials)",
@@ -99,17 +106,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         default=d.margin,
         help=f"equivalence margin, fraction of the mean (default {d.margin})",
     )
-    g.add_argument("--seed", type=_non_negative_int, default=None, metavar="S")
-    g.add_argument("--tracking", choices=TRACKERS, default=None)
-    g.add_argument("--max-steps", type=_positive_int, default=None, metavar="N")
+    add_run_settings(
+        g,
+        f"step limit per episode, 0.033 s per step (default {d.max_steps}, "
+        f"--quick: {QUICK_ROBUSTNESS.max_steps})",
+    )
     x = p.add_argument_group("execution")
-    x.add_argument("--jobs", "-j", type=_positive_int, default=None, metavar="J")
-    x.add_argument("--backend", choices=BACKENDS, default="local")
-    x.add_argument("--scheduler", metavar="ADDRESS", default=None)
-    x.add_argument("--out", "-o", type=Path, default=None, metavar="DIR")
-    x.add_argument("--resume", action="store_true", help="continue DIR")
-    x.add_argument("--verbose", "-v", action="store_true")
-    x.add_argument("--no-progress", action="store_true")
+    add_execution_options(x, figures=False)
     x.add_argument("--dry-run", action="store_true", help="print the plan and exit")
     return p
 
@@ -119,11 +122,9 @@ def config_from_args(args: argparse.Namespace) -> Any:
 
     Raises
     ------
-    experiments.cli.UsageError
+    UsageError
         If the combination is invalid.
     """
-    from experiments.cli import UsageError
-
     base = QUICK_ROBUSTNESS if args.quick else ROBUSTNESS
     given = {
         "trials": args.trials,
@@ -154,9 +155,7 @@ def _say(text: str) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """Run ``robustness``; return the exit code."""
-    from experiments.backends import make_backend
     from experiments.claims_report import CLAIMS_MD
-    from experiments.cli import EXIT_OK, UsageError
     from experiments.robustness_run import plan_lines, run_robustness
     from experiments.runner import ResultsExistError
 
@@ -170,30 +169,20 @@ def command(args: argparse.Namespace) -> int:
         )
         print("\n".join(plan_lines(config, out)))
         return EXIT_OK
-    if args.scheduler is not None and args.backend != "dask":
-        raise UsageError("--scheduler needs --backend dask")
     start = time.perf_counter()
     try:
-        backend = make_backend(args.backend, args.jobs, args.scheduler)
-    except (RuntimeError, ValueError) as exc:
-        raise UsageError(str(exc)) from None
-    try:
-        run = run_robustness(
-            config,
-            out,
-            backend=backend,
-            resume=args.resume,
-            progress=not args.no_progress,
-            verbose=args.verbose,
-            log=_say,
-        )
+        with open_backend(args) as backend:
+            run = run_robustness(
+                config,
+                out,
+                backend=backend,
+                resume=args.resume,
+                progress=not args.no_progress,
+                verbose=args.verbose,
+                log=_say,
+            )
     except ResultsExistError as exc:
-        backend.close()
         raise UsageError(str(exc)) from None
-    except BaseException:  # an error, Ctrl-C or SIGTERM: stop the workers now
-        backend.terminate()
-        raise
-    backend.close()
     print(
         f"{run.planned} episodes in {out} ({run.completed} run now, {run.skipped} already "
         f"there; {run.game_episodes} GUT episodes re-run for games.md; {run.steps} steps); "

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import gutopt
 from experiments.backends import Backend, LocalBackend
+from experiments.cells import cell_of
 from experiments.rows import check_rows
 from experiments.stats import cell_line
 from experiments.store import RESULTS_FILE, ResultStore, results_lock, write_atomic
@@ -236,7 +237,7 @@ def _run_locked(
                 bar.update(1)
                 remaining[spec.cell] -= 1
                 if verbose and remaining[spec.cell] == 0:
-                    cell_rows = [r for r in store.rows() if _cell_of(r) == spec.cell]
+                    cell_rows = [r for r in store.rows() if cell_of(r) == spec.cell]
                     emit(cell_line(cell_rows))
     finally:
         bar.close()
@@ -253,7 +254,3 @@ def _run_locked(
         steps=steps,
         repaired_duplicates=store.dropped_duplicates,
     )
-
-
-def _cell_of(row: dict[str, str]) -> tuple[int, float, str]:
-    return (int(row["n_pursuers"]), float(row["speed_ratio"]), row["method"])

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from gutopt._validation import check_choice
+
 __all__ = ["SCENARIOS", "scenario_overrides"]
 
 #: Preset name -> ``EpisodeConfig`` field values (see the module notes).
@@ -54,8 +56,7 @@ def scenario_overrides(name: str, **explicit: object) -> tuple[tuple[str, object
     ValueError
         If ``name`` is not a preset.
     """
-    if name not in SCENARIOS:
-        raise ValueError(f"scenario must be one of {sorted(SCENARIOS)}, got {name!r}")
+    check_choice(name, "scenario", tuple(sorted(SCENARIOS)))
     values = dict(SCENARIOS[name])
     values.update({k: v for k, v in explicit.items() if v is not None})
     return tuple(values.items())

@@ -39,6 +39,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from experiments.cells import cell_of
+from gutopt._validation import check_integer, check_probability
 from gutopt.constants import DT
 
 __all__ = [
@@ -89,10 +91,25 @@ CENSORED_TIME = "time_censored"
 
 #: The continuous metrics, in table order.
 METRICS: tuple[Metric, ...] = (
-    Metric("mean_path_length", "pursuer path length (energy per round)", "m", False),
-    Metric("capture_time", "time to capture", "s", True),
-    Metric(CENSORED_TIME, "time to capture, step limit if not captured", "s", False),
-    Metric("mean_actuation_energy", "pursuer actuation energy", "m^2/s", False),
+    Metric(
+        column="mean_path_length",
+        label="pursuer path length (energy per round)",
+        unit="m",
+        captured_only=False,
+    ),
+    Metric(column="capture_time", label="time to capture", unit="s", captured_only=True),
+    Metric(
+        column=CENSORED_TIME,
+        label="time to capture, step limit if not captured",
+        unit="s",
+        captured_only=False,
+    ),
+    Metric(
+        column="mean_actuation_energy",
+        label="pursuer actuation energy",
+        unit="m^2/s",
+        captured_only=False,
+    ),
 )
 
 
@@ -116,6 +133,18 @@ class Estimate:
     ci_low: float | None
     ci_high: float | None
 
+    @classmethod
+    def empty(cls, n: int = 0) -> Estimate:
+        """No estimate: no sample (or, for a rate, no trial)."""
+        return cls(n=n, mean=None, std=None, ci_low=None, ci_high=None)
+
+    @classmethod
+    def point(cls, n: int, value: float) -> Estimate:
+        """``n`` equal samples: the value, no spread (no std and no interval for one sample)."""
+        if n == 1:
+            return cls(n=1, mean=value, std=None, ci_low=None, ci_high=None)
+        return cls(n=n, mean=value, std=0.0, ci_low=value, ci_high=value)
+
     @property
     def half_width(self) -> float | None:
         """Half the interval's width, or ``None``."""
@@ -125,9 +154,7 @@ class Estimate:
 
 
 def _confidence(confidence: float) -> float:
-    if not 0.0 < confidence < 1.0:
-        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
-    return confidence
+    return check_probability(confidence, "confidence")
 
 
 def describe(values: Iterable[float], confidence: float = 0.95) -> Estimate:
@@ -144,17 +171,12 @@ def describe(values: Iterable[float], confidence: float = 0.95) -> Estimate:
         raise ValueError("values must be finite numbers, got NaN or inf")
     n = int(x.size)
     if n == 0:
-        return Estimate(0, None, None, None, None)
+        return Estimate.empty()
     if np.ptp(x) == 0:  # constant: exactly that value (the float mean may round)
-        value = float(x[0])
-        return (
-            Estimate(n, value, None, None, None)
-            if n == 1
-            else Estimate(n, value, 0.0, value, value)
-        )
+        return Estimate.point(n, float(x[0]))
     mean, std = float(x.mean()), float(x.std(ddof=1))
     half = float(stats.t.ppf(0.5 + confidence / 2.0, n - 1)) * std / math.sqrt(n)
-    return Estimate(n, mean, std, mean - half, mean + half)
+    return Estimate(n=n, mean=mean, std=std, ci_low=mean - half, ci_high=mean + half)
 
 
 def proportion(successes: int, n: int, confidence: float = 0.95) -> Estimate:
@@ -166,12 +188,12 @@ def proportion(successes: int, n: int, confidence: float = 0.95) -> Estimate:
         If not ``0 <= successes <= n``.
     """
     _confidence(confidence)
-    if not 0 <= successes <= n:
-        raise ValueError(f"need 0 <= successes <= n, got {successes} of {n}")
+    n = check_integer(n, "n", minimum=0)
+    check_integer(successes, "successes", minimum=0, maximum=n)
     if n == 0:
-        return Estimate(0, None, None, None, None)
+        return Estimate.empty()
     ci = stats.binomtest(successes, n).proportion_ci(confidence_level=confidence, method="wilson")
-    return Estimate(n, successes / n, None, float(ci.low), float(ci.high))
+    return Estimate(n=n, mean=successes / n, std=None, ci_low=float(ci.low), ci_high=float(ci.high))
 
 
 def _p(value: float) -> float | None:
@@ -387,8 +409,7 @@ def summarize(
     versions: set[str] = set()
     total = 0
     for row in rows:
-        key = (int(str(row["n_pursuers"])), float(str(row["speed_ratio"])), str(row["method"]))
-        groups.setdefault(key, []).append(row)
+        groups.setdefault(cell_of(row), []).append(row)
         versions.add(str(row.get("gutopt_version", "")))
         total += 1
     order = {m: i for i, m in enumerate(_ordered(k[2] for k in groups))}
@@ -407,16 +428,42 @@ def summarize(
                 welch, mwu = compare_samples(a, b)
                 diff = _difference(describe(a), describe(b))
                 comparisons.append(
-                    Comparison(n, r, m, baseline, metric.column, diff, welch, mwu, None)
+                    Comparison(
+                        n_pursuers=n,
+                        speed_ratio=r,
+                        method=m,
+                        baseline=baseline,
+                        metric=metric.column,
+                        difference=diff,
+                        welch_p=welch,
+                        mannwhitney_p=mwu,
+                        fisher_p=None,
+                    )
                 )
             ka = sum(_is_true(x["captured"]) for x in ours)
             kb = sum(_is_true(x["captured"]) for x in theirs)
             rate_diff = ka / len(ours) - kb / len(theirs)
             fisher = _fisher(ka, len(ours), kb, len(theirs))
             comparisons.append(
-                Comparison(n, r, m, baseline, "capture_rate", rate_diff, None, None, fisher)
+                Comparison(
+                    n_pursuers=n,
+                    speed_ratio=r,
+                    method=m,
+                    baseline=baseline,
+                    metric="capture_rate",
+                    difference=rate_diff,
+                    welch_p=None,
+                    mannwhitney_p=None,
+                    fisher_p=fisher,
+                )
             )
-    return Summary(cells, tuple(comparisons), total, tuple(sorted(versions)), confidence)
+    return Summary(
+        cells=cells,
+        comparisons=tuple(comparisons),
+        episodes=total,
+        versions=tuple(sorted(versions)),
+        confidence=confidence,
+    )
 
 
 def fmt(value: float | None, digits: int = 3) -> str:

@@ -19,11 +19,17 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from gutopt._validation import (
+    check_choice,
+    check_distinct,
+    check_integer,
+    check_positive,
+    fail,
+)
 from gutopt.episode import METHODS, TRACKERS, EpisodeConfig
 
 __all__ = [
@@ -68,13 +74,10 @@ def trial_seed(base_seed: int, n_pursuers: int, speed_ratio: float, trial: int) 
     int
         A seed in [0, 2**63), from ``SeedSequence(base_seed, spawn_key=(n, ratio, trial))``.
     """
-    for name, value, low in (("base_seed", base_seed, 0), ("n_pursuers", n_pursuers, 1)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    if isinstance(trial, bool) or not isinstance(trial, int) or trial < 0:
-        raise ValueError(f"trial must be an integer >= 0, got {trial!r}")
-    if not math.isfinite(speed_ratio) or speed_ratio <= 0:
-        raise ValueError(f"speed_ratio must be a positive finite number, got {speed_ratio!r}")
+    check_integer(base_seed, "base_seed", minimum=0)
+    check_integer(n_pursuers, "n_pursuers", minimum=1)
+    check_integer(trial, "trial", minimum=0)
+    check_positive(speed_ratio, "speed_ratio", "Vp/Ve")
     ratio_key = round(speed_ratio / RATIO_RESOLUTION)
     sequence = np.random.SeedSequence(base_seed, spawn_key=(n_pursuers, ratio_key, trial))
     return int(sequence.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
@@ -124,15 +127,6 @@ class EpisodeSpec:
         return (c.n_pursuers, c.speed_ratio, c.method)
 
 
-def _tuple(value: object, name: str) -> tuple[object, ...]:
-    items = tuple(value) if isinstance(value, list | tuple) else (value,)
-    if not items:
-        raise ValueError(f"{name} must not be empty")
-    if len(set(items)) != len(items):
-        raise ValueError(f"{name} must not repeat a value, got {list(items)}")
-    return items
-
-
 @dataclass(frozen=True)
 class SweepConfig:
     """A grid of episodes: team sizes x speed ratios x methods x trials.
@@ -168,38 +162,25 @@ class SweepConfig:
     overrides: tuple[tuple[str, object], ...] = ()
 
     def __post_init__(self) -> None:
-        sizes = _tuple(self.team_sizes, "team_sizes")
-        ratios = _tuple(self.speed_ratios, "speed_ratios")
-        methods = _tuple(self.methods, "methods")
-        for n in sizes:
-            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-                raise ValueError(f"team_sizes must be integers >= 1, got {n!r}")
-        for r in ratios:
-            if isinstance(r, bool) or not isinstance(r, int | float) or not r > 0:
-                raise ValueError(f"speed_ratios must be numbers > 0, got {r!r}")
+        sizes = check_distinct(self.team_sizes, "team_sizes")
+        ratios = check_distinct(self.speed_ratios, "speed_ratios")
+        methods = check_distinct(self.methods, "methods")
+        sizes = tuple(check_integer(n, "team_sizes", minimum=1) for n in sizes)
+        ratios = tuple(check_positive(r, "speed_ratios", "Vp/Ve") for r in ratios)
         for m in methods:
-            if m not in METHODS:
-                raise ValueError(f"unknown method {m!r}; expected one of {list(METHODS)}")
-        if self.tracking not in TRACKERS:
-            raise ValueError(f"tracking must be one of {list(TRACKERS)}, got {self.tracking!r}")
+            check_choice(m, "methods", METHODS)
+        check_choice(self.tracking, "tracking", TRACKERS)
         for name in ("trials", "max_steps"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        if isinstance(self.base_seed, bool) or not isinstance(self.base_seed, int):
-            raise ValueError(f"base_seed must be an integer >= 0, got {self.base_seed!r}")
-        if self.base_seed < 0:
-            raise ValueError(f"base_seed must be an integer >= 0, got {self.base_seed!r}")
+            check_integer(getattr(self, name), name, minimum=1)
+        check_integer(self.base_seed, "base_seed", minimum=0)
         overrides = tuple(tuple(item) for item in self.overrides)
         known = {f.name for f in fields(EpisodeConfig)}
         for item in overrides:
             if len(item) != 2 or item[0] not in known or item[0] in _SWEEP_FIELDS:
-                raise ValueError(
-                    f"overrides must be (field, value) pairs of EpisodeConfig fields other "
-                    f"than {list(_SWEEP_FIELDS)}, got {item!r}"
-                )
+                expectation = f"(field, value) pairs of EpisodeConfig fields but {_SWEEP_FIELDS}"
+                fail("overrides", expectation, item)
         object.__setattr__(self, "team_sizes", sizes)
-        object.__setattr__(self, "speed_ratios", tuple(float(r) for r in ratios))
+        object.__setattr__(self, "speed_ratios", ratios)
         object.__setattr__(self, "methods", methods)
         object.__setattr__(self, "overrides", overrides)
         # Validate every cell once (speed limit, initial poses per team size, ...).

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 import gutopt
 from experiments.sweep import EpisodeSpec
+from gutopt._validation import fail
 from gutopt.control import Tracker
 from gutopt.episode import EpisodeConfig, EpisodeResult, run_episode
 from gutopt.episode.factory import make_tracker
@@ -137,9 +138,13 @@ class RecordedEpisode:
     def from_result(cls, result: EpisodeResult) -> RecordedEpisode:
         """Keep what plots need of a result recorded with ``record_trajectory=True``."""
         if result.trajectory is None:
-            raise ValueError("the result has no trajectory; run it with record_trajectory=True")
+            fail("result", "recorded with record_trajectory=True", result, shown="no trajectory")
         return cls(
-            result.config, result.captured, result.capture_time, result.steps, result.trajectory
+            config=result.config,
+            captured=result.captured,
+            capture_time=result.capture_time,
+            steps=result.steps,
+            trajectory=result.trajectory,
         )
 
 

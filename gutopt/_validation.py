@@ -31,11 +31,13 @@ __all__ = [
     "as_array",
     "as_points",
     "check_choice",
+    "check_distinct",
     "check_flag",
     "check_instance",
     "check_integer",
     "check_number",
     "check_positive",
+    "check_probability",
     "check_speed",
     "cli_type",
 ]
@@ -80,14 +82,16 @@ def _unit(unit: str | None) -> str:
     return f" ({unit})" if unit else ""
 
 
-def _range(minimum: float | None, maximum: float | None, open_minimum: bool) -> str:
-    low = "(" if open_minimum else "["
+def _range(
+    minimum: float | None, maximum: float | None, open_minimum: bool, open_maximum: bool = False
+) -> str:
+    low, high = "(" if open_minimum else "[", ")" if open_maximum else "]"
     if minimum is not None and maximum is not None:
-        return f"in {low}{minimum:g}, {maximum:g}]"
+        return f"in {low}{minimum:g}, {maximum:g}{high}"
     if minimum is not None:
         return f"{'>' if open_minimum else '>='} {minimum:g}"
     if maximum is not None:
-        return f"<= {maximum:g}"
+        return f"{'<' if open_maximum else '<='} {maximum:g}"
     return ""
 
 
@@ -116,6 +120,7 @@ def check_number(
     minimum: float | None = None,
     maximum: float | None = None,
     open_minimum: bool = False,
+    open_maximum: bool = False,
 ) -> float:
     """Return ``value`` as a float if it is a finite real number in the given range.
 
@@ -129,11 +134,11 @@ def check_number(
     unit : str, optional
         Unit shown in the message, e.g. ``"m/s"``.
     minimum, maximum : float, optional
-        Bounds (inclusive; ``minimum`` exclusive with ``open_minimum``).
-    open_minimum : bool
-        Require ``value > minimum`` instead of ``>=``.
+        Bounds, inclusive unless ``open_minimum`` / ``open_maximum``.
+    open_minimum, open_maximum : bool
+        Require ``value > minimum`` (``value < maximum``) instead of ``>=`` (``<=``).
     """
-    bounds = _range(minimum, maximum, open_minimum)
+    bounds = _range(minimum, maximum, open_minimum, open_maximum)
     expectation = (f"a number {bounds}" if bounds else "a finite number") + _unit(unit)
     number = value
     if isinstance(number, np.ndarray) and number.ndim == 0 and number.dtype.kind in "iuf":
@@ -145,7 +150,7 @@ def check_number(
         fail(name, expectation, value)
     if minimum is not None and (out <= minimum if open_minimum else out < minimum):
         fail(name, expectation, value)
-    if maximum is not None and out > maximum:
+    if maximum is not None and (out >= maximum if open_maximum else out > maximum):
         fail(name, expectation, value)
     return out
 
@@ -155,6 +160,13 @@ def check_positive(
 ) -> float:
     """Return ``value`` as a float if it is finite and > 0 (>= 0 with ``allow_zero``)."""
     return check_number(value, name, unit, minimum=0.0, open_minimum=not allow_zero)
+
+
+def check_probability(value: object, name: str) -> float:
+    """Return ``value`` as a float if it lies strictly between 0 and 1 (a level, a confidence)."""
+    return check_number(
+        value, name, minimum=0.0, maximum=1.0, open_minimum=True, open_maximum=True
+    )
 
 
 def check_speed(value: object, name: str) -> float:
@@ -169,6 +181,14 @@ def check_choice(value: object, name: str, choices: tuple[str, ...]) -> str:
     if not isinstance(value, str) or value not in choices:
         fail(name, f"one of {choices}", value)
     return value
+
+
+def check_distinct(value: object, name: str) -> tuple[Any, ...]:
+    """Return a list, tuple or single value as a non-empty tuple without repeated values."""
+    items = tuple(value) if isinstance(value, list | tuple) else (value,)
+    if not items or len(set(items)) != len(items):
+        fail(name, "a non-empty sequence that does not repeat a value", value)
+    return items
 
 
 def check_flag(value: object, name: str) -> bool:

@@ -6,6 +6,8 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol, TypeVar
 
+from gutopt._validation import check_integer
+
 __all__ = ["Backend", "TaskFailed", "check_jobs", "default_jobs"]
 
 T = TypeVar("T")
@@ -63,6 +65,4 @@ def check_jobs(jobs: int | None) -> int:
     """Validate a worker count (``None`` means :func:`default_jobs`)."""
     if jobs is None:
         return default_jobs()
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
-    return jobs
+    return check_integer(jobs, "jobs", minimum=1)

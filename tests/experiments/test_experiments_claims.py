@@ -11,6 +11,7 @@ from scipy import stats
 from experiments.claims import (
     ADDED_CLAIMS,
     PAPER_CLAIMS,
+    Verdict,
     equivalence,
     evaluate_claims,
     holm,
@@ -123,21 +124,21 @@ def test_verdicts_on_data_built_to_hold_to_fail_and_to_be_noise():
         (v.metric, v.claim.key): v.verdict for v in verdicts if v.claim.family == "paper"
     }
     for metric in ("time_censored", "mean_path_length"):
-        assert by_claim[(metric, "1v1-alike")] == "held"
-        assert by_claim[(metric, "1v1-beat-cb")] == "held"
-        assert by_claim[(metric, "3v1-best")] == "held"
-        assert by_claim[(metric, "3v1-most-at-0.8")] == "held"
-        assert by_claim[(metric, "5v1-cb-worst")] == "held"
-        assert by_claim[(metric, "5v1-ahead")] == "held"
-        assert by_claim[(metric, "5v1-alike-1.5")] == "held"
+        assert by_claim[(metric, "1v1-alike")] is Verdict.HELD
+        assert by_claim[(metric, "1v1-beat-cb")] is Verdict.HELD
+        assert by_claim[(metric, "3v1-best")] is Verdict.HELD
+        assert by_claim[(metric, "3v1-most-at-0.8")] is Verdict.HELD
+        assert by_claim[(metric, "5v1-cb-worst")] is Verdict.HELD
+        assert by_claim[(metric, "5v1-ahead")] is Verdict.HELD
+        assert by_claim[(metric, "5v1-alike-1.5")] is Verdict.HELD
     # reversed: the GUT slower everywhere -> its claims are significantly contradicted
     tests, verdicts = evaluate_claims(
         {"reversed": _rows(lambda n, r, m, k: 20 + noise[k] + (25.0 if m == "gut" else 0.0))}
     )
     by_claim = {v.claim.key: v.verdict for v in verdicts if v.metric == "time_censored"}
-    assert by_claim["3v1-best"] == "not held"
-    assert by_claim["1v1-alike"] == "not held"
-    assert by_claim["3v1-vs-voronoi"] == "not held"
+    assert by_claim["3v1-best"] is Verdict.NOT_HELD
+    assert by_claim["1v1-alike"] is Verdict.NOT_HELD
+    assert by_claim["3v1-vs-voronoi"] is Verdict.NOT_HELD
     # pure noise, 5 trials: nothing is significant after Holm
     methods = ("cb", "pp", "gut", "voronoi", "gut-greedy", "gut-maximin-pure")
 
@@ -147,7 +148,7 @@ def test_verdicts_on_data_built_to_hold_to_fail_and_to_be_noise():
 
     tests, verdicts = evaluate_claims({"noise": _rows(pure_noise, trials=5)})
     verdicts_seen = [t.verdict for t in tests]
-    assert verdicts_seen.count("not significant") == len(tests) == 110
+    assert verdicts_seen.count(Verdict.NOT_SIGNIFICANT) == len(tests) == 110
 
 
 def test_holm_families_and_untestable_hypotheses():
@@ -155,7 +156,7 @@ def test_holm_families_and_untestable_hypotheses():
     tests, verdicts = evaluate_claims({"v": rows}, metrics=("time_censored",))
     # only GUT-vs-CB hypotheses are testable without PP, Voronoi and the ablations
     assert {(t.hypothesis.a, t.hypothesis.b) for t in tests} == {("gut", "cb")}
-    assert {v.claim.key: v.verdict for v in verdicts}["1v1-alike"] == "n/a"
+    assert {v.claim.key: v.verdict for v in verdicts}["1v1-alike"] is Verdict.UNTESTED
     # identical methods: every difference 0 -> p = 1, Holm keeps it at 1
     assert all(t.p == 1.0 and t.p_holm == 1.0 for t in tests)
     p = [t.p for t in tests if t.claim.family == "paper"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 import os
 import shutil
 import signal
@@ -18,6 +19,7 @@ from experiments import LocalBackend, ResultStore, TaskFailed, load_results, run
 from experiments.cli import main
 from experiments.report import SUMMARY_CSV, SUMMARY_MD
 from experiments.runner import ResultsExistError
+from experiments.worker import TIMING_COLUMNS
 from tests.experiments._grid import TINY, TINY_ARGS, deterministic
 
 REPO = Path(__file__).resolve().parents[2]
@@ -34,7 +36,8 @@ def test_tiny_grid_writes_a_complete_valid_csv_and_summary(reference_dir, refere
         steps = int(row["steps"])
         assert 1 <= steps <= 150
         assert (row["captured"] == "True") == (row["capture_time"] != "")
-        assert float(row["mean_path_length"]) > 0 and float(row["wall_time"]) > 0
+        assert float(row["mean_path_length"]) > 0
+        assert all(math.isfinite(float(row[c])) for c in TIMING_COLUMNS)  # present, not timed
         lengths = [float(x) for x in row["pursuer_path_lengths"].split(";")]
         assert len(lengths) == int(row["n_pursuers"])
         assert float(row["mean_path_length"]) == pytest.approx(sum(lengths) / len(lengths))

@@ -105,10 +105,10 @@ def test_common_random_numbers_across_methods_and_variants():
     [
         ({"capture_rules": ("all", "median")}, "capture_rules"),
         ({"evaders": ("ghost",)}, "evaders"),
-        ({"capture_distances": (0.3, 0.0)}, "capture_distances must be > 0"),
+        ({"capture_distances": (0.3, 0.0)}, r"capture_distances must be a number > 0 \(m\), got 0"),
         ({"capture_distances": (0.3, 4.0)}, "arena's diagonal"),
-        ({"capture_distances": (0.3, 0.3)}, "must not repeat"),
-        ({"methods": ("gut", "bogus")}, "unknown method"),
+        ({"capture_distances": (0.3, 0.3)}, "does not repeat a value, got"),
+        ({"methods": ("gut", "bogus")}, "methods must be one of"),
         ({"alpha": 0.0}, "alpha"),
         ({"margin": -0.1}, "margin"),
         ({"game_trials": -1}, "game_trials"),

@@ -44,8 +44,16 @@ def test_degenerate_samples_give_the_documented_values_without_warnings():
         assert compare_samples([1.0, 1.0, 1.0], [2.0, 2.0])[0] == 0.0
         assert compare_samples([1.0], [2.0, 3.0])[0] is None
         assert compare_samples([], [2.0, 3.0]) == (None, None)
-        nearly = compare_samples([1.0, 1.0 + 1e-15, 1.0], [1.0, 1.0, 1.0 + 2e-15])
-        assert nearly[0] is None or 0.0 <= nearly[0] <= 1.0
+        # Nearly constant samples: scipy's precision warning is silenced and the p-value is
+        # still reported, the Welch-Satterthwaite formula's on these floats (p = 0.60; a
+        # None or a NaN would fail), and Mann-Whitney's is 1 (every rank but one ties).
+        a, b = np.array([1.0, 1.0 + 1e-15, 1.0]), np.array([1.0, 1.0, 1.0 + 2e-15])
+        va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+        t = (a.mean() - b.mean()) / math.sqrt(va + vb)
+        df = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
+        welch, mwu = compare_samples(a, b)
+        assert welch == pytest.approx(2 * stats.t.sf(abs(t), df), rel=1e-9)
+        assert 0.5 < welch < 0.7 and mwu == pytest.approx(1.0)
         zero = proportion(0, 0)
         assert zero.mean is None and zero.ci_low is None
 
