@@ -26,6 +26,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from gutopt import constants
+from gutopt._validation import check_integer, check_positive, cli_type
 from gutopt.episode.config import METHODS
 from gutopt.robotarium.bundle import BundleError, export
 from gutopt.robotarium.entry import HEADLESS_VARIABLE
@@ -38,6 +40,8 @@ HARDWARE_ABSENT = ("casadi", "osqp", "highspy", "qpsolvers", "daqp", "control")
 _OWN = ("gutopt", "safety", "mpc", "experiments")
 #: The testbed runs at most this many robots.
 MAX_ROBOTS = 20
+#: Longest export: 10 minutes of iterations, well inside the testbed's 15 [steps].
+MAX_STEPS = int(600 / constants.DT)
 
 _BOOT = """
 import runpy, sys
@@ -56,16 +60,32 @@ def _parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
     ex = sub.add_parser("export", help="write main.py and its modules into a flat folder")
-    ex.add_argument("--pursuers", type=int, default=3, help="pursuers (1-19; default 3)")
-    ex.add_argument("--ratio", type=float, default=1.05, help="speed ratio Vp:Ve (default 1.05)")
+    ex.add_argument(
+        "--pursuers",
+        type=cli_type(int, check_integer, minimum=1, maximum=MAX_ROBOTS - 1),
+        default=3,
+        help=f"pursuers (1-{MAX_ROBOTS - 1}: the testbed runs at most {MAX_ROBOTS} robots, "
+        "one is the evader; default 3)",
+    )
+    ex.add_argument(
+        "--ratio",
+        type=cli_type(float, check_positive),
+        default=1.05,
+        help="speed ratio Vp:Ve (default 1.05)",
+    )
     ex.add_argument("--method", choices=METHODS, default="gut")
-    ex.add_argument("--seed", type=int, default=0, help="seed of every random draw")
+    ex.add_argument(
+        "--seed",
+        type=cli_type(int, check_integer, minimum=0),
+        default=0,
+        help="seed of every random draw",
+    )
     ex.add_argument("--out", type=Path, required=True, help="folder to write (new or empty)")
     ex.add_argument(
         "--max-steps",
-        type=int,
+        type=cli_type(int, check_integer, minimum=1, maximum=MAX_STEPS),
         default=5000,
-        help="iteration bound (0.033 s each; default 5000 = 165 s, the testbed allows ~15 min)",
+        help=f"iteration bound (0.033 s each; 1-{MAX_STEPS}, 10 min; default 5000 = 165 s)",
     )
     ex.add_argument("--evader", default="switching", help="evader policy (default switching)")
     ex.add_argument(
@@ -82,13 +102,6 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    if not 1 <= args.pursuers <= MAX_ROBOTS - 1:
-        parser.error(
-            f"--pursuers must be 1 to {MAX_ROBOTS - 1} (the testbed runs at most "
-            f"{MAX_ROBOTS} robots, one is the evader), got {args.pursuers}"
-        )
-    if args.max_steps < 1 or args.max_steps * 0.033 > 600:
-        parser.error(f"--max-steps must be 1 to 18181 (at most 10 minutes), got {args.max_steps}")
     initial = args.initial or ("paper" if args.pursuers in (1, 3, 5) else "random")
     if initial == "paper" and args.pursuers not in (1, 3, 5):
         parser.error(
