@@ -21,7 +21,7 @@ import statistics
 
 from gutopt.episode import EpisodeConfig, run_episode
 
-ORIGINAL_SCRIPTS_STEPS_PER_SECOND = 44.0  # REFERENCE.md section 4, measured once
+ORIGINAL_SCRIPTS_STEPS_PER_SECOND = 44.0  # docs/robotarium.md, "The authors' scripts"
 
 VARIANTS = {
     "baseline: PP + proportional": dict(method="pp", tracking="proportional"),

@@ -80,7 +80,7 @@ def test_level1_depends_on_the_evader_strategy():
     # And the payoff is exactly -alpha_a * d_s(a).
     np.testing.assert_allclose(m.level1_payoff(against_the_wall()), 0.0 - fc.costs)
     # A real mixed equilibrium exists for some states (the original scripts' tables never
-    # produced one): the REFERENCE.md 3v1 start with the evader moving.
+    # produced one): the authors' 3v1 start (docs/robotarium.md) with the evader moving.
     start = PursuitState(
         [[-1.4, 0.0, 1.4], [-0.8, 0.8, -0.8], [0, 0, 0]], [-0.5, 0.121, 0], [0.1, 0.05], 0.126, 0.12
     )
