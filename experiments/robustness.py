@@ -49,8 +49,8 @@ ROBUSTNESS_METHODS: tuple[str, ...] = (
     "gut-greedy",
     "gut-maximin-pure",
 )
-#: Trials per cell of the default run: what fits 30 minutes on 2 cores (docs/experiments.md:
-#: one trial of the default study took 7 min 37 s on a loaded 2-core machine; 972 episodes).
+#: Trials per cell of the default run, chosen so that the default study fits about 30 minutes
+#: on 2 cores (measured times: docs/experiments.md).
 DEFAULT_TRIALS = 3
 
 _DEFAULTS = {f.name: f.default for f in fields(EpisodeConfig)}

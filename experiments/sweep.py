@@ -242,14 +242,12 @@ class SweepConfig:
 
 
 #: The ``paper`` command's defaults: the paper's grid and methods plus the cooperative Voronoi
-#: baseline, ten trials, and the authors' scripts' 5,000-step (165 s) cap. With MPC tracking
-#: at the default 10-step horizon CB, PP and GUT alone took 6 min 7 s on an idle 2-core
-#: machine (470,137 steps); uncaptured episodes run to the cap and cost most of the time, so
-#: ``--max-steps 2000`` (66 s) roughly halves it.
+#: baseline, ten trials, and the authors' scripts' 5,000-step (165 s) cap. Uncaptured episodes
+#: run to the cap and cost most of the time, so ``--max-steps 2000`` (66 s) roughly halves a
+#: run (measured times: the README's "Benchmarks").
 PAPER_SWEEP = SweepConfig(methods=("cb", "pp", "gut", "voronoi"), max_steps=5000)
 
-#: ``paper --quick``: every team size, the two extreme ratios, two trials, a 49.5 s cap
-#: (about a minute on 2 cores with MPC tracking).
+#: ``paper --quick``: every team size, the two extreme ratios, two trials, a 49.5 s cap.
 QUICK_SWEEP = SweepConfig(
     methods=("cb", "pp", "gut", "voronoi"), speed_ratios=(0.8, 1.5), trials=2, max_steps=1500
 )

@@ -85,13 +85,13 @@ _TRACKER_CACHE_SIZE = 16
 def cached_tracker(config: EpisodeConfig) -> Tracker:
     """Return this process's tracker for ``config``, building it on first use.
 
-    Building the MPC tracker transcribes its optimal control problem with CasADi (about
-    0.2 s); a worker reuses one tracker across the episodes it runs. The episode calls the
-    tracker's ``reset()`` (the :class:`~gutopt.control.Tracker` contract: forget every warm
-    start), so a reused tracker gives the same episode as a fresh one (tested). Trackers
-    are keyed by every configuration field except the seed, the method and
-    ``record_trajectory``, so a tracker is only shared by episodes that would build it
-    from the same settings.
+    Building the MPC tracker transcribes its optimal control problem with CasADi, which costs
+    more than a short episode; a worker reuses one tracker across the episodes it runs. The
+    episode calls the tracker's ``reset()`` (the :class:`~gutopt.control.Tracker` contract:
+    forget every warm start), so a reused tracker gives the same episode as a fresh one
+    (tested). Trackers are keyed by every configuration field except the seed, the method and
+    ``record_trajectory``, so a tracker is only shared by episodes that would build it from the
+    same settings.
     """
     key = replace(config, seed=0, method="gut", record_trajectory=False)
     tracker = _TRACKERS.get(key)

@@ -90,9 +90,9 @@ class EpisodeConfig:
     tracking : str
         ``"mpc"`` (per-robot CasADi MPC) or ``"proportional"`` (see :data:`TRACKERS`).
     mpc_horizon : int
-        MPC prediction horizon (steps). 10 steps (0.33 s) plus the DARE terminal cost
-        tracks the pursuit references as well as 20 steps (same captures, times and path
-        lengths on 5v1 GUT episodes) at about half the cost; see the README.
+        MPC prediction horizon [steps], >= 2; the default is
+        :data:`gutopt.control.tracking.DEFAULT_HORIZON` (10 steps, 0.33 s; why: its notes),
+        the same as :class:`~gutopt.control.MPCTracker`'s.
     decision_period : float
         Time between GUT decisions (s).
     velocity_time_constant : float
