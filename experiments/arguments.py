@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,7 @@ __all__ = [
     "open_backend",
     "positive_float",
     "positive_int",
+    "say",
 ]
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
@@ -39,6 +41,11 @@ positive_int = cli_type(int, check_integer, minimum=1)
 non_negative_int = cli_type(int, check_integer, minimum=0)
 #: ``--ratio 1.05``, ``--capture-distance 0.3``: a finite number > 0.
 positive_float = cli_type(float, check_positive)
+
+
+def say(text: str) -> None:
+    """Report progress or a warning on stderr (stdout is the command's result)."""
+    print(text, file=sys.stderr, flush=True)
 
 
 class UsageError(Exception):

@@ -40,6 +40,7 @@ from experiments.arguments import (
     open_backend,
     positive_float,
     positive_int,
+    say,
 )
 from experiments.backends import Backend, TaskFailed
 from experiments.cells import cell_of
@@ -302,10 +303,6 @@ def _default_out(args: argparse.Namespace) -> Path:
     return Path("results") / f"run-{args.pursuers}v1-{args.ratio:g}-{args.method}{suffix}"
 
 
-def _say(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
 def _dry_run(sweep: SweepConfig, out: Path) -> int:
     from experiments.runner import pending_specs
     from experiments.store import RESULTS_FILE, ResultStore
@@ -327,7 +324,7 @@ def _animate(sweep: SweepConfig, path: Path) -> None:
 
     spec = sweep.specs()[0]
     written = animate_episode(run_recorded(spec.config), path)
-    _say(f"animation: {written}")
+    say(f"animation: {written}")
 
 
 def _run_sweep_command(args: argparse.Namespace) -> int:
@@ -372,17 +369,17 @@ def _run_episodes(
             resume=args.resume,
             progress=not args.no_progress,
             verbose=args.verbose,
-            log=_say,
+            log=say,
         )
     except ResultsExistError as exc:
         raise UsageError(str(exc)) from None
     if run.discarded_bytes:
-        _say(
+        say(
             f"discarded a partial last line ({run.discarded_bytes} bytes) of "
             f"{out / RESULTS_FILE}: that episode was run again"
         )
     if run.repaired_duplicates:
-        _say(
+        say(
             f"removed {run.repaired_duplicates} duplicate rows (an episode_key already in "
             f"the file) from {out / RESULTS_FILE}; the first row of each episode is kept"
         )
@@ -399,7 +396,7 @@ def _write_outputs(
     summary = write_report(out)
     if not args.no_figures:
         for line in write_figures(out, backend=backend).mismatches:
-            _say(f"warning: {line}")
+            say(f"warning: {line}")
     if args.command == "run" and args.animate is not None:
         _animate(sweep, args.animate)
     return summary
@@ -429,7 +426,7 @@ def _plot_command(args: argparse.Namespace) -> int:
             backend=backend,
         )
     for line in report.mismatches:
-        _say(f"warning: {line}")
+        say(f"warning: {line}")
     print(f"{len(report.paths)} files in {args.directory / 'figures'}")
     return EXIT_OK
 

@@ -8,7 +8,6 @@ sub-command, :func:`command` runs it and returns the exit code; argument errors 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ from experiments.arguments import (
     open_backend,
     positive_float,
     positive_int,
+    say,
 )
 from experiments.robustness import QUICK_ROBUSTNESS, ROBUSTNESS, ROBUSTNESS_METHODS
 from gutopt.episode import CAPTURE_RULES, EVADERS, METHODS
@@ -149,10 +149,6 @@ def config_from_args(args: argparse.Namespace) -> Any:
         raise UsageError(str(exc)) from None
 
 
-def _say(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
 def command(args: argparse.Namespace) -> int:
     """Run ``robustness``; return the exit code."""
     from experiments.claims_report import CLAIMS_MD
@@ -179,7 +175,7 @@ def command(args: argparse.Namespace) -> int:
                 resume=args.resume,
                 progress=not args.no_progress,
                 verbose=args.verbose,
-                log=_say,
+                log=say,
             )
     except ResultsExistError as exc:
         raise UsageError(str(exc)) from None
