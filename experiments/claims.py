@@ -149,72 +149,74 @@ _RATIOS = (0.8, 1.05, 1.5)
 
 
 def _less(n: int, a: str, b: str, ratios: Iterable[float] = _RATIOS) -> tuple[Hypothesis, ...]:
-    return tuple(Hypothesis("less", n, (r,), a, b) for r in ratios)
+    return tuple(Hypothesis(kind="less", n_pursuers=n, ratios=(r,), a=a, b=b) for r in ratios)
 
 
 #: The paper's claims (Section V), as tests (module notes).
 PAPER_CLAIMS: tuple[Claim, ...] = (
     Claim(
-        "1v1-alike",
-        "paper",
-        "1v1: PP and GUT alike",
-        tuple(Hypothesis("alike", 1, (r,), "gut", "pp") for r in _RATIOS),
+        key="1v1-alike",
+        family="paper",
+        text="1v1: PP and GUT alike",
+        hypotheses=tuple(
+            Hypothesis(kind="alike", n_pursuers=1, ratios=(r,), a="gut", b="pp") for r in _RATIOS
+        ),
     ),
     Claim(
-        "1v1-beat-cb",
-        "paper",
-        "1v1: PP and GUT better than CB",
-        tuple(
+        key="1v1-beat-cb",
+        family="paper",
+        text="1v1: PP and GUT better than CB",
+        hypotheses=tuple(
             h for r in _RATIOS for h in (*_less(1, "pp", "cb", (r,)), *_less(1, "gut", "cb", (r,)))
         ),
     ),
     Claim(
-        "3v1-best",
-        "paper",
-        "3v1: GUT better than CB and PP",
-        tuple(
+        key="3v1-best",
+        family="paper",
+        text="3v1: GUT better than CB and PP",
+        hypotheses=tuple(
             h for r in _RATIOS for h in (*_less(3, "gut", "cb", (r,)), *_less(3, "gut", "pp", (r,)))
         ),
     ),
     Claim(
-        "3v1-most-at-0.8",
-        "paper",
-        "3v1: GUT's advantage largest at 0.8",
-        tuple(
-            Hypothesis("larger_gap", 3, (0.8, r), "gut", b)
+        key="3v1-most-at-0.8",
+        family="paper",
+        text="3v1: GUT's advantage largest at 0.8",
+        hypotheses=tuple(
+            Hypothesis(kind="larger_gap", n_pursuers=3, ratios=(0.8, r), a="gut", b=b)
             for b in ("cb", "pp")
             for r in (1.05, 1.5)
         ),
     ),
     Claim(
-        "5v1-cb-worst",
-        "paper",
-        "5v1: CB worst (PP and GUT better)",
-        tuple(
+        key="5v1-cb-worst",
+        family="paper",
+        text="5v1: CB worst (PP and GUT better)",
+        hypotheses=tuple(
             h for r in _RATIOS for h in (*_less(5, "pp", "cb", (r,)), *_less(5, "gut", "cb", (r,)))
         ),
     ),
     Claim(
-        "5v1-ahead",
-        "paper",
-        "5v1: GUT better than PP at 0.8 and 1.05",
-        _less(5, "gut", "pp", (0.8, 1.05)),
+        key="5v1-ahead",
+        family="paper",
+        text="5v1: GUT better than PP at 0.8 and 1.05",
+        hypotheses=_less(5, "gut", "pp", (0.8, 1.05)),
     ),
     Claim(
-        "5v1-alike-1.5",
-        "paper",
-        "5v1: GUT and PP alike at 1.5",
-        (Hypothesis("alike", 5, (1.5,), "gut", "pp"),),
+        key="5v1-alike-1.5",
+        family="paper",
+        text="5v1: GUT and PP alike at 1.5",
+        hypotheses=(Hypothesis(kind="alike", n_pursuers=5, ratios=(1.5,), a="gut", b="pp"),),
     ),
 )
 
 #: Questions this project adds: the cooperative baseline, and what the equilibrium adds.
 ADDED_CLAIMS: tuple[Claim, ...] = tuple(
     Claim(
-        f"{n}v1-vs-{other}",
-        "added",
-        f"{n}v1: GUT better than {_name}",
-        _less(n, "gut", other),
+        key=f"{n}v1-vs-{other}",
+        family="added",
+        text=f"{n}v1: GUT better than {_name}",
+        hypotheses=_less(n, "gut", other),
     )
     for other, _name in (
         ("voronoi", "the Voronoi baseline"),

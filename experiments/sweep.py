@@ -216,7 +216,7 @@ class SweepConfig:
     def specs(self) -> list[EpisodeSpec]:
         """Every episode, ordered by team size, ratio, method, trial."""
         return [
-            EpisodeSpec(self.episode_config(n, r, m, k), k)
+            EpisodeSpec(config=self.episode_config(n, r, m, k), trial=k)
             for n in self.team_sizes
             for r in self.speed_ratios
             for m in self.methods

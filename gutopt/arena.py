@@ -67,6 +67,11 @@ class StepViolations:
     collisions: int
     actuator: int
 
+    @classmethod
+    def none(cls) -> StepViolations:
+        """Return the counts of a step without a violation (the drive to the start is unchecked)."""
+        return cls(boundary=0, collisions=0, actuator=0)
+
 
 @dataclass(frozen=True)
 class ArenaReport:
@@ -320,7 +325,7 @@ class Arena:
         self._boundary = 0
         self._collisions = 0
         self._actuator = 0
-        self.last_violations = StepViolations(0, 0, 0)
+        self.last_violations = StepViolations.none()
         self.sim_in_real_time = sim_in_real_time
         self._last_wall = time.perf_counter()
         self._view = None
@@ -407,7 +412,7 @@ class Arena:
         poses = self._poses
         applied, exceeded = threshold_unicycle(self._velocities)
         if self.initializing:
-            violations = StepViolations(0, 0, 0)
+            violations = StepViolations.none()
         else:
             violations, rps_counts = _validate(poses, self._velocities, exceeded, self.box)
             self._boundary += violations.boundary

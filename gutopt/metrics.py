@@ -64,7 +64,8 @@ class EnergyMeter:
     def results(self) -> tuple[RobotEnergy, ...]:
         """One :class:`RobotEnergy` per robot."""
         return tuple(
-            RobotEnergy(float(p), float(e)) for p, e in zip(self._path, self._energy, strict=True)
+            RobotEnergy(path_length=float(p), actuation_energy=float(e))
+            for p, e in zip(self._path, self._energy, strict=True)
         )
 
 

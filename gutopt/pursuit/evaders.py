@@ -520,8 +520,8 @@ class ReactiveEvader:
         self.settings = settings if settings is not None else EvaderSettings()
         check_instance(self.settings, "settings", EvaderSettings)
         self._mode = EvaderMode(
-            check_choice(approach, "approach", APPROACHES),
-            check_choice(perturbation, "perturbation", PERTURBATIONS),
+            approach=check_choice(approach, "approach", APPROACHES),
+            perturbation=check_choice(perturbation, "perturbation", PERTURBATIONS),
         )
         self._initial_mode = self._mode
         self.reset()
@@ -624,7 +624,9 @@ class SwitchingEvader(ReactiveEvader):
     def __init__(
         self, settings: EvaderSettings | None = None, initial_mode: EvaderMode | None = None
     ) -> None:
-        self._pairs = [EvaderMode(a, b) for a in APPROACHES for b in PERTURBATIONS]
+        self._pairs = [
+            EvaderMode(approach=a, perturbation=b) for a in APPROACHES for b in PERTURBATIONS
+        ]
         if initial_mode is not None and initial_mode not in self._pairs:
             fail("initial_mode", f"one of {self._pairs}", initial_mode)
         self._requested = initial_mode
@@ -713,8 +715,8 @@ class RandomWaypointEvader:
 
     @property
     def mode(self) -> EvaderMode:
-        """Always ``EvaderMode("random_waypoint", "none")``."""
-        return EvaderMode("random_waypoint", "none")
+        """Always ``EvaderMode(approach="random_waypoint", perturbation="none")``."""
+        return EvaderMode(approach="random_waypoint", perturbation="none")
 
     @property
     def waypoint(self) -> NDArray[np.float64] | None:

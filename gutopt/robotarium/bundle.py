@@ -109,7 +109,7 @@ def _absolute(node: ast.ImportFrom, module: str, is_package: bool) -> str:
 
 
 def _resolve(node: ast.Import | ast.ImportFrom, module: str, is_package: bool, lazy: bool) -> _Site:
-    site = _Site(node, lazy)
+    site = _Site(node=node, lazy=lazy)
     if isinstance(node, ast.Import):
         for alias in node.names:
             top = alias.name.split(".")[0]
@@ -207,7 +207,7 @@ def bundle(entry: str = ENTRY) -> Bundle:
     names = {flat_name(m) for m in modules}
     if len(names) != len(modules):
         raise BundleError("two modules map to the same flat file name")
-    return Bundle(modules, optional, sites, sources)
+    return Bundle(modules=modules, optional=optional, _sites=sites, _sources=sources)
 
 
 def _rewrite(site: _Site) -> str | None:
