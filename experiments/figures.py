@@ -175,7 +175,7 @@ def capture_rate_figure(summary: Summary) -> Figure:
 
 
 def draw_arena(ax: Axes) -> None:
-    """Draw the Robotarium arena's boundary (m) on ``ax`` with equal axes."""
+    """Draw the Robotarium arena's boundary [m] on ``ax`` with equal axes."""
     ax.add_patch(Rectangle((ARENA.xmin, ARENA.ymin), ARENA.width, ARENA.height, fill=False, lw=1.5))
     ax.set_xlim(ARENA.xmin - 0.05, ARENA.xmax + 0.05)
     ax.set_ylim(ARENA.ymin - 0.05, ARENA.ymax + 0.05)

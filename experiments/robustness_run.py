@@ -63,9 +63,9 @@ class RobustnessRun:
     steps : int
         Control steps simulated now.
     episode_time : float
-        Sum of the episodes' own wall times (s).
+        Sum of the episodes' own wall times [s].
     wall_time : float
-        Wall time of the whole call, tables included (s).
+        Wall time of the whole call, tables included [s].
     """
 
     out_dir: Path

@@ -62,9 +62,9 @@ class RunSummary:
     discarded_bytes : int
         Bytes of a partial last line cut from the results file (an earlier kill).
     wall_time : float
-        Wall time of the run (s).
+        Wall time of the run [s].
     episode_time : float
-        Sum of the episodes' own wall times (s). On an idle machine ``episode_time /
+        Sum of the episodes' own wall times [s]. On an idle machine ``episode_time /
         wall_time`` approaches the speed-up; under CPU contention each episode slows down
         and this ratio only measures concurrency.
     steps : int

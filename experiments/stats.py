@@ -3,13 +3,13 @@
 Definitions
 -----------
 * A *cell* is one (team size, speed ratio, method); its samples are its episodes.
-* ``mean_path_length`` (m, the pursuers' average path length: the paper's "energy per
-  round") and ``mean_actuation_energy`` (m^2/s) are taken over **every** episode of the
+* ``mean_path_length`` [m] (the pursuers' average path length: the paper's "energy per
+  round") and ``mean_actuation_energy`` [m^2/s] are taken over **every** episode of the
   cell; an uncaptured episode contributes what it travelled until the step limit.
-* ``capture_time`` (s) is taken over the **captured** episodes only; the capture rate
+* ``capture_time`` [s] is taken over the **captured** episodes only; the capture rate
   (captured / episodes, Wilson 95 % interval) is reported beside it, and a cell with few
   captures has a wide or undefined interval. Because a method that fails on the hard
-  episodes then looks fast, ``time_censored`` (s) also averages every episode, counting an
+  episodes then looks fast, ``time_censored`` [s] also averages every episode, counting an
   uncaptured one at its length ``steps * 0.033 s`` (the step limit): a lower bound on its
   mean time to capture, comparable across methods that capture at different rates.
 * Mean, sample standard deviation (ddof = 1) and the two-sided confidence interval

@@ -53,9 +53,9 @@ def result_row(spec: EpisodeSpec, result: EpisodeResult) -> Row:
 
     The row holds the episode key, the trial index, ``gutopt.__version__``, every
     configuration field and metric of :meth:`EpisodeResult.summary`, the per-pursuer path
-    lengths (m), actuation energies (m^2/s) and final distances (m) as ``;``-joined lists,
-    the evader's actuation energy (m^2/s), its number of strategy changes, and the wall time
-    per loop stage (s, see :data:`TIMING_COLUMNS`).
+    lengths [m], actuation energies [m^2/s] and final distances [m] as ``;``-joined lists,
+    the evader's actuation energy [m^2/s], its number of strategy changes, and the wall time
+    per loop stage [s] (:data:`TIMING_COLUMNS`).
     """
     row: Row = {"episode_key": spec.key, "trial": spec.trial, "gutopt_version": gutopt.__version__}
     row.update(result.summary())
@@ -121,11 +121,11 @@ class RecordedEpisode:
     captured : bool
         Whether the evader was captured.
     capture_time : float or None
-        Simulated time of capture (s).
+        Simulated time of capture [s].
     steps : int
         Control steps taken.
     trajectory : numpy.ndarray
-        Poses per step, shape (steps + 1, 3, n_pursuers + 1) (m, m, rad), evader last.
+        Poses per step, shape (steps + 1, 3, n_pursuers + 1) [m, m, rad], evader last.
     """
 
     config: EpisodeConfig

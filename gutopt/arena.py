@@ -82,7 +82,7 @@ class ArenaReport:
     iterations : int
         Steps taken.
     time : float
-        Simulated time (s), ``iterations * dt``.
+        Simulated time [s], ``iterations * dt``.
     boundary_violations : int
         Sum over steps of robots outside the arena (a hardware run would be rejected).
     collisions : int
@@ -123,11 +123,11 @@ def threshold_unicycle(
     Parameters
     ----------
     dxu : numpy.ndarray, shape (2, N)
-        Commanded linear (m/s) and angular (rad/s) velocities.
+        Commanded linear [m/s] and angular [rad/s] velocities.
     wheel_radius, base_length : float
-        Wheel radius r (m) and base length L (m).
+        Wheel radius r [m] and base length L [m].
     max_wheel_speed : float
-        Wheel speed limit (rad/s).
+        Wheel speed limit [rad/s].
 
     Returns
     -------
@@ -253,9 +253,9 @@ class Arena:
         of the drive-to-start phase; required when ``initial_conditions`` is omitted or
         the phase runs.
     box : Box
-        Arena limits (m); the Robotarium's 3.2 m x 2.0 m by default.
+        Arena limits [m]; the Robotarium's 3.2 m x 2.0 m by default.
     dt : float
-        Control period (s).
+        Control period [s].
     skip_initialization : bool
         False (default, as rps V2): the robots start at chargers drawn from ``rng`` and
         drive to ``initial_conditions`` first (:mod:`gutopt.arena_init`; those steps count
@@ -341,7 +341,7 @@ class Arena:
 
     @property
     def time(self) -> float:
-        """Simulated time (s) since the start."""
+        """Simulated time [s] since the start."""
         return self.iterations * self.dt
 
     @property
@@ -350,7 +350,7 @@ class Arena:
         return self._applied.copy()
 
     def get_poses(self) -> NDArray[np.float64]:
-        """Return the current poses, shape (3, N): x (m), y (m), theta (rad).
+        """Return the current poses, shape (3, N): x [m], y [m], theta [rad].
 
         Raises
         ------
@@ -370,7 +370,7 @@ class Arena:
         ids : array_like of int
             Robot indices the columns of ``velocities`` belong to.
         velocities : array_like, shape (2, len(ids))
-            Linear (m/s) and angular (rad/s) velocity per robot.
+            Linear [m/s] and angular [rad/s] velocity per robot.
 
         Raises
         ------

@@ -46,7 +46,7 @@ def charger_poses(n: int, rng: np.random.Generator) -> NDArray[np.float64]:
     Returns
     -------
     numpy.ndarray, shape (3, n)
-        Poses (m, m, rad): x on 11 points across ``3.2 - 0.11`` m, y at
+        Poses [m, m, rad]: x on 11 points across ``3.2 - 0.11`` m, y at
         ``+-(2.0 - 0.11) / 2`` m, heading pi/2 at the bottom and -pi/2 at the top.
     """
     width = constants.ARENA_XMAX - constants.ARENA_XMIN - constants.ROBOT_DIAMETER
@@ -81,7 +81,7 @@ def random_poses(
     Returns
     -------
     numpy.ndarray, shape (3, n)
-        Poses (m, m, rad), headings uniform in [-pi, pi).
+        Poses [m, m, rad], headings uniform in [-pi, pi).
 
     Raises
     ------
@@ -178,7 +178,7 @@ def drive_to_initial_conditions(
     arena : Arena
         Arena in its initialising state (robots at the chargers).
     initial_conditions : numpy.ndarray, shape (3, N)
-        Target poses (m, m, rad).
+        Target poses [m, m, rad].
     rng : numpy.random.Generator
         Source of the deadlock waypoints.
     max_steps : int

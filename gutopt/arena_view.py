@@ -17,7 +17,7 @@ class ArenaView:
     Parameters
     ----------
     box : Box
-        Arena limits (m).
+        Arena limits [m].
     number_of_robots : int
         Robots to draw.
     colors : sequence of str, optional

@@ -19,12 +19,12 @@ def wrap_angle(theta: ArrayLike) -> NDArray[np.float64]:
     Parameters
     ----------
     theta : array_like
-        Angles (rad).
+        Angles [rad].
 
     Returns
     -------
     numpy.ndarray
-        The wrapped angles (rad), same shape as ``theta``.
+        The wrapped angles [rad], same shape as ``theta``.
     """
     th = np.asarray(theta, dtype=float)
     return np.arctan2(np.sin(th), np.cos(th))
@@ -56,7 +56,7 @@ class Box:
     Parameters
     ----------
     xmin, xmax, ymin, ymax : float
-        Limits (m), ``xmin < xmax`` and ``ymin < ymax``.
+        Limits [m], ``xmin < xmax`` and ``ymin < ymax``.
     """
 
     xmin: float = constants.ARENA_XMIN
@@ -73,20 +73,20 @@ class Box:
 
     @property
     def width(self) -> float:
-        """Extent along x (m)."""
+        """Extent along x [m]."""
         return self.xmax - self.xmin
 
     @property
     def height(self) -> float:
-        """Extent along y (m)."""
+        """Extent along y [m]."""
         return self.ymax - self.ymin
 
     def as_array(self) -> NDArray[np.float64]:
-        """Return ``[xmin, xmax, ymin, ymax]`` (m), the Robotarium's ``boundary_points``."""
+        """Return ``[xmin, xmax, ymin, ymax]`` [m], the Robotarium's ``boundary_points``."""
         return np.array([self.xmin, self.xmax, self.ymin, self.ymax])
 
     def shrink(self, margin: float) -> Box:
-        """Return the box moved inwards by ``margin`` (m) on every side.
+        """Return the box moved inwards by ``margin`` [m] on every side.
 
         Raises
         ------
@@ -105,7 +105,7 @@ class Box:
         Parameters
         ----------
         points : array_like, shape (2, N) or (2,)
-            Positions (m), one column per point.
+            Positions [m], one column per point.
 
         Returns
         -------
@@ -120,12 +120,12 @@ class Box:
         Parameters
         ----------
         points : array_like, shape (2, N) or (2,)
-            Positions (m).
+            Positions [m].
 
         Returns
         -------
         numpy.ndarray
-            Clipped positions (m), same shape as ``points``.
+            Clipped positions [m], same shape as ``points``.
         """
         p = np.array(points, dtype=float)
         p[0] = np.clip(p[0], self.xmin, self.xmax)
@@ -133,7 +133,7 @@ class Box:
         return p
 
     def wall_distances(self, point: ArrayLike) -> NDArray[np.float64]:
-        """Distances (m) from a point to the four walls, ordered ``[xmin, xmax, ymin, ymax]``."""
+        """Distances [m] from a point to the four walls, ordered ``[xmin, xmax, ymin, ymax]``."""
         x, y = np.asarray(point, dtype=float)[:2]
         return np.array([x - self.xmin, self.xmax - x, y - self.ymin, self.ymax - y])
 

@@ -19,9 +19,9 @@ class RobotEnergy:
     Attributes
     ----------
     path_length : float
-        Distance travelled by the robot's centre (m).
+        Distance travelled by the robot's centre [m].
     actuation_energy : float
-        Integral of ``v**2 + (L * omega / 2)**2`` over time (m^2/s): proportional to the
+        Integral of ``v**2 + (L * omega / 2)**2`` over time [m^2/s]: proportional to the
         wheels' kinetic effort, ``(r**2 / 2) * (phi_L**2 + phi_R**2)``.
     """
 
@@ -35,11 +35,11 @@ class EnergyMeter:
     Parameters
     ----------
     initial_poses : numpy.ndarray, shape (3, N)
-        Poses at the start (m, m, rad).
+        Poses at the start [m, m, rad].
     dt : float
-        Control period (s).
+        Control period [s].
     base_length : float
-        Wheel base L (m).
+        Wheel base L [m].
     """
 
     def __init__(
@@ -70,12 +70,12 @@ class EnergyMeter:
 
 
 def pairwise_min_distance(xy: NDArray[np.float64]) -> float:
-    """Smallest distance between any two of the points (m); ``inf`` for fewer than two.
+    """Smallest distance between any two of the points [m]; ``inf`` for fewer than two.
 
     Parameters
     ----------
     xy : numpy.ndarray, shape (2, N)
-        Positions (m).
+        Positions [m].
     """
     n = xy.shape[1]
     if n < 2:

@@ -27,18 +27,18 @@ def random_initial_poses(
     rng : numpy.random.Generator
         Source of randomness.
     box : Box
-        Arena (m).
+        Arena [m].
     spacing : float
-        Minimum distance between any two centres (m).
+        Minimum distance between any two centres [m].
     margin : float
-        Minimum distance from a centre to the walls (m).
+        Minimum distance from a centre to the walls [m].
     max_tries : int
         Rejection-sampling budget.
 
     Returns
     -------
     numpy.ndarray, shape (3, n)
-        Poses (m, m, rad); headings uniform in [-pi, pi).
+        Poses [m, m, rad]; headings uniform in [-pi, pi).
 
     Raises
     ------

@@ -31,9 +31,9 @@ class Scenario:
     Attributes
     ----------
     pursuers : numpy.ndarray, shape (3, N)
-        Pursuer poses: x (m), y (m), theta (rad); N >= 1.
+        Pursuer poses: x [m], y [m], theta [rad]; N >= 1.
     evader : numpy.ndarray, shape (3,)
-        Evader pose: x (m), y (m), theta (rad).
+        Evader pose: x [m], y [m], theta [rad].
 
     Raises
     ------
@@ -95,9 +95,9 @@ def random_scenario(
     rng : numpy.random.Generator
         Source of randomness.
     box : Box
-        Arena (m).
+        Arena [m].
     spacing : float
-        Minimum distance between any two robots (m).
+        Minimum distance between any two robots [m].
     """
     check_integer(n_pursuers, "n_pursuers", minimum=1)
     poses = random_initial_poses(n_pursuers + 1, rng, box=box, spacing=spacing)

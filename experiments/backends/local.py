@@ -27,7 +27,7 @@ __all__ = ["WATCHDOG_PERIOD", "LocalBackend", "watch_parent"]
 
 T = TypeVar("T")
 
-#: How often a worker's watchdog checks that its parent is alive (s).
+#: How often a worker's watchdog checks that its parent is alive [s].
 WATCHDOG_PERIOD = 0.2
 
 
@@ -55,7 +55,7 @@ def watch_parent(parent: int, period: float = WATCHDOG_PERIOD) -> threading.Thre
     parent : int
         Process id of the process that created the pool.
     period : float
-        Check interval (s).
+        Check interval [s].
 
     Returns
     -------

@@ -23,9 +23,9 @@ class VelocityEstimator:
     Parameters
     ----------
     time_constant : float
-        Filter time constant tau (s); 0 means the raw one-step finite difference.
+        Filter time constant tau [s]; 0 means the raw one-step finite difference.
     dt : float
-        Sampling period (s).
+        Sampling period [s].
     """
 
     def __init__(self, time_constant: float = 0.25, dt: float = constants.DT) -> None:
@@ -43,11 +43,11 @@ class VelocityEstimator:
 
     @property
     def velocity(self) -> NDArray[np.float64]:
-        """The current estimate (m/s), shape (2,)."""
+        """The current estimate [m/s], shape (2,)."""
         return self._velocity.copy()
 
     def update(self, position: ArrayLike) -> NDArray[np.float64]:
-        """Feed the newest position (m), shape (2,), and return the estimate (m/s)."""
+        """Feed the newest position [m], shape (2,), and return the estimate [m/s]."""
         p = as_array(position, "position", (2,))
         if self._last is not None:
             raw = (p - self._last) / self.dt

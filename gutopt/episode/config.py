@@ -48,7 +48,7 @@ EVADERS: tuple[str, ...] = (
 )
 #: Largest team in simulation (the Robotarium itself takes 19 pursuers and the evader).
 MAX_PURSUERS: int = 20
-#: Largest capture distance (m): the arena's diagonal; no two robots are ever farther apart.
+#: Largest capture distance [m]: the arena's diagonal; no two robots are ever farther apart.
 MAX_CAPTURE_DISTANCE: float = math.hypot(
     constants.ARENA_XMAX - constants.ARENA_XMIN, constants.ARENA_YMAX - constants.ARENA_YMIN
 )
@@ -72,7 +72,7 @@ class EpisodeConfig:
     max_steps : int
         Step limit (one step = 0.033 s); 5,000 steps is 165 s, the scripts' cap.
     capture_distance : float
-        Capture threshold (m), in (0, the arena's diagonal].
+        Capture threshold [m], in (0, the arena's diagonal].
     capture_rule : str
         ``"all"``: every pursuer within ``capture_distance`` of the evader (the paper's
         words); ``"sum"``: the sum of distances within it (the paper's formula, literally);
@@ -80,7 +80,7 @@ class EpisodeConfig:
     seed : int
         Seed of every random draw of the episode (evader, random initial poses).
     evader_speed : float
-        The evader's top speed v_e (m/s).
+        The evader's top speed v_e [m/s].
     evader : str
         Evader policy (see :data:`EVADERS`): ``"switching"`` (default: switches between the
         four approach/perturbation pairs at random), ``"waypoint"`` (the scripts' random
@@ -94,9 +94,9 @@ class EpisodeConfig:
         :data:`gutopt.control.tracking.DEFAULT_HORIZON` (10 steps, 0.33 s; why: its notes),
         the same as :class:`~gutopt.control.MPCTracker`'s.
     decision_period : float
-        Time between GUT decisions (s).
+        Time between GUT decisions [s].
     velocity_time_constant : float
-        Time constant of the evader-velocity estimator (s); also the lag the GUT's payoff
+        Time constant of the evader-velocity estimator [s]; also the lag the GUT's payoff
         model assumes for the CB tactic's estimate.
     initial_poses : str
         ``"paper"`` (the authors' poses for 1, 3 and 5 pursuers) or ``"random"``.
@@ -171,7 +171,7 @@ class EpisodeConfig:
 
     @property
     def pursuer_speed(self) -> float:
-        """The pursuers' top speed ``speed_ratio * evader_speed`` (m/s)."""
+        """The pursuers' top speed ``speed_ratio * evader_speed`` [m/s]."""
         return self.speed_ratio * self.evader_speed
 
     def as_dict(self) -> dict[str, object]:

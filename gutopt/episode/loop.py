@@ -115,7 +115,7 @@ class PursuitEpisode:
 
     @property
     def distances(self) -> NDArray[np.float64]:
-        """Current pursuer-to-evader distances (m), shape (n_pursuers,)."""
+        """Current pursuer-to-evader distances [m], shape (n_pursuers,)."""
         n = self.config.n_pursuers
         return np.hypot(*(self._poses[:2, :n] - self._poses[:2, n : n + 1]))
 

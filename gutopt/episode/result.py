@@ -33,7 +33,7 @@ class StageTimings:
 
     @property
     def total(self) -> float:
-        """Sum of the stages (s)."""
+        """Sum of the stages [s]."""
         return self.decision + self.tracking + self.safety + self.arena + self.other
 
 
@@ -48,15 +48,15 @@ class EpisodeResult:
     captured : bool
         Whether the capture rule held before the step limit.
     capture_time : float or None
-        Simulated time of capture (s); ``None`` if not captured.
+        Simulated time of capture [s]; ``None`` if not captured.
     steps : int
         Control steps taken.
     pursuer_energy : tuple of RobotEnergy
-        Per pursuer: path length (m) and actuation energy (m^2/s).
+        Per pursuer: path length [m] and actuation energy [m^2/s].
     evader_energy : RobotEnergy
         The evader's.
     min_pair_distance : float
-        Smallest centre-to-centre distance between any two robots over the episode (m).
+        Smallest centre-to-centre distance between any two robots over the episode [m].
     collisions, boundary_violations, actuator_violations : int
         The arena's violation counts (Robotarium v2 rules), summed over steps.
     safety_fallbacks : int
@@ -64,15 +64,15 @@ class EpisodeResult:
     tracking_failures : int
         Robot-steps in which the tracker reported a failed or inexact solve.
     final_distances : tuple of float
-        Pursuer-to-evader distances at the end (m).
+        Pursuer-to-evader distances at the end [m].
     decisions : tuple of DecisionRecord
         The GUT's decisions over time (empty for CB and PP).
     evader_modes : tuple of (float, EvaderMode)
         The evader's strategy changes: (time in s, new mode).
     timings : StageTimings
-        Wall time per stage of the loop (s).
+        Wall time per stage of the loop [s].
     wall_time : float
-        Wall time of the whole episode (s).
+        Wall time of the whole episode [s].
     trajectory : numpy.ndarray or None
         Poses per step, shape (steps + 1, 3, n_pursuers + 1), evader last, if recorded.
     decision_failures : tuple of DecisionFailure
@@ -103,12 +103,12 @@ class EpisodeResult:
 
     @property
     def mean_path_length(self) -> float:
-        """Pursuers' average path length (m): the paper's energy per round, in metres."""
+        """Pursuers' average path length [m]: the paper's energy per round, in metres."""
         return float(np.mean([e.path_length for e in self.pursuer_energy]))
 
     @property
     def mean_actuation_energy(self) -> float:
-        """Pursuers' average actuation energy (m^2/s)."""
+        """Pursuers' average actuation energy [m^2/s]."""
         return float(np.mean([e.actuation_energy for e in self.pursuer_energy]))
 
     @property

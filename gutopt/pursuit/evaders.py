@@ -1,7 +1,7 @@
 """Evader policies: reactive approaches with random perturbations, and the random waypoint.
 
 Every policy maps (evader pose, pursuer poses, time, box, ``numpy.random.Generator``) to a
-desired planar velocity (m/s) whose norm never exceeds the evader's top speed ``v_e``. All
+desired planar velocity [m/s] whose norm never exceeds the evader's top speed ``v_e``. All
 randomness comes from the generator passed in, so the same seed and the same sequence of
 calls give the same trajectory. Policies keep internal state (goal, event clocks, mode):
 call ``reset()`` before reusing one in a new episode; time must not go backwards.
@@ -59,7 +59,7 @@ from gutopt.geometry import Box, check_box, rotate, shrunk
 APPROACHES: tuple[str, ...] = ("infiltrate", "escape")
 #: Evader level-2 strategies, in the order the GUT lists them.
 PERTURBATIONS: tuple[str, ...] = ("change_direction", "change_speed")
-#: Default evader top speed (m/s).
+#: Default evader top speed [m/s].
 DEFAULT_EVADER_SPEED: float = 0.12
 
 
@@ -70,18 +70,18 @@ class InfiltrateSettings:
     Parameters
     ----------
     goal : tuple of float or None
-        Fixed goal point (m). ``None``: random goals, uniform in the box shrunk by
+        Fixed goal point [m]. ``None``: random goals, uniform in the box shrunk by
         ``goal_margin``, a new one each time the current one is reached.
     goal_radius : float
-        The goal counts as reached within this distance (m), > 0.
+        The goal counts as reached within this distance [m], > 0.
     goal_margin : float
-        Random goals keep this far from the walls (m), >= 0.
+        Random goals keep this far from the walls [m], >= 0.
     sensing_range : float
-        Only pursuers closer than this shape the gaps (m), > 0 (``inf`` allowed).
+        Only pursuers closer than this shape the gaps [m], > 0 (``inf`` allowed).
     min_gap : float
-        Narrowest gap (rad) the evader still heads through towards its goal, in (0, 2 pi].
+        Narrowest gap [rad] the evader still heads through towards its goal, in (0, 2 pi].
     gap_clearance : float
-        Angular clearance (rad) kept from the gap's edges (capped at half the gap), >= 0.
+        Angular clearance [rad] kept from the gap's edges (capped at half the gap), >= 0.
     """
 
     goal: tuple[float, float] | None = None
@@ -113,9 +113,9 @@ class EscapeSettings:
     n_headings : int
         Number of candidate headings, >= 4.
     lookahead : float
-        Look-ahead time of the candidate points (s), > 0.
+        Look-ahead time of the candidate points [s], > 0.
     wall_weight : float
-        Weight of the wall clearance against the pursuer clearance (m/m), >= 0.
+        Weight of the wall clearance against the pursuer clearance [m/m], >= 0.
     """
 
     n_headings: int = 32
@@ -135,15 +135,15 @@ class PerturbationSettings:
     Parameters
     ----------
     direction_rate : float
-        Poisson rate of direction changes (1/s), >= 0.
+        Poisson rate of direction changes [1/s], >= 0.
     max_turn : float
-        Largest heading change (rad), in [0, pi]; the expected absolute turn is half of it.
+        Largest heading change [rad], in [0, pi]; the expected absolute turn is half of it.
     speed_rate : float
-        Poisson rate of speed changes (1/s), >= 0.
+        Poisson rate of speed changes [1/s], >= 0.
     min_speed_factor : float
         Smallest speed factor, in [0, 1]; the expected factor is ``(1 + min) / 2``.
     hold : float
-        How long each perturbation lasts (s), > 0.
+        How long each perturbation lasts [s], > 0.
     """
 
     direction_rate: float = 0.5
@@ -161,12 +161,12 @@ class PerturbationSettings:
 
     @property
     def expected_turn(self) -> float:
-        """Expected absolute heading change of one event (rad)."""
+        """Expected absolute heading change of one event [rad]."""
         return self.max_turn / 2.0
 
     @property
     def expected_speed_factor(self) -> float:
-        """Expected speed factor of one event (dimensionless)."""
+        """Expected speed factor of one event [dimensionless]."""
         return (1.0 + self.min_speed_factor) / 2.0
 
 
@@ -177,15 +177,15 @@ class EvaderSettings:
     Parameters
     ----------
     speed : float
-        Top speed ``v_e`` (m/s), in (0, 0.2].
+        Top speed ``v_e`` [m/s], in (0, 0.2].
     wall_margin : float
-        The evader keeps its centre this far inside the box (m), >= 0.
+        The evader keeps its centre this far inside the box [m], >= 0.
     wall_influence : float
-        Width of the band inside the margin where walls bend the heading (m), > 0.
+        Width of the band inside the margin where walls bend the heading [m], > 0.
     infiltrate, escape, perturbation :
         Parameters of the approaches and perturbations.
     switch_rate : float
-        Poisson rate (1/s) at which :class:`SwitchingEvader` changes its mode, >= 0.
+        Poisson rate [1/s] at which :class:`SwitchingEvader` changes its mode, >= 0.
     """
 
     speed: float = DEFAULT_EVADER_SPEED
@@ -244,13 +244,13 @@ def slide_off_walls(
     Parameters
     ----------
     position : numpy.ndarray, shape (2,)
-        Evader position (m).
+        Evader position [m].
     direction : numpy.ndarray, shape (2,)
         Unit heading vector.
     box : Box
-        The arena (m).
+        The arena [m].
     margin, influence : float
-        Wall margin and width of the influence band (m).
+        Wall margin and width of the influence band [m].
 
     Returns
     -------
@@ -289,17 +289,17 @@ def angular_gaps(
     Parameters
     ----------
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m), N >= 0.
+        Pursuer positions [m], N >= 0.
     sensing_range : float
-        Only pursuers closer than this count (m).
+        Only pursuers closer than this count [m].
 
     Returns
     -------
     starts, widths : numpy.ndarray, shape (K,)
-        Gap ``k`` runs counter-clockwise from bearing ``starts[k]`` (rad, a pursuer's
-        bearing, ascending) over ``widths[k]`` (rad); the widths sum to ``2 pi``. Empty when
+        Gap ``k`` runs counter-clockwise from bearing ``starts[k]`` [rad] (a pursuer's
+        bearing, ascending) over ``widths[k]`` [rad]; the widths sum to ``2 pi``. Empty when
         no pursuer is within range.
     """
     e = np.asarray(evader_position, dtype=float)
@@ -335,11 +335,11 @@ def infiltrate_direction(
     Parameters
     ----------
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m), N >= 0.
+        Pursuer positions [m], N >= 0.
     goal : array_like, shape (2,)
-        The goal point (m).
+        The goal point [m].
     settings : InfiltrateSettings
         Gap rule parameters.
 
@@ -379,17 +379,17 @@ def escape_direction(
     Parameters
     ----------
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m), N >= 0.
+        Pursuer positions [m], N >= 0.
     box : Box
-        The arena (m).
+        The arena [m].
     speed : float
-        Evader speed used for the look-ahead points (m/s).
+        Evader speed used for the look-ahead points [m/s].
     settings : EscapeSettings
         Candidate headings, look-ahead, wall weight.
     wall_margin, wall_influence : float
-        Wall margin and the clearance (m) beyond which walls stop mattering.
+        Wall margin and the clearance [m] beyond which walls stop mattering.
 
     Returns
     -------
@@ -440,7 +440,7 @@ class EvaderPolicy(Protocol):
         box: Box,
         rng: np.random.Generator,
     ) -> NDArray[np.float64]:
-        """Desired planar velocity (m/s), shape (2,), norm <= the top speed."""
+        """Desired planar velocity [m/s], shape (2,), norm <= the top speed."""
         ...
 
 
@@ -483,7 +483,7 @@ class _Perturbation:
         return float(rng.uniform(s.min_speed_factor, 1.0))
 
     def update(self, time: float, rng: np.random.Generator) -> tuple[float, float]:
-        """Return ``(turn (rad), speed factor)`` at ``time`` (s)."""
+        """Return ``(turn [rad], speed factor)`` at ``time`` [s]."""
         if self.rate > 0.0:
             if self.next_event is None:
                 self.next_event = time + float(rng.exponential(1.0 / self.rate))
@@ -533,7 +533,7 @@ class ReactiveEvader:
 
     @property
     def goal(self) -> NDArray[np.float64] | None:
-        """The current infiltration goal (m), ``None`` before the first infiltrate step."""
+        """The current infiltration goal [m], ``None`` before the first infiltrate step."""
         return None if self._goal is None else self._goal.copy()
 
     def reset(self) -> None:
@@ -546,7 +546,7 @@ class ReactiveEvader:
         }
 
     def _update_mode(self, time: float, rng: np.random.Generator) -> None:
-        """Update the mode at ``time`` (s); a fixed mode never changes (hook for subclasses)."""
+        """Update the mode at ``time`` [s]; a fixed mode never changes (hook for subclasses)."""
 
     def _set_mode(self, mode: EvaderMode) -> None:
         if mode.perturbation != self._mode.perturbation:
@@ -573,18 +573,18 @@ class ReactiveEvader:
         box: Box,
         rng: np.random.Generator,
     ) -> NDArray[np.float64]:
-        """Desired velocity (m/s), shape (2,), norm <= ``settings.speed``.
+        """Desired velocity [m/s], shape (2,), norm <= ``settings.speed``.
 
         Parameters
         ----------
         evader_pose : array_like, shape (3,)
-            Evader pose x (m), y (m), theta (rad).
+            Evader pose x [m], y [m], theta [rad].
         pursuer_poses : array_like, shape (3, N)
             Pursuer poses, N >= 0.
         time : float
-            Current time (s), non-decreasing between calls.
+            Current time [s], non-decreasing between calls.
         box : Box
-            The arena (m).
+            The arena [m].
         rng : numpy.random.Generator
             Source of every random draw.
         """
@@ -609,7 +609,7 @@ class ReactiveEvader:
 class SwitchingEvader(ReactiveEvader):
     """The default evader: switches between the four (approach, perturbation) pairs.
 
-    Switches arrive as a Poisson process of rate ``settings.switch_rate`` (1/s); each switch
+    Switches arrive as a Poisson process of rate ``settings.switch_rate`` [1/s]; each switch
     draws uniformly among the three other pairs. The first mode is ``initial_mode`` or, if
     ``None``, drawn uniformly at the first call.
 
@@ -657,17 +657,17 @@ class RandomWaypointSettings:
     Parameters
     ----------
     speed : float
-        Top speed (m/s), in (0, 0.2] (the scripts used 0.1).
+        Top speed [m/s], in (0, 0.2] (the scripts used 0.1).
     region : Box
         Waypoints are drawn uniformly here, intersected with the box shrunk by ``margin``
-        (m). The scripts drew y in [-1.4, 1.4] on a 2 m tall arena; the default keeps their
+        [m]. The scripts drew y in [-1.4, 1.4] on a 2 m tall arena; the default keeps their
         x range and clips y to [-0.9, 0.9].
     period : float
-        A new waypoint every ``period`` seconds (s); default 20 control steps.
+        A new waypoint every ``period`` seconds [s]; default 20 control steps.
     gain : float
-        Proportional gain from waypoint error to velocity (1/s), > 0.
+        Proportional gain from waypoint error to velocity [1/s], > 0.
     margin : float
-        Wall margin of the waypoints (m), >= 0.
+        Wall margin of the waypoints [m], >= 0.
     clip_to_box : bool
         Draw the waypoints in ``region`` intersected with the box shrunk by ``margin``
         (default). ``False`` draws them in ``region`` as it is, as the scripts did with
@@ -720,7 +720,7 @@ class RandomWaypointEvader:
 
     @property
     def waypoint(self) -> NDArray[np.float64] | None:
-        """The current waypoint (m)."""
+        """The current waypoint [m]."""
         return None if self._waypoint is None else self._waypoint.copy()
 
     def reset(self) -> None:
@@ -737,7 +737,7 @@ class RandomWaypointEvader:
         box: Box,
         rng: np.random.Generator,
     ) -> NDArray[np.float64]:
-        """Desired velocity (m/s) towards the current waypoint, norm <= ``settings.speed``.
+        """Desired velocity [m/s] towards the current waypoint, norm <= ``settings.speed``.
 
         Parameters are those of :meth:`ReactiveEvader.velocity`; the pursuers are ignored.
         """

@@ -59,26 +59,26 @@ class FormationSettings:
     Parameters
     ----------
     initial_radius : float
-        Radius at schedule time 0 (m), >= ``min_radius``.
+        Radius at schedule time 0 [m], >= ``min_radius``.
     shrink_rate : float
-        Rate at which the radius closes in (m/s), >= 0. With the defaults the radius is
+        Rate at which the radius closes in [m/s], >= 0. With the defaults the radius is
         below the default capture distance (0.3 m) after 5 s and at its floor after 7.5 s.
     min_radius : float
-        Smallest radius asked for (m), > 0. Keep it below the capture distance (0.3 m by
+        Smallest radius asked for [m], > 0. Keep it below the capture distance (0.3 m by
         default) or a formation at its floor never captures.
     safety_distance : float
-        Minimum distance between two slots and between a slot and the evader (m), > 0. The
+        Minimum distance between two slots and between a slot and the evader [m], > 0. The
         default is the effective pair distance of the Robotarium's unicycle barrier
         (0.12 m + 2 x 0.03 m projection distance).
     margin : float
-        Slots are clipped into the box shrunk by this much (m), >= 0.
+        Slots are clipped into the box shrunk by this much [m], >= 0.
     reassign_threshold : float
-        Absolute hysteresis of the slot assignment (m of total travel), >= 0.
+        Absolute hysteresis of the slot assignment [m of total travel], >= 0.
     reassign_fraction : float
         Relative hysteresis of the slot assignment (fraction of the previous total travel), >= 0.
     wall_hysteresis : float
         The semicircle keeps its back to the previous wall until another wall is nearer by more
-        than this (m), >= 0.
+        than this [m], >= 0.
     """
 
     initial_radius: float = 0.5
@@ -111,7 +111,7 @@ def _check_n(n_pursuers: int) -> int:
 
 
 def slot_spacing(n_pursuers: int, kind: str) -> float:
-    """Angle between neighbouring slots (rad); ``inf`` for a single slot."""
+    """Angle between neighbouring slots [rad]; ``inf`` for a single slot."""
     n = _check_n(n_pursuers)
     check_choice(kind, "kind", FORMATIONS)
     if n == 1:
@@ -122,7 +122,7 @@ def slot_spacing(n_pursuers: int, kind: str) -> float:
 def radius_floor(
     n_pursuers: int, kind: str, settings: FormationSettings = DEFAULT_FORMATION_SETTINGS
 ) -> float:
-    """Smallest admissible formation radius (m), see the module notes."""
+    """Smallest admissible formation radius [m], see the module notes."""
     spacing = slot_spacing(n_pursuers, kind)
     floor = max(settings.min_radius, settings.safety_distance)
     if math.isfinite(spacing):
@@ -136,7 +136,7 @@ def formation_radius(
     elapsed: float,
     settings: FormationSettings = DEFAULT_FORMATION_SETTINGS,
 ) -> float:
-    """Radius (m) of the schedule after ``elapsed`` seconds (>= 0), see the module notes."""
+    """Radius [m] of the schedule after ``elapsed`` seconds (>= 0), see the module notes."""
     t = check_positive(elapsed, "elapsed", "s", allow_zero=True)
     floor = radius_floor(n_pursuers, kind, settings)
     return max(floor, settings.initial_radius - settings.shrink_rate * t)
@@ -150,14 +150,14 @@ def nearest_wall(
     Parameters
     ----------
     position : array_like, shape (2,)
-        A point (m).
+        A point [m].
     box : Box
-        The arena (m).
+        The arena [m].
     previous : int or None
         The wall chosen last time; it is kept unless another wall is nearer by more than
         ``hysteresis``.
     hysteresis : float
-        See ``previous`` (m).
+        See ``previous`` [m].
 
     Returns
     -------
@@ -193,21 +193,21 @@ class FormationGeometry:
     kind : str
         ``"circle"`` or ``"semicircle"``.
     center : numpy.ndarray, shape (2,)
-        The evader position the slots surround (m).
+        The evader position the slots surround [m].
     radius : float
-        Formation radius (m).
+        Formation radius [m].
     slots : numpy.ndarray, shape (2, n)
-        Slot positions after clipping into the box shrunk by the margin (m).
+        Slot positions after clipping into the box shrunk by the margin [m].
     clipped : numpy.ndarray of bool, shape (2, n)
         Which slot coordinates the clipping moved.
     open_direction : float
-        Semicircle: direction (rad) from the evader towards the middle of the arc, i.e. away
-        from its wall. Circle: angle of slot 0 (rad), always 0.
+        Semicircle: direction [rad] from the evader towards the middle of the arc, i.e. away
+        from its wall. Circle: angle of slot 0 [rad], always 0.
     wall : int or None
         Semicircle: index of the wall at the evader's back (``[xmin, xmax, ymin, ymax]``).
         Circle: ``None``.
     radius_rate : float
-        Time derivative of the radius at this instant (m/s): ``-shrink_rate`` while closing in,
+        Time derivative of the radius at this instant [m/s]: ``-shrink_rate`` while closing in,
         0 at the floor.
     """
 
@@ -243,20 +243,20 @@ def circle(
     Parameters
     ----------
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     n_pursuers : int
         Number of slots n >= 1.
     elapsed : float
-        Time on the radius schedule (s), >= 0.
+        Time on the radius schedule [s], >= 0.
     settings : FormationSettings
         Radius schedule, margin.
     box : Box
-        The arena (m); slots are clipped into it shrunk by ``settings.margin``.
+        The arena [m]; slots are clipped into it shrunk by ``settings.margin``.
 
     Returns
     -------
     FormationGeometry
-        Slot ``k`` at angle ``2 pi k / n`` (rad) from the evader.
+        Slot ``k`` at angle ``2 pi k / n`` [rad] from the evader.
     """
     center = as_array(evader_position, "evader_position", (2,))
     return _geometry("circle", center, _check_n(n_pursuers), elapsed, settings, box, None)
@@ -279,16 +279,16 @@ def semicircle(
     Parameters
     ----------
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     n_pursuers : int
         Number of slots n >= 1. With n = 1 the single slot sits on the open side, on the
         wall normal; with n >= 2 the slots span the half circle from end to end.
     elapsed : float
-        Time on the radius schedule (s), >= 0.
+        Time on the radius schedule [s], >= 0.
     settings : FormationSettings
         Radius schedule, margin, wall hysteresis.
     box : Box
-        The arena (m).
+        The arena [m].
     previous_wall : int or None
         The wall used at the previous call (see :func:`nearest_wall`).
 
@@ -370,11 +370,11 @@ class SlotAssignment:
     assignment : numpy.ndarray of int, shape (N,)
         ``assignment[i]`` is the slot index of pursuer ``i`` (a permutation).
     travel : numpy.ndarray, shape (N,)
-        Straight-line distance of each pursuer to its slot (m).
+        Straight-line distance of each pursuer to its slot [m].
     total_travel : float
-        ``travel.sum()`` (m).
+        ``travel.sum()`` [m].
     optimal_travel : float
-        Total travel of the optimal assignment (m); equals ``total_travel`` unless the
+        Total travel of the optimal assignment [m]; equals ``total_travel`` unless the
         previous assignment was kept.
     kept_previous : bool
         Whether the hysteresis kept a previous assignment that differs from the optimum.
@@ -390,14 +390,14 @@ class SlotAssignment:
 def travel_matrix(
     pursuer_positions: NDArray[np.float64], slots: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """Distances (m) from every pursuer (rows) to every slot (columns).
+    """Distances [m] from every pursuer (rows) to every slot (columns).
 
     Parameters
     ----------
     pursuer_positions : numpy.ndarray, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     slots : numpy.ndarray, shape (..., 2, n)
-        Slot positions (m), optionally stacked.
+        Slot positions [m], optionally stacked.
 
     Returns
     -------
@@ -419,12 +419,12 @@ def assign_slots(
     Parameters
     ----------
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     slots : array_like, shape (2, N)
-        Slot positions (m), as many as pursuers.
+        Slot positions [m], as many as pursuers.
     previous : array_like of int, shape (N,), optional
         The previous assignment (a permutation of ``0..N-1``); kept unless the optimum saves
-        more than ``max(reassign_threshold, reassign_fraction * previous_total)`` (m).
+        more than ``max(reassign_threshold, reassign_fraction * previous_total)`` [m].
     settings : FormationSettings
         The hysteresis parameters.
 
@@ -442,7 +442,7 @@ def _assign(
     previous: ArrayLike | None,
     settings: FormationSettings,
 ) -> SlotAssignment:
-    """Solve the assignment on a square pursuer-to-slot ``cost`` matrix (m)."""
+    """Solve the assignment on a square pursuer-to-slot ``cost`` matrix [m]."""
     _, best = linear_sum_assignment(cost)  # square: rows come back as 0..N-1 in order
     rows = np.arange(best.size)
     best_total = float(cost[rows, best].sum())
@@ -489,16 +489,16 @@ class FormationSlots:
 
     @property
     def radius(self) -> float:
-        """Formation radius (m)."""
+        """Formation radius [m]."""
         return self.geometry.radius
 
     @property
     def positions(self) -> NDArray[np.float64]:
-        """Each pursuer's target slot (m), shape (2, N), column ``i`` for pursuer ``i``."""
+        """Each pursuer's target slot [m], shape (2, N), column ``i`` for pursuer ``i``."""
         return self.geometry.slots[:, self.assignment.assignment]
 
     def target_velocities(self, evader_velocity: ArrayLike) -> NDArray[np.float64]:
-        """Velocities (m/s) of the pursuers' slots, shape (2, N).
+        """Velocities [m/s] of the pursuers' slots, shape (2, N).
 
         A slot moves with the evader plus the radius rate along its spoke; a coordinate the
         clipping holds on the margin does not move.
@@ -506,7 +506,7 @@ class FormationSlots:
         Parameters
         ----------
         evader_velocity : array_like, shape (2,)
-            The evader's velocity (m/s).
+            The evader's velocity [m/s].
         """
         v = as_array(evader_velocity, "evader_velocity", (2,))
         g = self.geometry
@@ -534,15 +534,15 @@ def plan_formation(
     kind : str
         ``"circle"`` or ``"semicircle"``.
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     elapsed : float
-        Time on the radius schedule (s).
+        Time on the radius schedule [s].
     settings : FormationSettings
         Geometry and hysteresis.
     box : Box
-        The arena (m).
+        The arena [m].
     previous : FormationSlots or None
         The result of the previous call. If it has the same kind and number of pursuers, its
         assignment is kept under the hysteresis rule and the semicircle keeps its wall under
@@ -581,15 +581,15 @@ def plan_formations(
     kind : str
         ``"circle"`` or ``"semicircle"``.
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     evader_positions : array_like, shape (2, K)
-        Candidate evader positions (m), e.g. predictions.
+        Candidate evader positions [m], e.g. predictions.
     elapsed : float
-        Time on the radius schedule (s).
+        Time on the radius schedule [s].
     settings : FormationSettings
         Geometry.
     box : Box
-        The arena (m).
+        The arena [m].
 
     Returns
     -------

@@ -91,7 +91,7 @@ from gutopt.pursuit.tactics import (
     statuses,
 )
 
-#: Per-pursuer CB and PP distances closer than this (m) are made equal, so that the same
+#: Per-pursuer CB and PP distances closer than this [m] are made equal, so that the same
 #: motion computed two ways (e.g. CB along the line of sight) ties exactly.
 _SAME_DISTANCE = 1e-9
 
@@ -107,13 +107,13 @@ class PursuitUtilityCoefficients:
     ----------
     alpha_infiltrate, alpha_escape : float
         Level-1 energy coefficients per metre of formation travel when the evader
-        infiltrates / escapes (energy units per m), > 0. Equal by default: the prediction of
+        infiltrates / escapes [energy units per m], > 0. Equal by default: the prediction of
         the evader's motion already carries the difference between the approaches.
     formation_lookahead : float
-        How far ahead the evader's position is predicted for level 1 (s), > 0.
+        How far ahead the evader's position is predicted for level 1 [s], > 0.
     beta_direction_mean, beta_direction_std : float
         Normal distribution of the level-2 coefficient when the evader changes direction
-        (dimensionless), mean > 0, std >= 0. Higher than for speed changes by default:
+        [dimensionless], mean > 0, std >= 0. Higher than for speed changes by default:
         direction changes are the harder manoeuvre to follow.
     beta_speed_mean, beta_speed_std : float
         The same when the evader changes speed.
@@ -121,15 +121,15 @@ class PursuitUtilityCoefficients:
         0 (default): use the means. ``k > 0``: each level-2 game uses the mean of ``k``
         draws (clipped at 0) from the generator given to the model (Monte Carlo).
     expected_turn : float
-        Expected absolute heading change of a direction change (rad), in [0, pi]; the
+        Expected absolute heading change of a direction change [rad], in [0, pi]; the
         evader's default ``max_turn / 2``.
     speed_change : float
         Relative speed change of a speed change, in [0, 1]; the evader's default
         ``1 - expected speed factor``.
     estimation_delay : float
-        Lag of the loop's velocity estimate behind a perturbation (s), >= 0.
+        Lag of the loop's velocity estimate behind a perturbation [s], >= 0.
     horizon : float
-        Distances are capped at ``pursuer_speed * horizon`` (s), > 0.
+        Distances are capped at ``pursuer_speed * horizon`` [s], > 0.
     aggregate : str
         ``"mean"``, ``"max"`` or ``"sum"`` over pursuers.
     """
@@ -207,9 +207,9 @@ class FormationCosts:
     Attributes
     ----------
     distances : numpy.ndarray, shape (2, 2)
-        ``d_s(a)``, aggregated formation travel (m).
+        ``d_s(a)``, aggregated formation travel [m].
     alpha : numpy.ndarray, shape (2,)
-        Coefficient per evader approach (energy/m).
+        Coefficient per evader approach [energy/m].
     costs : numpy.ndarray, shape (2, 2)
         Expected energy ``alpha_a * d_s(a)``; the team payoff is ``-costs``.
     predicted_evader : numpy.ndarray, shape (2, 2)
@@ -234,13 +234,13 @@ class TacticCosts:
     formation : str
         The parent formation.
     distances : numpy.ndarray, shape (2, 2)
-        ``d_t(b)``, aggregated distance to the capture position (m).
+        ``d_t(b)``, aggregated distance to the capture position [m].
     per_pursuer : numpy.ndarray, shape (2, 2, N)
-        The same before aggregation (m).
+        The same before aggregation [m].
     beta : numpy.ndarray, shape (2,)
         Coefficient per evader perturbation (dimensionless; the means or a Monte Carlo draw).
     costs : numpy.ndarray, shape (2, 2)
-        Expected distance ``beta_b * d_t(b)`` (m); the team payoff is ``-costs``.
+        Expected distance ``beta_b * d_t(b)`` [m]; the team payoff is ``-costs``.
     cb_status : tuple of TacticStatus, length N
         What CB does for each pursuer at ``t = 0``.
     """
@@ -386,7 +386,7 @@ class PursuitUtilityModel:
     # ------------------------------------------------------------------ level 2
 
     def _scenarios(self, state: PursuitState) -> NDArray[np.float64]:
-        """Perturbed evader velocities ``v1`` (m/s), shape (2, 4): dir+, dir-, slow, fast."""
+        """Perturbed evader velocities ``v1`` [m/s], shape (2, 4): dir+, dir-, slow, fast."""
         c = self.coefficients
         v0 = np.asarray(state.evader_velocity, dtype=float)
         speed = math.hypot(v0[0], v0[1])

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from gutopt._validation import as_array, check_positive, check_speed, fail
 from gutopt.geometry import ARENA, Box, check_box
 
-#: How far (m) a robot centre may lie outside ``box`` and still be accepted. It absorbs the
+#: How far [m] a robot centre may lie outside ``box`` and still be accepted. It absorbs the
 #: overshoot of one forward-Euler step at full speed (0.2 m/s * 0.033 s = 0.0066 m) with room.
 BOX_TOLERANCE: float = 0.02
 
@@ -27,19 +27,19 @@ class PursuitState:
     Parameters
     ----------
     pursuers : array_like, shape (3, N)
-        Pursuer poses, one column per pursuer: x (m), y (m), theta (rad). N >= 1.
+        Pursuer poses, one column per pursuer: x [m], y [m], theta [rad]. N >= 1.
     evader : array_like, shape (3,)
-        Evader pose: x (m), y (m), theta (rad).
+        Evader pose: x [m], y [m], theta [rad].
     evader_velocity : array_like, shape (2,)
-        The evader's planar velocity (m/s) as estimated by the closed loop.
+        The evader's planar velocity [m/s] as estimated by the closed loop.
     pursuer_speed : float
-        The pursuers' top speed (m/s), ``speed_ratio * evader_speed``, in (0, 0.2].
+        The pursuers' top speed [m/s], ``speed_ratio * evader_speed``, in (0, 0.2].
     evader_speed : float
-        The evader's top speed ``v_e`` (m/s), in (0, 0.2].
+        The evader's top speed ``v_e`` [m/s], in (0, 0.2].
     box : Box, optional
-        The arena (m). Every robot centre must lie inside it (up to ``BOX_TOLERANCE``).
+        The arena [m]. Every robot centre must lie inside it (up to ``BOX_TOLERANCE``).
     time : float, optional
-        Time since the start of the episode (s), >= 0. The formation radius schedule runs on it.
+        Time since the start of the episode [s], >= 0. The formation radius schedule runs on it.
 
     Raises
     ------
@@ -92,20 +92,20 @@ class PursuitState:
 
     @property
     def pursuer_positions(self) -> NDArray[np.float64]:
-        """Pursuer positions (m), shape (2, N)."""
+        """Pursuer positions [m], shape (2, N)."""
         return self.pursuers[:2]
 
     @property
     def evader_position(self) -> NDArray[np.float64]:
-        """Evader position (m), shape (2,)."""
+        """Evader position [m], shape (2,)."""
         return self.evader[:2]
 
     @property
     def speed_ratio(self) -> float:
-        """``pursuer_speed / evader_speed`` (dimensionless)."""
+        """``pursuer_speed / evader_speed`` [dimensionless]."""
         return self.pursuer_speed / self.evader_speed
 
     @property
     def distances(self) -> NDArray[np.float64]:
-        """Pursuer-to-evader distances (m), shape (N,)."""
+        """Pursuer-to-evader distances [m], shape (N,)."""
         return np.hypot(*(self.pursuer_positions - self.evader_position[:, None]))

@@ -53,7 +53,7 @@ from gutopt.geometry import ARENA, Box, check_box, wrap_angle
 #: resolved to PP: the same motion, and PP needs no velocity estimate.
 TACTICS: tuple[str, ...] = ("pp", "cb")
 
-#: Target speed (m/s) below which CB treats the target as static.
+#: Target speed [m/s] below which CB treats the target as static.
 STATIC_SPEED: float = 1e-3
 
 _AT_TARGET_RANGE = 1e-9
@@ -126,13 +126,13 @@ class InterceptSolution:
     Attributes
     ----------
     headings : numpy.ndarray, shape S
-        Commanded heading (rad): the CB lead heading where ``status == INTERCEPT``, the LOS
+        Commanded heading [rad]: the CB lead heading where ``status == INTERCEPT``, the LOS
         angle elsewhere (the PP fallback).
     capture_times : numpy.ndarray, shape S
-        Predicted time to meet the target (s): the intercept time, or the PP capture time for
+        Predicted time to meet the target [s]: the intercept time, or the PP capture time for
         the fallbacks; ``inf`` where the range does not close.
     points : numpy.ndarray, shape (2, *S)
-        Reference points (m): the intercept point, or the target for the fallbacks.
+        Reference points [m]: the intercept point, or the target for the fallbacks.
     codes : numpy.ndarray of int8, shape S
         Status codes (:data:`STATUS_CODES`; :func:`is_fallback`, :func:`statuses`).
     """
@@ -146,7 +146,7 @@ class InterceptSolution:
 def _los(
     p: NDArray[np.float64], q: NDArray[np.float64], v: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], ...]:
-    """Range (m), LOS angle (rad), LOS-normal and LOS-parallel target speed (m/s)."""
+    """Range [m], LOS angle [rad], LOS-normal and LOS-parallel target speed [m/s]."""
     dx, dy = q[0] - p[0], q[1] - p[1]
     rng = np.hypot(dx, dy)
     inv = 1.0 / np.where(rng > _AT_TARGET_RANGE, rng, 1.0)
@@ -170,18 +170,18 @@ def _pp_time(
 def pure_pursuit_capture_time(
     ranges: ArrayLike, along: ArrayLike, target_speed: ArrayLike, pursuer_speed: ArrayLike
 ) -> NDArray[np.float64]:
-    """Capture time (s) of PP against a constant-velocity target (see the module notes).
+    """Capture time [s] of PP against a constant-velocity target (see the module notes).
 
     Parameters
     ----------
     ranges : array_like
-        Pursuer-target distances (m).
+        Pursuer-target distances [m].
     along : array_like
-        Target velocity component along the LOS from pursuer to target (m/s).
+        Target velocity component along the LOS from pursuer to target [m/s].
     target_speed : array_like
-        Target speeds (m/s).
+        Target speeds [m/s].
     pursuer_speed : array_like
-        Pursuer speeds (m/s).
+        Pursuer speeds [m/s].
 
     Returns
     -------
@@ -212,15 +212,15 @@ def constant_bearing_solution(
     Parameters
     ----------
     pursuer_xy, target_xy : numpy.ndarray, shape (2, ...)
-        Pursuer and target positions (m); broadcastable against each other.
+        Pursuer and target positions [m]; broadcastable against each other.
     target_velocity : numpy.ndarray, shape (2, ...)
-        Target velocities (m/s); broadcastable.
+        Target velocities [m/s]; broadcastable.
     pursuer_speed : float or numpy.ndarray
-        Pursuer speeds (m/s), > 0, broadcastable.
+        Pursuer speeds [m/s], > 0, broadcastable.
     box : Box
-        Intercept points outside it trigger the ``OUTSIDE_BOX`` fallback (m).
+        Intercept points outside it trigger the ``OUTSIDE_BOX`` fallback [m].
     static_speed : float
-        Target speed below which CB treats the target as static (m/s).
+        Target speed below which CB treats the target as static [m/s].
 
     Returns
     -------
@@ -269,11 +269,11 @@ class TacticCommand:
     tactic : str
         ``"cb"`` or ``"pp"``.
     reference_points : numpy.ndarray, shape (2, N)
-        Point the pursuer's tracking controller should steer at (m).
+        Point the pursuer's tracking controller should steer at [m].
     headings : numpy.ndarray, shape (N,)
-        Heading the law commands (rad, in (-pi, pi]).
+        Heading the law commands [rad], in (-pi, pi].
     capture_times : numpy.ndarray, shape (N,)
-        Predicted time to meet the target at full speed (s), ``inf`` if the range does not
+        Predicted time to meet the target at full speed [s], ``inf`` if the range does not
         close against the current velocity estimate.
     status : tuple of TacticStatus, length N
         What the law did for each pursuer.
@@ -315,13 +315,13 @@ def pure_pursuit(
     Parameters
     ----------
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     target_positions : array_like, shape (2, N) or (2,)
-        Each pursuer's target (m): its formation slot, or the evader (one column for all).
+        Each pursuer's target [m]: its formation slot, or the evader (one column for all).
     target_velocities : array_like, shape (2, N) or (2,)
-        Target velocities (m/s); used only for the predicted capture time.
+        Target velocities [m/s]; used only for the predicted capture time.
     pursuer_speed : float
-        Pursuer top speed (m/s), in (0, 0.2].
+        Pursuer top speed [m/s], in (0, 0.2].
 
     Returns
     -------
@@ -357,18 +357,18 @@ def constant_bearing(
     Parameters
     ----------
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     target_positions : array_like, shape (2, N) or (2,)
-        Each pursuer's target (m).
+        Each pursuer's target [m].
     target_velocities : array_like, shape (2, N) or (2,)
-        Target velocities (m/s), the loop's current estimate.
+        Target velocities [m/s], the loop's current estimate.
     pursuer_speed : float
-        Pursuer top speed ``v_p`` (m/s), in (0, 0.2]: the actual speed, so the actual ratio
+        Pursuer top speed ``v_p`` [m/s], in (0, 0.2]: the actual speed, so the actual ratio
         enters the lead angle.
     box : Box
-        The arena (m); an intercept outside it falls back to PP.
+        The arena [m]; an intercept outside it falls back to PP.
     static_speed : float
-        Target speed below which CB falls back to PP (m/s), >= 0.
+        Target speed below which CB falls back to PP [m/s], >= 0.
 
     Returns
     -------

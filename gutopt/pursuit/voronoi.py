@@ -55,9 +55,9 @@ __all__ = [
     "voronoi_references",
 ]
 
-#: Generators are kept this far inside the walls (m), so none coincides with its mirror image.
+#: Generators are kept this far inside the walls [m], so none coincides with its mirror image.
 INSET: float = 1e-6
-#: Points closer than this (m) count as coincident; shorter shared edges count as none.
+#: Points closer than this [m] count as coincident; shorter shared edges count as none.
 COINCIDENT: float = 1e-6
 
 
@@ -68,15 +68,15 @@ class EvaderCell:
     Attributes
     ----------
     vertices : numpy.ndarray, shape (2, K)
-        Corners of the (convex) cell, counter-clockwise (m); empty when ``area == 0``.
+        Corners of the (convex) cell, counter-clockwise [m]; empty when ``area == 0``.
     area : float
-        Area of the cell (m^2).
+        Area of the cell [m^2].
     neighbours : numpy.ndarray of bool, shape (N,)
         Whether pursuer ``i``'s cell shares an edge with the evader's.
     edge_lengths : numpy.ndarray, shape (N,)
-        Length of that shared edge (m); 0 for non-neighbours.
+        Length of that shared edge [m]; 0 for non-neighbours.
     edge_midpoints : numpy.ndarray, shape (2, N)
-        Midpoint of that shared edge (m); the evader's position for non-neighbours.
+        Midpoint of that shared edge [m]; the evader's position for non-neighbours.
     fallback : bool
         Qhull failed: the cell is reported as the whole arena with no neighbours.
     """
@@ -90,12 +90,12 @@ class EvaderCell:
 
 
 def polygon_area(vertices: ArrayLike) -> float:
-    """Area (m^2) of a simple polygon by the shoelace formula (positive if counter-clockwise).
+    """Area [m^2] of a simple polygon by the shoelace formula (positive if counter-clockwise).
 
     Parameters
     ----------
     vertices : array_like, shape (2, K)
-        Corners in order (m); fewer than three give 0.
+        Corners in order [m]; fewer than three give 0.
     """
     v = np.asarray(vertices, dtype=float)
     if v.ndim != 2 or v.shape[0] != 2 or v.shape[1] < 3:
@@ -149,11 +149,11 @@ def evader_cell(
     Parameters
     ----------
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m), N >= 1.
+        Pursuer positions [m], N >= 1.
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     box : Box
-        The arena (m).
+        The arena [m].
 
     Returns
     -------
@@ -226,17 +226,17 @@ def voronoi_references(
     Parameters
     ----------
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     box : Box
-        The arena (m).
+        The arena [m].
 
     Returns
     -------
     references : numpy.ndarray, shape (2, N)
         The midpoint of the edge shared with the evader's cell for its neighbours, the
-        evader's position for every other pursuer (m).
+        evader's position for every other pursuer [m].
     cell : EvaderCell
         The evader's cell the references came from.
     """
@@ -255,16 +255,16 @@ def evader_cell_area_gradient(
     Parameters
     ----------
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     box : Box
-        The arena (m).
+        The arena [m].
 
     Returns
     -------
     numpy.ndarray, shape (2, N)
-        ``dA/dp_i`` (m^2/m = m).
+        ``dA/dp_i`` [m^2/m = m].
     """
     p, e = _inputs(pursuer_positions, evader_position, box)
     cell = evader_cell(p, e, box)

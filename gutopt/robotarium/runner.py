@@ -54,15 +54,15 @@ class HardwareResult:
     captured : bool
         Whether the capture rule held before the iteration limit.
     capture_time : float or None
-        Experiment time of the capture (s, after the drive to the initial poses).
+        Experiment time of the capture [s], after the drive to the initial poses.
     steps : int
         Iterations of the experiment loop (the drive to the initial poses excluded).
     path_length : list of float
-        Distance travelled by each robot (m), pursuers first, the evader last.
+        Distance travelled by each robot [m], pursuers first, the evader last.
     errors : dict
         rps's error counts at the end (``Robotarium._errors``, integer entries).
     compute_ms_mean, compute_ms_max : float
-        Wall time of this script's own work per iteration (ms): decision, formations and
+        Wall time of this script's own work per iteration [ms]: decision, formations and
         tactics, tracking, evader, rps's barrier certificate, ``set_velocities``; rps's
         ``step()`` (simulation, plotting, real-time pacing) and ``get_poses()`` excluded.
     decision_ms_max : float
@@ -143,7 +143,7 @@ def run_experiment(
     rps_api : str
         Label stored in the result.
     clock : callable
-        Wall clock for the compute times (s).
+        Wall clock for the compute times [s].
     seed_rps : bool
         rps draws from numpy's and Python's global generators (V2's charger poses, the
         deadlock waypoints of its drive to the start, sensor noise).  True (default) seeds

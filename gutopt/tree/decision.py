@@ -117,7 +117,7 @@ class Decision:
     team_path : tuple of str
         The chosen team strategy path, one label per level, root first.
     probability : float
-        Its probability, marginal over the adversary's choices (dimensionless).
+        Its probability, marginal over the adversary's choices [dimensionless].
     adversary_path : tuple of str
         The most probable adversary response along ``team_path``.
     paths : tuple of PathProbability
@@ -133,7 +133,7 @@ class Decision:
         ``"path"`` (most probable team path), ``"greedy"`` (level by level), or an ablation
         without equilibrium, ``"uniform"`` / ``"maximin"`` (see :mod:`gutopt.tree.rules`).
     solve_time : float
-        Wall-clock time of :meth:`~gutopt.tree.UtilityTree.decide` (s).
+        Wall-clock time of :meth:`~gutopt.tree.UtilityTree.decide` [s].
     """
 
     team_path: tuple[str, ...]

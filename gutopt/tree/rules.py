@@ -134,7 +134,7 @@ def has_pure_saddle_point(game: MatrixGame, tol: float = 1e-9) -> bool:
     game : MatrixGame
         The game (team = row player).
     tol : float
-        Relative tolerance (dimensionless).
+        Relative tolerance [dimensionless].
     """
     a = game.row_payoff
     scale = tol * (1.0 + float(np.max(np.abs(a))))

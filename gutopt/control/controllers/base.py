@@ -15,7 +15,7 @@ from gutopt.pursuit import PursuitState, TacticCommand
 
 __all__ = ["TACTIC_BOX", "PursuitCommand", "PursuitController"]
 
-#: Default box for CB intercept points (m): the arena shrunk by 0.1 m; an intercept outside
+#: Default box for CB intercept points [m]: the arena shrunk by 0.1 m; an intercept outside
 #: it falls back to pure pursuit, so no pursuer is sent into a wall.
 TACTIC_BOX = ARENA.shrink(0.1)
 

@@ -51,11 +51,11 @@ class GUTPursuit:
         A tree whose ``decide(state)`` returns ``team_path == (formation, tactic)``;
         by default :func:`~gutopt.pursuit.build_pursuit_gut` with ``formation_settings``.
     decision_period : float
-        Time between decisions (s), at least one control period.
+        Time between decisions [s], at least one control period.
     formation_settings : FormationSettings
         Geometry of the formations (radius schedule, margins, hysteresis).
     tactic_box : Box
-        Intercept points outside this box (m) fall back to pure pursuit.
+        Intercept points outside this box [m] fall back to pure pursuit.
     name : str
         The method's name in results (``"gut"``; the ablations ``"gut-greedy"`` and
         ``"gut-maximin-pure"`` run this controller on trees with other decision rules).

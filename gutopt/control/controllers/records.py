@@ -17,7 +17,7 @@ class DecisionRecord:
     Attributes
     ----------
     time : float
-        Episode time of the decision (s).
+        Episode time of the decision [s].
     formation, tactic : str
         The team's most probable strategy path.
     probability : float

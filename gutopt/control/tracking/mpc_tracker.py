@@ -60,11 +60,11 @@ class MPCTracker:
         Parameters
         ----------
         poses : numpy.ndarray, shape (3, N)
-            Robot poses (m, m, rad).
+            Robot poses [m, m, rad].
         references : numpy.ndarray, shape (2, N)
-            Reference points (m), held fixed over the horizon.
+            Reference points [m], held fixed over the horizon.
         max_speed : numpy.ndarray, shape (N,)
-            Linear speed limit per robot (m/s).
+            Linear speed limit per robot [m/s].
         """
         refs = [Reference.point(references[:, i]) for i in range(references.shape[1])]
         plans = self.mpc.solve_many(poses, refs, v_max=max_speed)

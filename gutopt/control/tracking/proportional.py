@@ -12,7 +12,7 @@ __all__ = ["ProportionalTracker", "clip_speeds"]
 
 
 def clip_speeds(dxi: ArrayLike, max_speed: ArrayLike) -> NDArray[np.float64]:
-    """Scale each column of ``dxi`` (2 x N, m/s) down to norm at most ``max_speed`` (m/s)."""
+    """Scale each column of ``dxi`` (2 x N, m/s) down to norm at most ``max_speed`` [m/s]."""
     v = np.array(dxi, dtype=float)
     norms = np.hypot(v[0], v[1])
     limit = np.broadcast_to(np.asarray(max_speed, dtype=float), norms.shape)
@@ -35,7 +35,7 @@ class ProportionalTracker:
     Parameters
     ----------
     gain : float
-        Proportional gain (1/s).
+        Proportional gain [1/s].
     projection_distance : float
         Distance of the projection point ahead of the wheel axle [m].
 
