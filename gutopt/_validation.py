@@ -102,14 +102,12 @@ def check_integer(
 
     Numpy integers are accepted; booleans, floats (even ``3.0``), strings and None are not.
     """
+    if not isinstance(value, bool | np.bool_) and isinstance(value, numbers.Integral):
+        out = int(value)
+        if (minimum is None or out >= minimum) and (maximum is None or out <= maximum):
+            return out
     bounds = _range(minimum, maximum, open_minimum=False)
-    expectation = f"an integer {bounds}".rstrip()
-    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
-        fail(name, expectation, value)
-    out = int(value)
-    if (minimum is not None and out < minimum) or (maximum is not None and out > maximum):
-        fail(name, expectation, value)
-    return out
+    fail(name, f"an integer {bounds}".rstrip(), value)
 
 
 def check_number(
@@ -138,21 +136,20 @@ def check_number(
     open_minimum, open_maximum : bool
         Require ``value > minimum`` (``value < maximum``) instead of ``>=`` (``<=``).
     """
-    bounds = _range(minimum, maximum, open_minimum, open_maximum)
-    expectation = (f"a number {bounds}" if bounds else "a finite number") + _unit(unit)
     number = value
     if isinstance(number, np.ndarray) and number.ndim == 0 and number.dtype.kind in "iuf":
         number = number.item()
-    if isinstance(number, bool | np.bool_) or not isinstance(number, numbers.Real):
-        fail(name, expectation, value)
-    out = float(number)
-    if not math.isfinite(out):
-        fail(name, expectation, value)
-    if minimum is not None and (out <= minimum if open_minimum else out < minimum):
-        fail(name, expectation, value)
-    if maximum is not None and (out >= maximum if open_maximum else out > maximum):
-        fail(name, expectation, value)
-    return out
+    if not isinstance(number, bool | np.bool_) and isinstance(number, numbers.Real):
+        out = float(number)
+        if (
+            math.isfinite(out)
+            and (minimum is None or (out > minimum if open_minimum else out >= minimum))
+            and (maximum is None or (out < maximum if open_maximum else out <= maximum))
+        ):
+            return out
+    # The message is built on the failure path only: the checks run every control step.
+    bounds = _range(minimum, maximum, open_minimum, open_maximum)
+    fail(name, (f"a number {bounds}" if bounds else "a finite number") + _unit(unit), value)
 
 
 def check_positive(
@@ -226,22 +223,24 @@ def as_array(
     numpy.ndarray
         A float64 copy of ``value``.
     """
-    wanted = "(" + ", ".join("N" if s is None else str(s) for s in shape)
-    expectation = f"a finite array of shape {wanted}{',' if len(shape) == 1 else ''})"
-    if nonempty:
-        expectation += ", N >= 1"
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        fail(name, expectation, value)
+        fail(name, _shape_expectation(shape, nonempty), value)
     if arr.ndim != len(shape) or any(
         (got != want) if want is not None else (nonempty and got < 1)
         for got, want in zip(arr.shape, shape, strict=True)
     ):
-        fail(name, expectation, value, shown=f"shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        fail(name, expectation, value, shown=_shown(arr.tolist()))
+        fail(name, _shape_expectation(shape, nonempty), value, shown=f"shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        fail(name, _shape_expectation(shape, nonempty), value, shown=_shown(arr.tolist()))
     return arr
+
+
+def _shape_expectation(shape: tuple[int | None, ...], nonempty: bool) -> str:
+    wanted = "(" + ", ".join("N" if s is None else str(s) for s in shape)
+    expectation = f"a finite array of shape {wanted}{',' if len(shape) == 1 else ''})"
+    return expectation + (", N >= 1" if nonempty else "")
 
 
 def as_points(value: ArrayLike, name: str, n: int) -> NDArray[np.float64]:
