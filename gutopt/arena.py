@@ -35,8 +35,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gutopt import constants
+from gutopt._validation import check_flag, check_integer, check_positive
 from gutopt.arena_init import charger_poses, drive_to_initial_conditions
-from gutopt.geometry import ARENA, Box, wrap_angle
+from gutopt.geometry import ARENA, Box, check_box, wrap_angle
 from gutopt.placement import random_initial_poses
 
 __all__ = [
@@ -281,15 +282,9 @@ class Arena:
         *,
         skip_initialization: bool = False,
     ) -> None:
-        if not isinstance(number_of_robots, int | np.integer) or not 1 <= number_of_robots <= 50:
-            raise ValueError(
-                f"number_of_robots must be an integer in [1, 50], got {number_of_robots}"
-            )
-        if not np.isfinite(dt) or dt <= 0.0:
-            raise ValueError(f"dt must be a positive number of seconds, got {dt}")
-        self.number_of_robots = int(number_of_robots)
-        self.box = box
-        self.dt = float(dt)
+        self.number_of_robots = check_integer(number_of_robots, "number_of_robots", 1, 50)
+        self.box = check_box(box)
+        self.dt = check_positive(dt, "dt", "s")
         if initial_conditions is None:
             if rng is None:
                 raise ValueError("initial_conditions omitted: pass rng to draw random valid poses")
@@ -302,8 +297,7 @@ class Arena:
                     f"got {poses.shape}"
                 )
         _check_poses(poses, box, "initial_conditions")
-        if not isinstance(skip_initialization, bool):
-            raise ValueError(f"skip_initialization must be a bool, got {skip_initialization!r}")
+        check_flag(skip_initialization, "skip_initialization")
         if not skip_initialization and rng is None:
             raise ValueError(
                 "the drive-to-initial-conditions phase draws charger poses and waypoints: pass "

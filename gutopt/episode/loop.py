@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from gutopt._validation import check_instance, fail
 from gutopt.arena import Arena
 from gutopt.control import PursuitCommand, PursuitController, Tracker, VelocityEstimator
 from gutopt.episode.components import EVADER_PROJECTION_DISTANCE
@@ -67,22 +68,20 @@ class PursuitEpisode:
         barrier: UnicycleBarrier | None = None,
         scenario: Scenario | None = None,
     ) -> None:
-        if not isinstance(config, EpisodeConfig):
-            raise ValueError(f"config must be an EpisodeConfig, got {type(config).__name__}")
+        check_instance(config, "config", EpisodeConfig)
         self.config = config
         pose_seed, evader_seed = np.random.SeedSequence(config.seed).spawn(2)
         if scenario is None:
             scenario = _scenario(config, np.random.default_rng(pose_seed))
-        elif not isinstance(scenario, Scenario):
-            raise ValueError(
-                f"scenario must be a gutopt.scenarios.Scenario or None, got "
-                f"{type(scenario).__name__}"
-            )
-        elif scenario.n_pursuers != config.n_pursuers:
-            raise ValueError(
-                f"scenario has {scenario.n_pursuers} pursuers, config.n_pursuers is "
-                f"{config.n_pursuers}"
-            )
+        else:
+            check_instance(scenario, "scenario", Scenario, "a gutopt.scenarios.Scenario or None")
+            if scenario.n_pursuers != config.n_pursuers:
+                fail(
+                    "scenario",
+                    f"a scenario of config.n_pursuers = {config.n_pursuers} pursuers",
+                    scenario,
+                    shown=f"one of {scenario.n_pursuers}",
+                )
         self.scenario = scenario
         self._rng = np.random.default_rng(evader_seed)
         self.controller = controller if controller is not None else make_controller(config)

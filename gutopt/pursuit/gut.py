@@ -20,6 +20,7 @@ import functools
 
 import numpy as np
 
+from gutopt._validation import check_instance, fail
 from gutopt.pursuit.evaders import APPROACHES, PERTURBATIONS, EvaderSettings
 from gutopt.pursuit.formations import FORMATIONS, FormationSettings
 from gutopt.pursuit.payoffs import PursuitUtilityCoefficients, PursuitUtilityModel
@@ -70,9 +71,8 @@ def build_pursuit_gut(
     if model is None:
         model = PursuitUtilityModel(coefficients, formation_settings, evader_model, rng)
     elif any(x is not None for x in (coefficients, formation_settings, evader_model, rng)):
-        raise ValueError("give either model or its parts (coefficients, settings, rng), not both")
-    if not isinstance(model, PursuitUtilityModel):
-        raise ValueError(f"model must be a PursuitUtilityModel, got {type(model).__name__}")
+        fail("model", "None when its parts (coefficients, settings, rng) are given", model)
+    check_instance(model, "model", PursuitUtilityModel)
     children = {
         kind: GameNode(
             level2_node_name(kind),
@@ -121,8 +121,7 @@ def decide_pursuit(
     Decision
         ``team_path == (formation, tactic)``; ``explain()`` gives the tables and equilibria.
     """
-    if not isinstance(state, PursuitState):
-        raise ValueError(f"state must be a PursuitState, got {type(state).__name__}")
+    check_instance(state, "state", PursuitState)
     if rng is None:
         tree = _default_tree(coefficients, formation_settings, evader_model)
     else:

@@ -21,6 +21,7 @@ from typing import TypeVar
 
 import numpy as np
 
+from gutopt._validation import check_choice
 from gutopt.games import MatrixGame
 from gutopt.tree.decision import Decision, LevelEquilibrium, Outcome
 
@@ -84,8 +85,7 @@ def level_by_level(
     tuple of str
         The team strategy at each level, root first.
     """
-    if rule not in LEVEL_RULES:
-        raise ValueError(f"rule must be one of {LEVEL_RULES}, got {rule!r}")
+    check_choice(rule, "rule", LEVEL_RULES)
     context: tuple[Outcome, ...] = ()
     team: list[str] = []
     while context in levels:

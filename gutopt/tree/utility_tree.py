@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from gutopt._validation import check_choice, check_instance, check_number
 from gutopt.games import Equilibrium, MatrixGame
 from gutopt.games.lp import resolve_backend
 from gutopt.games.matrix_game import SELECTIONS
@@ -72,18 +73,12 @@ class UtilityTree:
         selection: str = "row",
         backend: str = "auto",
     ) -> None:
-        if not isinstance(root, GameNode):
-            raise ValueError(f"root must be a GameNode, got {type(root).__name__}")
-        if rule not in RULES:
-            raise ValueError(f"rule must be one of {RULES}, got {rule!r}")
-        if not (tie_tol >= 0 and tie_tol < 1):
-            raise ValueError(f"tie_tol must be in [0, 1), got {tie_tol!r}")
-        if selection not in SELECTIONS:
-            raise ValueError(f"selection must be one of {SELECTIONS}, got {selection!r}")
-        self._root = root
-        self._rule = rule
-        self._tie_tol = float(tie_tol)
-        self._selection = selection
+        self._root = check_instance(root, "root", GameNode)
+        self._rule = check_choice(rule, "rule", RULES)
+        self._tie_tol = check_number(
+            tie_tol, "tie_tol", minimum=0.0, maximum=1.0, open_maximum=True
+        )
+        self._selection = check_choice(selection, "selection", SELECTIONS)
         self._backend = resolve_backend(backend)
         self._nodes = _collect(root)
         self._depth = _depth(root)

@@ -147,7 +147,7 @@ def test_custom_controller_and_proportional_ablation():
     assert max(e.path_length for e in result.pursuer_energy) < 0.02  # only barrier nudges
     moving = run_episode(cfg)
     assert moving.mean_path_length > 0.3 * 120 * constants.DT * cfg.pursuer_speed
-    with pytest.raises(ValueError, match="scenario has 1 pursuers"):
+    with pytest.raises(ValueError, match="n_pursuers = 3 pursuers, got one of 1"):
         PursuitEpisode(cfg, scenario=Scenario(np.zeros((3, 1)), np.array([1.0, 0.0, 0.0])))
 
 

@@ -235,7 +235,7 @@ def test_coefficients_follow_the_evader_settings_and_a_ready_model_can_be_shared
     state = against_the_wall()
     d = tree.decide(state)
     np.testing.assert_allclose(d.equilibria[0].payoff, model.level1_payoff(state))
-    with pytest.raises(ValueError, match="either model"):
+    with pytest.raises(ValueError, match=r"model must be None when its parts \(coefficients"):
         build_pursuit_gut(c, model=model)
     greedy = build_pursuit_gut(rule="greedy").decide(state)
     assert greedy.team_path[0] == "semicircle"
