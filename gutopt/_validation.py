@@ -198,7 +198,8 @@ def check_flag(value: object, name: str) -> bool:
 def check_instance(value: object, name: str, kind: type[T], what: str | None = None) -> T:
     """Return ``value`` if it is an instance of ``kind`` (``what`` names it in the message)."""
     if not isinstance(value, kind):
-        fail(name, what or f"a {kind.__name__}", value)
+        article = "an" if kind.__name__[0] in "AEIOU" else "a"
+        fail(name, what or f"{article} {kind.__name__}", value)
     return value
 
 
