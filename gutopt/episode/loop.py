@@ -28,6 +28,23 @@ __all__ = ["PursuitEpisode", "run_episode"]
 
 
 
+#: What the loop uses of each component: the members of its protocol.
+_CONTROLLER = (
+    "gutopt.control.PursuitController",
+    ("name", "decisions", "failures", "reset", "command"),
+)
+_TRACKER = ("gutopt.control.Tracker", ("name", "last_failures", "reset", "track"))
+_EVADER = ("gutopt.pursuit.EvaderPolicy", ("mode", "reset", "velocity"))
+
+
+def _check_protocol(part: object, name: str, protocol: tuple[str, tuple[str, ...]]) -> None:
+    """Refuse a component that lacks a member of its protocol, naming what is missing."""
+    kind, members = protocol
+    missing = [m for m in members if not hasattr(part, m)]
+    if missing:
+        fail(name, f"a {kind} ({', '.join(members)})", part, shown=f"one without {missing}")
+
+
 def _scenario(config: EpisodeConfig, rng: np.random.Generator) -> Scenario:
     if config.initial_poses == "paper":
         return default_scenario(config.n_pursuers)
@@ -88,7 +105,12 @@ class PursuitEpisode:
         self.tracker = tracker if tracker is not None else make_tracker(config)
         self.evader = evader if evader is not None else make_evader(config)
         self.barrier = barrier if barrier is not None else make_barrier(config)
-        for part in (self.controller, self.tracker, self.evader):
+        for part, name, protocol in (
+            (self.controller, "controller", _CONTROLLER),
+            (self.tracker, "tracker", _TRACKER),
+            (self.evader, "evader", _EVADER),
+        ):
+            _check_protocol(part, name, protocol)
             part.reset()
         n = config.n_pursuers
         # The paper's episodes start exactly at their poses (no drive from the chargers).

@@ -126,6 +126,35 @@ def test_a_wrongly_shaped_scenario_is_named(pursuers, evader, message):
         Scenario(pursuers, evader)
 
 
+def test_components_missing_a_protocol_member_are_refused_by_name():
+    class NoFailures:  # a tracker written before Tracker declared last_failures
+        name = "mine"
+
+        def reset(self):
+            pass
+
+        def track(self, poses, references, max_speed):
+            return np.zeros((2, poses.shape[1]))
+
+    config = EpisodeConfig(tracking="proportional")
+    with pytest.raises(ValueError, match=r"tracker must .* without \['last_failures'\]"):
+        PursuitEpisode(config, tracker=NoFailures())
+    NoFailures.last_failures = 0
+    assert PursuitEpisode(config, tracker=NoFailures()).step() is False
+
+    class Memoryless:  # a controller without the decision logs
+        name = "mine"
+
+        def reset(self):
+            pass
+
+        def command(self, state):
+            return CBPursuit().command(state)
+
+    with pytest.raises(ValueError, match=r"controller must .* without \['decisions', 'failures'\]"):
+        PursuitEpisode(config, controller=Memoryless())
+
+
 def test_the_episode_checks_its_config_and_scenario_types():
     with pytest.raises(ValueError, match="config must be an EpisodeConfig"):
         PursuitEpisode({"n_pursuers": 3})
