@@ -9,6 +9,9 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
+from numpy.typing import NDArray
+
 from gutopt.control.controllers.base import PursuitController
 from gutopt.control.controllers.baselines import CBPursuit, PPPursuit
 from gutopt.control.controllers.gut import GUTPursuit
@@ -26,11 +29,23 @@ from gutopt.pursuit import (
 )
 from gutopt.pursuit.evaders import AUTHORS_WAYPOINT_SETTINGS
 
-__all__ = ["EVADER_PROJECTION_DISTANCE", "make_controller", "make_evader"]
+__all__ = ["EVADER_PROJECTION_DISTANCE", "is_captured", "make_controller", "make_evader"]
 
 #: Projection distance of the evader's go-to-velocity map [m], the Robotarium's default
 #: (``create_si_to_uni_mapping``); the same in the simulated episodes and on the hardware.
 EVADER_PROJECTION_DISTANCE: float = 0.05
+
+
+def is_captured(config: EpisodeConfig, distances: NDArray[np.float64]) -> bool:
+    """Whether the pursuer-to-evader ``distances`` [m] meet ``config``'s capture rule.
+
+    ``"all"``: the largest within ``config.capture_distance``; ``"sum"``: their sum;
+    ``"mean"``: their mean (the same test in the simulated episodes and on the hardware).
+    """
+    rule = config.capture_rule
+    d = distances
+    value = d.max() if rule == "all" else d.sum() if rule == "sum" else d.mean()
+    return bool(value <= config.capture_distance)
 
 
 def make_evader(config: EpisodeConfig) -> EvaderPolicy:

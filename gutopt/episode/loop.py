@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 from gutopt._validation import check_instance, fail
 from gutopt.arena import Arena
 from gutopt.control import PursuitCommand, PursuitController, Tracker, VelocityEstimator
-from gutopt.episode.components import EVADER_PROJECTION_DISTANCE
+from gutopt.episode.components import EVADER_PROJECTION_DISTANCE, is_captured
 from gutopt.episode.config import EpisodeConfig
 from gutopt.episode.factory import make_barrier, make_controller, make_evader, make_tracker
 from gutopt.episode.result import EpisodeResult
@@ -141,9 +141,7 @@ class PursuitEpisode:
         return np.hypot(*(self._poses[:2, :n] - self._poses[:2, n : n + 1]))
 
     def _check_capture(self) -> bool:
-        d, rule = self.distances, self.config.capture_rule
-        value = d.max() if rule == "all" else d.sum() if rule == "sum" else d.mean()
-        if value <= self.config.capture_distance:
+        if is_captured(self.config, self.distances):
             self._capture_time = self.arena.time
             return True
         return self.arena.iterations >= self.config.max_steps

@@ -32,7 +32,12 @@ from numpy.typing import NDArray
 from gutopt import constants
 from gutopt.control.estimation import VelocityEstimator
 from gutopt.control.tracking.proportional import ProportionalTracker
-from gutopt.episode.components import EVADER_PROJECTION_DISTANCE, make_controller, make_evader
+from gutopt.episode.components import (
+    EVADER_PROJECTION_DISTANCE,
+    is_captured,
+    make_controller,
+    make_evader,
+)
 from gutopt.episode.config import EpisodeConfig
 from gutopt.geometry import ARENA
 from gutopt.pursuit import PursuitState
@@ -188,15 +193,7 @@ def run_experiment(
         previous = x
         estimator.update(x[:2, n])
         distances = np.hypot(*(x[:2, :n] - x[:2, n : n + 1]))
-        rule = config.capture_rule
-        value = (
-            distances.max()
-            if rule == "all"
-            else distances.sum()
-            if rule == "sum"
-            else distances.mean()
-        )
-        if value <= config.capture_distance:
+        if is_captured(config, distances):
             capture_time = steps * constants.DT
             break
         if steps >= config.max_steps:
