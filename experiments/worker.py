@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 import gutopt
 from experiments.sweep import EpisodeSpec
+from gutopt._validation import fail
 from gutopt.control import Tracker
 from gutopt.episode import EpisodeConfig, EpisodeResult, run_episode
 from gutopt.episode.factory import make_tracker
@@ -52,9 +53,9 @@ def result_row(spec: EpisodeSpec, result: EpisodeResult) -> Row:
 
     The row holds the episode key, the trial index, ``gutopt.__version__``, every
     configuration field and metric of :meth:`EpisodeResult.summary`, the per-pursuer path
-    lengths (m), actuation energies (m^2/s) and final distances (m) as ``;``-joined lists,
-    the evader's actuation energy (m^2/s), its number of strategy changes, and the wall time
-    per loop stage (s, see :data:`TIMING_COLUMNS`).
+    lengths [m], actuation energies [m^2/s] and final distances [m] as ``;``-joined lists,
+    the evader's actuation energy [m^2/s], its number of strategy changes, and the wall time
+    per loop stage [s] (:data:`TIMING_COLUMNS`).
     """
     row: Row = {"episode_key": spec.key, "trial": spec.trial, "gutopt_version": gutopt.__version__}
     row.update(result.summary())
@@ -84,13 +85,13 @@ _TRACKER_CACHE_SIZE = 16
 def cached_tracker(config: EpisodeConfig) -> Tracker:
     """Return this process's tracker for ``config``, building it on first use.
 
-    Building the MPC tracker transcribes its optimal control problem with CasADi (about
-    0.2 s); a worker reuses one tracker across the episodes it runs. The episode calls the
-    tracker's ``reset()`` (the :class:`~gutopt.control.Tracker` contract: forget every warm
-    start), so a reused tracker gives the same episode as a fresh one (tested). Trackers
-    are keyed by every configuration field except the seed, the method and
-    ``record_trajectory``, so a tracker is only shared by episodes that would build it
-    from the same settings.
+    Building the MPC tracker transcribes its optimal control problem with CasADi, which costs
+    more than a short episode; a worker reuses one tracker across the episodes it runs. The
+    episode calls the tracker's ``reset()`` (the :class:`~gutopt.control.Tracker` contract:
+    forget every warm start), so a reused tracker gives the same episode as a fresh one
+    (tested). Trackers are keyed by every configuration field except the seed, the method and
+    ``record_trajectory``, so a tracker is only shared by episodes that would build it from the
+    same settings.
     """
     key = replace(config, seed=0, method="gut", record_trajectory=False)
     tracker = _TRACKERS.get(key)
@@ -120,11 +121,11 @@ class RecordedEpisode:
     captured : bool
         Whether the evader was captured.
     capture_time : float or None
-        Simulated time of capture (s).
+        Simulated time of capture [s].
     steps : int
         Control steps taken.
     trajectory : numpy.ndarray
-        Poses per step, shape (steps + 1, 3, n_pursuers + 1) (m, m, rad), evader last.
+        Poses per step, shape (steps + 1, 3, n_pursuers + 1) [m, m, rad], evader last.
     """
 
     config: EpisodeConfig
@@ -137,9 +138,13 @@ class RecordedEpisode:
     def from_result(cls, result: EpisodeResult) -> RecordedEpisode:
         """Keep what plots need of a result recorded with ``record_trajectory=True``."""
         if result.trajectory is None:
-            raise ValueError("the result has no trajectory; run it with record_trajectory=True")
+            fail("result", "recorded with record_trajectory=True", result, shown="no trajectory")
         return cls(
-            result.config, result.captured, result.capture_time, result.steps, result.trajectory
+            config=result.config,
+            captured=result.captured,
+            capture_time=result.capture_time,
+            steps=result.steps,
+            trajectory=result.trajectory,
         )
 
 

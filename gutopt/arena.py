@@ -35,8 +35,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gutopt import constants
+from gutopt._validation import check_flag, check_integer, check_positive
 from gutopt.arena_init import charger_poses, drive_to_initial_conditions
-from gutopt.geometry import ARENA, Box, wrap_angle
+from gutopt.geometry import ARENA, Box, check_box, wrap_angle
 from gutopt.placement import random_initial_poses
 
 __all__ = [
@@ -67,6 +68,11 @@ class StepViolations:
     collisions: int
     actuator: int
 
+    @classmethod
+    def none(cls) -> StepViolations:
+        """Return the counts of a step without a violation (the drive to the start is unchecked)."""
+        return cls(boundary=0, collisions=0, actuator=0)
+
 
 @dataclass(frozen=True)
 class ArenaReport:
@@ -77,7 +83,7 @@ class ArenaReport:
     iterations : int
         Steps taken.
     time : float
-        Simulated time (s), ``iterations * dt``.
+        Simulated time [s], ``iterations * dt``.
     boundary_violations : int
         Sum over steps of robots outside the arena (a hardware run would be rejected).
     collisions : int
@@ -118,11 +124,11 @@ def threshold_unicycle(
     Parameters
     ----------
     dxu : numpy.ndarray, shape (2, N)
-        Commanded linear (m/s) and angular (rad/s) velocities.
+        Commanded linear [m/s] and angular [rad/s] velocities.
     wheel_radius, base_length : float
-        Wheel radius r (m) and base length L (m).
+        Wheel radius r [m] and base length L [m].
     max_wheel_speed : float
-        Wheel speed limit (rad/s).
+        Wheel speed limit [rad/s].
 
     Returns
     -------
@@ -248,9 +254,9 @@ class Arena:
         of the drive-to-start phase; required when ``initial_conditions`` is omitted or
         the phase runs.
     box : Box
-        Arena limits (m); the Robotarium's 3.2 m x 2.0 m by default.
+        Arena limits [m]; the Robotarium's 3.2 m x 2.0 m by default.
     dt : float
-        Control period (s).
+        Control period [s].
     skip_initialization : bool
         False (default, as rps V2): the robots start at chargers drawn from ``rng`` and
         drive to ``initial_conditions`` first (:mod:`gutopt.arena_init`; those steps count
@@ -276,15 +282,9 @@ class Arena:
         *,
         skip_initialization: bool = False,
     ) -> None:
-        if not isinstance(number_of_robots, int | np.integer) or not 1 <= number_of_robots <= 50:
-            raise ValueError(
-                f"number_of_robots must be an integer in [1, 50], got {number_of_robots}"
-            )
-        if not np.isfinite(dt) or dt <= 0.0:
-            raise ValueError(f"dt must be a positive number of seconds, got {dt}")
-        self.number_of_robots = int(number_of_robots)
-        self.box = box
-        self.dt = float(dt)
+        self.number_of_robots = check_integer(number_of_robots, "number_of_robots", 1, 50)
+        self.box = check_box(box)
+        self.dt = check_positive(dt, "dt", "s")
         if initial_conditions is None:
             if rng is None:
                 raise ValueError("initial_conditions omitted: pass rng to draw random valid poses")
@@ -297,8 +297,7 @@ class Arena:
                     f"got {poses.shape}"
                 )
         _check_poses(poses, box, "initial_conditions")
-        if not isinstance(skip_initialization, bool):
-            raise ValueError(f"skip_initialization must be a bool, got {skip_initialization!r}")
+        check_flag(skip_initialization, "skip_initialization")
         if not skip_initialization and rng is None:
             raise ValueError(
                 "the drive-to-initial-conditions phase draws charger poses and waypoints: pass "
@@ -320,7 +319,7 @@ class Arena:
         self._boundary = 0
         self._collisions = 0
         self._actuator = 0
-        self.last_violations = StepViolations(0, 0, 0)
+        self.last_violations = StepViolations.none()
         self.sim_in_real_time = sim_in_real_time
         self._last_wall = time.perf_counter()
         self._view = None
@@ -336,7 +335,7 @@ class Arena:
 
     @property
     def time(self) -> float:
-        """Simulated time (s) since the start."""
+        """Simulated time [s] since the start."""
         return self.iterations * self.dt
 
     @property
@@ -345,7 +344,7 @@ class Arena:
         return self._applied.copy()
 
     def get_poses(self) -> NDArray[np.float64]:
-        """Return the current poses, shape (3, N): x (m), y (m), theta (rad).
+        """Return the current poses, shape (3, N): x [m], y [m], theta [rad].
 
         Raises
         ------
@@ -365,7 +364,7 @@ class Arena:
         ids : array_like of int
             Robot indices the columns of ``velocities`` belong to.
         velocities : array_like, shape (2, len(ids))
-            Linear (m/s) and angular (rad/s) velocity per robot.
+            Linear [m/s] and angular [rad/s] velocity per robot.
 
         Raises
         ------
@@ -407,7 +406,7 @@ class Arena:
         poses = self._poses
         applied, exceeded = threshold_unicycle(self._velocities)
         if self.initializing:
-            violations = StepViolations(0, 0, 0)
+            violations = StepViolations.none()
         else:
             violations, rps_counts = _validate(poses, self._velocities, exceeded, self.box)
             self._boundary += violations.boundary

@@ -1,7 +1,7 @@
 """Evader policies: reactive approaches with random perturbations, and the random waypoint.
 
 Every policy maps (evader pose, pursuer poses, time, box, ``numpy.random.Generator``) to a
-desired planar velocity (m/s) whose norm never exceeds the evader's top speed ``v_e``. All
+desired planar velocity [m/s] whose norm never exceeds the evader's top speed ``v_e``. All
 randomness comes from the generator passed in, so the same seed and the same sequence of
 calls give the same trajectory. Policies keep internal state (goal, event clocks, mode):
 call ``reset()`` before reusing one in a new episode; time must not go backwards.
@@ -42,20 +42,24 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gutopt import constants
-from gutopt.geometry import Box
-from gutopt.pursuit._validation import (
+from gutopt._validation import (
     as_array,
     check_choice,
+    check_flag,
+    check_instance,
+    check_integer,
+    check_number,
     check_positive,
     check_speed,
-    shrunk,
+    fail,
 )
+from gutopt.geometry import Box, check_box, rotate, shrunk
 
 #: Evader level-1 strategies, in the order the GUT lists them.
 APPROACHES: tuple[str, ...] = ("infiltrate", "escape")
 #: Evader level-2 strategies, in the order the GUT lists them.
 PERTURBATIONS: tuple[str, ...] = ("change_direction", "change_speed")
-#: Default evader top speed (m/s).
+#: Default evader top speed [m/s].
 DEFAULT_EVADER_SPEED: float = 0.12
 
 
@@ -66,18 +70,18 @@ class InfiltrateSettings:
     Parameters
     ----------
     goal : tuple of float or None
-        Fixed goal point (m). ``None``: random goals, uniform in the box shrunk by
+        Fixed goal point [m]. ``None``: random goals, uniform in the box shrunk by
         ``goal_margin``, a new one each time the current one is reached.
     goal_radius : float
-        The goal counts as reached within this distance (m), > 0.
+        The goal counts as reached within this distance [m], > 0.
     goal_margin : float
-        Random goals keep this far from the walls (m), >= 0.
+        Random goals keep this far from the walls [m], >= 0.
     sensing_range : float
-        Only pursuers closer than this shape the gaps (m), > 0 (``inf`` allowed).
+        Only pursuers closer than this shape the gaps [m], > 0 (``inf`` allowed).
     min_gap : float
-        Narrowest gap (rad) the evader still heads through towards its goal, in (0, 2 pi].
+        Narrowest gap [rad] the evader still heads through towards its goal, in (0, 2 pi].
     gap_clearance : float
-        Angular clearance (rad) kept from the gap's edges (capped at half the gap), >= 0.
+        Angular clearance [rad] kept from the gap's edges (capped at half the gap), >= 0.
     """
 
     goal: tuple[float, float] | None = None
@@ -92,10 +96,11 @@ class InfiltrateSettings:
             object.__setattr__(self, "goal", tuple(as_array(self.goal, "goal", (2,)).tolist()))
         check_positive(self.goal_radius, "goal_radius", "m")
         check_positive(self.goal_margin, "goal_margin", "m", allow_zero=True)
-        if not (float(self.sensing_range) > 0.0):
-            raise ValueError(f"sensing_range must be > 0 (m), got {self.sensing_range}")
-        if not (0.0 < float(self.min_gap) <= 2.0 * math.pi):
-            raise ValueError(f"min_gap must be in (0, 2 pi] rad, got {self.min_gap}")
+        if self.sensing_range != math.inf:
+            check_positive(self.sensing_range, "sensing_range", "m")
+        check_number(
+            self.min_gap, "min_gap", "rad", minimum=0.0, maximum=2.0 * math.pi, open_minimum=True
+        )
         check_positive(self.gap_clearance, "gap_clearance", "rad", allow_zero=True)
 
 
@@ -108,9 +113,9 @@ class EscapeSettings:
     n_headings : int
         Number of candidate headings, >= 4.
     lookahead : float
-        Look-ahead time of the candidate points (s), > 0.
+        Look-ahead time of the candidate points [s], > 0.
     wall_weight : float
-        Weight of the wall clearance against the pursuer clearance (m/m), >= 0.
+        Weight of the wall clearance against the pursuer clearance [m/m], >= 0.
     """
 
     n_headings: int = 32
@@ -118,10 +123,7 @@ class EscapeSettings:
     wall_weight: float = 1.0
 
     def __post_init__(self) -> None:
-        if isinstance(self.n_headings, bool) or int(self.n_headings) != self.n_headings:
-            raise ValueError(f"n_headings must be an integer, got {self.n_headings!r}")
-        if self.n_headings < 4:
-            raise ValueError(f"n_headings must be >= 4, got {self.n_headings}")
+        check_integer(self.n_headings, "n_headings", minimum=4)
         check_positive(self.lookahead, "lookahead", "s")
         check_positive(self.wall_weight, "wall_weight", "m/m", allow_zero=True)
 
@@ -133,15 +135,15 @@ class PerturbationSettings:
     Parameters
     ----------
     direction_rate : float
-        Poisson rate of direction changes (1/s), >= 0.
+        Poisson rate of direction changes [1/s], >= 0.
     max_turn : float
-        Largest heading change (rad), in [0, pi]; the expected absolute turn is half of it.
+        Largest heading change [rad], in [0, pi]; the expected absolute turn is half of it.
     speed_rate : float
-        Poisson rate of speed changes (1/s), >= 0.
+        Poisson rate of speed changes [1/s], >= 0.
     min_speed_factor : float
         Smallest speed factor, in [0, 1]; the expected factor is ``(1 + min) / 2``.
     hold : float
-        How long each perturbation lasts (s), > 0.
+        How long each perturbation lasts [s], > 0.
     """
 
     direction_rate: float = 0.5
@@ -154,19 +156,17 @@ class PerturbationSettings:
         check_positive(self.direction_rate, "direction_rate", "1/s", allow_zero=True)
         check_positive(self.speed_rate, "speed_rate", "1/s", allow_zero=True)
         check_positive(self.hold, "hold", "s")
-        if not (0.0 <= float(self.max_turn) <= math.pi):
-            raise ValueError(f"max_turn must be in [0, pi] rad, got {self.max_turn}")
-        if not (0.0 <= float(self.min_speed_factor) <= 1.0):
-            raise ValueError(f"min_speed_factor must be in [0, 1], got {self.min_speed_factor}")
+        check_number(self.max_turn, "max_turn", "rad", minimum=0.0, maximum=math.pi)
+        check_number(self.min_speed_factor, "min_speed_factor", minimum=0.0, maximum=1.0)
 
     @property
     def expected_turn(self) -> float:
-        """Expected absolute heading change of one event (rad)."""
+        """Expected absolute heading change of one event [rad]."""
         return self.max_turn / 2.0
 
     @property
     def expected_speed_factor(self) -> float:
-        """Expected speed factor of one event (dimensionless)."""
+        """Expected speed factor of one event [dimensionless]."""
         return (1.0 + self.min_speed_factor) / 2.0
 
 
@@ -177,15 +177,15 @@ class EvaderSettings:
     Parameters
     ----------
     speed : float
-        Top speed ``v_e`` (m/s), in (0, 0.2].
+        Top speed ``v_e`` [m/s], in (0, 0.2].
     wall_margin : float
-        The evader keeps its centre this far inside the box (m), >= 0.
+        The evader keeps its centre this far inside the box [m], >= 0.
     wall_influence : float
-        Width of the band inside the margin where walls bend the heading (m), > 0.
+        Width of the band inside the margin where walls bend the heading [m], > 0.
     infiltrate, escape, perturbation :
         Parameters of the approaches and perturbations.
     switch_rate : float
-        Poisson rate (1/s) at which :class:`SwitchingEvader` changes its mode, >= 0.
+        Poisson rate [1/s] at which :class:`SwitchingEvader` changes its mode, >= 0.
     """
 
     speed: float = DEFAULT_EVADER_SPEED
@@ -206,8 +206,7 @@ class EvaderSettings:
             ("escape", EscapeSettings),
             ("perturbation", PerturbationSettings),
         ):
-            if not isinstance(getattr(self, name), kind):
-                raise ValueError(f"{name} must be a {kind.__name__}")
+            check_instance(getattr(self, name), name, kind)
 
 
 @dataclass(frozen=True)
@@ -229,10 +228,6 @@ class EvaderMode:
 # --------------------------------------------------------------------------- directions
 
 
-def _inner(box: Box, margin: float) -> Box:
-    return shrunk(box, margin)
-
-
 def _unit(angle: float) -> NDArray[np.float64]:
     return np.array([math.cos(angle), math.sin(angle)])
 
@@ -249,13 +244,13 @@ def slide_off_walls(
     Parameters
     ----------
     position : numpy.ndarray, shape (2,)
-        Evader position (m).
+        Evader position [m].
     direction : numpy.ndarray, shape (2,)
         Unit heading vector.
     box : Box
-        The arena (m).
+        The arena [m].
     margin, influence : float
-        Wall margin and width of the influence band (m).
+        Wall margin and width of the influence band [m].
 
     Returns
     -------
@@ -263,7 +258,7 @@ def slide_off_walls(
         A unit vector, or the inward direction if the heading pointed straight into a wall
         on which the evader already sits.
     """
-    inner = _inner(box, margin)
+    inner = shrunk(box, margin)
     d = inner.wall_distances(position)  # [xmin, xmax, ymin, ymax], negative outside
     scale = np.minimum(np.maximum(d / influence, 0.0), 1.0)
     out = direction.astype(float).copy()
@@ -294,17 +289,17 @@ def angular_gaps(
     Parameters
     ----------
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m), N >= 0.
+        Pursuer positions [m], N >= 0.
     sensing_range : float
-        Only pursuers closer than this count (m).
+        Only pursuers closer than this count [m].
 
     Returns
     -------
     starts, widths : numpy.ndarray, shape (K,)
-        Gap ``k`` runs counter-clockwise from bearing ``starts[k]`` (rad, a pursuer's
-        bearing, ascending) over ``widths[k]`` (rad); the widths sum to ``2 pi``. Empty when
+        Gap ``k`` runs counter-clockwise from bearing ``starts[k]`` [rad] (a pursuer's
+        bearing, ascending) over ``widths[k]`` [rad]; the widths sum to ``2 pi``. Empty when
         no pursuer is within range.
     """
     e = np.asarray(evader_position, dtype=float)
@@ -340,11 +335,11 @@ def infiltrate_direction(
     Parameters
     ----------
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m), N >= 0.
+        Pursuer positions [m], N >= 0.
     goal : array_like, shape (2,)
-        The goal point (m).
+        The goal point [m].
     settings : InfiltrateSettings
         Gap rule parameters.
 
@@ -384,17 +379,17 @@ def escape_direction(
     Parameters
     ----------
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m), N >= 0.
+        Pursuer positions [m], N >= 0.
     box : Box
-        The arena (m).
+        The arena [m].
     speed : float
-        Evader speed used for the look-ahead points (m/s).
+        Evader speed used for the look-ahead points [m/s].
     settings : EscapeSettings
         Candidate headings, look-ahead, wall weight.
     wall_margin, wall_influence : float
-        Wall margin and the clearance (m) beyond which walls stop mattering.
+        Wall margin and the clearance [m] beyond which walls stop mattering.
 
     Returns
     -------
@@ -411,7 +406,7 @@ def escape_direction(
         clear = np.hypot(diff[0], diff[1]).min(axis=1)
     else:
         clear = np.zeros(angles.size)
-    inner = _inner(box, wall_margin)
+    inner = shrunk(box, wall_margin)
     wall = np.minimum(
         np.minimum(pts[0] - inner.xmin, inner.xmax - pts[0]),
         np.minimum(pts[1] - inner.ymin, inner.ymax - pts[1]),
@@ -445,7 +440,7 @@ class EvaderPolicy(Protocol):
         box: Box,
         rng: np.random.Generator,
     ) -> NDArray[np.float64]:
-        """Desired planar velocity (m/s), shape (2,), norm <= the top speed."""
+        """Desired planar velocity [m/s], shape (2,), norm <= the top speed."""
         ...
 
 
@@ -459,15 +454,11 @@ def _check_call(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     e = as_array(evader_pose, "evader_pose", (3,))
     p = as_array(pursuer_poses, "pursuer_poses", (3, None))
-    t = float(time)
-    if not math.isfinite(t):
-        raise ValueError(f"time must be finite (s), got {time}")
+    t = check_number(time, "time", "s")
     if last_time is not None and t < last_time:
-        raise ValueError(f"time went backwards ({t} s < {last_time} s); call reset() first")
-    if not isinstance(box, Box):
-        raise ValueError(f"box must be a gutopt.geometry.Box, got {type(box).__name__}")
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        fail("time", f">= the last call's {last_time} s (call reset() first)", time)
+    check_box(box)
+    check_instance(rng, "rng", np.random.Generator, "a numpy.random.Generator")
     return e, p, t
 
 
@@ -492,7 +483,7 @@ class _Perturbation:
         return float(rng.uniform(s.min_speed_factor, 1.0))
 
     def update(self, time: float, rng: np.random.Generator) -> tuple[float, float]:
-        """Return ``(turn (rad), speed factor)`` at ``time`` (s)."""
+        """Return ``(turn [rad], speed factor)`` at ``time`` [s]."""
         if self.rate > 0.0:
             if self.next_event is None:
                 self.next_event = time + float(rng.exponential(1.0 / self.rate))
@@ -527,11 +518,10 @@ class ReactiveEvader:
         settings: EvaderSettings | None = None,
     ) -> None:
         self.settings = settings if settings is not None else EvaderSettings()
-        if not isinstance(self.settings, EvaderSettings):
-            raise ValueError(f"settings must be EvaderSettings, got {type(settings).__name__}")
+        check_instance(self.settings, "settings", EvaderSettings)
         self._mode = EvaderMode(
-            check_choice(approach, "approach", APPROACHES),
-            check_choice(perturbation, "perturbation", PERTURBATIONS),
+            approach=check_choice(approach, "approach", APPROACHES),
+            perturbation=check_choice(perturbation, "perturbation", PERTURBATIONS),
         )
         self._initial_mode = self._mode
         self.reset()
@@ -543,7 +533,7 @@ class ReactiveEvader:
 
     @property
     def goal(self) -> NDArray[np.float64] | None:
-        """The current infiltration goal (m), ``None`` before the first infiltrate step."""
+        """The current infiltration goal [m], ``None`` before the first infiltrate step."""
         return None if self._goal is None else self._goal.copy()
 
     def reset(self) -> None:
@@ -556,7 +546,7 @@ class ReactiveEvader:
         }
 
     def _update_mode(self, time: float, rng: np.random.Generator) -> None:
-        """Update the mode at ``time`` (s); a fixed mode never changes (hook for subclasses)."""
+        """Update the mode at ``time`` [s]; a fixed mode never changes (hook for subclasses)."""
 
     def _set_mode(self, mode: EvaderMode) -> None:
         if mode.perturbation != self._mode.perturbation:
@@ -569,7 +559,7 @@ class ReactiveEvader:
             self._goal = box.clip(np.array(s.goal))
             return self._goal
         if self._goal is None or math.dist(e, self._goal) <= s.goal_radius:
-            region = _inner(box, min(s.goal_margin, 0.49 * min(box.width, box.height)))
+            region = shrunk(box, min(s.goal_margin, 0.49 * min(box.width, box.height)))
             self._goal = np.array(
                 [rng.uniform(region.xmin, region.xmax), rng.uniform(region.ymin, region.ymax)]
             )
@@ -583,18 +573,18 @@ class ReactiveEvader:
         box: Box,
         rng: np.random.Generator,
     ) -> NDArray[np.float64]:
-        """Desired velocity (m/s), shape (2,), norm <= ``settings.speed``.
+        """Desired velocity [m/s], shape (2,), norm <= ``settings.speed``.
 
         Parameters
         ----------
         evader_pose : array_like, shape (3,)
-            Evader pose x (m), y (m), theta (rad).
+            Evader pose x [m], y [m], theta [rad].
         pursuer_poses : array_like, shape (3, N)
             Pursuer poses, N >= 0.
         time : float
-            Current time (s), non-decreasing between calls.
+            Current time [s], non-decreasing between calls.
         box : Box
-            The arena (m).
+            The arena [m].
         rng : numpy.random.Generator
             Source of every random draw.
         """
@@ -611,10 +601,7 @@ class ReactiveEvader:
             )
         turn, factor = self._perturbations[self._mode.perturbation].update(t, rng)
         if turn:
-            c, sn = math.cos(turn), math.sin(turn)
-            direction = np.array(
-                [c * direction[0] - sn * direction[1], sn * direction[0] + c * direction[1]]
-            )
+            direction = rotate(direction, turn)
         direction = slide_off_walls(ex, direction, box, s.wall_margin, s.wall_influence)
         return s.speed * factor * direction
 
@@ -622,7 +609,7 @@ class ReactiveEvader:
 class SwitchingEvader(ReactiveEvader):
     """The default evader: switches between the four (approach, perturbation) pairs.
 
-    Switches arrive as a Poisson process of rate ``settings.switch_rate`` (1/s); each switch
+    Switches arrive as a Poisson process of rate ``settings.switch_rate`` [1/s]; each switch
     draws uniformly among the three other pairs. The first mode is ``initial_mode`` or, if
     ``None``, drawn uniformly at the first call.
 
@@ -637,9 +624,11 @@ class SwitchingEvader(ReactiveEvader):
     def __init__(
         self, settings: EvaderSettings | None = None, initial_mode: EvaderMode | None = None
     ) -> None:
-        self._pairs = [EvaderMode(a, b) for a in APPROACHES for b in PERTURBATIONS]
+        self._pairs = [
+            EvaderMode(approach=a, perturbation=b) for a in APPROACHES for b in PERTURBATIONS
+        ]
         if initial_mode is not None and initial_mode not in self._pairs:
-            raise ValueError(f"initial_mode must be one of {self._pairs}, got {initial_mode!r}")
+            fail("initial_mode", f"one of {self._pairs}", initial_mode)
         self._requested = initial_mode
         start = initial_mode if initial_mode is not None else self._pairs[0]
         super().__init__(start.approach, start.perturbation, settings)
@@ -668,17 +657,17 @@ class RandomWaypointSettings:
     Parameters
     ----------
     speed : float
-        Top speed (m/s), in (0, 0.2] (the scripts used 0.1).
+        Top speed [m/s], in (0, 0.2] (the scripts used 0.1).
     region : Box
         Waypoints are drawn uniformly here, intersected with the box shrunk by ``margin``
-        (m). The scripts drew y in [-1.4, 1.4] on a 2 m tall arena; the default keeps their
+        [m]. The scripts drew y in [-1.4, 1.4] on a 2 m tall arena; the default keeps their
         x range and clips y to [-0.9, 0.9].
     period : float
-        A new waypoint every ``period`` seconds (s); default 20 control steps.
+        A new waypoint every ``period`` seconds [s]; default 20 control steps.
     gain : float
-        Proportional gain from waypoint error to velocity (1/s), > 0.
+        Proportional gain from waypoint error to velocity [1/s], > 0.
     margin : float
-        Wall margin of the waypoints (m), >= 0.
+        Wall margin of the waypoints [m], >= 0.
     clip_to_box : bool
         Draw the waypoints in ``region`` intersected with the box shrunk by ``margin``
         (default). ``False`` draws them in ``region`` as it is, as the scripts did with
@@ -695,13 +684,11 @@ class RandomWaypointSettings:
 
     def __post_init__(self) -> None:
         check_speed(self.speed, "speed")
-        if not isinstance(self.region, Box):
-            raise ValueError(f"region must be a Box, got {type(self.region).__name__}")
+        check_box(self.region, "region")
         check_positive(self.period, "period", "s")
         check_positive(self.gain, "gain", "1/s")
         check_positive(self.margin, "margin", "m", allow_zero=True)
-        if not isinstance(self.clip_to_box, bool):
-            raise ValueError(f"clip_to_box must be True or False, got {self.clip_to_box!r}")
+        object.__setattr__(self, "clip_to_box", check_flag(self.clip_to_box, "clip_to_box"))
 
 
 #: The authors' scripts' evader: 0.1 m/s toward a waypoint drawn uniformly in [-1.4, 1.4]^2
@@ -723,20 +710,17 @@ class RandomWaypointEvader:
 
     def __init__(self, settings: RandomWaypointSettings | None = None) -> None:
         self.settings = settings if settings is not None else RandomWaypointSettings()
-        if not isinstance(self.settings, RandomWaypointSettings):
-            raise ValueError(
-                f"settings must be RandomWaypointSettings, got {type(settings).__name__}"
-            )
+        check_instance(self.settings, "settings", RandomWaypointSettings)
         self.reset()
 
     @property
     def mode(self) -> EvaderMode:
-        """Always ``EvaderMode("random_waypoint", "none")``."""
-        return EvaderMode("random_waypoint", "none")
+        """Always ``EvaderMode(approach="random_waypoint", perturbation="none")``."""
+        return EvaderMode(approach="random_waypoint", perturbation="none")
 
     @property
     def waypoint(self) -> NDArray[np.float64] | None:
-        """The current waypoint (m)."""
+        """The current waypoint [m]."""
         return None if self._waypoint is None else self._waypoint.copy()
 
     def reset(self) -> None:
@@ -753,7 +737,7 @@ class RandomWaypointEvader:
         box: Box,
         rng: np.random.Generator,
     ) -> NDArray[np.float64]:
-        """Desired velocity (m/s) towards the current waypoint, norm <= ``settings.speed``.
+        """Desired velocity [m/s] towards the current waypoint, norm <= ``settings.speed``.
 
         Parameters are those of :meth:`ReactiveEvader.velocity`; the pursuers are ignored.
         """
@@ -764,7 +748,7 @@ class RandomWaypointEvader:
             lo = np.array([s.region.xmin, s.region.ymin])
             hi = np.array([s.region.xmax, s.region.ymax])
             if s.clip_to_box:
-                inner = _inner(box, s.margin)
+                inner = shrunk(box, s.margin)
                 lo = np.maximum(lo, [inner.xmin, inner.ymin])
                 hi = np.minimum(hi, [inner.xmax, inner.ymax])
                 hi = np.maximum(lo, hi)

@@ -33,8 +33,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
-from gutopt.geometry import ARENA, Box
-from gutopt.pursuit._validation import as_array, check_choice, check_positive, shrunk
+from gutopt._validation import (
+    as_array,
+    check_choice,
+    check_instance,
+    check_integer,
+    check_positive,
+    fail,
+)
+from gutopt.geometry import ARENA, Box, check_box, shrunk
 
 #: The formation kinds, in the order the GUT's level 1 lists them.
 FORMATIONS: tuple[str, ...] = ("circle", "semicircle")
@@ -52,26 +59,26 @@ class FormationSettings:
     Parameters
     ----------
     initial_radius : float
-        Radius at schedule time 0 (m), >= ``min_radius``.
+        Radius at schedule time 0 [m], >= ``min_radius``.
     shrink_rate : float
-        Rate at which the radius closes in (m/s), >= 0. With the defaults the radius is
+        Rate at which the radius closes in [m/s], >= 0. With the defaults the radius is
         below the default capture distance (0.3 m) after 5 s and at its floor after 7.5 s.
     min_radius : float
-        Smallest radius asked for (m), > 0. Keep it below the capture distance (0.3 m by
+        Smallest radius asked for [m], > 0. Keep it below the capture distance (0.3 m by
         default) or a formation at its floor never captures.
     safety_distance : float
-        Minimum distance between two slots and between a slot and the evader (m), > 0. The
+        Minimum distance between two slots and between a slot and the evader [m], > 0. The
         default is the effective pair distance of the Robotarium's unicycle barrier
         (0.12 m + 2 x 0.03 m projection distance).
     margin : float
-        Slots are clipped into the box shrunk by this much (m), >= 0.
+        Slots are clipped into the box shrunk by this much [m], >= 0.
     reassign_threshold : float
-        Absolute hysteresis of the slot assignment (m of total travel), >= 0.
+        Absolute hysteresis of the slot assignment [m of total travel], >= 0.
     reassign_fraction : float
         Relative hysteresis of the slot assignment (fraction of the previous total travel), >= 0.
     wall_hysteresis : float
         The semicircle keeps its back to the previous wall until another wall is nearer by more
-        than this (m), >= 0.
+        than this [m], >= 0.
     """
 
     initial_radius: float = 0.5
@@ -93,23 +100,18 @@ class FormationSettings:
         check_positive(self.reassign_fraction, "reassign_fraction", "1", allow_zero=True)
         check_positive(self.wall_hysteresis, "wall_hysteresis", "m", allow_zero=True)
         if self.initial_radius < self.min_radius:
-            raise ValueError(
-                f"initial_radius ({self.initial_radius} m) must be >= min_radius "
-                f"({self.min_radius} m)"
-            )
+            fail("initial_radius", f">= min_radius ({self.min_radius} m)", self.initial_radius)
 
 
 DEFAULT_FORMATION_SETTINGS = FormationSettings()
 
 
 def _check_n(n_pursuers: int) -> int:
-    if isinstance(n_pursuers, bool) or int(n_pursuers) != n_pursuers or n_pursuers < 1:
-        raise ValueError(f"n_pursuers must be a positive integer, got {n_pursuers!r}")
-    return int(n_pursuers)
+    return check_integer(n_pursuers, "n_pursuers", minimum=1)
 
 
 def slot_spacing(n_pursuers: int, kind: str) -> float:
-    """Angle between neighbouring slots (rad); ``inf`` for a single slot."""
+    """Angle between neighbouring slots [rad]; ``inf`` for a single slot."""
     n = _check_n(n_pursuers)
     check_choice(kind, "kind", FORMATIONS)
     if n == 1:
@@ -120,7 +122,7 @@ def slot_spacing(n_pursuers: int, kind: str) -> float:
 def radius_floor(
     n_pursuers: int, kind: str, settings: FormationSettings = DEFAULT_FORMATION_SETTINGS
 ) -> float:
-    """Smallest admissible formation radius (m), see the module notes."""
+    """Smallest admissible formation radius [m], see the module notes."""
     spacing = slot_spacing(n_pursuers, kind)
     floor = max(settings.min_radius, settings.safety_distance)
     if math.isfinite(spacing):
@@ -134,7 +136,7 @@ def formation_radius(
     elapsed: float,
     settings: FormationSettings = DEFAULT_FORMATION_SETTINGS,
 ) -> float:
-    """Radius (m) of the schedule after ``elapsed`` seconds (>= 0), see the module notes."""
+    """Radius [m] of the schedule after ``elapsed`` seconds (>= 0), see the module notes."""
     t = check_positive(elapsed, "elapsed", "s", allow_zero=True)
     floor = radius_floor(n_pursuers, kind, settings)
     return max(floor, settings.initial_radius - settings.shrink_rate * t)
@@ -148,14 +150,14 @@ def nearest_wall(
     Parameters
     ----------
     position : array_like, shape (2,)
-        A point (m).
+        A point [m].
     box : Box
-        The arena (m).
+        The arena [m].
     previous : int or None
         The wall chosen last time; it is kept unless another wall is nearer by more than
         ``hysteresis``.
     hysteresis : float
-        See ``previous`` (m).
+        See ``previous`` [m].
 
     Returns
     -------
@@ -176,7 +178,7 @@ def _nearest_walls(
     idx = np.argmin(d, axis=0)
     if previous is not None:
         if previous not in (0, 1, 2, 3):
-            raise ValueError(f"previous wall must be 0, 1, 2, 3 or None, got {previous!r}")
+            fail("previous wall", "0, 1, 2, 3 or None", previous)
         keep = d[previous] - d[idx, np.arange(idx.size)] <= hysteresis
         idx = np.where(keep, previous, idx)
     return idx
@@ -191,21 +193,21 @@ class FormationGeometry:
     kind : str
         ``"circle"`` or ``"semicircle"``.
     center : numpy.ndarray, shape (2,)
-        The evader position the slots surround (m).
+        The evader position the slots surround [m].
     radius : float
-        Formation radius (m).
+        Formation radius [m].
     slots : numpy.ndarray, shape (2, n)
-        Slot positions after clipping into the box shrunk by the margin (m).
+        Slot positions after clipping into the box shrunk by the margin [m].
     clipped : numpy.ndarray of bool, shape (2, n)
         Which slot coordinates the clipping moved.
     open_direction : float
-        Semicircle: direction (rad) from the evader towards the middle of the arc, i.e. away
-        from its wall. Circle: angle of slot 0 (rad), always 0.
+        Semicircle: direction [rad] from the evader towards the middle of the arc, i.e. away
+        from its wall. Circle: angle of slot 0 [rad], always 0.
     wall : int or None
         Semicircle: index of the wall at the evader's back (``[xmin, xmax, ymin, ymax]``).
         Circle: ``None``.
     radius_rate : float
-        Time derivative of the radius at this instant (m/s): ``-shrink_rate`` while closing in,
+        Time derivative of the radius at this instant [m/s]: ``-shrink_rate`` while closing in,
         0 at the floor.
     """
 
@@ -241,20 +243,20 @@ def circle(
     Parameters
     ----------
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     n_pursuers : int
         Number of slots n >= 1.
     elapsed : float
-        Time on the radius schedule (s), >= 0.
+        Time on the radius schedule [s], >= 0.
     settings : FormationSettings
         Radius schedule, margin.
     box : Box
-        The arena (m); slots are clipped into it shrunk by ``settings.margin``.
+        The arena [m]; slots are clipped into it shrunk by ``settings.margin``.
 
     Returns
     -------
     FormationGeometry
-        Slot ``k`` at angle ``2 pi k / n`` (rad) from the evader.
+        Slot ``k`` at angle ``2 pi k / n`` [rad] from the evader.
     """
     center = as_array(evader_position, "evader_position", (2,))
     return _geometry("circle", center, _check_n(n_pursuers), elapsed, settings, box, None)
@@ -277,16 +279,16 @@ def semicircle(
     Parameters
     ----------
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     n_pursuers : int
         Number of slots n >= 1. With n = 1 the single slot sits on the open side, on the
         wall normal; with n >= 2 the slots span the half circle from end to end.
     elapsed : float
-        Time on the radius schedule (s), >= 0.
+        Time on the radius schedule [s], >= 0.
     settings : FormationSettings
         Radius schedule, margin, wall hysteresis.
     box : Box
-        The arena (m).
+        The arena [m].
     previous_wall : int or None
         The wall used at the previous call (see :func:`nearest_wall`).
 
@@ -322,8 +324,7 @@ def _geometries(
     previous_wall: int | None = None,
 ) -> list[FormationGeometry]:
     """Slots of ``kind`` around each column of ``centers`` (2, K), in one vectorised pass."""
-    if not isinstance(box, Box):
-        raise ValueError(f"box must be a gutopt.geometry.Box, got {type(box).__name__}")
+    check_box(box)
     radius, rate = _schedule(n, kind, elapsed, settings)
     k = centers.shape[1]
     if kind == "circle":
@@ -369,11 +370,11 @@ class SlotAssignment:
     assignment : numpy.ndarray of int, shape (N,)
         ``assignment[i]`` is the slot index of pursuer ``i`` (a permutation).
     travel : numpy.ndarray, shape (N,)
-        Straight-line distance of each pursuer to its slot (m).
+        Straight-line distance of each pursuer to its slot [m].
     total_travel : float
-        ``travel.sum()`` (m).
+        ``travel.sum()`` [m].
     optimal_travel : float
-        Total travel of the optimal assignment (m); equals ``total_travel`` unless the
+        Total travel of the optimal assignment [m]; equals ``total_travel`` unless the
         previous assignment was kept.
     kept_previous : bool
         Whether the hysteresis kept a previous assignment that differs from the optimum.
@@ -389,14 +390,14 @@ class SlotAssignment:
 def travel_matrix(
     pursuer_positions: NDArray[np.float64], slots: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """Distances (m) from every pursuer (rows) to every slot (columns).
+    """Distances [m] from every pursuer (rows) to every slot (columns).
 
     Parameters
     ----------
     pursuer_positions : numpy.ndarray, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     slots : numpy.ndarray, shape (..., 2, n)
-        Slot positions (m), optionally stacked.
+        Slot positions [m], optionally stacked.
 
     Returns
     -------
@@ -418,12 +419,12 @@ def assign_slots(
     Parameters
     ----------
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     slots : array_like, shape (2, N)
-        Slot positions (m), as many as pursuers.
+        Slot positions [m], as many as pursuers.
     previous : array_like of int, shape (N,), optional
         The previous assignment (a permutation of ``0..N-1``); kept unless the optimum saves
-        more than ``max(reassign_threshold, reassign_fraction * previous_total)`` (m).
+        more than ``max(reassign_threshold, reassign_fraction * previous_total)`` [m].
     settings : FormationSettings
         The hysteresis parameters.
 
@@ -441,7 +442,7 @@ def _assign(
     previous: ArrayLike | None,
     settings: FormationSettings,
 ) -> SlotAssignment:
-    """Solve the assignment on a square pursuer-to-slot ``cost`` matrix (m)."""
+    """Solve the assignment on a square pursuer-to-slot ``cost`` matrix [m]."""
     _, best = linear_sum_assignment(cost)  # square: rows come back as 0..N-1 in order
     rows = np.arange(best.size)
     best_total = float(cost[rows, best].sum())
@@ -450,7 +451,7 @@ def _assign(
         prev = np.asarray(previous)
         n = best.size
         if prev.shape != (n,) or sorted(prev.tolist()) != list(range(n)):
-            raise ValueError(f"previous must be a permutation of 0..{n - 1}, got {prev!r}")
+            fail("previous", f"a permutation of 0..{n - 1}", previous)
         prev = prev.astype(np.intp)
         prev_total = float(cost[rows, prev].sum())
         gain_needed = max(settings.reassign_threshold, settings.reassign_fraction * prev_total)
@@ -488,16 +489,16 @@ class FormationSlots:
 
     @property
     def radius(self) -> float:
-        """Formation radius (m)."""
+        """Formation radius [m]."""
         return self.geometry.radius
 
     @property
     def positions(self) -> NDArray[np.float64]:
-        """Each pursuer's target slot (m), shape (2, N), column ``i`` for pursuer ``i``."""
+        """Each pursuer's target slot [m], shape (2, N), column ``i`` for pursuer ``i``."""
         return self.geometry.slots[:, self.assignment.assignment]
 
     def target_velocities(self, evader_velocity: ArrayLike) -> NDArray[np.float64]:
-        """Velocities (m/s) of the pursuers' slots, shape (2, N).
+        """Velocities [m/s] of the pursuers' slots, shape (2, N).
 
         A slot moves with the evader plus the radius rate along its spoke; a coordinate the
         clipping holds on the margin does not move.
@@ -505,7 +506,7 @@ class FormationSlots:
         Parameters
         ----------
         evader_velocity : array_like, shape (2,)
-            The evader's velocity (m/s).
+            The evader's velocity [m/s].
         """
         v = as_array(evader_velocity, "evader_velocity", (2,))
         g = self.geometry
@@ -533,15 +534,15 @@ def plan_formation(
     kind : str
         ``"circle"`` or ``"semicircle"``.
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     evader_position : array_like, shape (2,)
-        Evader position (m).
+        Evader position [m].
     elapsed : float
-        Time on the radius schedule (s).
+        Time on the radius schedule [s].
     settings : FormationSettings
         Geometry and hysteresis.
     box : Box
-        The arena (m).
+        The arena [m].
     previous : FormationSlots or None
         The result of the previous call. If it has the same kind and number of pursuers, its
         assignment is kept under the hysteresis rule and the semicircle keeps its wall under
@@ -552,18 +553,17 @@ def plan_formation(
     FormationSlots
     """
     check_choice(kind, "kind", FORMATIONS)
-    p = as_array(pursuer_positions, "pursuer_positions", (2, None))
+    p = as_array(pursuer_positions, "pursuer_positions", (2, None), nonempty=True)
     n = p.shape[1]
-    if n < 1:
-        raise ValueError("pursuer_positions must hold at least one column, got shape (2, 0)")
     center = as_array(evader_position, "evader_position", (2,))
-    if previous is not None and not isinstance(previous, FormationSlots):
-        raise ValueError(f"previous must be FormationSlots or None, got {type(previous).__name__}")
+    if previous is not None:
+        check_instance(previous, "previous", FormationSlots, "FormationSlots or None")
     same = previous is not None and previous.kind == kind and previous.positions.shape[1] == n
     wall = previous.geometry.wall if same and previous is not None else None
     geometry = _geometry(kind, center, n, elapsed, settings, box, wall)
     prev = previous.assignment.assignment if same and previous is not None else None
-    return FormationSlots(geometry, _assign(travel_matrix(p, geometry.slots), prev, settings))
+    assignment = _assign(travel_matrix(p, geometry.slots), prev, settings)
+    return FormationSlots(geometry=geometry, assignment=assignment)
 
 
 def plan_formations(
@@ -581,15 +581,15 @@ def plan_formations(
     kind : str
         ``"circle"`` or ``"semicircle"``.
     pursuer_positions : array_like, shape (2, N)
-        Pursuer positions (m).
+        Pursuer positions [m].
     evader_positions : array_like, shape (2, K)
-        Candidate evader positions (m), e.g. predictions.
+        Candidate evader positions [m], e.g. predictions.
     elapsed : float
-        Time on the radius schedule (s).
+        Time on the radius schedule [s].
     settings : FormationSettings
         Geometry.
     box : Box
-        The arena (m).
+        The arena [m].
 
     Returns
     -------
@@ -597,14 +597,12 @@ def plan_formations(
         One optimal (no hysteresis) assignment per column of ``evader_positions``.
     """
     check_choice(kind, "kind", FORMATIONS)
-    p = as_array(pursuer_positions, "pursuer_positions", (2, None))
+    p = as_array(pursuer_positions, "pursuer_positions", (2, None), nonempty=True)
     n = p.shape[1]
-    if n < 1:
-        raise ValueError("pursuer_positions must hold at least one column, got shape (2, 0)")
     centers = as_array(evader_positions, "evader_positions", (2, None))
     geometries = _geometries(kind, centers, n, elapsed, settings, box)
     costs = travel_matrix(p, np.stack([g.slots for g in geometries]))
     return tuple(
-        FormationSlots(g, _assign(c, None, settings))
+        FormationSlots(geometry=g, assignment=_assign(c, None, settings))
         for g, c in zip(geometries, costs, strict=True)
     )

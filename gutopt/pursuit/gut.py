@@ -6,7 +6,7 @@ node per formation, ``"tactic|circle"`` and ``"tactic|semicircle"``, hanging und
 strategy whatever the evader does): team ``pp`` / ``cb`` against evader
 ``change_direction`` / ``change_speed``, team payoff ``-beta_b d_t(b)`` (expected distance).
 All games are zero-sum (one LP each). The payoffs come from
-:class:`~gutopt.pursuit.utilities.PursuitUtilityModel`.
+:class:`~gutopt.pursuit.payoffs.PursuitUtilityModel`.
 
 The decision's ``team_path`` is ``(formation, tactic)``, e.g. ``("circle", "cb")``. Exact
 ties go to the first strategy in :data:`~gutopt.pursuit.formations.FORMATIONS` (circle) /
@@ -20,11 +20,12 @@ import functools
 
 import numpy as np
 
+from gutopt._validation import check_instance, fail
 from gutopt.pursuit.evaders import APPROACHES, PERTURBATIONS, EvaderSettings
 from gutopt.pursuit.formations import FORMATIONS, FormationSettings
+from gutopt.pursuit.payoffs import PursuitUtilityCoefficients, PursuitUtilityModel
 from gutopt.pursuit.state import PursuitState
 from gutopt.pursuit.tactics import TACTICS
-from gutopt.pursuit.utilities import PursuitUtilityCoefficients, PursuitUtilityModel
 from gutopt.tree import Decision, GameNode, UtilityTree
 
 #: Name of the level-1 node.
@@ -70,9 +71,8 @@ def build_pursuit_gut(
     if model is None:
         model = PursuitUtilityModel(coefficients, formation_settings, evader_model, rng)
     elif any(x is not None for x in (coefficients, formation_settings, evader_model, rng)):
-        raise ValueError("give either model or its parts (coefficients, settings, rng), not both")
-    if not isinstance(model, PursuitUtilityModel):
-        raise ValueError(f"model must be a PursuitUtilityModel, got {type(model).__name__}")
+        fail("model", "None when its parts (coefficients, settings, rng) are given", model)
+    check_instance(model, "model", PursuitUtilityModel)
     children = {
         kind: GameNode(
             level2_node_name(kind),
@@ -121,8 +121,7 @@ def decide_pursuit(
     Decision
         ``team_path == (formation, tactic)``; ``explain()`` gives the tables and equilibria.
     """
-    if not isinstance(state, PursuitState):
-        raise ValueError(f"state must be a PursuitState, got {type(state).__name__}")
+    check_instance(state, "state", PursuitState)
     if rng is None:
         tree = _default_tree(coefficients, formation_settings, evader_model)
     else:

@@ -31,18 +31,21 @@ from numpy.typing import NDArray
 
 from gutopt import constants
 from gutopt.control.estimation import VelocityEstimator
-from gutopt.control.tracking import ProportionalTracker
-from gutopt.episode.components import make_controller, make_evader
+from gutopt.control.tracking.proportional import ProportionalTracker
+from gutopt.episode.components import (
+    EVADER_PROJECTION_DISTANCE,
+    is_captured,
+    make_controller,
+    make_evader,
+)
 from gutopt.episode.config import EpisodeConfig
 from gutopt.geometry import ARENA
 from gutopt.pursuit import PursuitState
 from gutopt.scenarios import Scenario, default_scenario, random_scenario
 from gutopt.unicycle import si_to_uni, wheel_factors
 
-__all__ = ["EVADER_PROJECTION_DISTANCE", "HardwareResult", "initial_scenario", "run_experiment"]
+__all__ = ["HardwareResult", "initial_scenario", "run_experiment"]
 
-#: Projection distance of the evader's go-to-velocity map (m), as in the simulated episodes.
-EVADER_PROJECTION_DISTANCE = 0.05
 
 Barrier = Callable[[NDArray[np.float64], NDArray[np.float64]], Any]
 
@@ -56,15 +59,15 @@ class HardwareResult:
     captured : bool
         Whether the capture rule held before the iteration limit.
     capture_time : float or None
-        Experiment time of the capture (s, after the drive to the initial poses).
+        Experiment time of the capture [s], after the drive to the initial poses.
     steps : int
         Iterations of the experiment loop (the drive to the initial poses excluded).
     path_length : list of float
-        Distance travelled by each robot (m), pursuers first, the evader last.
+        Distance travelled by each robot [m], pursuers first, the evader last.
     errors : dict
         rps's error counts at the end (``Robotarium._errors``, integer entries).
     compute_ms_mean, compute_ms_max : float
-        Wall time of this script's own work per iteration (ms): decision, formations and
+        Wall time of this script's own work per iteration [ms]: decision, formations and
         tactics, tracking, evader, rps's barrier certificate, ``set_velocities``; rps's
         ``step()`` (simulation, plotting, real-time pacing) and ``get_poses()`` excluded.
     decision_ms_max : float
@@ -145,7 +148,7 @@ def run_experiment(
     rps_api : str
         Label stored in the result.
     clock : callable
-        Wall clock for the compute times (s).
+        Wall clock for the compute times [s].
     seed_rps : bool
         rps draws from numpy's and Python's global generators (V2's charger poses, the
         deadlock waypoints of its drive to the start, sensor noise).  True (default) seeds
@@ -190,15 +193,7 @@ def run_experiment(
         previous = x
         estimator.update(x[:2, n])
         distances = np.hypot(*(x[:2, :n] - x[:2, n : n + 1]))
-        rule = config.capture_rule
-        value = (
-            distances.max()
-            if rule == "all"
-            else distances.sum()
-            if rule == "sum"
-            else distances.mean()
-        )
-        if value <= config.capture_distance:
+        if is_captured(config, distances):
             capture_time = steps * constants.DT
             break
         if steps >= config.max_steps:

@@ -13,6 +13,7 @@ from gutopt.pursuit import (
     PursuitState,
     PursuitUtilityCoefficients,
     PursuitUtilityModel,
+    TacticStatus,
     build_pursuit_gut,
     constant_bearing,
     decide_pursuit,
@@ -79,7 +80,7 @@ def test_level1_depends_on_the_evader_strategy():
     # And the payoff is exactly -alpha_a * d_s(a).
     np.testing.assert_allclose(m.level1_payoff(against_the_wall()), 0.0 - fc.costs)
     # A real mixed equilibrium exists for some states (the original scripts' tables never
-    # produced one): the REFERENCE.md 3v1 start with the evader moving.
+    # produced one): the authors' 3v1 start (docs/robotarium.md) with the evader moving.
     start = PursuitState(
         [[-1.4, 0.0, 1.4], [-0.8, 0.8, -0.8], [0, 0, 0]], [-0.5, 0.121, 0], [0.1, 0.05], 0.126, 0.12
     )
@@ -122,7 +123,7 @@ def test_level2_picks_cb_when_the_intercept_is_much_shorter():
     d = decide_pursuit(state)
     assert d.team_path[1] == "cb"
     tc = _costs(state, d.team_path[0])
-    assert tc.cb_status[0] == 0  # an intercept exists
+    assert tc.cb_status[0] is TacticStatus.INTERCEPT
     assert np.all(tc.distances[CB] < 0.85 * tc.distances[PP])
 
 
@@ -157,7 +158,7 @@ def test_level2_picks_pp_when_cb_must_fall_back():
     assert d.team_path[1] == "pp"
     for kind in FORMATIONS:
         tc = _costs(state, kind)
-        assert tc.cb_status[0] == 2  # NO_INTERCEPT
+        assert tc.cb_status[0] is TacticStatus.NO_INTERCEPT
         np.testing.assert_array_equal(tc.distances[CB], tc.distances[PP])
 
 
@@ -234,7 +235,7 @@ def test_coefficients_follow_the_evader_settings_and_a_ready_model_can_be_shared
     state = against_the_wall()
     d = tree.decide(state)
     np.testing.assert_allclose(d.equilibria[0].payoff, model.level1_payoff(state))
-    with pytest.raises(ValueError, match="either model"):
+    with pytest.raises(ValueError, match=r"model must be None when its parts \(coefficients"):
         build_pursuit_gut(c, model=model)
     greedy = build_pursuit_gut(rule="greedy").decide(state)
     assert greedy.team_path[0] == "semicircle"

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gutopt import constants
+from gutopt.control.tracking.base import DEFAULT_HORIZON
 from mpc import MPCSettings, Reference, UnicycleMPC
 
 __all__ = ["MPCTracker"]
@@ -22,7 +23,8 @@ class MPCTracker:
     Parameters
     ----------
     horizon : int
-        Prediction horizon (steps of ``dt``).
+        Prediction horizon [steps of ``dt``]; the episodes' default
+        (:data:`~gutopt.control.tracking.DEFAULT_HORIZON`).
     settings : mpc.MPCSettings, optional
         Full settings; overrides ``horizon`` when given.
 
@@ -35,7 +37,7 @@ class MPCTracker:
 
     name = "mpc"
 
-    def __init__(self, horizon: int = 20, settings: MPCSettings | None = None) -> None:
+    def __init__(self, horizon: int = DEFAULT_HORIZON, settings: MPCSettings | None = None) -> None:
         self.settings = (
             settings if settings is not None else MPCSettings(horizon=horizon, dt=constants.DT)
         )
@@ -58,11 +60,11 @@ class MPCTracker:
         Parameters
         ----------
         poses : numpy.ndarray, shape (3, N)
-            Robot poses (m, m, rad).
+            Robot poses [m, m, rad].
         references : numpy.ndarray, shape (2, N)
-            Reference points (m), held fixed over the horizon.
+            Reference points [m], held fixed over the horizon.
         max_speed : numpy.ndarray, shape (N,)
-            Linear speed limit per robot (m/s).
+            Linear speed limit per robot [m/s].
         """
         refs = [Reference.point(references[:, i]) for i in range(references.shape[1])]
         plans = self.mpc.solve_many(poses, refs, max_speed=max_speed)

@@ -1,49 +1,18 @@
-"""Tracking layers: from reference points to unicycle commands (v, omega)."""
+"""The Robotarium's go-to-point law as a tracking layer (numpy only)."""
 
 from __future__ import annotations
-
-import math
-from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gutopt._validation import check_positive
 from gutopt.unicycle import projection_points, si_to_uni
 
-__all__ = ["ProportionalTracker", "Tracker", "clip_speeds"]
-
-
-class Tracker(Protocol):
-    """What the closed loop needs from a tracking layer."""
-
-    name: str
-
-    def reset(self) -> None:
-        """Forget all state (warm starts) before a new episode."""
-        ...
-
-    def track(
-        self,
-        poses: NDArray[np.float64],
-        references: NDArray[np.float64],
-        max_speed: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """Unicycle commands, shape (2, N), driving each robot towards its reference.
-
-        Parameters
-        ----------
-        poses : numpy.ndarray, shape (3, N)
-            Robot poses (m, m, rad).
-        references : numpy.ndarray, shape (2, N)
-            Reference points (m).
-        max_speed : numpy.ndarray, shape (N,)
-            Each robot's linear speed limit (m/s), to be respected by the commands.
-        """
-        ...
+__all__ = ["ProportionalTracker", "clip_speeds"]
 
 
 def clip_speeds(dxi: ArrayLike, max_speed: ArrayLike) -> NDArray[np.float64]:
-    """Scale each column of ``dxi`` (2 x N, m/s) down to norm at most ``max_speed`` (m/s)."""
+    """Scale each column of ``dxi`` (2 x N, m/s) down to norm at most ``max_speed`` [m/s]."""
     v = np.array(dxi, dtype=float)
     norms = np.hypot(v[0], v[1])
     limit = np.broadcast_to(np.asarray(max_speed, dtype=float), norms.shape)
@@ -66,20 +35,22 @@ class ProportionalTracker:
     Parameters
     ----------
     gain : float
-        Proportional gain (1/s).
+        Proportional gain [1/s].
     projection_distance : float
-        Distance of the projection point ahead of the wheel axle (m).
+        Distance of the projection point ahead of the wheel axle [m].
+
+    Attributes
+    ----------
+    last_failures : int
+        Always 0: the law has no solver to fail.
     """
 
     name = "proportional"
+    last_failures = 0
 
     def __init__(self, gain: float = 1.0, projection_distance: float = 0.05) -> None:
-        if not math.isfinite(gain) or gain <= 0.0:
-            raise ValueError(f"gain must be > 0 (1/s), got {gain}")
-        if not math.isfinite(projection_distance) or projection_distance <= 0.0:
-            raise ValueError(f"projection_distance must be > 0 m, got {projection_distance}")
-        self.gain = gain
-        self.projection_distance = projection_distance
+        self.gain = check_positive(gain, "gain", "1/s")
+        self.projection_distance = check_positive(projection_distance, "projection_distance", "m")
 
     def reset(self) -> None:
         """Nothing to forget: the law is memoryless."""

@@ -1,0 +1,70 @@
+"""The controller protocol and the command it hands to the tracking layer."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gutopt.control.controllers.records import DecisionFailure, DecisionRecord
+from gutopt.geometry import ARENA
+from gutopt.pursuit import PursuitState, TacticCommand
+
+__all__ = ["TACTIC_BOX", "PursuitCommand", "PursuitController"]
+
+#: Default box for CB intercept points [m]: the arena shrunk by 0.1 m; an intercept outside
+#: it falls back to pure pursuit, so no pursuer is sent into a wall.
+TACTIC_BOX = ARENA.shrink(0.1)
+
+
+@dataclass(frozen=True)
+class PursuitCommand:
+    """One control step's references for the pursuers.
+
+    Attributes
+    ----------
+    tactic : TacticCommand
+        The tactic law's output: reference points, headings, predicted capture times and
+        what the law did per pursuer.
+    formation : str or None
+        ``"circle"`` / ``"semicircle"`` for the GUT, ``None`` for the baselines.
+    """
+
+    tactic: TacticCommand
+    formation: str | None = None
+
+    @property
+    def references(self) -> NDArray[np.float64]:
+        """Point each pursuer's tracker steers at [m], shape (2, N): the tactic's."""
+        return self.tactic.reference_points
+
+
+class PursuitController(Protocol):
+    """What the closed loop needs from a pursuit controller.
+
+    Attributes
+    ----------
+    name : str
+        The method's name in results.
+    decisions : sequence of DecisionRecord
+        The decisions taken since :meth:`reset`, oldest first (empty for a controller that
+        takes none, such as the CB, PP and Voronoi baselines); the episode result keeps them.
+    failures : sequence of DecisionFailure
+        Decisions that failed since :meth:`reset`, each with its fallback (empty for the
+        baselines).
+    """
+
+    name: str
+    decisions: Sequence[DecisionRecord]
+    failures: Sequence[DecisionFailure]
+
+    def reset(self) -> None:
+        """Forget all state (decisions, failures) before a new episode."""
+        ...
+
+    def command(self, state: PursuitState) -> PursuitCommand:
+        """Return the pursuers' references for the current state."""
+        ...
