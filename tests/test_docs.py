@@ -96,13 +96,11 @@ def test_the_expectation_matcher(expected, actual, ok):
     assert matches(expected, actual) is bool(ok)
 
 
-# Files of helper A's half of issue 10 that still point at ../shared/REFERENCE.md on this
-# branch; the test below fails once one of them no longer does, so the list cannot go stale.
-STILL_POINTING_OUT = {"mpc/settings.py", "safety/settings.py", "docs/safety.md"}
 _OUT = re.compile(r"\.\./shared|REFERENCE\.md|/work/")
 
 
 def test_nothing_points_out_of_the_repository():
+    # Users have only the repository: the facts the code relies on live in docs/.
     packages = ("gutopt", "mpc", "safety", "experiments")
     sources = [p for pkg in packages for p in (ROOT / pkg).rglob("*.py")]
     pointing = {
@@ -110,9 +108,7 @@ def test_nothing_points_out_of_the_repository():
         for p in [*DOCUMENTS, *sources]
         if _OUT.search(p.read_text("utf-8"))
     }
-    assert pointing <= STILL_POINTING_OUT, sorted(pointing - STILL_POINTING_OUT)
-    fixed = STILL_POINTING_OUT - pointing
-    assert not fixed, f"no longer point out, drop them from STILL_POINTING_OUT: {sorted(fixed)}"
+    assert not pointing, sorted(pointing)
 
 
 @pytest.mark.parametrize("document", DOCUMENTS, ids=[d.name for d in DOCUMENTS])

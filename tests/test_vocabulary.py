@@ -3,42 +3,42 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 
 import pytest
 
 from gutopt import constants
+from gutopt.geometry import ARENA
 from tests._rps import load_rps, v2_copy
 
-#: The constants every package defines under the same name (gutopt/constants.py docstring).
-SHARED = (
-    "DT",
-    "MAX_LINEAR_SPEED",
-    "MAX_ANGULAR_SPEED",
-    "MAX_WHEEL_SPEED",
-    "WHEEL_RADIUS",
-    "BASE_LENGTH",
-)
+#: Constants only a stand-alone package needs (not a quantity gutopt has under another name).
+PACKAGE_ONLY = {"safety": {"V1_BASE_LENGTH", "ARENA"}, "mpc": set()}
 
 
-def _constants_of(package: str):
-    # mpc/constants.py and safety/constants.py come with issue 10's solver half (helper A).
-    return pytest.importorskip(f"{package}.constants", reason=f"{package}.constants missing")
+def _public_constants(module) -> dict[str, float]:
+    return {k: v for k, v in vars(module).items() if k.isupper() and not k.startswith("_")}
 
 
 @pytest.mark.parametrize("package", ["mpc", "safety"])
 def test_stand_alone_packages_keep_the_same_constants_under_the_same_names(package):
-    theirs = _constants_of(package)
-    for name in SHARED:
-        assert getattr(theirs, name) == getattr(constants, name), (package, name)
+    theirs = _public_constants(importlib.import_module(f"{package}.constants"))
+    ours = _public_constants(constants)
+    # Every constant of mpc/safety is gutopt's, under the same name, with the same value.
+    assert set(theirs) - set(ours) == PACKAGE_ONLY[package]
+    for name in set(theirs) & set(ours):
+        assert theirs[name] == ours[name], (package, name)
+    if "ARENA" in theirs:  # gutopt's is the Box gutopt.geometry.ARENA
+        box = ARENA
+        assert theirs["ARENA"] == (box.xmin, box.xmax, box.ymin, box.ymax)
+    # ... and each holds the robot limits it applies.
+    assert {"MAX_LINEAR_SPEED", "MAX_WHEEL_SPEED", "WHEEL_RADIUS", "BASE_LENGTH"} <= set(theirs)
 
 
 def test_wheel_models_of_mpc_and_safety_have_the_same_fields_and_defaults():
     import mpc
     import safety
 
-    if not hasattr(mpc, "WheelLimits"):
-        pytest.skip("mpc.WheelLimits missing (issue 10's solver half)")
     ours, theirs = mpc.WheelLimits(), safety.WheelLimits()
     names = [f.name for f in dataclasses.fields(theirs)]
     assert [f.name for f in dataclasses.fields(ours)] == names
