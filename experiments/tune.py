@@ -223,7 +223,7 @@ class TuneConfig:
         Random trials before TPE models the results (the defaults' trial included), >= 1.
     """
 
-    trials: int = 50
+    trials: int = 40
     train_trials: int = 3
     test_trials: int = 10
     team_sizes: tuple[int, ...] = (3, 5)
@@ -315,7 +315,8 @@ def tasks(
             params=frozen,
             arm=arm,
         )
-        for n in config.team_sizes
-        for r in config.speed_ratios
+        # Longest first (more pursuers, slower ones), so that the workers finish together.
+        for n in sorted(config.team_sizes, reverse=True)
+        for r in sorted(config.speed_ratios)
         for k in range(count)
     ]

@@ -174,6 +174,22 @@ class PursuitSimulation:
         return np.hstack((agent_commands, self.scripted_evader_command()))
 
     # ------------------------------------------------------------------ step
+    def rewards(self, outcome: StepOutcome) -> NDArray[np.float64]:
+        """Every agent's reward of one control step (pursuers, then a learnt evader).
+
+        See :mod:`gutopt.envs.pursuit` ("Rewards") for the terms.
+        """
+        cfg = self.config
+        closed = outcome.distances_before - outcome.distances_after
+        v = outcome.violations
+        penalty = cfg.violation_penalty * (v.boundary + v.collisions + v.actuator)
+        bonus = cfg.capture_reward if outcome.captured else 0.0
+        pursuers = cfg.progress_weight * closed - cfg.time_penalty + bonus - penalty
+        if not cfg.learn_evader:
+            return pursuers
+        evader = -cfg.progress_weight * float(closed.mean()) + cfg.time_penalty - bonus - penalty
+        return np.append(pursuers, evader)
+
     def advance(self, commands: NDArray[np.float64]) -> StepOutcome:
         """Send every robot's command (2 x N) to the arena, step it, test capture."""
         assert self.arena is not None and not self.done

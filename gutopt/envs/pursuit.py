@@ -49,7 +49,7 @@ from pettingzoo import ParallelEnv
 
 from gutopt._validation import check_instance, fail
 from gutopt.envs.config import PursuitEnvConfig
-from gutopt.envs.core import PursuitSimulation, StepOutcome
+from gutopt.envs.core import PursuitSimulation
 from gutopt.envs.observations import observation_bounds, observations, state, state_bounds
 from gutopt.envs.render import RENDER_MODES, ArenaPicture
 from gutopt.episode.factory import make_barrier, make_tracker
@@ -200,7 +200,7 @@ class PursuitParallelEnv(ParallelEnv):
             else:
                 safe = nominal
             outcome = self.sim.advance(safe)
-            rewards += self._rewards(outcome)
+            rewards += self.sim.rewards(outcome)
             v = outcome.violations
             counts["boundary"] += v.boundary
             counts["collisions"] += v.collisions
@@ -248,18 +248,6 @@ class PursuitParallelEnv(ParallelEnv):
         self._waypoints = points
         commands = self.tracker.track(poses, points, speeds)
         return commands, int(self.tracker.last_failures)
-
-    def _rewards(self, outcome: StepOutcome) -> NDArray[np.float64]:
-        cfg = self.config
-        closed = outcome.distances_before - outcome.distances_after
-        v = outcome.violations
-        penalty = cfg.violation_penalty * (v.boundary + v.collisions + v.actuator)
-        bonus = cfg.capture_reward if outcome.captured else 0.0
-        pursuers = cfg.progress_weight * closed - cfg.time_penalty + bonus - penalty
-        if not cfg.learn_evader:
-            return pursuers
-        evader = -cfg.progress_weight * float(closed.mean()) + cfg.time_penalty - bonus - penalty
-        return np.append(pursuers, evader)
 
     def _observations(self) -> dict[str, NDArray[np.float32]]:
         sim = self.sim

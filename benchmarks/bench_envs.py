@@ -1,0 +1,121 @@
+"""Environment throughput: PettingZoo pursuit-evasion steps per second, filter on.
+
+    python benchmarks/bench_envs.py            # 3 repeats of 600 steps per variant
+    python benchmarks/bench_envs.py --quick    # 2 repeats of 200 steps
+
+Every variant steps ``pursuit_v0.parallel_env`` (random initial poses, the switching
+evader, the barrier certificate on, ``action_repeat`` 1) with seeded uniform random
+actions for a fixed number of environment steps (one control step each; the capture rule
+"sum" within 1 um keeps capture from ending the episode; at the step limit the env is
+reset). Measured: the median of the repeats' environment steps per second, the wall time
+of ``reset`` and the spaces' sampling left out. Baseline in the same run: the closed loop
+``run_episode`` (the GUT with MPC tracking, the default) of the same team size, in control
+steps per second. With ``--vector E`` the waypoint variant is also run as
+:class:`gutopt.envs.vector.PursuitVectorEnv` of E environments (the MPC batched over all of
+their robots), counted in environment steps (E per vector step).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import numpy as np
+
+from gutopt.envs import pursuit_v0
+from gutopt.episode import EpisodeConfig, run_episode
+
+TEAMS = (1, 5, 19)
+MODES = ("velocity", "waypoint")
+
+
+def _fields(n: int, mode: str, steps: int) -> dict[str, object]:
+    return dict(
+        n_pursuers=n,
+        action_mode=mode,
+        capture_rule="sum",
+        capture_distance=1e-6,
+        max_steps=steps + 1,
+    )
+
+
+def env_rate(n: int, mode: str, steps: int, repeats: int) -> float:
+    rates = []
+    for seed in range(repeats):
+        env = pursuit_v0.parallel_env(**_fields(n, mode, steps))
+        env.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        actions = rng.uniform(-1.0, 1.0, (steps, len(env.agents), 2)).astype(np.float32)
+        start = time.perf_counter()
+        for k in range(steps):
+            env.step({a: actions[k, j] for j, a in enumerate(env.agents)})
+        rates.append(steps / (time.perf_counter() - start))
+    return statistics.median(rates)
+
+
+def vector_rate(n: int, envs: int, steps: int, repeats: int) -> float:
+    from gutopt.envs.vector import PursuitVectorEnv
+
+    rates = []
+    for seed in range(repeats):
+        vec = PursuitVectorEnv(envs, **_fields(n, "waypoint", steps))
+        vec.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        actions = rng.uniform(-1.0, 1.0, (steps, envs, vec.n_agents, 2)).astype(np.float32)
+        start = time.perf_counter()
+        for k in range(steps):
+            vec.step(actions[k])
+        rates.append(envs * steps / (time.perf_counter() - start))
+    return statistics.median(rates)
+
+
+def episode_rate(n: int, steps: int, repeats: int) -> float:
+    rates = []
+    for seed in range(repeats):
+        config = EpisodeConfig(
+            n_pursuers=n,
+            initial_poses="random",
+            max_steps=steps,
+            capture_rule="sum",
+            capture_distance=1e-6,
+            seed=seed,
+        )
+        rates.append(run_episode(config).steps_per_second)
+    return statistics.median(rates)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="2 repeats of 200 steps")
+    parser.add_argument(
+        "--vector", type=int, default=0, metavar="E", help="also the vector env of E envs"
+    )
+    args = parser.parse_args()
+    steps, repeats = (200, 2) if args.quick else (600, 3)
+    print(f"python {platform.python_version()}, {os.cpu_count()} cores, load {os.getloadavg()}")
+    print(f"{steps} env steps x {repeats} seeds per variant (median), filter on\n")
+    header = f"{'pursuers':>8s} {'episode GUT+MPC':>16s} " + " ".join(
+        f"{m + ' env':>14s} {'x ep':>5s}" for m in MODES
+    )
+    if args.vector:
+        header += f" {'vector x' + str(args.vector):>12s} {'x wp env':>8s}"
+    print(header)
+    print("-" * len(header))
+    for n in TEAMS:
+        base = episode_rate(n, steps, repeats)
+        line = f"{n:8d} {base:16.0f} "
+        rates = {}
+        for mode in MODES:
+            rates[mode] = env_rate(n, mode, steps, repeats)
+            line += f"{rates[mode]:14.0f} {rates[mode] / base:5.2f} "
+        if args.vector:
+            v = vector_rate(n, args.vector, steps, repeats)
+            line += f"{v:12.0f} {v / rates['waypoint']:8.2f}"
+        print(line)
+
+
+if __name__ == "__main__":
+    main()

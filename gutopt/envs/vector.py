@@ -1,0 +1,156 @@
+"""Several pursuit-evasion environments stepped together, the MPC batched over all robots.
+
+:class:`PursuitVectorEnv` holds ``E`` :class:`~gutopt.envs.core.PursuitSimulation` s of one
+:class:`~gutopt.envs.PursuitEnvConfig` and steps them with array actions. With waypoint
+actions, every environment's robots are planned by **one** ``mpc.UnicycleMPC.solve_many``
+call per control step (warm starts keyed by ``(environment, robot)``); each environment
+keeps its own barrier filter (one QP per environment: the filter's public API solves one
+arena at a time) and its own arena, evader and random streams. Environment ``e`` behaves
+exactly as a :class:`~gutopt.envs.PursuitParallelEnv` reset with seed ``seed + e`` and
+given the same actions (tested), so a vectorised rollout is a batch of single-env rollouts.
+
+Arrays: actions ``(E, m, 2)``; observations ``(E, m, 4 n + 7)`` float32; rewards ``(E, m)``;
+terminated / truncated ``(E,)`` (``m`` agents per environment, in
+:attr:`PursuitParallelEnv.possible_agents` order). An environment whose episode ends is
+reset at once (its next seed drawn from its own generator, as a seedless single-env reset
+does); the step returns the new episode's first observation and puts the last one in
+``infos[e]["final_observation"]``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gutopt import constants
+from gutopt._validation import check_integer, fail
+from gutopt.envs.config import PursuitEnvConfig
+from gutopt.envs.core import PursuitSimulation
+from gutopt.envs.observations import observations
+from gutopt.episode.factory import make_barrier
+
+__all__ = ["PursuitVectorEnv"]
+
+_SEED_LIMIT = 2**63 - 1
+
+
+class PursuitVectorEnv:
+    """``n_envs`` pursuit environments stepped together (module notes).
+
+    Parameters
+    ----------
+    n_envs : int
+        Environments E, >= 1.
+    config : PursuitEnvConfig, optional
+        Their settings; keyword arguments build one when it is omitted.
+    **fields
+        :class:`PursuitEnvConfig` fields (only without ``config``).
+    """
+
+    def __init__(
+        self, n_envs: int, config: PursuitEnvConfig | None = None, **fields: Any
+    ) -> None:
+        self.n_envs = check_integer(n_envs, "n_envs", minimum=1)
+        if config is None:
+            config = PursuitEnvConfig(**fields)
+        elif fields:
+            fail("config", "omitted when fields are given", config, shown=f"with {sorted(fields)}")
+        self.config = config
+        self.sims = [PursuitSimulation(config) for _ in range(self.n_envs)]
+        self.n_agents = len(self.sims[0].controlled)
+        self.barriers = (
+            [make_barrier(config.episode_config) for _ in range(self.n_envs)]
+            if config.safety_filter
+            else None
+        )
+        self.mpc = None
+        if config.action_mode == "waypoint":
+            from mpc import MPCSettings, UnicycleMPC
+
+            self.mpc = UnicycleMPC(MPCSettings(horizon=config.mpc_horizon, dt=constants.DT))
+        self._seeds: list[np.random.Generator] = []
+
+    def _ids(self, e: int) -> list[tuple[int, int]]:
+        return [(e, i) for i in range(self.n_agents)]
+
+    def _reset_one(self, e: int, seed: int) -> None:
+        self.sims[e].reset(seed)
+        if self.mpc is not None:
+            self.mpc.reset(self._ids(e))
+
+    def reset(self, seed: int | None = None) -> NDArray[np.float32]:
+        """Reset every environment (environment ``e`` with seed ``seed + e``); return obs."""
+        if seed is None:
+            seed = int(np.random.default_rng().integers(0, _SEED_LIMIT - self.n_envs))
+        check_integer(seed, "seed", minimum=0)
+        self._seeds = [np.random.default_rng(seed + e) for e in range(self.n_envs)]
+        for e in range(self.n_envs):
+            self._reset_one(e, seed + e)
+        return self._observations()
+
+    def _observations(self) -> NDArray[np.float32]:
+        return np.stack(
+            [
+                observations(s.poses, s.velocities, s.steps / self.config.max_steps, s.controlled)
+                for s in self.sims
+            ]
+        )
+
+    def _commands(self, actions: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+        """Every environment's agent commands; one batched MPC call for waypoints."""
+        if self.mpc is None:
+            return [s.velocity_commands(actions[e].T) for e, s in enumerate(self.sims)]
+        from mpc import Reference
+
+        problems = [s.tracking_problem(actions[e].T) for e, s in enumerate(self.sims)]
+        states = np.hstack([p[0] for p in problems])
+        refs = [Reference.point(point) for p in problems for point in p[1].T]
+        speeds = np.concatenate([p[2] for p in problems])
+        ids = [i for e in range(self.n_envs) for i in self._ids(e)]
+        plans = self.mpc.solve_many(states, refs, ids=ids, max_speed=speeds)
+        u = np.column_stack([plan.u0 for plan in plans])
+        m = self.n_agents
+        return [u[:, e * m : (e + 1) * m] for e in range(self.n_envs)]
+
+    def step(
+        self, actions: NDArray[np.floating]
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        list[dict[str, Any]],
+    ]:
+        """Apply ``actions`` (E, m, 2) for ``action_repeat`` control steps in every env."""
+        if not self._seeds:
+            raise RuntimeError("call reset() first")
+        a = np.asarray(actions, dtype=float)
+        if a.shape != (self.n_envs, self.n_agents, 2) or not np.all(np.isfinite(a)):
+            fail("actions", f"finite numbers of shape ({self.n_envs}, {self.n_agents}, 2)", a,
+                 shown=f"an array of shape {a.shape}")
+        rewards = np.zeros((self.n_envs, self.n_agents))
+        live = [True] * self.n_envs
+        for _ in range(self.config.action_repeat):
+            commands = self._commands(a)
+            for e, sim in enumerate(self.sims):
+                if not live[e]:
+                    continue
+                nominal = sim.nominal(commands[e])
+                safe = nominal if self.barriers is None else self.barriers[e](nominal, sim.poses)
+                rewards[e] += sim.rewards(sim.advance(safe))
+                live[e] = not sim.done
+            if not any(live):
+                break
+        terminated = np.array([s.captured for s in self.sims])
+        truncated = np.array([s.truncated for s in self.sims])
+        infos: list[dict[str, Any]] = [{} for _ in range(self.n_envs)]
+        obs = self._observations()
+        for e, sim in enumerate(self.sims):
+            if sim.done:
+                infos[e]["final_observation"] = obs[e].copy()
+                self._reset_one(e, int(self._seeds[e].integers(0, _SEED_LIMIT)))
+        if any(s.steps == 0 for s in self.sims):
+            obs = self._observations()
+        return obs, rewards, terminated, truncated, infos

@@ -1,0 +1,49 @@
+"""The vector env: a batch of single environments, the MPC batched over all of them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gutopt.envs import pursuit_v0
+from gutopt.envs.vector import PursuitVectorEnv
+
+
+@pytest.mark.parametrize("mode", ["waypoint", "velocity"])
+def test_each_environment_of_the_batch_is_the_single_env_of_its_seed(mode):
+    fields = {"n_pursuers": 2, "action_mode": mode, "max_steps": 15, "learn_evader": True}
+    vec = PursuitVectorEnv(3, **fields)
+    singles = [pursuit_v0.parallel_env(**fields) for _ in range(3)]
+    obs = vec.reset(seed=7)
+    for e, env in enumerate(singles):
+        first, _ = env.reset(seed=7 + e)
+        assert np.array_equal(obs[e], np.stack([first[a] for a in env.possible_agents]))
+    rng = np.random.default_rng(0)
+    resets = 0
+    for _ in range(40):  # the step limit 15 makes every env reset twice
+        actions = rng.uniform(-1, 1, (3, vec.n_agents, 2))
+        obs, rewards, terminated, truncated, infos = vec.step(actions)
+        for e, env in enumerate(singles):
+            step = {a: actions[e, j] for j, a in enumerate(env.possible_agents)}
+            o, r, te, tr, _ = env.step(step)
+            assert np.array_equal(rewards[e], [r[a] for a in env.possible_agents])
+            assert terminated[e] == te["pursuer_0"] and truncated[e] == tr["pursuer_0"]
+            final = np.stack([o[a] for a in env.possible_agents])
+            if not env.agents:  # the vector env reset it with the next seed of its generator
+                assert np.array_equal(infos[e]["final_observation"], final)
+                o, _ = env.reset()
+                final = np.stack([o[a] for a in env.possible_agents])
+                resets += 1
+            assert np.array_equal(obs[e], final)
+    assert resets == 6
+
+
+def test_bad_actions_are_refused():
+    vec = PursuitVectorEnv(2, n_pursuers=3)
+    with pytest.raises(RuntimeError, match="reset"):
+        vec.step(np.zeros((2, 3, 2)))
+    vec.reset(seed=0)
+    with pytest.raises(ValueError, match="actions"):
+        vec.step(np.zeros((2, 2, 2)))
+    with pytest.raises(ValueError, match="n_envs"):
+        PursuitVectorEnv(0)
