@@ -223,7 +223,7 @@ class TuneConfig:
         Random trials before TPE models the results (the defaults' trial included), >= 1.
     """
 
-    trials: int = 40
+    trials: int = 25
     train_trials: int = 3
     test_trials: int = 10
     team_sizes: tuple[int, ...] = (3, 5)

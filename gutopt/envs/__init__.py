@@ -22,6 +22,7 @@ from gutopt.envs import pursuit_v0
 from gutopt.envs.config import ACTION_MODES, PursuitEnvConfig
 from gutopt.envs.pursuit import PursuitParallelEnv
 from gutopt.envs.team import TEAM_ENV_ID, GUTTeamEnv, gut_policy, team_paths
+from gutopt.envs.vector import PursuitVectorEnv
 
 __all__ = [
     "ACTION_MODES",
@@ -29,6 +30,7 @@ __all__ = [
     "GUTTeamEnv",
     "PursuitEnvConfig",
     "PursuitParallelEnv",
+    "PursuitVectorEnv",
     "gut_policy",
     "pursuit_v0",
     "team_paths",

@@ -14,7 +14,17 @@ terminated / truncated ``(E,)`` (``m`` agents per environment, in
 :attr:`PursuitParallelEnv.possible_agents` order). An environment whose episode ends is
 reset at once (its next seed drawn from its own generator, as a seedless single-env reset
 does); the step returns the new episode's first observation and puts the last one in
-``infos[e]["final_observation"]``.
+``infos[e]["final_observation"]``. ``infos[e]`` holds, for the episode that stepped (before
+any reset), ``time`` [s], ``captured``, ``distances`` (the pursuers' distances to the evader
+[m]) and this step's counts: ``violations`` (``boundary``, ``collisions``, ``actuator``),
+``filter_fallbacks`` and ``tracking_failures``, as in the single environment's infos.
+
+Why the filters are not one QP: the barrier certificate of every environment would be one
+block-diagonal QP, but one OSQP solve of it is not the separate solves (its iterations and
+stopping test are shared), so environment ``e`` would no longer be the single environment;
+each environment keeps its own persistent-workspace barrier instead. The MPC's problems are
+independent per robot in :meth:`mpc.UnicycleMPC.solve_many`, so batching them changes no
+number.
 """
 
 from __future__ import annotations
@@ -49,9 +59,7 @@ class PursuitVectorEnv:
         :class:`PursuitEnvConfig` fields (only without ``config``).
     """
 
-    def __init__(
-        self, n_envs: int, config: PursuitEnvConfig | None = None, **fields: Any
-    ) -> None:
+    def __init__(self, n_envs: int, config: PursuitEnvConfig | None = None, **fields: Any) -> None:
         self.n_envs = check_integer(n_envs, "n_envs", minimum=1)
         if config is None:
             config = PursuitEnvConfig(**fields)
@@ -98,10 +106,13 @@ class PursuitVectorEnv:
             ]
         )
 
-    def _commands(self, actions: NDArray[np.float64]) -> list[NDArray[np.float64]]:
-        """Every environment's agent commands; one batched MPC call for waypoints."""
+    def _commands(
+        self, actions: NDArray[np.float64]
+    ) -> tuple[list[NDArray[np.float64]], NDArray[np.intp]]:
+        """Every environment's agent commands, and its MPC failures (one batched MPC call)."""
         if self.mpc is None:
-            return [s.velocity_commands(actions[e].T) for e, s in enumerate(self.sims)]
+            commands = [s.velocity_commands(actions[e].T) for e, s in enumerate(self.sims)]
+            return commands, np.zeros(self.n_envs, dtype=np.intp)
         from mpc import Reference
 
         problems = [s.tracking_problem(actions[e].T) for e, s in enumerate(self.sims)]
@@ -111,8 +122,25 @@ class PursuitVectorEnv:
         ids = [i for e in range(self.n_envs) for i in self._ids(e)]
         plans = self.mpc.solve_many(states, refs, ids=ids, max_speed=speeds)
         u = np.column_stack([plan.u0 for plan in plans])
+        failed = np.array([not plan.solved for plan in plans]).reshape(self.n_envs, -1)
         m = self.n_agents
-        return [u[:, e * m : (e + 1) * m] for e in range(self.n_envs)]
+        commands = [u[:, e * m : (e + 1) * m] for e in range(self.n_envs)]
+        return commands, failed.sum(axis=1)
+
+    @staticmethod
+    def _info(sim: PursuitSimulation, counts: NDArray[np.intp]) -> dict[str, Any]:
+        return {
+            "time": sim.time,
+            "captured": sim.captured,
+            "distances": sim.distances.copy(),
+            "violations": {
+                "boundary": int(counts[0]),
+                "collisions": int(counts[1]),
+                "actuator": int(counts[2]),
+            },
+            "filter_fallbacks": int(counts[3]),
+            "tracking_failures": int(counts[4]),
+        }
 
     def step(
         self, actions: NDArray[np.floating]
@@ -128,25 +156,38 @@ class PursuitVectorEnv:
             raise RuntimeError("call reset() first")
         a = np.asarray(actions, dtype=float)
         if a.shape != (self.n_envs, self.n_agents, 2) or not np.all(np.isfinite(a)):
-            fail("actions", f"finite numbers of shape ({self.n_envs}, {self.n_agents}, 2)", a,
-                 shown=f"an array of shape {a.shape}")
+            fail(
+                "actions",
+                f"finite numbers of shape ({self.n_envs}, {self.n_agents}, 2)",
+                a,
+                shown=f"an array of shape {a.shape}",
+            )
         rewards = np.zeros((self.n_envs, self.n_agents))
+        counts = np.zeros((self.n_envs, 5), dtype=np.intp)  # the infos' five counters
         live = [True] * self.n_envs
         for _ in range(self.config.action_repeat):
-            commands = self._commands(a)
+            commands, failures = self._commands(a)
             for e, sim in enumerate(self.sims):
                 if not live[e]:
                     continue
                 nominal = sim.nominal(commands[e])
-                safe = nominal if self.barriers is None else self.barriers[e](nominal, sim.poses)
-                rewards[e] += sim.rewards(sim.advance(safe))
+                if self.barriers is None:
+                    safe = nominal
+                else:
+                    safe = self.barriers[e](nominal, sim.poses)
+                    counts[e, 3] += int(self.barriers[e].last_report.fallback_used)
+                outcome = sim.advance(safe)
+                rewards[e] += sim.rewards(outcome)
+                v = outcome.violations
+                counts[e, :3] += (v.boundary, v.collisions, v.actuator)
+                counts[e, 4] += failures[e]
                 live[e] = not sim.done
             if not any(live):
                 break
         terminated = np.array([s.captured for s in self.sims])
         truncated = np.array([s.truncated for s in self.sims])
-        infos: list[dict[str, Any]] = [{} for _ in range(self.n_envs)]
         obs = self._observations()
+        infos = [self._info(sim, row) for sim, row in zip(self.sims, counts, strict=True)]
         for e, sim in enumerate(self.sims):
             if sim.done:
                 infos[e]["final_observation"] = obs[e].copy()

@@ -5,13 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gutopt.envs import pursuit_v0
-from gutopt.envs.vector import PursuitVectorEnv
+from gutopt.envs import PursuitVectorEnv, pursuit_v0
+
+CASES = {
+    "waypoint, learnt evader": {"action_mode": "waypoint", "learn_evader": True},
+    "velocity, learnt evader": {"action_mode": "velocity", "learn_evader": True},
+    # the scripted evader draws from each environment's own stream; repeats of 2 steps
+    "waypoint, scripted evader": {"action_mode": "waypoint", "action_repeat": 2},
+}
 
 
-@pytest.mark.parametrize("mode", ["waypoint", "velocity"])
-def test_each_environment_of_the_batch_is_the_single_env_of_its_seed(mode):
-    fields = {"n_pursuers": 2, "action_mode": mode, "max_steps": 15, "learn_evader": True}
+@pytest.mark.parametrize("case", CASES.values(), ids=CASES.keys())
+def test_each_environment_of_the_batch_is_the_single_env_of_its_seed(case):
+    fields = {"n_pursuers": 2, "max_steps": 15, **case}
     vec = PursuitVectorEnv(3, **fields)
     singles = [pursuit_v0.parallel_env(**fields) for _ in range(3)]
     obs = vec.reset(seed=7)
@@ -20,13 +26,18 @@ def test_each_environment_of_the_batch_is_the_single_env_of_its_seed(mode):
         assert np.array_equal(obs[e], np.stack([first[a] for a in env.possible_agents]))
     rng = np.random.default_rng(0)
     resets = 0
-    for _ in range(40):  # the step limit 15 makes every env reset twice
+    for _ in range(40):  # the step limit 15 makes every env reset several times
         actions = rng.uniform(-1, 1, (3, vec.n_agents, 2))
         obs, rewards, terminated, truncated, infos = vec.step(actions)
         for e, env in enumerate(singles):
             step = {a: actions[e, j] for j, a in enumerate(env.possible_agents)}
-            o, r, te, tr, _ = env.step(step)
+            o, r, te, tr, info = env.step(step)
             assert np.array_equal(rewards[e], [r[a] for a in env.possible_agents])
+            single = info["pursuer_0"]
+            for key in ("time", "captured", "violations", "filter_fallbacks", "tracking_failures"):
+                assert infos[e][key] == single[key]
+            distances = [info[a]["distance"] for a in env.possible_agents[:2]]
+            assert np.array_equal(infos[e]["distances"], distances)
             assert terminated[e] == te["pursuer_0"] and truncated[e] == tr["pursuer_0"]
             final = np.stack([o[a] for a in env.possible_agents])
             if not env.agents:  # the vector env reset it with the next seed of its generator
@@ -35,7 +46,8 @@ def test_each_environment_of_the_batch_is_the_single_env_of_its_seed(mode):
                 final = np.stack([o[a] for a in env.possible_agents])
                 resets += 1
             assert np.array_equal(obs[e], final)
-    assert resets == 6
+    steps_per_episode = -(-15 // vec.config.action_repeat)  # no capture in these runs
+    assert resets == 3 * (40 // steps_per_episode)
 
 
 def test_bad_actions_are_refused():
