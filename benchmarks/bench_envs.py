@@ -2,6 +2,7 @@
 
     python benchmarks/bench_envs.py            # 3 repeats of 600 steps per variant
     python benchmarks/bench_envs.py --quick    # 2 repeats of 200 steps
+    python benchmarks/bench_envs.py --vector 8 32   # also PursuitVectorEnv of 8 and 32 envs
 
 Every variant steps ``pursuit_v0.parallel_env`` (random initial poses, the switching
 evader, the barrier certificate on, ``action_repeat`` 1) with seeded uniform random
@@ -10,9 +11,11 @@ actions for a fixed number of environment steps (one control step each; the capt
 reset). Measured: the median of the repeats' environment steps per second, the wall time
 of ``reset`` and the spaces' sampling left out. Baseline in the same run: the closed loop
 ``run_episode`` (the GUT with MPC tracking, the default) of the same team size, in control
-steps per second. With ``--vector E`` the waypoint variant is also run as
-:class:`gutopt.envs.vector.PursuitVectorEnv` of E environments (the MPC batched over all of
-their robots), counted in environment steps (E per vector step).
+steps per second. With ``--vector E ...`` the waypoint variant is also run as
+:class:`gutopt.envs.PursuitVectorEnv` of E environments (the MPC batched over all of their
+robots; the same settings, actions drawn alike), counted in environment steps (E per vector
+step), its ratio against the single waypoint env of the same run. Every variant runs in
+this one process, one after the other: one core.
 """
 
 from __future__ import annotations
@@ -91,7 +94,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2 repeats of 200 steps")
     parser.add_argument(
-        "--vector", type=int, default=0, metavar="E", help="also the vector env of E envs"
+        "--vector",
+        type=int,
+        nargs="*",
+        default=[],
+        metavar="E",
+        help="also the vector env of E envs (several values: one column each)",
     )
     args = parser.parse_args()
     steps, repeats = (200, 2) if args.quick else (600, 3)
@@ -100,8 +108,8 @@ def main() -> None:
     header = f"{'pursuers':>8s} {'episode GUT+MPC':>16s} " + " ".join(
         f"{m + ' env':>14s} {'x ep':>5s}" for m in MODES
     )
-    if args.vector:
-        header += f" {'vector x' + str(args.vector):>12s} {'x wp env':>8s}"
+    for envs in args.vector:
+        header += f" {'vector x' + str(envs):>12s} {'x wp env':>8s}"
     print(header)
     print("-" * len(header))
     for n in TEAMS:
@@ -111,10 +119,11 @@ def main() -> None:
         for mode in MODES:
             rates[mode] = env_rate(n, mode, steps, repeats)
             line += f"{rates[mode]:14.0f} {rates[mode] / base:5.2f} "
-        if args.vector:
-            v = vector_rate(n, args.vector, steps, repeats)
-            line += f"{v:12.0f} {v / rates['waypoint']:8.2f}"
-        print(line)
+        for envs in args.vector:
+            v = vector_rate(n, envs, steps, repeats)
+            line += f"{v:12.0f} {v / rates['waypoint']:8.2f} "
+        print(line.rstrip(), flush=True)
+    print(f"\nload at the end {os.getloadavg()}")
 
 
 if __name__ == "__main__":
