@@ -11,11 +11,14 @@ actions for a fixed number of environment steps (one control step each; the capt
 reset). Measured: the median of the repeats' environment steps per second, the wall time
 of ``reset`` and the spaces' sampling left out. Baseline in the same run: the closed loop
 ``run_episode`` (the GUT with MPC tracking, the default) of the same team size, in control
-steps per second. With ``--vector E ...`` the waypoint variant is also run as
-:class:`gutopt.envs.PursuitVectorEnv` of E environments (the MPC batched over all of their
-robots; the same settings, actions drawn alike), counted in environment steps (E per vector
-step), its ratio against the single waypoint env of the same run. Every variant runs in
-this one process, one after the other: one core.
+steps per second. With ``--vector E ...`` each variant is also run as
+:class:`gutopt.envs.PursuitVectorEnv` of E environments (waypoints: the MPC batched over all
+of their robots; the same settings, actions drawn alike) for the same number of environment
+steps in all (``steps // E`` vector steps, at least 20), its ratio against the single env of
+the same variant and run (and, for the real-time MPC, against the converged single waypoint
+env). Variants: ``velocity``, ``waypoint`` (the converged MPC, the default) and ``wp-rti``
+(``mpc_real_time=True``). Every variant runs in this one process, one after the other: one
+core.
 """
 
 from __future__ import annotations
@@ -32,13 +35,15 @@ from gutopt.envs import pursuit_v0
 from gutopt.episode import EpisodeConfig, run_episode
 
 TEAMS = (1, 5, 19)
-MODES = ("velocity", "waypoint")
+#: Action variants: velocities, waypoints (the converged MPC), waypoints (real-time MPC).
+MODES = ("velocity", "waypoint", "wp-rti")
 
 
 def _fields(n: int, mode: str, steps: int) -> dict[str, object]:
     return dict(
         n_pursuers=n,
-        action_mode=mode,
+        action_mode="velocity" if mode == "velocity" else "waypoint",
+        mpc_real_time=mode == "wp-rti",
         capture_rule="sum",
         capture_distance=1e-6,
         max_steps=steps + 1,
@@ -59,19 +64,21 @@ def env_rate(n: int, mode: str, steps: int, repeats: int) -> float:
     return statistics.median(rates)
 
 
-def vector_rate(n: int, envs: int, steps: int, repeats: int) -> float:
-    from gutopt.envs.vector import PursuitVectorEnv
+def vector_rate(n: int, mode: str, envs: int, steps: int, repeats: int) -> float:
+    """Env steps/s of ``PursuitVectorEnv(envs)``: ``steps`` env steps in all (>= 20 each)."""
+    from gutopt.envs import PursuitVectorEnv
 
+    count = max(steps // envs, 20)
     rates = []
     for seed in range(repeats):
-        vec = PursuitVectorEnv(envs, **_fields(n, "waypoint", steps))
+        vec = PursuitVectorEnv(envs, **_fields(n, mode, count))
         vec.reset(seed=seed)
         rng = np.random.default_rng(seed)
-        actions = rng.uniform(-1.0, 1.0, (steps, envs, vec.n_agents, 2)).astype(np.float32)
+        actions = rng.uniform(-1.0, 1.0, (count, envs, vec.n_agents, 2)).astype(np.float32)
         start = time.perf_counter()
-        for k in range(steps):
+        for k in range(count):
             vec.step(actions[k])
-        rates.append(envs * steps / (time.perf_counter() - start))
+        rates.append(envs * count / (time.perf_counter() - start))
     return statistics.median(rates)
 
 
@@ -104,25 +111,32 @@ def main() -> None:
     args = parser.parse_args()
     steps, repeats = (200, 2) if args.quick else (600, 3)
     print(f"python {platform.python_version()}, {os.cpu_count()} cores, load {os.getloadavg()}")
-    print(f"{steps} env steps x {repeats} seeds per variant (median), filter on\n")
-    header = f"{'pursuers':>8s} {'episode GUT+MPC':>16s} " + " ".join(
-        f"{m + ' env':>14s} {'x ep':>5s}" for m in MODES
-    )
+    print(f"{steps} env steps x {repeats} seeds per variant (median), filter on, one process\n")
+    header = f"{'pursuers':>8s} {'action':>8s} {'episode GUT+MPC':>16s} {'env':>7s} {'x ep':>5s}"
     for envs in args.vector:
-        header += f" {'vector x' + str(envs):>12s} {'x wp env':>8s}"
+        header += f" {'vector x' + str(envs):>11s} {'x env':>6s}"
     print(header)
     print("-" * len(header))
+    single: dict[tuple[int, str], float] = {}
+    vector: dict[tuple[int, str, int], float] = {}
     for n in TEAMS:
         base = episode_rate(n, steps, repeats)
-        line = f"{n:8d} {base:16.0f} "
-        rates = {}
         for mode in MODES:
-            rates[mode] = env_rate(n, mode, steps, repeats)
-            line += f"{rates[mode]:14.0f} {rates[mode] / base:5.2f} "
-        for envs in args.vector:
-            v = vector_rate(n, envs, steps, repeats)
-            line += f"{v:12.0f} {v / rates['waypoint']:8.2f} "
-        print(line.rstrip(), flush=True)
+            rate = single[n, mode] = env_rate(n, mode, steps, repeats)
+            line = f"{n:8d} {mode:>8s} {base:16.0f} {rate:7.0f} {rate / base:5.2f}"
+            for envs in args.vector:
+                v = vector[n, mode, envs] = vector_rate(n, mode, envs, steps, repeats)
+                line += f" {v:11.0f} {v / rate:6.2f}"
+            print(line, flush=True)
+    for envs in args.vector:
+        print(
+            f"\nvector x{envs} with the real-time MPC against the single waypoint env (converged "
+            "MPC): "
+            + ", ".join(
+                f"{n} pursuers {vector[n, 'wp-rti', envs] / single[n, 'waypoint']:.2f}x"
+                for n in TEAMS
+            )
+        )
     print(f"\nload at the end {os.getloadavg()}")
 
 

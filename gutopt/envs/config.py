@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 from gutopt import constants
 from gutopt._validation import (
@@ -23,6 +24,9 @@ from gutopt.episode.config import (
     EpisodeConfig,
 )
 from gutopt.pursuit.evaders import DEFAULT_EVADER_SPEED
+
+if TYPE_CHECKING:
+    from mpc import MPCSettings
 
 __all__ = ["ACTION_MODES", "PursuitEnvConfig"]
 
@@ -85,6 +89,13 @@ class PursuitEnvConfig:
         ``"paper"`` (the authors' poses; 1, 3 or 5 pursuers).
     mpc_horizon : int
         MPC horizon [steps] of the waypoint tracker, >= 2.
+    mpc_real_time : bool
+        Plan waypoints with the real-time iteration (``mpc.MPCSettings.real_time``: one
+        line-searched SQP step per control step from the shifted previous plan) instead of
+        the converged solve (default False). With random waypoint actions, which make the
+        converged solve iterate, it measured about 1.7x the environment steps/s
+        (``benchmarks/bench_envs.py``); a plan not yet stationary is still a feasible,
+        improving one (``MPCSolution.status`` ``ITERATION_LIMIT``, not a tracking failure).
 
     Notes
     -----
@@ -110,6 +121,7 @@ class PursuitEnvConfig:
     capture_rule: str = "all"
     initial_poses: str = "random"
     mpc_horizon: int = DEFAULT_HORIZON
+    mpc_real_time: bool = False
 
     def __post_init__(self) -> None:
         for name, low, high in (
@@ -125,7 +137,7 @@ class PursuitEnvConfig:
             value = check_positive(getattr(self, name), name, "1", allow_zero=True)
             object.__setattr__(self, name, value)
         object.__setattr__(self, "evader_speed", check_speed(self.evader_speed, "evader_speed"))
-        for name in ("learn_evader", "safety_filter"):
+        for name in ("learn_evader", "safety_filter", "mpc_real_time"):
             object.__setattr__(self, name, check_flag(getattr(self, name), name))
         check_choice(self.evader, "evader", EVADERS)
         check_choice(self.action_mode, "action_mode", ACTION_MODES)
@@ -176,6 +188,14 @@ class PursuitEnvConfig:
             mpc_horizon=self.mpc_horizon,
             initial_poses=self.initial_poses,
         )
+
+    def mpc_settings(self) -> MPCSettings:
+        """Return the waypoint tracker's ``mpc.MPCSettings`` (horizon, dt, real-time iteration)."""
+        from mpc import MPCSettings
+
+        if self.mpc_real_time:
+            return MPCSettings.real_time(horizon=self.mpc_horizon, dt=constants.DT)
+        return MPCSettings(horizon=self.mpc_horizon, dt=constants.DT)
 
     def as_dict(self) -> dict[str, object]:
         """Return the fields as a plain dict."""

@@ -52,7 +52,7 @@ from gutopt.envs.config import PursuitEnvConfig
 from gutopt.envs.core import PursuitSimulation
 from gutopt.envs.observations import observation_bounds, observations, state, state_bounds
 from gutopt.envs.render import RENDER_MODES, ArenaPicture
-from gutopt.episode.factory import make_barrier, make_tracker
+from gutopt.episode.factory import make_barrier
 
 __all__ = ["PursuitParallelEnv"]
 
@@ -110,9 +110,11 @@ class PursuitParallelEnv(ParallelEnv):
         s_low, s_high = state_bounds(config.n_robots)
         self.state_space = gymnasium.spaces.Box(s_low, s_high, dtype=np.float32)
         self.barrier = make_barrier(config.episode_config) if config.safety_filter else None
-        self.tracker = (
-            make_tracker(config.episode_config) if config.action_mode == "waypoint" else None
-        )
+        self.tracker = None
+        if config.action_mode == "waypoint":
+            from gutopt.control import MPCTracker  # CasADi, only for waypoint actions
+
+            self.tracker = MPCTracker(settings=config.mpc_settings())
         self._seeds: np.random.Generator | None = None
         self._picture: ArenaPicture | None = None
         self._waypoints: NDArray[np.float64] | None = None

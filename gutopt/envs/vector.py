@@ -34,7 +34,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gutopt import constants
 from gutopt._validation import check_integer, fail
 from gutopt.envs.config import PursuitEnvConfig
 from gutopt.envs.core import PursuitSimulation
@@ -75,9 +74,9 @@ class PursuitVectorEnv:
         )
         self.mpc = None
         if config.action_mode == "waypoint":
-            from mpc import MPCSettings, UnicycleMPC
+            from mpc import UnicycleMPC
 
-            self.mpc = UnicycleMPC(MPCSettings(horizon=config.mpc_horizon, dt=constants.DT))
+            self.mpc = UnicycleMPC(config.mpc_settings())
         self._seeds: list[np.random.Generator] = []
 
     def _ids(self, e: int) -> list[tuple[int, int]]:

@@ -12,6 +12,7 @@ CASES = {
     "velocity, learnt evader": {"action_mode": "velocity", "learn_evader": True},
     # the scripted evader draws from each environment's own stream; repeats of 2 steps
     "waypoint, scripted evader": {"action_mode": "waypoint", "action_repeat": 2},
+    "waypoint, real-time MPC": {"action_mode": "waypoint", "mpc_real_time": True},
 }
 
 
@@ -59,3 +60,18 @@ def test_bad_actions_are_refused():
         vec.step(np.zeros((2, 2, 2)))
     with pytest.raises(ValueError, match="n_envs"):
         PursuitVectorEnv(0)
+
+
+def test_the_real_time_mpc_is_one_line_searched_sqp_step_and_a_flag():
+    from gutopt import constants
+    from gutopt.envs import PursuitEnvConfig
+    from mpc import MPCSettings
+
+    settings = PursuitEnvConfig(mpc_real_time=True, mpc_horizon=12).mpc_settings()
+    assert (settings.max_iter, settings.line_search, settings.horizon) == (1, 8, 12)
+    # the default is what the episodes' MPCTracker(horizon=10) builds: results unchanged
+    assert PursuitEnvConfig().mpc_settings() == MPCSettings(horizon=10, dt=constants.DT)
+    env = pursuit_v0.parallel_env(action_mode="waypoint", mpc_real_time=True)
+    assert env.tracker.settings == MPCSettings.real_time(horizon=10, dt=constants.DT)
+    with pytest.raises(ValueError, match="mpc_real_time"):
+        PursuitEnvConfig(mpc_real_time="yes")
