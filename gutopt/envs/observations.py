@@ -24,6 +24,8 @@ the time: ``6 (n + 1) + 1`` entries.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -39,20 +41,37 @@ OBSERVATION_LIMITS = {"position": 2.0, "relative": 4.0, "velocity": 1.0}
 def _normalised(
     poses: NDArray[np.float64], velocities: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    xy = (poses[:2] - CENTRE[:, None]) / POSITION_SCALE[:, None]
+    """Normalised, clipped positions and velocities; any leading axes, then (rows, robots)."""
+    xy = (poses[..., :2, :] - CENTRE[:, None]) / POSITION_SCALE[:, None]
     v = velocities / constants.MAX_LINEAR_SPEED
     lim = OBSERVATION_LIMITS
     p, s = lim["position"], lim["velocity"]
     return np.clip(xy, -p, p), np.clip(v, -s, s)
 
 
+@lru_cache(maxsize=64)
+def _others(n: int, observers: tuple[int, ...]) -> NDArray[np.intp]:
+    """Return each observer's others (rows) in observation order.
+
+    A pursuer sees the evader, then the other pursuers; the evader sees the pursuers.
+    """
+    rows = [[n, *(j for j in range(n) if j != i)] if i < n else list(range(n)) for i in observers]
+    out = np.array(rows, dtype=np.intp).reshape(len(observers), n)
+    out.flags.writeable = False
+    return out
+
+
 def observations(
     poses: NDArray[np.float64],
     velocities: NDArray[np.float64],
-    time_fraction: float,
+    time_fraction: float | NDArray[np.float64],
     observers: NDArray[np.intp],
 ) -> NDArray[np.float32]:
     """Observations of the robots ``observers`` (module notes), shape (len(observers), 4n + 7).
+
+    Several environments at once: give ``poses`` (E, 3, n + 1), ``velocities`` (E, 2, n + 1)
+    and ``time_fraction`` (E,); the result is (E, len(observers), 4n + 7), row ``e`` equal
+    to the call on environment ``e`` alone (element-wise arithmetic only).
 
     Parameters
     ----------
@@ -65,21 +84,30 @@ def observations(
     observers : numpy.ndarray of int
         Robot indices (``n`` is the evader).
     """
-    n_robots = poses.shape[1]
-    n = n_robots - 1
+    n = poses.shape[-1] - 1
+    idx = np.asarray(observers, dtype=np.intp)
+    others = _others(n, tuple(int(i) for i in idx))
     xy, v = _normalised(poses, velocities)
     rel_lim = OBSERVATION_LIMITS["relative"]
-    out = np.empty((len(observers), 4 * n + 7), dtype=np.float32)
-    heading = poses[2]
-    for row, i in enumerate(observers):
-        # The others in observation order: for a pursuer the evader first, then the other
-        # pursuers; for the evader, the pursuers.
-        others = np.r_[n, np.delete(np.arange(n), i)] if i < n else np.arange(n)
-        rel = np.clip(xy[:, others] - xy[:, i : i + 1], -rel_lim, rel_lim)
-        block = np.vstack((rel, v[:, others])).T.ravel()
-        out[row, :6] = (xy[0, i], xy[1, i], np.cos(heading[i]), np.sin(heading[i]), *v[:, i])
-        out[row, 6 : 6 + block.size] = block
-        out[row, -1] = min(max(time_fraction, 0.0), 1.0)
+    lead = poses.shape[:-2]
+    m = len(idx)
+    out = np.empty((*lead, m, 4 * n + 7), dtype=np.float32)
+    heading = poses[..., 2, idx]
+    out[..., 0] = xy[..., 0, idx]
+    out[..., 1] = xy[..., 1, idx]
+    out[..., 2] = np.cos(heading)
+    out[..., 3] = np.sin(heading)
+    out[..., 4] = v[..., 0, idx]
+    out[..., 5] = v[..., 1, idx]
+    # (..., 2, m, n): every observer's others, relative to it; then (dx, dy, vx, vy) per other
+    rel = np.clip(xy[..., :, others] - xy[..., :, idx, None], -rel_lim, rel_lim)
+    vel = v[..., :, others]
+    block = np.stack(
+        (rel[..., 0, :, :], rel[..., 1, :, :], vel[..., 0, :, :], vel[..., 1, :, :]), axis=-1
+    )
+    out[..., 6 : 6 + 4 * n] = block.reshape(*lead, m, 4 * n)
+    fraction = np.clip(np.asarray(time_fraction, dtype=float), 0.0, 1.0)
+    out[..., -1] = fraction[..., None]
     return out
 
 

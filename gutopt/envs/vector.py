@@ -98,11 +98,13 @@ class PursuitVectorEnv:
         return self._observations()
 
     def _observations(self) -> NDArray[np.float32]:
-        return np.stack(
-            [
-                observations(s.poses, s.velocities, s.steps / self.config.max_steps, s.controlled)
-                for s in self.sims
-            ]
+        """Every environment's observations in one (batched, element-wise) call."""
+        sims = self.sims
+        return observations(
+            np.stack([s.poses for s in sims]),
+            np.stack([s.velocities for s in sims]),
+            np.array([s.steps for s in sims]) / self.config.max_steps,
+            sims[0].controlled,
         )
 
     def _commands(

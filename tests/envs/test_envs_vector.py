@@ -75,3 +75,21 @@ def test_the_real_time_mpc_is_one_line_searched_sqp_step_and_a_flag():
     assert env.tracker.settings == MPCSettings.real_time(horizon=10, dt=constants.DT)
     with pytest.raises(ValueError, match="mpc_real_time"):
         PursuitEnvConfig(mpc_real_time="yes")
+
+
+def test_batched_observations_are_each_environments_own():
+    from gutopt.envs.observations import observations
+
+    rng = np.random.default_rng(3)
+    poses = np.concatenate((rng.uniform(-3, 3, (5, 2, 4)), rng.uniform(-9, 9, (5, 1, 4))), axis=1)
+    velocities = rng.uniform(-0.3, 0.3, (5, 2, 4))
+    fractions = np.array([-0.1, 0.0, 0.5, 1.0, 1.3])
+    for observers in (np.arange(3), np.arange(4)):
+        batch = observations(poses, velocities, fractions, observers)
+        assert batch.shape == (5, len(observers), 4 * 3 + 7)
+        for e in range(5):
+            one = observations(poses[e], velocities[e], float(fractions[e]), observers)
+            assert np.array_equal(batch[e], one)
+        assert np.array_equal(
+            batch[:, :, -1], np.clip(fractions, 0, 1)[:, None].repeat(len(observers), 1)
+        )
