@@ -31,13 +31,14 @@ from __future__ import annotations
 
 from typing import Any
 
+import gymnasium
 import numpy as np
 from numpy.typing import NDArray
 
-from gutopt._validation import check_integer, fail
+from gutopt._validation import check_instance, check_integer, fail
 from gutopt.envs.config import PursuitEnvConfig
 from gutopt.envs.core import PursuitSimulation
-from gutopt.envs.observations import observations
+from gutopt.envs.observations import observation_bounds, observations
 from gutopt.episode.factory import make_barrier
 
 __all__ = ["PursuitVectorEnv"]
@@ -56,6 +57,20 @@ class PursuitVectorEnv:
         Their settings; keyword arguments build one when it is omitted.
     **fields
         :class:`PursuitEnvConfig` fields (only without ``config``).
+
+    Attributes
+    ----------
+    n_envs, n_agents : int
+        Environments E and agents m per environment.
+    agents : list of str
+        The agents of every environment, in the arrays' order (the single env's
+        ``possible_agents``).
+    observation_space, action_space : gymnasium.spaces.Box
+        Of the whole batch: (E, m, 4 n + 7) float32 and (E, m, 2) float32 in [-1, 1].
+    single_observation_space, single_action_space : gymnasium.spaces.Box
+        Of one agent (the single env's spaces).
+    sims : list of PursuitSimulation
+        Every environment's state (poses, steps, capture).
     """
 
     def __init__(self, n_envs: int, config: PursuitEnvConfig | None = None, **fields: Any) -> None:
@@ -64,9 +79,22 @@ class PursuitVectorEnv:
             config = PursuitEnvConfig(**fields)
         elif fields:
             fail("config", "omitted when fields are given", config, shown=f"with {sorted(fields)}")
-        self.config = config
+        self.config = check_instance(config, "config", PursuitEnvConfig)
         self.sims = [PursuitSimulation(config) for _ in range(self.n_envs)]
         self.n_agents = len(self.sims[0].controlled)
+        self.agents = [f"pursuer_{i}" for i in range(config.n_pursuers)]
+        if config.learn_evader:
+            self.agents.append("evader_0")
+        low, high = observation_bounds(config.n_pursuers)
+        self.single_observation_space = gymnasium.spaces.Box(low, high, dtype=np.float32)
+        self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        batch = (self.n_envs, self.n_agents)
+        self.observation_space = gymnasium.spaces.Box(
+            np.broadcast_to(low, (*batch, low.size)),
+            np.broadcast_to(high, (*batch, high.size)),
+            dtype=np.float32,
+        )
+        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (*batch, 2), dtype=np.float32)
         self.barriers = (
             [make_barrier(config.episode_config) for _ in range(self.n_envs)]
             if config.safety_filter
@@ -88,7 +116,12 @@ class PursuitVectorEnv:
             self.mpc.reset(self._ids(e))
 
     def reset(self, seed: int | None = None) -> NDArray[np.float32]:
-        """Reset every environment (environment ``e`` with seed ``seed + e``); return obs."""
+        """Reset every environment (environment ``e`` with seed ``seed + e``); return obs.
+
+        Without ``seed`` one is drawn from OS entropy. Each environment's later resets (at the
+        end of its episodes) draw their seeds from ``numpy.random.default_rng(seed + e)``, as
+        the single env's seedless resets after ``reset(seed=seed + e)`` do.
+        """
         if seed is None:
             seed = int(np.random.default_rng().integers(0, _SEED_LIMIT - self.n_envs))
         check_integer(seed, "seed", minimum=0)
@@ -152,7 +185,26 @@ class PursuitVectorEnv:
         NDArray[np.bool_],
         list[dict[str, Any]],
     ]:
-        """Apply ``actions`` (E, m, 2) for ``action_repeat`` control steps in every env."""
+        """Apply ``actions`` (E, m, 2) for ``action_repeat`` control steps in every env.
+
+        Returns
+        -------
+        observations : numpy.ndarray, (E, m, 4 n + 7) float32
+            After the step; a finished environment's are its next episode's first.
+        rewards : numpy.ndarray, (E, m)
+            Summed over the repeats, as in the single env.
+        terminated, truncated : numpy.ndarray of bool, (E,)
+            Capture; the step limit without capture.
+        infos : list of dict
+            Per environment (module notes).
+
+        Raises
+        ------
+        ValueError
+            If ``actions`` is not finite numbers of shape (E, m, 2).
+        RuntimeError
+            Before the first :meth:`reset`.
+        """
         if not self._seeds:
             raise RuntimeError("call reset() first")
         a = np.asarray(actions, dtype=float)

@@ -22,6 +22,9 @@ def test_each_environment_of_the_batch_is_the_single_env_of_its_seed(case):
     vec = PursuitVectorEnv(3, **fields)
     singles = [pursuit_v0.parallel_env(**fields) for _ in range(3)]
     obs = vec.reset(seed=7)
+    assert vec.agents == singles[0].possible_agents
+    assert obs in vec.observation_space and vec.action_space.shape == (3, vec.n_agents, 2)
+    assert vec.single_observation_space == singles[0].observation_space("pursuer_0")
     for e, env in enumerate(singles):
         first, _ = env.reset(seed=7 + e)
         assert np.array_equal(obs[e], np.stack([first[a] for a in env.possible_agents]))
@@ -60,6 +63,8 @@ def test_bad_actions_are_refused():
         vec.step(np.zeros((2, 2, 2)))
     with pytest.raises(ValueError, match="n_envs"):
         PursuitVectorEnv(0)
+    with pytest.raises(ValueError, match="config"):
+        PursuitVectorEnv(2, config={"n_pursuers": 3})
 
 
 def test_the_real_time_mpc_is_one_line_searched_sqp_step_and_a_flag():
