@@ -93,9 +93,10 @@ class PursuitEnvConfig:
         Plan waypoints with the real-time iteration (``mpc.MPCSettings.real_time``: one
         line-searched SQP step per control step from the shifted previous plan) instead of
         the converged solve (default False). With random waypoint actions, which make the
-        converged solve iterate, it measured about 1.7x the environment steps/s
-        (``benchmarks/bench_envs.py``); a plan not yet stationary is still a feasible,
-        improving one (``MPCSolution.status`` ``ITERATION_LIMIT``, not a tracking failure).
+        converged solve iterate, it measured 1.2-1.7x the environment steps/s at 5 pursuers
+        (``benchmarks/bench_envs.py``, loaded machine); a plan not yet stationary is still a
+        feasible, improving one (``MPCSolution.status`` ``ITERATION_LIMIT``, not counted as
+        a tracking failure).
 
     Notes
     -----
