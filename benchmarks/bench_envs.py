@@ -3,6 +3,7 @@
     python benchmarks/bench_envs.py            # 3 repeats of 600 steps per variant
     python benchmarks/bench_envs.py --quick    # 2 repeats of 200 steps
     python benchmarks/bench_envs.py --vector 8 32   # also PursuitVectorEnv of 8 and 32 envs
+    python benchmarks/bench_envs.py --pursuers 5 --vector 16   # one team size
 
 Every variant steps ``pursuit_v0.parallel_env`` (random initial poses, the switching
 evader, the barrier certificate on, ``action_repeat`` 1) with seeded uniform random
@@ -108,6 +109,9 @@ def main() -> None:
         metavar="E",
         help="also the vector env of E envs (several values: one column each)",
     )
+    parser.add_argument(
+        "--pursuers", type=int, nargs="+", default=list(TEAMS), metavar="N", help="team sizes"
+    )
     args = parser.parse_args()
     steps, repeats = (200, 2) if args.quick else (600, 3)
     print(f"python {platform.python_version()}, {os.cpu_count()} cores, load {os.getloadavg()}")
@@ -119,7 +123,7 @@ def main() -> None:
     print("-" * len(header))
     single: dict[tuple[int, str], float] = {}
     vector: dict[tuple[int, str, int], float] = {}
-    for n in TEAMS:
+    for n in args.pursuers:
         base = episode_rate(n, steps, repeats)
         for mode in MODES:
             rate = single[n, mode] = env_rate(n, mode, steps, repeats)
@@ -134,7 +138,7 @@ def main() -> None:
             "MPC): "
             + ", ".join(
                 f"{n} pursuers {vector[n, 'wp-rti', envs] / single[n, 'waypoint']:.2f}x"
-                for n in TEAMS
+                for n in args.pursuers
             )
         )
     print(f"\nload at the end {os.getloadavg()}")
