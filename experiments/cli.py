@@ -6,7 +6,8 @@ Commands
 ``run``     one configuration (optionally animated);
 ``plot``    figures from a results directory;
 ``report``  ``summary.csv`` / ``summary.md`` from a results directory;
-``robustness`` the claims under varied settings (:mod:`experiments.robustness_cli`).
+``robustness`` the claims under varied settings (:mod:`experiments.robustness_cli`);
+``multi``   several evaders, P + E <= 20 (:mod:`experiments.multi_cli`).
 
 Exit codes: 0 success, 1 an episode failed (finished rows are kept; rerun with
 ``--resume``), 2 bad arguments or an unusable results directory (one message naming the
@@ -27,7 +28,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from experiments import robustness_cli
+from experiments import multi_cli, robustness_cli
 from experiments.arguments import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -138,6 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_plot_command(sub)
     _add_report_command(sub)
     robustness_cli.add_parser(sub)
+    multi_cli.add_parser(sub)
     return parser
 
 
@@ -447,6 +449,7 @@ _COMMANDS = {
     "plot": _plot_command,
     "report": _report_command,
     "robustness": robustness_cli.command,
+    "multi": multi_cli.command,
 }
 
 

@@ -13,8 +13,16 @@ __all__ = ["MAX_GROUP", "MAX_ROBOTS", "MULTI_METHODS", "MultiConfig"]
 #: Multi-evader methods: the three-level GUT (grouping game, then formation and tactic per
 #: group), greedy nearest-evader assignment with constant bearing or pure pursuit, balanced
 #: (Hungarian) assignment with pure pursuit, and the multi-evader Voronoi law of Pierson,
-#: Wang and Schwager (RA-L 2017).
-MULTI_METHODS: tuple[str, ...] = ("gut", "greedy-cb", "greedy-pp", "hungarian-pp", "voronoi")
+#: Wang and Schwager (RA-L 2017); and the ablation ``gut-split-pp``: the grouping game's
+#: groups, every pursuer chasing its group's evader by pure pursuit (no formation level).
+MULTI_METHODS: tuple[str, ...] = (
+    "gut",
+    "greedy-cb",
+    "greedy-pp",
+    "hungarian-pp",
+    "voronoi",
+    "gut-split-pp",
+)
 #: The Robotarium's robot count: pursuers plus evaders.
 MAX_ROBOTS: int = 20
 #: Default largest group on one evader. Formation slots keep 0.18 m between neighbours, so a

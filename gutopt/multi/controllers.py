@@ -291,6 +291,11 @@ class MultiGUTPursuit:
         Relative hysteresis.
     rule : str
         Decision rule of the grouping tree (:data:`gutopt.tree.RULES`).
+    formations : bool
+        True (default): levels 1-2 per group. False: the ablation ``"gut-split-pp"``, the
+        grouping level alone, every pursuer of a group chasing its evader by pure pursuit.
+    name : str
+        The method's name in results.
     """
 
     name = "gut"
@@ -303,7 +308,11 @@ class MultiGUTPursuit:
         regroup_threshold: float = 0.1,
         regroup_fraction: float = 0.15,
         rule: str = "path",
+        formations: bool = True,
+        name: str = "gut",
     ) -> None:
+        self.formations = bool(formations)
+        self.name = name
         self.group_tree = group_tree
         self.model = model or GroupingModel(GroupingSettings())
         self.tree = build_grouping_tree(self.model, rule)
@@ -428,6 +437,15 @@ class MultiGUTPursuit:
             self._regroup(state, forced)
         assert self._assignment is not None
         refs = np.empty((2, state.n_pursuers))
+        if not self.formations:
+            a = self._assignment
+            cmd = pure_pursuit(
+                state.pursuer_positions,
+                state.evader_positions[:, a],
+                state.evader_velocities[:, a],
+                state.pursuer_speed,
+            )
+            return MultiCommand(references=cmd.reference_points, assignment=a.copy())
         for g in self._groups.values():
             members = np.array(g.pursuers, dtype=np.intp)
             sub = state.group_state(members, g.evader, max(state.time - g.start, 0.0))

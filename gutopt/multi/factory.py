@@ -44,6 +44,8 @@ def make_multi_controller(config: MultiConfig) -> MultiController:
         decision_period=config.decision_period,
         regroup_threshold=config.regroup_threshold,
         regroup_fraction=config.regroup_fraction,
+        formations=m == "gut",
+        name=m,
     )
 
 

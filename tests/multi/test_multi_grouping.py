@@ -175,17 +175,17 @@ def test_split_assignment_respects_the_cap_and_covers_every_evader():
 
 
 def test_factory_builds_every_method():
-    names = {
-        m: make_multi_controller(MultiConfig(method=m)).name
-        for m in ("gut", "greedy-cb", "greedy-pp", "hungarian-pp", "voronoi")
-    }
-    assert names == {
-        "gut": "gut",
-        "greedy-cb": "greedy-cb",
-        "greedy-pp": "greedy-pp",
-        "hungarian-pp": "hungarian-pp",
-        "voronoi": "voronoi",
-    }
+    from gutopt.multi import MULTI_METHODS
+
+    for m in MULTI_METHODS:
+        assert make_multi_controller(MultiConfig(method=m)).name == m
+
+
+def test_split_ablation_chases_the_groups_evaders_directly():
+    s = state([(-1.3, 0.5), (-1.3, -0.5), (1.3, 0.5), (1.3, -0.5)], [(-1.0, 0.0), (1.0, 0.0)])
+    cmd = make_multi_controller(MultiConfig(method="gut-split-pp")).command(s)
+    np.testing.assert_array_equal(cmd.assignment, [0, 0, 1, 1])
+    np.testing.assert_allclose(cmd.references, s.evader_positions[:, [0, 0, 1, 1]])
 
 
 def test_multi_voronoi_with_one_evader_is_the_single_evader_law():
