@@ -99,6 +99,14 @@ def _add_episode_options(e: argparse._ArgumentGroup) -> None:
     )
     e.add_argument("--evader", choices=EVADERS, default=None, help="evader policy")
     e.add_argument(
+        "--evaders",
+        type=positive_int,
+        default=1,
+        metavar="E",
+        help="evaders (default 1); E > 1 runs the teams against E evaders with the "
+        "multi-evader methods (cb, pp as greedy-cb, greedy-pp), as the multi command",
+    )
+    e.add_argument(
         "--initial-poses",
         choices=("paper", "random"),
         default=None,
@@ -334,6 +342,8 @@ def _run_sweep_command(args: argparse.Namespace) -> int:
     from experiments.report import SUMMARY_MD
     from experiments.store import results_lock
 
+    if args.evaders > 1:  # several evaders: the multi command's machinery
+        return multi_cli.command_for_evaders(args)
     sweep = sweep_from_args(args)
     out = args.out if args.out is not None else _default_out(args)
     if args.dry_run:

@@ -176,6 +176,45 @@ def _trajectory(sweep: MultiSweep, out: Path) -> list[Path]:
     return paths
 
 
+#: How ``paper`` / ``run`` methods map to multi-evader methods when ``--evaders E > 1``.
+SINGLE_TO_MULTI = {"cb": "greedy-cb", "pp": "greedy-pp", "gut": "gut", "voronoi": "voronoi"}
+
+
+def command_for_evaders(args: argparse.Namespace) -> int:
+    """Run ``paper`` or ``run`` with ``--evaders E > 1`` as a ``multi`` grid; exit code.
+
+    The team sizes become teams (P, E), the methods map by :data:`SINGLE_TO_MULTI` (the GUT
+    ablations have no multi-evader form), and the results go to ``results/multi-...``
+    unless ``--out`` is given; everything else is the ``multi`` command.
+    """
+    e = args.evaders
+    if args.command == "paper":
+        sizes = tuple(args.pursuers) if args.pursuers else (1, 3, 5)
+        methods = tuple(args.methods) if args.methods else ("cb", "pp", "gut", "voronoi")
+        ratios = args.ratios
+    else:
+        sizes, methods, ratios = (args.pursuers,), (args.method,), [args.ratio]
+    unknown = [m for m in methods if m not in SINGLE_TO_MULTI]
+    if unknown:
+        raise UsageError(f"methods {unknown} have no multi-evader form (--evaders {e})")
+    if args.capture_rule is not None or args.initial_poses is not None or args.scenario != "paper":
+        raise UsageError(
+            "--capture-rule, --initial-poses and --scenario are single-evader "
+            f"options; with --evaders {e} use the multi command's"
+        )
+    multi = argparse.Namespace(**vars(args))
+    multi.teams = [(p, e) for p in sizes]
+    multi.pursuers, multi.evaders = None, None
+    multi.methods = [SINGLE_TO_MULTI[m] for m in methods]
+    multi.ratios = ratios
+    multi.trials = getattr(args, "trials", None)
+    multi.quick = getattr(args, "quick", False)
+    multi.no_trajectory = True
+    if multi.out is None:
+        multi.out = Path("results") / f"multi-{args.command}-E{e}"
+    return command(multi)
+
+
 def command(args: argparse.Namespace) -> int:
     """Run ``multi``; return the exit code."""
     from experiments.multi_report import MULTI_SUMMARY_MD, write_multi_report

@@ -96,3 +96,43 @@ def test_cli_dry_run_and_team_options(capsys):
     assert capsys.readouterr().out.startswith("108 episodes: 2 teams")
     assert main(["multi", "--dry-run", "--teams", "17x4"]) == 2  # argparse refuses
     assert main(["multi", "--dry-run", "--pursuers", "4"]) == 2  # needs --evaders
+
+
+def test_paper_and_run_take_evaders(capsys):
+    assert main(["run", "--pursuers", "3", "--evaders", "2", "--method", "pp", "--dry-run"]) == 0
+    assert capsys.readouterr().out.startswith("1 episodes: 1 teams x 1 ratios x 1 methods")
+    assert main(["paper", "--evaders", "2", "--dry-run", "--trials", "2"]) == 0
+    assert capsys.readouterr().out.startswith("72 episodes: 3 teams x 3 ratios x 4 methods")
+    assert main(["run", "--evaders", "2", "--method", "gut-greedy", "--dry-run"]) == 2
+    assert "no multi-evader form" in capsys.readouterr().err
+    # One evader: the single-evader command, unchanged.
+    assert main(["run", "--pursuers", "3", "--dry-run"]) == 0
+    assert "1 team sizes x 1 ratios" in capsys.readouterr().out
+
+
+def test_run_with_evaders_writes_multi_rows(tmp_path):
+    out = tmp_path / "r"
+    args = [
+        "run",
+        "--pursuers",
+        "2",
+        "--evaders",
+        "2",
+        "--method",
+        "pp",
+        "--ratio",
+        "1.5",
+        "--max-steps",
+        "30",
+        "--tracking",
+        "proportional",
+        "-j",
+        "1",
+        "--no-progress",
+        "--no-figures",
+        "--out",
+        str(out),
+    ]
+    assert main(args) == 0
+    rows = ResultStore(out / RESULTS_FILE, writable=False).rows()
+    assert len(rows) == 1 and rows[0]["method"] == "greedy-pp" and rows[0]["n_evaders"] == "2"
