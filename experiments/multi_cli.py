@@ -114,6 +114,14 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="capture distance in m (default 0.3)",
     )
     e.add_argument(
+        "--capture-pursuers",
+        type=positive_int,
+        default=None,
+        metavar="K",
+        help="an evader is captured when its K nearest pursuers meet the rule (default 1: "
+        "any pursuer within the capture distance)",
+    )
+    e.add_argument(
         "--no-trajectory", action="store_true", help="skip the 12v4 trajectory figure and GIF"
     )
     return p
@@ -144,6 +152,8 @@ def sweep_from_args(args: argparse.Namespace) -> MultiSweep:
         overrides["evader"] = args.evader
     if args.capture_distance is not None:
         overrides["capture_distance"] = args.capture_distance
+    if getattr(args, "capture_pursuers", None) is not None:
+        overrides["capture_pursuers"] = args.capture_pursuers
     changes = {
         "teams": _teams(args, base),
         "speed_ratios": tuple(args.ratios) if args.ratios else base.speed_ratios,

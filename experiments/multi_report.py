@@ -12,8 +12,12 @@ Per cell (P, E, speed ratio, method), over its episodes (:mod:`experiments.stats
 * ``path`` [m]: the pursuers' mean path length (energy per round);
 * safety: collisions, boundary violations and barrier fallbacks summed over the cell.
 
-GUT against each baseline of the same team and ratio: Welch and Mann-Whitney p-values of
-``time_censored`` (:func:`experiments.stats.compare_samples`).
+GUT against each baseline of the same team and ratio: the Mann-Whitney p-value of
+``time_censored`` (:func:`experiments.stats.compare_samples`). Pooled over the grid
+(:func:`paired_comparisons`): each of ``gut`` and ``gut-split-pp`` against every other
+method on the episodes they share (same team, ratio and trial, hence the same seed: common
+random numbers), the mean paired difference of ``time_censored``, the pairs it wins, and the
+Wilcoxon signed-rank test (two-sided; zero differences dropped).
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 from experiments.figures import draw_arena, new_figure, save_figure
 from experiments.stats import Estimate, compare_samples, describe, fmt, proportion
@@ -40,6 +45,8 @@ __all__ = [
     "MultiCell",
     "multi_cells",
     "multi_markdown",
+    "paired_comparisons",
+    "paired_markdown",
     "trajectory_figure",
     "write_multi_report",
 ]
@@ -162,6 +169,79 @@ def multi_markdown(cells: Sequence[MultiCell]) -> str:
             f"{_ci(c.evader_time)} | {_ci(c.path, 2)} | {c.collisions} / "
             f"{c.boundary_violations} / {c.safety_fallbacks} | "
             f"{'' if c.cell[3] == 'gut' else fmt(pv)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class PairedComparison:
+    """``reference`` against ``other`` over the episodes they share (see the module notes)."""
+
+    reference: str
+    other: str
+    pairs: int
+    mean_difference: float
+    wins: int
+    losses: int
+    p_value: float | None
+
+
+def _censored(row: dict[str, str]) -> float:
+    if row["captured"] == "True":
+        return float(row["capture_time"])
+    return int(row["steps"]) * constants.DT
+
+
+def paired_comparisons(rows: Sequence[dict[str, str]]) -> list[PairedComparison]:
+    """Pooled paired comparisons of ``gut`` and ``gut-split-pp`` with every other method."""
+    times: dict[tuple[str, str, str, str], dict[str, float]] = {}
+    for r in rows:
+        key = (r["n_pursuers"], r["n_evaders"], r["speed_ratio"], r["trial"])
+        times.setdefault(key, {})[r["method"]] = _censored(r)
+    methods = [m for m in MULTI_METHODS if any(m in v for v in times.values())]
+    out = []
+    for ref in ("gut", "gut-split-pp"):
+        if ref not in methods:
+            continue
+        for other in methods:
+            if other == ref:
+                continue
+            d = np.array([v[ref] - v[other] for v in times.values() if ref in v and other in v])
+            if d.size == 0:
+                continue
+            p = None
+            if np.any(d != 0.0):
+                p = float(stats.wilcoxon(d, zero_method="wilcox").pvalue)
+            out.append(
+                PairedComparison(
+                    reference=ref,
+                    other=other,
+                    pairs=int(d.size),
+                    mean_difference=float(d.mean()),
+                    wins=int(np.count_nonzero(d < 0)),
+                    losses=int(np.count_nonzero(d > 0)),
+                    p_value=p,
+                )
+            )
+    return out
+
+
+def _p(value: float | None) -> str:
+    if value is None:
+        return "n/a"
+    return f"{value:.1e}" if value < 1e-3 else f"{value:.3f}"
+
+
+def paired_markdown(comparisons: Sequence[PairedComparison]) -> str:
+    """Return the pooled paired comparisons as a Markdown table."""
+    lines = [
+        "| method | against | pairs | mean difference [s] | faster / slower | Wilcoxon p |",
+        "|---|---|---:|---:|---|---:|",
+    ]
+    for c in comparisons:
+        lines.append(
+            f"| {c.reference} | {c.other} | {c.pairs} | {c.mean_difference:+.2f} | "
+            f"{c.wins} / {c.losses} | {_p(c.p_value)} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -322,7 +402,10 @@ def write_multi_report(
         raise FileNotFoundError(f"no rows in {out / RESULTS_FILE}")
     cells = multi_cells(rows)
     write_atomic(out / MULTI_SUMMARY_CSV, _csv(cells))
-    write_atomic(out / MULTI_SUMMARY_MD, multi_markdown(cells))
+    pooled = paired_markdown(paired_comparisons(rows))
+    text = multi_markdown(cells) + "\nPooled over the grid, time until all are caught "
+    text += "(censored), paired by (team, ratio, trial):\n\n" + pooled
+    write_atomic(out / MULTI_SUMMARY_MD, text)
     if figures:
         for team in sorted({c.cell[:2] for c in cells}, key=lambda t: (t[1], t[0])):
             save_figure(_bars(cells, team), out / "figures" / f"multi_{team[0]}v{team[1]}")

@@ -127,7 +127,7 @@ class MultiSweep:
     teams: tuple[tuple[int, int], ...] = ((4, 2), (6, 2), (6, 3), (9, 3), (12, 4), (16, 4))
     speed_ratios: tuple[float, ...] = (0.8, 1.05, 1.5)
     methods: tuple[str, ...] = MULTI_METHODS
-    trials: int = 3
+    trials: int = 4
     base_seed: int = 0
     max_steps: int = 1500
     tracking: str = "mpc"
@@ -218,9 +218,9 @@ class MultiSweep:
 
 
 #: The ``multi`` command's defaults: the issue's six teams x the paper's three ratios x the
-#: five methods, three trials, a 1,500-step (49.5 s) cap, MPC tracking. Measured: about
-#: 13 minutes on 2 worker processes with the machine's load at 2-5 (README, "Several
-#: evaders").
+#: six multi-evader methods (with the ``gut-split-pp`` ablation), four trials (432
+#: episodes), a 1,500-step (49.5 s) cap, MPC tracking (README, "Several evaders", for the
+#: measured time).
 MULTI_SWEEP = MultiSweep()
 #: ``multi --quick``: two teams, the two extreme ratios, one trial, 600 steps.
 QUICK_MULTI_SWEEP = MultiSweep(

@@ -91,9 +91,9 @@ def test_run_resume_and_report(tmp_path):
 def test_cli_dry_run_and_team_options(capsys):
     assert main(["multi", "--dry-run", "--pursuers", "4", "6", "--evaders", "2"]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("108 episodes: 2 teams x 3 ratios x 6 methods x 3 trials")
+    assert out.startswith("144 episodes: 2 teams x 3 ratios x 6 methods x 4 trials")
     assert main(["multi", "--dry-run", "--evaders", "4"]) == 0
-    assert capsys.readouterr().out.startswith("108 episodes: 2 teams")
+    assert capsys.readouterr().out.startswith("144 episodes: 2 teams")
     assert main(["multi", "--dry-run", "--teams", "17x4"]) == 2  # argparse refuses
     assert main(["multi", "--dry-run", "--pursuers", "4"]) == 2  # needs --evaders
 
@@ -136,3 +136,32 @@ def test_run_with_evaders_writes_multi_rows(tmp_path):
     assert main(args) == 0
     rows = ResultStore(out / RESULTS_FILE, writable=False).rows()
     assert len(rows) == 1 and rows[0]["method"] == "greedy-pp" and rows[0]["n_evaders"] == "2"
+
+
+def test_paired_comparisons_pair_by_team_ratio_and_trial():
+    from scipy import stats
+
+    from experiments.multi_report import paired_comparisons
+
+    def row(method, trial, t, captured=True):
+        return {
+            "n_pursuers": "4",
+            "n_evaders": "2",
+            "speed_ratio": "1.05",
+            "trial": str(trial),
+            "method": method,
+            "captured": str(captured),
+            "capture_time": str(t) if captured else "",
+            "steps": "100",
+        }
+
+    gut = [2.0, 3.0, 4.0, 5.0, 6.0]
+    pp = [3.0, 3.5, 4.5, 7.0, 9.0]
+    rows = [row("gut", k, t) for k, t in enumerate(gut)]
+    rows += [row("greedy-pp", k, t) for k, t in enumerate(pp)]
+    rows.append(row("greedy-pp", 9, 0.0, captured=False))  # no gut partner: not paired
+    (c,) = paired_comparisons(rows)
+    assert (c.reference, c.other, c.pairs, c.wins, c.losses) == ("gut", "greedy-pp", 5, 5, 0)
+    assert c.mean_difference == pytest.approx(-1.4)
+    diffs = [a - b for a, b in zip(gut, pp, strict=True)]
+    assert c.p_value == pytest.approx(stats.wilcoxon(diffs).pvalue)
