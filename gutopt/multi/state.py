@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 from gutopt._validation import as_array, check_positive, check_speed, fail
 from gutopt.geometry import ARENA, Box, check_box
 from gutopt.pursuit import PursuitState
+from gutopt.pursuit.state import BOX_TOLERANCE
 
 __all__ = ["MultiState"]
 
@@ -39,6 +40,12 @@ class MultiState:
         The arena [m].
     time : float
         Episode time [s], >= 0.
+
+    Raises
+    ------
+    ValueError
+        On wrong shapes, non-finite values, a robot outside the box (beyond the
+        single-evader snapshot's tolerance), or speeds out of range.
     """
 
     pursuers: NDArray[np.float64]
@@ -58,6 +65,18 @@ class MultiState:
         if c.shape != (e.shape[1],) or c.dtype != bool:
             fail("captured", f"a bool array of shape ({e.shape[1]},)", self.captured)
         check_box(self.box)
+        b, tol = self.box, BOX_TOLERANCE  # the single-evader snapshot's tolerance
+        loose = Box(b.xmin - tol, b.xmax + tol, b.ymin - tol, b.ymax + tol)
+        for name, arr, raw in (("pursuers", p, self.pursuers), ("evaders", e, self.evaders)):
+            outside = np.flatnonzero(~loose.contains(arr[:2]))
+            if outside.size:
+                where = arr[:2, outside].T.tolist()
+                fail(
+                    name,
+                    f"inside the box (to {tol} m)",
+                    raw,
+                    shown=f"robots {outside.tolist()} at {where}",
+                )
         object.__setattr__(self, "pursuers", _frozen(p))
         object.__setattr__(self, "evaders", _frozen(e))
         object.__setattr__(self, "evader_velocities", _frozen(v))
@@ -109,12 +128,28 @@ class MultiState:
             The group's own clock [s] (time since it was formed: the formation radius
             schedule and the decision period run on it).
         """
-        return PursuitState(
-            self.pursuers[:, pursuers],
-            self.evaders[:, evader],
-            self.evader_velocities[:, evader],
+        pursuer_poses = self.pursuers[:, pursuers]  # a fancy-indexed copy: writeable
+        pursuer_poses.setflags(write=False)
+        return _trusted_pursuit_state(
+            pursuers=pursuer_poses,
+            evader=self.evaders[:, evader],  # read-only views of validated arrays
+            evader_velocity=self.evader_velocities[:, evader],
             pursuer_speed=self.pursuer_speed,
             evader_speed=self.evader_speed,
             box=self.box,
-            time=time,
+            time=float(time),
         )
+
+
+def _trusted_pursuit_state(**values: object) -> PursuitState:
+    """Build a :class:`PursuitState` of values this snapshot validated, without re-checking.
+
+    The fields are exactly the ones ``PursuitState(**values)`` would store (read-only float64
+    arrays, floats; the box test of every robot was made when the snapshot was built), so the
+    result equals the validated constructor's (tested); it saves its per-group cost every
+    control step.
+    """
+    state = object.__new__(PursuitState)
+    for name, value in values.items():
+        object.__setattr__(state, name, value)
+    return state

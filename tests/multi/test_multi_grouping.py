@@ -207,3 +207,39 @@ def test_multi_voronoi_references_lie_on_the_bisector_with_the_nearest_evader():
     moved = np.hypot(*(r - e)) > 1e-9  # neighbours: an edge midpoint, not the evader
     assert moved.all()
     np.testing.assert_allclose(np.hypot(*(r - p)), np.hypot(*(r - e)), atol=1e-9)
+
+
+def test_group_state_equals_the_validated_pursuit_state():
+    from dataclasses import fields
+
+    from gutopt.pursuit import PursuitState
+
+    s = state(
+        [(-1.0, 0.5), (0.8, -0.6), (0.2, 0.9)],
+        [(0.1, 0.05), (1.0, -0.5)],
+        velocities=[[0.05, 0.0], [0.01, -0.1]],
+    )
+    idx = np.array([2, 0])
+    fast = s.group_state(idx, 1, 3.5)
+    slow = PursuitState(
+        s.pursuers[:, idx],
+        s.evaders[:, 1],
+        s.evader_velocities[:, 1],
+        pursuer_speed=VP,
+        evader_speed=VE,
+        time=3.5,
+    )
+    for f in fields(PursuitState):
+        a, b = getattr(fast, f.name), getattr(slow, f.name)
+        if isinstance(b, np.ndarray):
+            assert a.dtype == b.dtype and not a.flags.writeable
+            np.testing.assert_array_equal(a, b)
+        else:
+            assert a == b and type(a) is type(b)
+
+
+def test_state_refuses_robots_outside_the_arena():
+    with pytest.raises(ValueError, match="evaders must be inside the box"):
+        state([(0.0, 0.0)], [(1.7, 0.0)])
+    with pytest.raises(ValueError, match="captured"):
+        MultiState(np.zeros((3, 1)), np.zeros((3, 2)), np.zeros((2, 2)), np.zeros(2), VP, VE)
