@@ -243,3 +243,28 @@ def test_state_refuses_robots_outside_the_arena():
         state([(0.0, 0.0)], [(1.7, 0.0)])
     with pytest.raises(ValueError, match="captured"):
         MultiState(np.zeros((3, 1)), np.zeros((3, 2)), np.zeros((2, 2)), np.zeros(2), VP, VE)
+
+
+def test_a_grouping_game_that_fails_keeps_the_groups_or_falls_back_to_proximity():
+    from gutopt.games import SolverError
+
+    class Failing:
+        def decide(self, state):
+            raise SolverError("HiGHS status: test")
+
+    s = state([(-1.3, 0.5), (-1.3, -0.5), (1.3, 0.5), (1.3, -0.5)], [(-1.0, 0.0), (1.0, 0.0)])
+    c = gut()
+    c.tree = Failing()
+    cmd = c.command(s)  # no groups yet: the proximity split
+    np.testing.assert_array_equal(cmd.assignment, c.model.assignment(s, "proximity"))
+    assert len(c.failures) == 1 and "HiGHS" in c.failures[0].error and not c.decisions
+    assert np.all(np.isfinite(cmd.references))
+    later = c.command(
+        state(
+            [(-1.2, 0.5), (-1.3, -0.4), (1.3, 0.5), (1.3, -0.5)],
+            [(-1.0, 0.0), (1.0, 0.0)],
+            time=1.0,
+        )
+    )
+    np.testing.assert_array_equal(later.assignment, cmd.assignment)  # kept in force
+    assert len(c.failures) == 2
