@@ -430,6 +430,9 @@ def _plot_command(args: argparse.Namespace) -> int:
     from experiments.artifacts import write_figures
     from experiments.backends import LocalBackend
 
+    if multi_cli.is_multi_results(args.directory):  # a ``multi`` directory: its own figures
+        return multi_cli.replot(args.directory)
+
     with LocalBackend(args.jobs) as backend:
         report = write_figures(
             args.directory,
@@ -445,6 +448,9 @@ def _plot_command(args: argparse.Namespace) -> int:
 
 def _report_command(args: argparse.Namespace) -> int:
     from experiments.report import SUMMARY_MD, write_report
+
+    if multi_cli.is_multi_results(args.directory):  # a ``multi`` directory: its own summary
+        return multi_cli.rereport(args.directory)
 
     if not 0.0 < args.confidence < 1.0:
         raise UsageError(f"--confidence must be in (0, 1), got {args.confidence}")

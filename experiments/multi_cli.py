@@ -225,6 +225,38 @@ def command_for_evaders(args: argparse.Namespace) -> int:
     return command(multi)
 
 
+def is_multi_results(directory: Path) -> bool:
+    """Whether ``directory`` holds ``multi`` results (its ``sweep.json`` says so)."""
+    import json
+
+    from experiments.multi_sweep import SWEEP_FILE
+
+    try:
+        meta = json.loads((Path(directory) / SWEEP_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(meta, dict) and "multi" in meta
+
+
+def rereport(directory: Path) -> int:
+    """``report DIR`` of a ``multi`` directory: rewrite and print its summary."""
+    from experiments.multi_report import MULTI_SUMMARY_MD, write_multi_report
+
+    write_multi_report(directory, figures=False)
+    print((Path(directory) / MULTI_SUMMARY_MD).read_text(encoding="utf-8"))
+    return EXIT_OK
+
+
+def replot(directory: Path) -> int:
+    """``plot DIR`` of a ``multi`` directory: rewrite its bar figures (and the summary)."""
+    from experiments.multi_report import write_multi_report
+
+    cells = write_multi_report(directory, figures=True)
+    teams = {c.cell[:2] for c in cells}
+    print(f"{len(teams)} team figures in {Path(directory) / 'figures'}")
+    return EXIT_OK
+
+
 def command(args: argparse.Namespace) -> int:
     """Run ``multi``; return the exit code."""
     from experiments.multi_report import MULTI_SUMMARY_MD, write_multi_report

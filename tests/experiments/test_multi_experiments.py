@@ -72,6 +72,9 @@ def test_run_resume_and_report(tmp_path):
         with pytest.raises(ResultsExistError, match="other settings"):
             other = TINY.with_changes(max_steps=41)
             run_multi_sweep(other, tmp_path, backend=backend, resume=True, progress=False)
+    assert main(["report", str(tmp_path)]) == 0  # report DIR knows a multi directory
+    assert main(["plot", str(tmp_path)]) == 0
+    assert (tmp_path / "figures" / "multi_3v2.png").exists()
     cells = write_multi_report(tmp_path, figures=False)
     assert {c.cell for c in cells} == {
         (2, 1, 1.5, "greedy-pp"),
