@@ -167,3 +167,17 @@ def test_decision_layer_imports_neither_mpc_nor_safety(module):
         "scipy",
         "gutopt",
     }, names
+
+
+@pytest.mark.parametrize("method", ["gut", "voronoi"])
+def test_twenty_robots_stay_safe_and_regroup_after_captures(method):
+    cfg = MultiConfig(n_pursuers=16, n_evaders=4, method=method, max_steps=250, seed=2, **FAST)
+    r = run_multi_episode(cfg)
+    assert r.collisions == 0 and r.boundary_violations == 0 and r.actuator_violations == 0
+    assert r.min_pair_distance >= 0.12 - 1e-6
+    assert r.n_captured >= 1
+    if method == "gut":
+        reasons = [d.reason for d in r.decisions]
+        regroups = reasons.count("capture")  # a capture of a chased evader forces one
+        assert reasons[0] == "first" and regroups <= r.n_captured
+        assert r.n_captured < 2 or regroups >= 1
