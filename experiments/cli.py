@@ -9,6 +9,7 @@ Commands
 ``robustness`` the claims under varied settings (:mod:`experiments.robustness_cli`);
 ``tune``    the GUT's payoff coefficients by Optuna, tested on held-out seeds
 (:mod:`experiments.tune_cli`).
+``multi``   several evaders, P + E <= 20 (:mod:`experiments.multi_cli`).
 
 Exit codes: 0 success, 1 an episode failed (finished rows are kept; rerun with
 ``--resume``), 2 bad arguments or an unusable results directory (one message naming the
@@ -29,7 +30,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from experiments import robustness_cli, tune_cli
+from experiments import multi_cli, robustness_cli, tune_cli
 from experiments.arguments import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -100,6 +101,14 @@ def _add_episode_options(e: argparse._ArgumentGroup) -> None:
     )
     e.add_argument("--evader", choices=EVADERS, default=None, help="evader policy")
     e.add_argument(
+        "--evaders",
+        type=positive_int,
+        default=1,
+        metavar="E",
+        help="evaders (default 1); E > 1 runs the teams against E evaders with the "
+        "multi-evader methods (cb, pp as greedy-cb, greedy-pp), as the multi command",
+    )
+    e.add_argument(
         "--initial-poses",
         choices=("paper", "random"),
         default=None,
@@ -141,6 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_report_command(sub)
     robustness_cli.add_parser(sub)
     tune_cli.add_parser(sub)
+    multi_cli.add_parser(sub)
     return parser
 
 
@@ -335,6 +345,8 @@ def _run_sweep_command(args: argparse.Namespace) -> int:
     from experiments.report import SUMMARY_MD
     from experiments.store import results_lock
 
+    if args.evaders > 1:  # several evaders: the multi command's machinery
+        return multi_cli.command_for_evaders(args)
     sweep = sweep_from_args(args)
     out = args.out if args.out is not None else _default_out(args)
     if args.dry_run:
@@ -421,6 +433,9 @@ def _plot_command(args: argparse.Namespace) -> int:
     from experiments.artifacts import write_figures
     from experiments.backends import LocalBackend
 
+    if multi_cli.is_multi_results(args.directory):  # a ``multi`` directory: its own figures
+        return multi_cli.replot(args.directory)
+
     with LocalBackend(args.jobs) as backend:
         report = write_figures(
             args.directory,
@@ -437,6 +452,9 @@ def _plot_command(args: argparse.Namespace) -> int:
 def _report_command(args: argparse.Namespace) -> int:
     from experiments.report import SUMMARY_MD, write_report
 
+    if multi_cli.is_multi_results(args.directory):  # a ``multi`` directory: its own summary
+        return multi_cli.rereport(args.directory)
+
     if not 0.0 < args.confidence < 1.0:
         raise UsageError(f"--confidence must be in (0, 1), got {args.confidence}")
     write_report(args.directory, confidence=args.confidence)
@@ -451,6 +469,7 @@ _COMMANDS = {
     "report": _report_command,
     "robustness": robustness_cli.command,
     "tune": tune_cli.command,
+    "multi": multi_cli.command,
 }
 
 
