@@ -26,7 +26,7 @@ import casadi as ca
 
 from mpc.settings import MPCSettings
 
-__all__ = ["BuildReport", "cache_key", "compiled_function", "load_compiled"]
+__all__ = ["BuildReport", "cache_key", "compiled_function", "find_compiler", "load_compiled"]
 
 _LOG = logging.getLogger("mpc.codegen")
 
@@ -60,11 +60,21 @@ def _cache_dir(settings: MPCSettings) -> Path:
     return Path(env) if env else Path.home() / ".cache" / "mpc-codegen"
 
 
-def _compiler() -> str:
+def find_compiler() -> str | None:
+    """Return the C compiler :func:`load_compiled` would use (``$CC``, gcc, cc), or None."""
     for candidate in (os.environ.get("CC"), "gcc", "cc"):
         if candidate and shutil.which(candidate):
             return candidate
-    raise RuntimeError("MPCSettings(codegen=True) needs a C compiler ($CC, gcc or cc); none found")
+    return None
+
+
+def _compiler() -> str:
+    compiler = find_compiler()
+    if compiler is None:
+        raise RuntimeError(
+            "MPCSettings(codegen=True) needs a C compiler ($CC, gcc or cc); none found"
+        )
+    return compiler
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

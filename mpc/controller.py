@@ -16,15 +16,26 @@ from mpc.codegen import BuildReport, load_compiled
 from mpc.models import RobotModel, SingleIntegratorModel, UnicycleModel
 from mpc.reference import Reference, as_reference, moving_positions
 from mpc.settings import MPCSettings
-from mpc.solution import MPCSolution, SolveStatus
+from mpc.solution import STATUS_ORDER, BatchSolution, MPCSolution, SolveStatus
 from mpc.terminal import single_integrator_terminal_cost, unicycle_terminal_cost
 from mpc.transcription import Transcription, transcribe
+from mpc.warm import WarmStarts
 from mpc.workspace import Workspace
 
 __all__ = ["SingleIntegratorMPC", "TrackingMPC", "UnicycleMPC"]
 
 FloatArray = NDArray[np.float64]
+_Bounds = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
 _BOUND_SLACK = 1e-7  # absolute slack when checking solver output against the bounds
+_OPTIMAL, _ITERATION_LIMIT, _SHIFTED, _BRAKE = (
+    STATUS_ORDER.index(s)
+    for s in (
+        SolveStatus.OPTIMAL,
+        SolveStatus.ITERATION_LIMIT,
+        SolveStatus.FALLBACK_SHIFTED,
+        SolveStatus.FALLBACK_BRAKE,
+    )
+)
 
 
 @dataclass(slots=True, eq=False)
@@ -119,16 +130,27 @@ class TrackingMPC:
             )
         self._maps: dict[int, ca.Function] = {}
         self._workspaces: dict[int, Workspace] = {}
-        # Warm start of a robot: one row (plan (nu, N) row-major, lam_x, lam_g) of the batch
-        # it was solved in; the previous input (for the rate cost) is the plan's column 0.
-        self._warm: dict[Hashable, FloatArray] = {}
+        # The bounds written into each workspace's bound arrays, by batch size: rewritten
+        # only when a call's limits differ (they are constant in a closed loop).
+        self._written_bounds: dict[int, bytes] = {}
+        self._warm = WarmStarts()
         n, nu = self.settings.horizon, self.model.nu
         self._g_rows: FloatArray = self.model.constraint_matrix()
         self._n_rows_stage = self._g_rows.shape[0]
         self._dims = (n, nu, self.model.nx)
+        self._steps = np.arange(n + 1) * self.settings.dt
+        # The last call's limits and the bounds computed from them (see _bounds).
+        self._bounds_key: bytes | None = None
+        self._bounds_value: tuple[_Bounds, tuple[FloatArray, FloatArray]] | None = None
 
     def _terminal_cost(self) -> FloatArray:
         raise NotImplementedError
+
+    def __getstate__(self) -> dict[str, object]:
+        # Workspaces unpickle with fresh (zero) arrays: their bounds must be written again.
+        state = self.__dict__.copy()
+        state["_written_bounds"] = {}
+        return state
 
     # ------------------------------------------------------------------ public API
     @property
@@ -139,7 +161,7 @@ class TrackingMPC:
     @property
     def warm_ids(self) -> frozenset[Hashable]:
         """Robot ids that currently have a warm start."""
-        return frozenset(self._warm)
+        return self._warm.ids
 
     def reset(self, ids: Hashable | Sequence[Hashable] | None = None) -> None:
         """Drop warm starts (and the remembered previous input) of ``ids``; None drops all.
@@ -155,8 +177,7 @@ class TrackingMPC:
             return
         if isinstance(ids, (str, bytes)) or not isinstance(ids, Sequence):
             ids = [ids]
-        for robot in ids:
-            self._warm.pop(robot, None)
+        self._warm.clear(list(ids))
 
     def solve(
         self,
@@ -198,9 +219,15 @@ class TrackingMPC:
         if x.shape != (nx,):
             raise ValueError(f"state must have shape ({nx},), got shape {x.shape}")
         check_hashable(robot_id, "robot_id")
-        return self._solve(
-            x[:, None], [reference], [robot_id], max_speed, max_angular_speed, batched=False
-        )[0]
+        x0 = self._finite_states(x[:, None])
+        refs = self._references([reference])
+        v_lim, w_lim = self._call_limits(max_speed, max_angular_speed, 1)
+        batch, work = self._solve_arrays(x0, refs, (robot_id,), v_lim, w_lim)
+        iterations = None
+        if work is not None:
+            count = work.stats().get("iter_count")
+            iterations = int(count) if isinstance(count, (int, float)) else None
+        return self._solutions(batch, iterations)[0]
 
     def solve_many(
         self,
@@ -240,10 +267,7 @@ class TrackingMPC:
         ValueError
             On inputs of the wrong shape, non-finite values, duplicate ids or bad limits.
         """
-        nx = self.model.nx
-        x = as_numeric_array(states, "states")
-        if x.ndim != 2 or x.shape[0] != nx or x.shape[1] < 1:
-            raise ValueError(f"states must have shape ({nx}, M) with M >= 1, got shape {x.shape}")
+        x = self._states(states)
         m = x.shape[1]
         if not isinstance(references, Sequence) or isinstance(references, str | bytes):
             raise ValueError(
@@ -255,23 +279,124 @@ class TrackingMPC:
                 f"references must be a sequence of {m} references (one per column), got "
                 f"{len(references)} references"
             )
-        if ids is None:
-            ids = list(range(m))
-        else:
-            if isinstance(ids, str | bytes) or not isinstance(ids, Sequence | np.ndarray):
-                raise ValueError(
-                    f"ids must be a sequence of {m} distinct hashable robot ids, got {ids!r}"
-                )
-            ids = list(ids)
-            if len(ids) != m:
-                raise ValueError(f"ids must have {m} entries, got {len(ids)}: {ids!r}")
-            for robot in ids:
-                check_hashable(robot, "ids entries")
-            if len(set(ids)) != m:
-                raise ValueError(f"ids must be distinct, got {ids!r}")
-        return self._solve(x, list(references), ids, max_speed, max_angular_speed, batched=True)
+        robot_ids = self._ids(ids, m)
+        x0 = self._finite_states(x)
+        v_lim, w_lim = self._call_limits(max_speed, max_angular_speed, m)
+        refs = self._references(list(references))
+        batch, _ = self._solve_arrays(x0, refs, robot_ids, v_lim, w_lim)
+        return self._solutions(batch, None)
 
-    # ------------------------------------------------------------------ internals
+    def solve_batch(
+        self,
+        states: ArrayLike,
+        positions: ArrayLike,
+        velocities: ArrayLike | None = None,
+        ids: Sequence[Hashable] | None = None,
+        max_speed: float | ArrayLike | None = None,
+        max_angular_speed: float | ArrayLike | None = None,
+    ) -> BatchSolution:
+        """Plan for M robots tracking points given as arrays; the plans as arrays.
+
+        The same solve as :meth:`solve_many` with ``Reference.point`` (or, with
+        ``velocities``, ``Reference.moving``) references, to the last bit, without one
+        reference or solution object per robot: the closed loop's fast path.
+
+        Parameters
+        ----------
+        states : array_like
+            Measured states, shape (nx, M).
+        positions : array_like
+            Reference positions, shape (2, M) [m]: robot j tracks column j (fixed, or
+            moving from it with ``velocities``), or shape (2, horizon + 1, M): explicit
+            trajectories (as ``Reference.trajectory``).
+        velocities : array_like, optional
+            Shape (2, M): constant velocities of the reference points [m/s]; None: fixed
+            points (not allowed with trajectories).
+        ids, max_speed, max_angular_speed
+            As for :meth:`solve_many`.
+
+        Returns
+        -------
+        BatchSolution
+            ``u0`` (nu, M), plans, predictions, status codes, costs.
+
+        Raises
+        ------
+        ValueError
+            On inputs of the wrong shape, non-finite values, duplicate ids or bad limits.
+        """
+        x = self._states(states)
+        m = x.shape[1]
+        n = self.settings.horizon
+        p = as_numeric_array(positions, "positions")
+        if p.shape == (2, n + 1, m):
+            if velocities is not None:
+                raise ValueError("velocities must be None with trajectory positions (2, N+1, M)")
+            refs = p
+        elif p.shape == (2, m):
+            if velocities is None:
+                v = np.zeros((2, m))
+            else:
+                v = as_numeric_array(velocities, "velocities")
+                if v.shape != (2, m):
+                    raise ValueError(f"velocities must have shape (2, {m}), got shape {v.shape}")
+            refs = p[:, None, :] + v[:, None, :] * self._steps[None, :, None]
+        else:
+            raise ValueError(
+                f"positions must have shape (2, {m}) or (2, {n + 1}, {m}), got shape {p.shape}"
+            )
+        if not np.isfinite(refs).all():
+            raise ValueError(f"positions and velocities must be finite, got {p!r}, {velocities!r}")
+        robot_ids = self._ids(ids, m)
+        x0 = self._finite_states(x)
+        v_lim, w_lim = self._call_limits(max_speed, max_angular_speed, m)
+        return self._solve_arrays(x0, refs, robot_ids, v_lim, w_lim)[0]
+
+    # ------------------------------------------------------------------ validation
+    def _states(self, states: ArrayLike) -> FloatArray:
+        nx = self.model.nx
+        x = as_numeric_array(states, "states")
+        if x.ndim != 2 or x.shape[0] != nx or x.shape[1] < 1:
+            raise ValueError(f"states must have shape ({nx}, M) with M >= 1, got shape {x.shape}")
+        return x
+
+    @staticmethod
+    def _finite_states(x0: FloatArray) -> FloatArray:
+        if not np.isfinite(x0).all():
+            raise ValueError(f"state(s) must be finite, got {x0!r}")
+        return x0
+
+    @staticmethod
+    def _ids(ids: Sequence[Hashable] | None, m: int) -> tuple[Hashable, ...]:
+        if ids is None:
+            return tuple(range(m))
+        if isinstance(ids, str | bytes) or not isinstance(ids, Sequence | np.ndarray):
+            raise ValueError(
+                f"ids must be a sequence of {m} distinct hashable robot ids, got {ids!r}"
+            )
+        robot_ids = tuple(ids)
+        if len(robot_ids) != m:
+            raise ValueError(
+                f"ids must have {m} entries, got {len(robot_ids)}: {list(robot_ids)!r}"
+            )
+        for robot in robot_ids:
+            check_hashable(robot, "ids entries")
+        if len(set(robot_ids)) != m:
+            raise ValueError(f"ids must be distinct, got {list(robot_ids)!r}")
+        return robot_ids
+
+    def _call_limits(
+        self,
+        max_speed: float | ArrayLike | None,
+        max_angular_speed: float | ArrayLike | None,
+        m: int,
+    ) -> tuple[FloatArray, FloatArray]:
+        settings = self.settings
+        return (
+            self._limits(max_speed, settings.max_speed, m, "max_speed"),
+            self._limits(max_angular_speed, settings.max_angular_speed, m, "max_angular_speed"),
+        )
+
     def _limits(self, value: float | ArrayLike | None, cap: float, m: int, name: str) -> FloatArray:
         if value is None:
             return np.full(m, cap)
@@ -287,6 +412,7 @@ class TrackingMPC:
             raise ValueError(f"{name} must be finite and in [0, {cap}], got {array!r}")
         return array
 
+    # ------------------------------------------------------------------ internals
     def _fused_map(self, m: int) -> ca.Function:
         if m not in self._maps:
             threads = min(self.settings.threads, m)
@@ -302,6 +428,7 @@ class TrackingMPC:
         if work is None:
             work = Workspace(self._fused if m == 1 else self._fused_map(m))
             self._workspaces[m] = work
+            self._written_bounds.pop(m, None)
         return work
 
     def _references(self, references: list[Reference | ArrayLike]) -> FloatArray:
@@ -324,15 +451,32 @@ class TrackingMPC:
             refs[:, :, j] = positions
         return refs
 
+    def _bounds(
+        self, v_lim: FloatArray, w_lim: FloatArray
+    ) -> tuple[_Bounds, tuple[FloatArray, FloatArray], bytes]:
+        """Return the model's bounds and solver box for these limits (cached while equal)."""
+        key = v_lim.tobytes() + w_lim.tobytes()
+        if key != self._bounds_key or self._bounds_value is None:
+            bounds = self.model.input_bounds(v_lim, w_lim)
+            self._bounds_value = (bounds, self.model.solver_box(bounds[0], bounds[1]))
+            self._bounds_key = key
+        bounds, box = self._bounds_value
+        return bounds, box, key
+
     def _guess(
         self,
         x0: FloatArray,
         refs: FloatArray,
-        warm: list[FloatArray | None],
+        previous: FloatArray | None,
+        warm: NDArray[np.bool_] | None,
         v_lim: FloatArray,
         w_lim: FloatArray,
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Return initial inputs (nu, N, M), multipliers and previous inputs of a batch."""
+        """Return initial inputs (nu, N, M), multipliers and previous inputs of a batch.
+
+        ``previous`` holds the stored rows of the warm robots, ``warm`` says which they are
+        (None: all; see :meth:`mpc.warm.WarmStarts.lookup`).
+        """
         n, nu, _ = self._dims
         m = x0.shape[1]
         size, rows = nu * n, self._n_rows_stage
@@ -340,71 +484,57 @@ class TrackingMPC:
         lam_x = np.zeros((size, m))
         lam_g = np.zeros((self._problem.n_rows, m))
         u_prev = np.zeros((nu, m))
-        stored = [entry for entry in warm if entry is not None]
-        hot: list[int] | slice = slice(None)  # all warm: a slice indexes fastest
-        if len(stored) < m:
-            hot = [j for j, entry in enumerate(warm) if entry is not None]
-            cold = [j for j, entry in enumerate(warm) if entry is None]
+        hot: NDArray[np.intp] | slice = slice(None)  # all warm: a slice indexes fastest
+        if warm is not None:
+            hot = np.flatnonzero(warm)
+            cold = np.flatnonzero(~warm)
             guess[:, :, cold] = self.model.initial_guess(
                 x0[:, cold], refs[:, :, cold], v_lim[cold], w_lim[cold]
             )
-        if stored:  # shift by one step, repeat the last input
-            previous = np.stack(stored, axis=1)
-            inputs = previous[:size].reshape(nu, n, -1)
+        if previous is not None:  # shift by one step, repeat the last input
+            stored = previous.T
+            inputs = stored[:size].reshape(nu, n, -1)
             guess[:, :-1, hot] = inputs[:, 1:]
             guess[:, -1, hot] = inputs[:, -1]
             u_prev[:, hot] = inputs[:, 0]
-            lam_x[:-nu, hot] = previous[size + nu : 2 * size]
+            lam_x[:-nu, hot] = stored[size + nu : 2 * size]
             if rows:
-                lam_g[:-rows, hot] = previous[2 * size + rows :]
+                lam_g[:-rows, hot] = stored[2 * size + rows :]
         return guess, lam_x, lam_g, u_prev
 
-    def _solve(
+    def _solve_arrays(
         self,
         x0: FloatArray,
-        references: list[Reference | ArrayLike],
-        ids: list[Hashable],
-        max_speed: float | ArrayLike | None,
-        max_angular_speed: float | ArrayLike | None,
-        batched: bool,
-    ) -> list[MPCSolution]:
-        settings, model = self.settings, self.model
-        m = x0.shape[1]
-        if not np.isfinite(x0).all():
-            raise ValueError(f"state(s) must be finite, got {x0!r}")
-        v_lim = self._limits(max_speed, settings.max_speed, m, "max_speed")
-        w_lim = self._limits(max_angular_speed, settings.max_angular_speed, m, "max_angular_speed")
-        refs = self._references(references)
-
-        bounds = model.input_bounds(v_lim, w_lim)
-        warm = [self._warm.get(robot) for robot in ids]
-        guess, lam_x, lam_g, u_prev = self._guess(x0, refs, warm, v_lim, w_lim)
+        refs: FloatArray,
+        ids: tuple[Hashable, ...],
+        v_lim: FloatArray,
+        w_lim: FloatArray,
+    ) -> tuple[BatchSolution, Workspace | None]:
+        """Solve a validated batch: guess, evaluate, check, fall back, store warm starts."""
+        model = self.model
+        bounds, solver_box, key = self._bounds(v_lim, w_lim)
+        previous, warm = self._warm.lookup(ids)
+        guess, lam_x, lam_g, u_prev = self._guess(x0, refs, previous, warm, v_lim, w_lim)
         guess = model.project(guess, *bounds)
-        solver_box = model.solver_box(bounds[0], bounds[1])
 
         start = time.perf_counter()
-        work = self._evaluate(m, x0, refs, guess, lam_x, lam_g, u_prev, bounds, solver_box)
+        work = self._evaluate(x0, refs, guess, lam_x, lam_g, u_prev, bounds, solver_box, key)
         elapsed = time.perf_counter() - start
-        iterations = None
-        if work is not None and not batched:
-            count = work.stats().get("iter_count")
-            iterations = int(count) if isinstance(count, (int, float)) else None
-        was_warm = np.array([entry is not None for entry in warm])
-        return self._results(
-            x0, ids, work, guess, was_warm, bounds, solver_box, elapsed, iterations
-        )
+        m = x0.shape[1]
+        was_warm = np.ones(m, dtype=bool) if warm is None else warm
+        return self._results(x0, ids, work, guess, was_warm, bounds, solver_box, elapsed), work
 
     def _evaluate(
         self,
-        m: int,
         x0: FloatArray,
         refs: FloatArray,
         guess: FloatArray,
         lam_x: FloatArray,
         lam_g: FloatArray,
         u_prev: FloatArray,
-        bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        bounds: _Bounds,
         solver_box: tuple[FloatArray, FloatArray],
+        key: bytes,
     ) -> Workspace | None:
         """Run the solver for a batch of M; the workspace, or None if anything failed.
 
@@ -413,6 +543,7 @@ class TrackingMPC:
         documented fallback, never an exception on the command path.
         """
         n, nu, nx = self._dims
+        m = x0.shape[1]
         try:
             # Solver layout (one row per robot): U = (u_0, u_1, ...), P = (x_0, r_0..r_N,
             # u_prev).
@@ -422,11 +553,15 @@ class TrackingMPC:
             params[:, :nx] = x0.T
             params[:, nx : nx + 2 * (n + 1)] = refs.T.reshape(m, 2 * (n + 1))
             params[:, nx + 2 * (n + 1) :] = u_prev.T
-            lbx.reshape(m, n, nu)[:] = solver_box[0].T[:, None, :]
-            ubx.reshape(m, n, nu)[:] = solver_box[1].T[:, None, :]
+            if self._written_bounds.get(m) != key:
+                self._written_bounds.pop(m, None)
+                lbx.reshape(m, n, nu)[:] = solver_box[0].T[:, None, :]
+                ubx.reshape(m, n, nu)[:] = solver_box[1].T[:, None, :]
+                if self._n_rows_stage:
+                    lbg.reshape(m, n, -1)[:] = bounds[2].T[:, None, :]
+                    ubg.reshape(m, n, -1)[:] = bounds[3].T[:, None, :]
+                self._written_bounds[m] = key
             if self._n_rows_stage:
-                lbg.reshape(m, n, -1)[:] = bounds[2].T[:, None, :]
-                ubg.reshape(m, n, -1)[:] = bounds[3].T[:, None, :]
                 lam_g0[:] = lam_g.T
             lam_x0[:] = lam_x.T
             return work if work() else None
@@ -436,15 +571,14 @@ class TrackingMPC:
     def _results(
         self,
         x0: FloatArray,
-        ids: list[Hashable],
+        ids: tuple[Hashable, ...],
         work: Workspace | None,
         guess: FloatArray,
         was_warm: NDArray[np.bool_],
-        bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        bounds: _Bounds,
         solver_box: tuple[FloatArray, FloatArray],
         elapsed: float,
-        iterations: int | None,
-    ) -> list[MPCSolution]:
+    ) -> BatchSolution:
         """Check each robot's answer, pick its plan or fallback, store warm starts."""
         m = x0.shape[1]
         out = (
@@ -454,23 +588,38 @@ class TrackingMPC:
         )
         good = self._acceptable(out, was_warm, bounds, solver_box)
         self._choose_plans(x0, out, good, was_warm, guess, bounds)
-        statuses = self._statuses(out.stationarity, good, was_warm)
-        store = self._store_warm_starts(ids, out, good)
-        n, nu, _ = self._dims
-        size = nu * n
-        u0 = out.inputs[:, 0, :].T.copy()
-        predicted = out.states.transpose(2, 0, 1).copy()
-        per_robot_time = elapsed / m
+        codes = self._status_codes(out.stationarity, good, was_warm)
+        self._store_warm_starts(ids, out, good)
+        return BatchSolution(
+            u0=out.inputs[:, 0, :].copy(),
+            inputs=out.inputs,
+            predicted_states=out.states,
+            codes=codes,
+            cost=out.cost,
+            stationarity=out.stationarity,
+            solve_time=elapsed,
+        )
+
+    @staticmethod
+    def _solutions(batch: BatchSolution, iterations: int | None) -> list[MPCSolution]:
+        """One :class:`MPCSolution` per robot of a batch (copies: nothing aliases the batch)."""
+        m = batch.codes.size
+        u0 = batch.u0.T.copy()
+        inputs = batch.inputs.transpose(2, 0, 1).copy()
+        predicted = batch.predicted_states.transpose(2, 0, 1).copy()
+        per_robot_time = batch.solve_time / m
+        statuses = batch.statuses
+        cost, stationarity = batch.cost.tolist(), batch.stationarity.tolist()
         return [
             MPCSolution(
                 u0=u0[j],
-                inputs=store[j, :size].reshape(nu, n),
+                inputs=inputs[j],
                 predicted_states=predicted[j],
                 status=statuses[j],
                 iterations=iterations,
                 solve_time=per_robot_time,
-                cost=float(out.cost[j]),
-                stationarity=float(out.stationarity[j]),
+                cost=float(cost[j]),
+                stationarity=float(stationarity[j]),
             )
             for j in range(m)
         ]
@@ -479,7 +628,7 @@ class TrackingMPC:
         self,
         out: _BatchOutputs,
         was_warm: NDArray[np.bool_],
-        bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        bounds: _Bounds,
         solver_box: tuple[FloatArray, FloatArray],
     ) -> NDArray[np.bool_]:
         """Return per robot whether its answer may be used.
@@ -505,7 +654,7 @@ class TrackingMPC:
         good: NDArray[np.bool_],
         was_warm: NDArray[np.bool_],
         guess: FloatArray,
-        bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        bounds: _Bounds,
     ) -> None:
         """Project the plans into the bounds, put the fallbacks in place, re-predict.
 
@@ -531,29 +680,27 @@ class TrackingMPC:
             )
         out.inputs = plans
 
-    def _statuses(
+    def _status_codes(
         self,
         stationarity: FloatArray,
         good: NDArray[np.bool_],
         was_warm: NDArray[np.bool_],
-    ) -> list[SolveStatus]:
-        """Return per robot: converged, feasible but not converged, or which fallback."""
+    ) -> NDArray[np.int8]:
+        """Return per robot: converged, feasible but not converged, or which fallback.
+
+        Codes of :data:`mpc.solution.STATUS_ORDER`.
+        """
         limit = 10.0 * self.settings.tolerance
-        return [
-            (SolveStatus.OPTIMAL if value <= limit else SolveStatus.ITERATION_LIMIT)
-            if ok
-            else (SolveStatus.FALLBACK_SHIFTED if warm else SolveStatus.FALLBACK_BRAKE)
-            for value, ok, warm in zip(
-                stationarity.tolist(), good.tolist(), was_warm.tolist(), strict=True
-            )
-        ]
+        with np.errstate(invalid="ignore"):
+            solved = np.where(stationarity <= limit, _OPTIMAL, _ITERATION_LIMIT)
+        return np.where(good, solved, np.where(was_warm, _SHIFTED, _BRAKE)).astype(np.int8)
 
     def _store_warm_starts(
-        self, ids: list[Hashable], out: _BatchOutputs, good: NDArray[np.bool_]
-    ) -> FloatArray:
+        self, ids: tuple[Hashable, ...], out: _BatchOutputs, good: NDArray[np.bool_]
+    ) -> None:
         """Keep each robot's plan and multipliers (zero where failed or not finite).
 
-        Returns the stored rows, one per robot: (plan (nu, N) row-major, lam_x, lam_g).
+        Stores one row per robot: (plan (nu, N) row-major, lam_x, lam_g).
         """
         m = len(ids)
         size = out.lam_x.shape[0]
@@ -564,9 +711,7 @@ class TrackingMPC:
         multipliers = store[:, size:]
         if not good.all() or not np.isfinite(multipliers).all():
             multipliers[...] = np.where(good[:, None] & np.isfinite(multipliers), multipliers, 0.0)
-        for j, robot in enumerate(ids):
-            self._warm[robot] = store[j]
-        return store
+        self._warm.store(ids, store)
 
     def _inside(
         self, plans: FloatArray, lbu: FloatArray, ubu: FloatArray, lbg: FloatArray, ubg: FloatArray

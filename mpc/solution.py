@@ -1,4 +1,4 @@
-"""The typed result of one MPC solve."""
+"""The typed results of MPC solves: one robot's plan, and a batch's plans as arrays."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["MPCSolution", "SolveStatus"]
+__all__ = ["STATUS_ORDER", "BatchSolution", "MPCSolution", "SolveStatus"]
 
 
 class SolveStatus(str, Enum):
@@ -85,3 +85,54 @@ class MPCSolution:
     def solved(self) -> bool:
         """True when the plan came from this solve (not from a fallback)."""
         return self.status.solved
+
+
+#: Status of each code in :attr:`BatchSolution.codes` (code ``k`` is ``STATUS_ORDER[k]``).
+STATUS_ORDER: tuple[SolveStatus, ...] = tuple(SolveStatus)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class BatchSolution:
+    """Plans of M robots from one batched solve, as arrays (column / entry j is robot j).
+
+    What :meth:`mpc.TrackingMPC.solve_batch` returns: the same numbers as the M
+    :class:`MPCSolution` of :meth:`~mpc.TrackingMPC.solve_many`, without building one object
+    per robot (the closed loop's fast path).
+
+    Attributes
+    ----------
+    u0 : ndarray
+        ``(nu, M)`` first inputs, to apply now: (v [m/s], omega [rad/s]) per column for the
+        unicycle, (vx, vy) [m/s] for the single integrator.
+    inputs : ndarray
+        ``(nu, horizon, M)`` planned inputs.
+    predicted_states : ndarray
+        ``(nx, horizon + 1, M)`` predicted states (theta continuous along the plan).
+    codes : ndarray of int8
+        ``(M,)`` status codes: robot j's status is ``STATUS_ORDER[codes[j]]``.
+    cost, stationarity : ndarray
+        ``(M,)`` as in :class:`MPCSolution` (NaN for fallbacks where unknown).
+    solve_time : float
+        Wall-clock time of the one solver call for all M robots [s].
+    """
+
+    u0: NDArray[np.float64]
+    inputs: NDArray[np.float64]
+    predicted_states: NDArray[np.float64]
+    codes: NDArray[np.int8]
+    cost: NDArray[np.float64]
+    stationarity: NDArray[np.float64]
+    solve_time: float
+
+    @property
+    def statuses(self) -> tuple[SolveStatus, ...]:
+        """Each robot's :class:`SolveStatus`."""
+        return tuple(STATUS_ORDER[k] for k in self.codes.tolist())
+
+    @property
+    def failures(self) -> int:
+        """Robots whose plan is a fallback (``FALLBACK_SHIFTED`` or ``FALLBACK_BRAKE``)."""
+        return int(np.count_nonzero(self.codes >= _FIRST_FALLBACK))
+
+
+_FIRST_FALLBACK = STATUS_ORDER.index(SolveStatus.FALLBACK_SHIFTED)

@@ -1,0 +1,96 @@
+"""Same seed, same numbers: record a fixed episode set and compare two recordings bit for bit.
+
+    python benchmarks/check_identity.py record OUT.json            # this checkout
+    PYTHONPATH=/path/to/baseline python benchmarks/check_identity.py record BASE.json
+    python benchmarks/check_identity.py compare BASE.json OUT.json
+
+The set is trials 0 and 1 of the ``paper`` grid (1v1, 3v1, 5v1 x CB, PP, GUT, Voronoi x
+Vp:Ve 0.8, 1.05, 1.5: 72 episodes, the paper's seeds), run as a sweep worker runs them (one
+cached tracker per configuration). Per episode it keeps the result row without its timing
+columns (``experiments.TIMING_COLUMNS``), a SHA-256 of the whole pose trajectory (every robot,
+every step, as float64 bytes) and the ``repr`` of every GUT decision's probability and path.
+``compare`` prints the episodes that differ and exits 1 if any does.
+
+A baseline is the package at another commit, e.g.
+``git archive main gutopt mpc safety experiments | tar -x -C /tmp/base``, put first on
+``PYTHONPATH``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from experiments import PAPER_SWEEP, TIMING_COLUMNS
+from experiments.worker import cached_tracker, result_row
+from gutopt.episode import run_episode
+
+
+def record(out: Path, trials: int) -> None:
+    entries = {}
+    start = time.perf_counter()
+    steps = 0
+    for spec in PAPER_SWEEP.with_changes(trials=trials).specs():
+        config = replace(spec.config, record_trajectory=True)
+        result = run_episode(config, tracker=cached_tracker(spec.config))
+        row = {k: v for k, v in result_row(spec, result).items() if k not in TIMING_COLUMNS}
+        row.pop("record_trajectory", None)
+        assert result.trajectory is not None
+        entries[spec.key] = {
+            "row": row,
+            "trajectory_sha256": hashlib.sha256(result.trajectory.tobytes()).hexdigest(),
+            "decisions": [
+                [repr(d.time), d.formation, d.tactic, repr(d.probability)] for d in result.decisions
+            ],
+        }
+        steps += result.steps
+    wall = time.perf_counter() - start
+    out.write_text(json.dumps(entries, indent=1, sort_keys=True))
+    print(f"{len(entries)} episodes, {steps} steps, {wall:.1f} s -> {out}")
+
+
+def compare(first: Path, second: Path) -> int:
+    a, b = json.loads(first.read_text()), json.loads(second.read_text())
+    if a.keys() != b.keys():
+        print(f"different episode sets: {sorted(a.keys() ^ b.keys())}")
+        return 1
+    differ = 0
+    for key in sorted(a):
+        for part in ("row", "trajectory_sha256", "decisions"):
+            if a[key][part] != b[key][part]:
+                differ += 1
+                detail = ""
+                if part == "row":
+                    detail = str(
+                        {k: (a[key]["row"][k], b[key]["row"].get(k)) for k in a[key]["row"]
+                         if a[key]["row"][k] != b[key]["row"].get(k)}
+                    )
+                print(f"{key}: {part} differs {detail}")
+                break
+    print(f"{len(a)} episodes compared: {differ} differ")
+    return 1 if differ else 0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    rec = sub.add_parser("record")
+    rec.add_argument("out", type=Path)
+    rec.add_argument("--trials", type=int, default=2)
+    cmp_ = sub.add_parser("compare")
+    cmp_.add_argument("first", type=Path)
+    cmp_.add_argument("second", type=Path)
+    args = parser.parse_args()
+    if args.command == "record":
+        record(args.out, args.trials)
+    else:
+        sys.exit(compare(args.first, args.second))
+
+
+if __name__ == "__main__":
+    main()
