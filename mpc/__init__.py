@@ -3,13 +3,16 @@
 Stand-alone (imports nothing from gutopt).  Main entry points:
 
 * :class:`UnicycleMPC` and :class:`SingleIntegratorMPC` -- ``solve(state, reference)``
-  for one robot, ``solve_many(states, references, ids)`` for a batch in one mapped call;
+  for one robot, ``solve_many(states, references, ids)`` for a batch in one mapped call,
+  ``solve_batch(states, positions, ...)`` for the same with arrays in and out;
 * :class:`Reference` -- a fixed point, a point moving at constant velocity, or an explicit
   trajectory over the horizon;
 * :class:`MPCSettings`, :class:`WheelLimits` and :class:`CostWeights` -- horizon, limits,
   wheels, weights and solver (``MPCSettings.real_time(...)``: one line-searched
   Gauss-Newton step per call);
 * :class:`MPCSolution` and :class:`SolveStatus` -- the typed result of a solve;
+  :class:`BatchSolution` -- a batch's plans as arrays (``solve_batch``, the closed loop's
+  fast path);
 * :mod:`mpc.terminal` -- the DARE terminal costs;
 * :mod:`mpc.codegen` -- optional compiled solvers (:class:`mpc.codegen.BuildReport`);
 * :mod:`mpc.workspace` -- zero-copy evaluation of CasADi functions on NumPy arrays;
@@ -21,7 +24,7 @@ from __future__ import annotations
 from mpc.controller import SingleIntegratorMPC, TrackingMPC, UnicycleMPC
 from mpc.reference import Reference, as_reference
 from mpc.settings import CostWeights, MPCSettings, WheelLimits
-from mpc.solution import MPCSolution, SolveStatus
+from mpc.solution import STATUS_ORDER, BatchSolution, MPCSolution, SolveStatus
 from mpc.terminal import (
     single_integrator_terminal_cost,
     unicycle_linearization,
@@ -29,6 +32,8 @@ from mpc.terminal import (
 )
 
 __all__ = [
+    "STATUS_ORDER",
+    "BatchSolution",
     "CostWeights",
     "MPCSettings",
     "MPCSolution",

@@ -44,7 +44,7 @@ class _BatchOutputs:
 
     ``inputs`` (nu, N, M) plans; ``lam_x`` (nu N, M) and ``lam_g`` (ng N, M) multipliers;
     ``states`` (nx, N + 1, M) predictions; ``cost``, ``cost_guess`` (the cost of the
-    initial guess) and ``stationarity`` (M,).
+    initial guess) and ``stationarity`` (M,); ``finite``: every one of them is finite.
     """
 
     inputs: FloatArray
@@ -54,6 +54,7 @@ class _BatchOutputs:
     cost: FloatArray
     cost_guess: FloatArray
     stationarity: FloatArray
+    finite: bool
 
     @classmethod
     def read(cls, work: Workspace, m: int, dims: tuple[int, int, int]) -> _BatchOutputs:
@@ -68,6 +69,7 @@ class _BatchOutputs:
             cost=cost[:, 0].copy(),
             cost_guess=cost_guess[:, 0].copy(),
             stationarity=stationarity[:, 0].copy(),
+            finite=bool(np.isfinite(work.output_buffer).all()),
         )
 
     @classmethod
@@ -82,6 +84,7 @@ class _BatchOutputs:
             cost=np.full(m, np.nan),
             cost_guess=np.full(m, np.nan),
             stationarity=np.full(m, np.nan),
+            finite=False,
         )
 
 
@@ -637,12 +640,17 @@ class TrackingMPC:
         costlier than the shifted previous plan it started from.
         """
         raw, cost, cost_guess = out.inputs, out.cost, out.cost_guess
+        inside = self._inside(raw, solver_box[0], solver_box[1], bounds[2], bounds[3])
+        if out.finite:  # the common case: no NaN or inf, so no floating-point warning either
+            return inside & (
+                ~was_warm | (cost <= cost_guess + 1e-9 * np.maximum(1.0, np.abs(cost_guess)))
+            )
         with np.errstate(invalid="ignore"):
             good = (
                 np.isfinite(raw).all(axis=(0, 1))
                 & np.isfinite(out.states).all(axis=(0, 1))
                 & np.isfinite(cost)
-                & self._inside(raw, solver_box[0], solver_box[1], bounds[2], bounds[3])
+                & inside
             )
             good &= ~was_warm | (cost <= cost_guess + 1e-9 * np.maximum(1.0, np.abs(cost_guess)))
         return good
@@ -663,11 +671,10 @@ class TrackingMPC:
         are rolled out again.
         """
         raw = out.inputs
-        with np.errstate(invalid="ignore"):
-            if not np.isfinite(raw).all():
-                raw = np.where(np.isfinite(raw), raw, 0.0)
-            plans = self.model.project(raw, *bounds)
-            repredict = ~good | (np.abs(plans - raw).max(axis=(0, 1)) > 1e-12)
+        if not out.finite and not np.isfinite(raw).all():
+            raw = np.where(np.isfinite(raw), raw, 0.0)
+        plans = self.model.project(raw, *bounds)
+        repredict = ~good | (np.abs(plans - raw).max(axis=(0, 1)) > 1e-12)
         if not good.all():
             shifted = ~good & was_warm
             plans[:, :, shifted] = guess[:, :, shifted]
@@ -691,8 +698,7 @@ class TrackingMPC:
         Codes of :data:`mpc.solution.STATUS_ORDER`.
         """
         limit = 10.0 * self.settings.tolerance
-        with np.errstate(invalid="ignore"):
-            solved = np.where(stationarity <= limit, _OPTIMAL, _ITERATION_LIMIT)
+        solved = np.where(stationarity <= limit, _OPTIMAL, _ITERATION_LIMIT)  # NaN: not optimal
         return np.where(good, solved, np.where(was_warm, _SHIFTED, _BRAKE)).astype(np.int8)
 
     def _store_warm_starts(
@@ -716,19 +722,19 @@ class TrackingMPC:
     def _inside(
         self, plans: FloatArray, lbu: FloatArray, ubu: FloatArray, lbg: FloatArray, ubg: FloatArray
     ) -> NDArray[np.bool_]:
-        """Per robot: every input within the box and the rows up to a small slack."""
-        with np.errstate(invalid="ignore"):
-            box = (
-                (plans >= lbu[:, None, :] - _BOUND_SLACK)
-                & (plans <= ubu[:, None, :] + _BOUND_SLACK)
-            ).all(axis=(0, 1))
-            g_rows = self._g_rows
-            if g_rows.shape[0] == 0:
-                return np.asarray(box)
-            rows = np.einsum("gi,inm->gnm", g_rows, plans)
-            row_ok = (
-                (rows >= lbg[:, None, :] - _BOUND_SLACK) & (rows <= ubg[:, None, :] + _BOUND_SLACK)
-            ).all(axis=(0, 1))
+        """Per robot: every input within the box and the rows up to a small slack.
+
+        NaN fails every comparison (quietly), so a plan with a NaN is never inside.
+        """
+        box = (
+            (plans >= lbu[:, None, :] - _BOUND_SLACK) & (plans <= ubu[:, None, :] + _BOUND_SLACK)
+        ).all(axis=(0, 1))
+        if self._g_rows.shape[0] == 0:
+            return np.asarray(box)
+        rows = self.model.rows(plans)
+        row_ok = (
+            (rows >= lbg[:, None, :] - _BOUND_SLACK) & (rows <= ubg[:, None, :] + _BOUND_SLACK)
+        ).all(axis=(0, 1))
         return np.asarray(box & row_ok)
 
 

@@ -107,6 +107,18 @@ class RobotModel(ABC):
     def __init__(self, settings: MPCSettings) -> None:
         self.settings = settings
         self._rows = self.constraint_matrix()
+        # The columns of G, shaped to multiply an input component (N, M) row by row.
+        self._row_coefficients = tuple(
+            np.ascontiguousarray(self._rows[:, i, None, None]) for i in range(self.nu)
+        )
+
+    def rows(self, inputs: FloatArray) -> FloatArray:
+        """Return the constraint rows ``G u`` (ng, N, M) of inputs (nu, N, M).
+
+        Written out as ``G[:, 0] u_0 + G[:, 1] u_1`` (the value ``numpy.einsum`` gives).
+        """
+        g0, g1 = self._row_coefficients
+        return cast(FloatArray, g0 * inputs[0] + g1 * inputs[1])
 
     # ---- the dynamics, once for both uses ---------------------------------------------
     @abstractmethod
@@ -191,8 +203,9 @@ class RobotModel(ABC):
         The box and the constraint rows are symmetric about zero input, so scaling an
         input towards zero keeps it inside the box; the result satisfies every bound.
         """
-        u = np.clip(inputs, lbu[:, None, :], ubu[:, None, :])
-        magnitude = np.abs(np.einsum("gi,inm->gnm", self._rows, u))
+        # np.clip's value (NaN propagates alike), without its Python wrapper.
+        u = np.minimum(np.maximum(inputs, lbu[:, None, :]), ubu[:, None, :])
+        magnitude = np.abs(self.rows(u))
         cap = ubg[:, None, :]
         over = magnitude > cap
         if not over.any():  # the common case: nothing to scale

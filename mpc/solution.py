@@ -130,6 +130,11 @@ class BatchSolution:
         return tuple(STATUS_ORDER[k] for k in self.codes.tolist())
 
     @property
+    def fallback(self) -> NDArray[np.bool_]:
+        """``(M,)``: whose plan is a fallback (``FALLBACK_SHIFTED`` or ``FALLBACK_BRAKE``)."""
+        return self.codes >= _FIRST_FALLBACK
+
+    @property
     def failures(self) -> int:
         """Robots whose plan is a fallback (``FALLBACK_SHIFTED`` or ``FALLBACK_BRAKE``)."""
         return int(np.count_nonzero(self.codes >= _FIRST_FALLBACK))

@@ -23,9 +23,20 @@ from numpy.typing import NDArray
 __all__ = ["Workspace"]
 
 
-def _column_arrays(sizes: list[tuple[int, int]]) -> list[NDArray[np.float64]]:
-    """One C-contiguous ``(columns, rows)`` array per ``(rows, columns)`` shape."""
-    return [np.zeros((columns, rows)) for rows, columns in sizes]
+def _column_arrays(
+    sizes: list[tuple[int, int]],
+) -> tuple[NDArray[np.float64], list[NDArray[np.float64]]]:
+    """One C-contiguous ``(columns, rows)`` array per ``(rows, columns)`` shape.
+
+    All of them are consecutive views of one flat buffer (returned first), so that one
+    check covers them all (e.g. that every output is finite).
+    """
+    buffer = np.zeros(sum(rows * columns for rows, columns in sizes))
+    arrays, start = [], 0
+    for rows, columns in sizes:
+        arrays.append(buffer[start : start + rows * columns].reshape(columns, rows))
+        start += rows * columns
+    return buffer, arrays
 
 
 class Workspace:
@@ -43,6 +54,8 @@ class Workspace:
         One ``(columns, rows)`` array per input; write the arguments into these.
     outputs : list of ndarray
         One ``(columns, rows)`` array per output; read (and copy) the results from these.
+    output_buffer : ndarray
+        The flat array the outputs are consecutive views of.
     """
 
     def __init__(self, function: ca.Function) -> None:
@@ -53,8 +66,10 @@ class Workspace:
             if not function.sparsity_out(i).is_dense():
                 raise ValueError(f"Workspace needs dense outputs; output {i} of {function} is not")
         self.function = function
-        self.inputs = _column_arrays([function.size_in(i) for i in range(function.n_in())])
-        self.outputs = _column_arrays([function.size_out(i) for i in range(function.n_out())])
+        _, self.inputs = _column_arrays([function.size_in(i) for i in range(function.n_in())])
+        self.output_buffer, self.outputs = _column_arrays(
+            [function.size_out(i) for i in range(function.n_out())]
+        )
         self._buffer, self._evaluate = function.buffer()
         for i, array in enumerate(self.inputs):
             self._buffer.set_arg(i, memoryview(array))
