@@ -141,14 +141,12 @@ def threshold_unicycle(
     phi_left = (2.0 * v - base_length * w) / (2.0 * wheel_radius)
     phi_right = (2.0 * v + base_length * w) / (2.0 * wheel_radius)
     exceeded = (np.abs(phi_left) > max_wheel_speed) | (np.abs(phi_right) > max_wheel_speed)
-    phi_left = np.clip(phi_left, -max_wheel_speed, max_wheel_speed)
-    phi_right = np.clip(phi_right, -max_wheel_speed, max_wheel_speed)
-    applied = np.vstack(
-        (
-            wheel_radius * (phi_left + phi_right) / 2.0,
-            wheel_radius * (phi_right - phi_left) / base_length,
-        )
-    )
+    # np.clip's value for every number (NaN propagates alike), without its Python wrapper.
+    phi_left = np.minimum(np.maximum(phi_left, -max_wheel_speed), max_wheel_speed)
+    phi_right = np.minimum(np.maximum(phi_right, -max_wheel_speed), max_wheel_speed)
+    applied = np.empty((2, v.shape[0]))
+    np.divide(wheel_radius * (phi_left + phi_right), 2.0, out=applied[0])
+    np.divide(wheel_radius * (phi_right - phi_left), base_length, out=applied[1])
     return applied, exceeded
 
 
@@ -198,6 +196,7 @@ def _validate(
     velocities: NDArray[np.float64],
     exceeded: NDArray[np.bool_],
     box: Box,
+    heading: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
 ) -> tuple[StepViolations, tuple[int, int, int]]:
     """Count this step's violations: Arena's own, and what rps V2's ``_validate`` adds.
 
@@ -205,34 +204,43 @@ def _validate(
     arithmetic (the norm ``sqrt(dx^2 + dy^2)`` of the offset centres' difference ``<=`` the
     collision diameter; ``(1 / (2 r)) (2 v -+ L omega)`` against ``v_max / r``), so that
     boundary cases count alike.  Arena's pair count uses ``hypot`` (as before), its
-    actuator count the wheel map of :func:`threshold_unicycle`.
+    actuator count the wheel map of :func:`threshold_unicycle`.  ``heading`` is
+    ``(cos theta, sin theta)`` of the poses if the caller has it.
     """
-    outside = ~box.contains(poses[:2])
+    x, y = poses[0], poses[1]
+    outside = ~((x >= box.xmin) & (x <= box.xmax) & (y >= box.ymin) & (y <= box.ymax))
     n = poses.shape[1]
     own_pairs = rps_pairs = 0
     if n > 1:
         i, j = _pairs(n)
-        centres = poses[:2] + constants.COLLISION_OFFSET * np.vstack(
-            (np.cos(poses[2]), np.sin(poses[2]))
-        )
-        dx = centres[0, i] - centres[0, j]
-        dy = centres[1, i] - centres[1, j]
+        cos, sin = heading if heading is not None else (np.cos(poses[2]), np.sin(poses[2]))
+        cx = x + constants.COLLISION_OFFSET * cos
+        cy = y + constants.COLLISION_OFFSET * sin
+        dx = cx[i] - cx[j]
+        dy = cy[i] - cy[j]
         own_pairs = int(np.count_nonzero(np.hypot(dx, dy) <= constants.COLLISION_DISTANCE))
         rps_pairs = int(
             np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
         )
     r, base = constants.WHEEL_RADIUS, constants.BASE_LENGTH
     half = 1 / (2 * r)
-    left = half * (2 * velocities[0] - base * velocities[1])
-    right = half * (2 * velocities[0] + base * velocities[1])
     limit = constants.MAX_LINEAR_SPEED / r
-    excess = bool((np.abs(left) > limit).any() or (np.abs(right) > limit).any())
-    own = StepViolations(
-        boundary=int(np.count_nonzero(outside)),
-        collisions=own_pairs,
-        actuator=int(np.count_nonzero(exceeded)),
+    two_v, turn = 2 * velocities[0], base * velocities[1]
+    excess = bool(
+        (np.abs(half * (two_v - turn)) > limit).any()
+        or (np.abs(half * (two_v + turn)) > limit).any()
     )
-    return own, (rps_pairs, int(bool(outside.any())), int(excess))
+    n_outside = int(np.count_nonzero(outside))
+    n_exceeded = int(np.count_nonzero(exceeded))
+    own = (
+        _NO_VIOLATION
+        if not (n_outside or own_pairs or n_exceeded)
+        else StepViolations(boundary=n_outside, collisions=own_pairs, actuator=n_exceeded)
+    )
+    return own, (rps_pairs, int(n_outside > 0), int(excess))
+
+
+_NO_VIOLATION = StepViolations.none()
 
 
 class Arena:
@@ -387,6 +395,31 @@ class Arena:
             raise ValueError("velocities contain NaN or inf")
         self._velocities[:, idx] = vel
 
+    def set_all_velocities(self, velocities: NDArray[np.float64]) -> None:
+        """Command every robot at once: column ``i`` of ``velocities`` is robot ``i``'s.
+
+        The closed loop's fast path of :meth:`set_velocities` (``ids = 0..N-1``), with the
+        same checks on ``velocities``.
+
+        Parameters
+        ----------
+        velocities : numpy.ndarray, shape (2, N)
+            Linear [m/s] and angular [rad/s] velocity per robot.
+
+        Raises
+        ------
+        ValueError
+            On a wrong shape or non-finite velocities.
+        """
+        vel = np.asarray(velocities, dtype=float)
+        if vel.shape != self._velocities.shape:
+            raise ValueError(
+                f"velocities must have shape {self._velocities.shape}, got {vel.shape}"
+            )
+        if not np.isfinite(vel).all():
+            raise ValueError("velocities contain NaN or inf")
+        self._velocities[...] = vel
+
     def step(self) -> StepViolations:
         """Advance the simulation by one control period ``dt``.
 
@@ -405,20 +438,25 @@ class Arena:
         self._checked_poses = False
         poses = self._poses
         applied, exceeded = threshold_unicycle(self._velocities)
+        theta = poses[2].copy()
+        cos, sin = np.cos(theta), np.sin(theta)
         if self.initializing:
             violations = StepViolations.none()
         else:
-            violations, rps_counts = _validate(poses, self._velocities, exceeded, self.box)
-            self._boundary += violations.boundary
-            self._collisions += violations.collisions
-            self._actuator += violations.actuator
-            for key, count in zip(RPS_ERROR_KEYS, rps_counts, strict=True):
-                if count:
-                    self._errors[key] = self._errors.get(key, 0) + count
+            violations, rps_counts = _validate(
+                poses, self._velocities, exceeded, self.box, (cos, sin)
+            )
+            if violations is not _NO_VIOLATION:
+                self._boundary += violations.boundary
+                self._collisions += violations.collisions
+                self._actuator += violations.actuator
+            if any(rps_counts):
+                for key, count in zip(RPS_ERROR_KEYS, rps_counts, strict=True):
+                    if count:
+                        self._errors[key] = self._errors.get(key, 0) + count
         self.last_violations = violations
-        theta = poses[2].copy()
-        poses[0] += self.dt * applied[0] * np.cos(theta)
-        poses[1] += self.dt * applied[0] * np.sin(theta)
+        poses[0] += self.dt * applied[0] * cos
+        poses[1] += self.dt * applied[0] * sin
         poses[2] = wrap_angle(theta + self.dt * applied[1])
         self._applied = applied
         self.iterations += 1

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,6 +81,15 @@ def pairwise_min_distance(xy: NDArray[np.float64]) -> float:
     n = xy.shape[1]
     if n < 2:
         return float("inf")
-    diff = xy[:, :, None] - xy[:, None, :]
-    dist = np.hypot(diff[0], diff[1])
-    return float(dist[np.triu_indices(n, 1)].min())
+    i, j = _pairs(n)
+    x, y = xy[0], xy[1]
+    return float(np.hypot(x[i] - x[j], y[i] - y[j]).min())
+
+
+@functools.lru_cache(maxsize=16)
+def _pairs(n: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Return the indices ``i < j`` of every pair of ``n`` points (cached; read-only)."""
+    i, j = np.triu_indices(n, 1)
+    i.setflags(write=False)
+    j.setflags(write=False)
+    return i, j

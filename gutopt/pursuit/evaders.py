@@ -34,6 +34,7 @@ zero at the margin, and the heading renormalised.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
@@ -365,6 +366,15 @@ def infiltrate_direction(
     return _unit(float(starts[k] + widths[k] / 2.0))
 
 
+@functools.lru_cache(maxsize=8)
+def _heading_units(n_headings: int) -> NDArray[np.float64]:
+    """Return the escape candidates' unit vectors (2, n), at angles ``2 pi k / n`` (read-only)."""
+    angles = 2.0 * np.pi * np.arange(n_headings) / n_headings
+    units = np.vstack((np.cos(angles), np.sin(angles)))
+    units.setflags(write=False)
+    return units
+
+
 def escape_direction(
     evader_position: ArrayLike,
     pursuer_positions: ArrayLike,
@@ -398,14 +408,13 @@ def escape_direction(
     """
     e = np.asarray(evader_position, dtype=float)
     p = np.asarray(pursuer_positions, dtype=float).reshape(2, -1)
-    angles = 2.0 * np.pi * np.arange(settings.n_headings) / settings.n_headings
-    units = np.vstack((np.cos(angles), np.sin(angles)))
+    units = _heading_units(settings.n_headings)
     pts = e[:, None] + speed * settings.lookahead * units
     if p.shape[1]:
         diff = pts[:, :, None] - p[:, None, :]
         clear = np.hypot(diff[0], diff[1]).min(axis=1)
     else:
-        clear = np.zeros(angles.size)
+        clear = np.zeros(units.shape[1])
     inner = shrunk(box, wall_margin)
     wall = np.minimum(
         np.minimum(pts[0] - inner.xmin, inner.xmax - pts[0]),

@@ -27,7 +27,7 @@ pursuers swap slots every control step.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -441,8 +441,13 @@ def _assign(
     cost: NDArray[np.float64],
     previous: ArrayLike | None,
     settings: FormationSettings,
+    checked: bool = False,
 ) -> SlotAssignment:
-    """Solve the assignment on a square pursuer-to-slot ``cost`` matrix [m]."""
+    """Solve the assignment on a square pursuer-to-slot ``cost`` matrix [m].
+
+    ``checked``: ``previous`` is known to be a permutation (an earlier answer of this
+    function), so it is not validated again.
+    """
     _, best = linear_sum_assignment(cost)  # square: rows come back as 0..N-1 in order
     rows = np.arange(best.size)
     best_total = float(cost[rows, best].sum())
@@ -450,7 +455,7 @@ def _assign(
     if previous is not None:
         prev = np.asarray(previous)
         n = best.size
-        if prev.shape != (n,) or sorted(prev.tolist()) != list(range(n)):
+        if not checked and (prev.shape != (n,) or sorted(prev.tolist()) != list(range(n))):
             fail("previous", f"a permutation of 0..{n - 1}", previous)
         prev = prev.astype(np.intp)
         prev_total = float(cost[rows, prev].sum())
@@ -606,3 +611,140 @@ def plan_formations(
         FormationSlots(geometry=g, assignment=_assign(c, None, settings))
         for g, c in zip(geometries, costs, strict=True)
     )
+
+
+@dataclass(eq=False)
+class FormationPlanner:
+    """:func:`plan_formation` for one team size, box and settings, called every control step.
+
+    What does not change between the calls of a closed loop is computed once: the radius
+    floors, the inner (clipping) box, and the slots' unit directions of each formation (per
+    wall for the semicircle). Every call then gives the :class:`FormationSlots` that
+    ``plan_formation(kind, pursuer_positions, evader_position, elapsed, settings, box,
+    previous)`` gives, to the last bit (the same operations on the same numbers; tested),
+    without re-validating its inputs.
+
+    Parameters
+    ----------
+    n_pursuers : int
+        Team size N >= 1.
+    settings : FormationSettings
+        Geometry and hysteresis.
+    box : Box
+        The arena [m].
+    """
+
+    n_pursuers: int
+    settings: FormationSettings = DEFAULT_FORMATION_SETTINGS
+    box: Box = ARENA
+    _floor: dict[str, float] = field(init=False, repr=False)
+    _directions: dict[tuple[str, int | None], tuple[NDArray[np.float64], ...]] = field(
+        init=False, repr=False
+    )
+
+    def __post_init__(self) -> None:
+        self.n_pursuers = _check_n(self.n_pursuers)
+        check_instance(self.settings, "settings", FormationSettings)
+        check_box(self.box)
+        self._inner = shrunk(self.box, self.settings.margin)
+        n, settings = self.n_pursuers, self.settings
+        self._floor = {kind: radius_floor(n, kind, settings) for kind in FORMATIONS}
+        self._directions = {}
+
+    def _unit_directions(
+        self, kind: str, wall: int | None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+        """``cos`` and ``sin`` (1, n) of the slot angles and the open direction [rad]."""
+        key = (kind, wall)
+        cached = self._directions.get(key)
+        if cached is None:
+            n = self.n_pursuers
+            if kind == "circle":  # exactly the expressions of _geometries, for k = 1
+                angles = np.broadcast_to(2.0 * np.pi * np.arange(n) / n, (1, n))
+                psi = np.zeros(1)
+            else:
+                idx = np.array([wall])
+                psi = np.arctan2(WALL_NORMALS[1, idx], WALL_NORMALS[0, idx])
+                spread = np.pi * np.arange(n) / (n - 1) - np.pi / 2.0 if n > 1 else np.zeros(1)
+                angles = psi[:, None] + spread[None, :]
+            cached = (np.cos(angles), np.sin(angles), float(psi[0]))
+            self._directions[key] = cached
+        return cached  # type: ignore[return-value]
+
+    def _wall(self, center: NDArray[np.float64], previous: int | None) -> int:
+        """:func:`_nearest_walls` for one centre, in scalar arithmetic (the same values)."""
+        box = self.box
+        x, y = float(center[0]), float(center[1])
+        d = (x - box.xmin, box.xmax - x, y - box.ymin, box.ymax - y)
+        best = min(range(4), key=d.__getitem__)  # the first of equal minima, as argmin
+        if previous is not None and d[previous] - d[best] <= self.settings.wall_hysteresis:
+            return previous
+        return best
+
+    def plan(
+        self,
+        kind: str,
+        pursuer_positions: NDArray[np.float64],
+        evader_position: NDArray[np.float64],
+        elapsed: float,
+        previous: FormationSlots | None = None,
+    ) -> FormationSlots:
+        """Plan ``kind`` around the evader; see :func:`plan_formation`.
+
+        Parameters
+        ----------
+        kind : str
+            ``"circle"`` or ``"semicircle"``.
+        pursuer_positions : numpy.ndarray, shape (2, N)
+            Pursuer positions [m] (finite; not validated).
+        evader_position : numpy.ndarray, shape (2,)
+            Evader position [m] (finite; not validated).
+        elapsed : float
+            Time on the radius schedule [s], >= 0.
+        previous : FormationSlots or None
+            The previous call's result (its assignment and wall are kept under the
+            hysteresis rules when it has the same kind).
+
+        Returns
+        -------
+        FormationSlots
+        """
+        s, n = self.settings, self.n_pursuers
+        same = (
+            previous is not None
+            and previous.kind == kind
+            and previous.geometry.slots.shape[1] == n
+        )
+        floor = self._floor[kind]
+        t = float(elapsed)
+        schedule = s.initial_radius - s.shrink_rate * t
+        radius = max(floor, schedule)
+        rate = -s.shrink_rate if schedule > floor else 0.0
+        if kind == "circle":
+            wall = None
+        else:
+            wall = self._wall(evader_position, previous.geometry.wall if same else None)  # type: ignore[union-attr]
+        cos, sin, psi = self._unit_directions(kind, wall)
+        center = np.array(evader_position, dtype=float)
+        raw_x = center[0] + radius * cos[0]
+        raw_y = center[1] + radius * sin[0]
+        inner = self._inner
+        slots = np.empty((2, n))
+        np.minimum(np.maximum(raw_x, inner.xmin), inner.xmax, out=slots[0])
+        np.minimum(np.maximum(raw_y, inner.ymin), inner.ymax, out=slots[1])
+        clipped = np.empty((2, n), dtype=bool)
+        np.not_equal(slots[0], raw_x, out=clipped[0])
+        np.not_equal(slots[1], raw_y, out=clipped[1])
+        geometry = FormationGeometry(
+            kind=kind,
+            center=center,
+            radius=radius,
+            slots=slots,
+            clipped=clipped,
+            open_direction=psi,
+            wall=wall,
+            radius_rate=rate,
+        )
+        prev = previous.assignment.assignment if same else None  # type: ignore[union-attr]
+        cost = travel_matrix(pursuer_positions, slots)
+        return FormationSlots(geometry=geometry, assignment=_assign(cost, prev, s, checked=True))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,6 +19,17 @@ BOX_TOLERANCE: float = 0.02
 def _frozen(arr: NDArray[np.float64]) -> NDArray[np.float64]:
     arr.setflags(write=False)
     return arr
+
+
+@functools.lru_cache(maxsize=16)
+def _loose(box: Box) -> Box:
+    """``box`` grown by :data:`BOX_TOLERANCE` on every side (boxes are frozen: cached)."""
+    return Box(
+        box.xmin - BOX_TOLERANCE,
+        box.xmax + BOX_TOLERANCE,
+        box.ymin - BOX_TOLERANCE,
+        box.ymax + BOX_TOLERANCE,
+    )
 
 
 @dataclass(frozen=True)
@@ -65,12 +77,7 @@ class PursuitState:
         velocity = as_array(self.evader_velocity, "evader_velocity", (2,))
         check_box(self.box)
         time = check_positive(self.time, "time", "s", allow_zero=True)
-        loose = Box(
-            self.box.xmin - BOX_TOLERANCE,
-            self.box.xmax + BOX_TOLERANCE,
-            self.box.ymin - BOX_TOLERANCE,
-            self.box.ymax + BOX_TOLERANCE,
-        )
+        loose = _loose(self.box)
         inside = f"inside the box {self.box.as_array().tolist()} (to {BOX_TOLERANCE} m)"
         outside = np.flatnonzero(~loose.contains(pursuers[:2]))
         if outside.size:
@@ -84,6 +91,59 @@ class PursuitState:
         object.__setattr__(self, "pursuer_speed", check_speed(self.pursuer_speed, "pursuer_speed"))
         object.__setattr__(self, "evader_speed", check_speed(self.evader_speed, "evader_speed"))
         object.__setattr__(self, "time", time)
+
+    @classmethod
+    def of_poses(
+        cls,
+        poses: NDArray[np.float64],
+        evader_velocity: NDArray[np.float64],
+        *,
+        pursuer_speed: float,
+        evader_speed: float,
+        box: Box = ARENA,
+        time: float = 0.0,
+    ) -> PursuitState:
+        """Snapshot a closed loop's own arrays without re-validating them.
+
+        The closed loop's fast path: ``poses`` (3, N + 1), pursuers first and the evader
+        last, and ``evader_velocity`` (2,) must be finite float64 arrays the caller will not
+        modify (the snapshot keeps read-only views of them); the speeds must be valid floats
+        [m/s], ``time`` >= 0 [s]. The one check a running loop can fail, every robot inside
+        ``box`` (to :data:`BOX_TOLERANCE`), is made; where it fails, the validating
+        constructor runs and raises its error. Anything else: use the constructor.
+
+        Returns
+        -------
+        PursuitState
+            Equal to ``PursuitState(poses[:, :-1], poses[:, -1], evader_velocity, ...)``.
+        """
+        loose = _loose(box)
+        x, y = poses[0], poses[1]
+        if not (
+            (x.min() >= loose.xmin)
+            & (x.max() <= loose.xmax)
+            & (y.min() >= loose.ymin)
+            & (y.max() <= loose.ymax)
+        ):
+            return cls(
+                poses[:, :-1],
+                poses[:, -1],
+                evader_velocity,
+                pursuer_speed=pursuer_speed,
+                evader_speed=evader_speed,
+                box=box,
+                time=time,
+            )
+        state = object.__new__(cls)
+        setattr_ = object.__setattr__
+        setattr_(state, "pursuers", _frozen(poses[:, :-1]))
+        setattr_(state, "evader", _frozen(poses[:, -1]))
+        setattr_(state, "evader_velocity", _frozen(evader_velocity))
+        setattr_(state, "pursuer_speed", pursuer_speed)
+        setattr_(state, "evader_speed", evader_speed)
+        setattr_(state, "box", box)
+        setattr_(state, "time", time)
+        return state
 
     @property
     def n_pursuers(self) -> int:

@@ -330,6 +330,17 @@ def pure_pursuit(
         ``AT_TARGET``).
     """
     p, q, v, vp = _inputs(pursuer_positions, target_positions, target_velocities, pursuer_speed)
+    return pure_pursuit_command(p, q, v, vp)
+
+
+def pure_pursuit_command(
+    p: NDArray[np.float64], q: NDArray[np.float64], v: NDArray[np.float64], vp: float
+) -> TacticCommand:
+    """:func:`pure_pursuit` on validated arrays (the closed loop's fast path).
+
+    ``p``, ``q`` and ``v`` are finite (2, N) float arrays [m, m, m/s] (``q`` is copied into
+    the command), ``vp`` a valid speed [m/s]; nothing is checked.
+    """
     rng, lam, _, along = _los(p, q, v)
     at_target = rng <= _AT_TARGET_RANGE
     status = tuple(
@@ -339,7 +350,7 @@ def pure_pursuit(
         tactic="pp",
         reference_points=q.copy(),
         headings=np.where(at_target, np.arctan2(v[1], v[0]), lam),
-        capture_times=pure_pursuit_capture_time(rng, along, np.hypot(v[0], v[1]), vp),
+        capture_times=_pp_time(rng, along, np.hypot(v[0], v[1]), vp),
         status=status,
     )
 
@@ -379,7 +390,23 @@ def constant_bearing(
     p, q, v, vp = _inputs(pursuer_positions, target_positions, target_velocities, pursuer_speed)
     static = check_positive(static_speed, "static_speed", "m/s", allow_zero=True)
     check_box(box)
-    sol = constant_bearing_solution(p, q, v, vp, box, static)
+    return constant_bearing_command(p, q, v, vp, box, static)
+
+
+def constant_bearing_command(
+    p: NDArray[np.float64],
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    vp: float,
+    box: Box = ARENA,
+    static_speed: float = STATIC_SPEED,
+) -> TacticCommand:
+    """:func:`constant_bearing` on validated arrays (the closed loop's fast path).
+
+    ``p``, ``q`` and ``v`` are finite (2, N) float arrays [m, m, m/s], ``vp`` a valid speed
+    [m/s], ``box`` a Box, ``static_speed`` >= 0 [m/s]; nothing is checked.
+    """
+    sol = constant_bearing_solution(p, q, v, vp, box, static_speed)
     return TacticCommand(
         tactic="cb",
         reference_points=sol.points,
