@@ -28,12 +28,18 @@ from gutopt.geometry import ARENA, Box
 from gutopt.tree import Decision, GameNode, UtilityTree
 
 if TYPE_CHECKING:
-    from gutopt.episode import EpisodeConfig, EpisodeResult, PursuitEpisode, run_episode
+    from gutopt.episode import (
+        EpisodeBatch,
+        EpisodeConfig,
+        EpisodeResult,
+        PursuitEpisode,
+        run_episode,
+    )
 
 # The closed loop needs CasADi and OSQP; import it on first use only, so that the decision
 # layer, the pursuit domain and the arena also import where only numpy and scipy exist
 # (the Robotarium's hardware allow-list).
-_LAZY = {"EpisodeConfig", "EpisodeResult", "PursuitEpisode", "run_episode"}
+_LAZY = {"EpisodeBatch", "EpisodeConfig", "EpisodeResult", "PursuitEpisode", "run_episode"}
 
 
 def __getattr__(name: str) -> object:
@@ -51,6 +57,7 @@ __all__ = [
     "Box",
     "CorrelatedEquilibrium",
     "Decision",
+    "EpisodeBatch",
     "EpisodeConfig",
     "EpisodeResult",
     "Equilibrium",

@@ -7,6 +7,7 @@ barrier-certificate safety filter -> arena step -> metrics.
 
 from __future__ import annotations
 
+from gutopt.episode.batch import EpisodeBatch
 from gutopt.episode.config import CAPTURE_RULES, EVADERS, METHODS, TRACKERS, EpisodeConfig
 from gutopt.episode.loop import PursuitEpisode, run_episode
 from gutopt.episode.result import EpisodeResult, StageTimings
@@ -16,6 +17,7 @@ __all__ = [
     "EVADERS",
     "METHODS",
     "TRACKERS",
+    "EpisodeBatch",
     "EpisodeConfig",
     "EpisodeResult",
     "PursuitEpisode",

@@ -149,21 +149,54 @@ class PursuitEpisode:
     def step(self) -> bool:
         """Advance one control period; return whether the episode is over.
 
-        The six stages of a step, each timed by one :class:`StageClock` lap: the decision
-        (controller), the tracking layer, the evader's command, the safety filter, the arena
-        step and the measurements (metrics, capture test).
+        ``step()`` is ``advance(track(decide()))``. The six stages of a step, each timed by
+        one :class:`StageClock` lap: the decision (controller), the tracking layer, the
+        evader's command, the safety filter, the arena step and the measurements (metrics,
+        capture test).
+        """
+        if self.done:
+            return True
+        return self.advance(self.track(self.decide()))
+
+    def decide(self) -> PursuitCommand:
+        """Run the controller on the current state: the first stage of a step.
+
+        Starts the step's clock. The command's ``references`` (2, n_pursuers) are what the
+        tracking layer steers at.
+        """
+        self._clock.start()
+        command = self.controller.command(self._state())
+        self._clock.lap("decision")
+        return command
+
+    def track(self, command: PursuitCommand) -> NDArray[np.float64]:
+        """Track the command's references: the pursuers' commands (2, n_pursuers).
+
+        The second stage of a step (``(v [m/s], omega [rad/s])`` per pursuer, within their
+        top speed); tracking failures are counted.
+        """
+        dxu = self._track(command)
+        self._clock.lap("tracking")
+        return dxu
+
+    def advance(self, pursuer_commands: NDArray[np.float64]) -> bool:
+        """Finish the step with these pursuer commands; return whether the episode is over.
+
+        The evader's command, the safety filter over every robot, the arena step and the
+        measurements.
+
+        Parameters
+        ----------
+        pursuer_commands : numpy.ndarray, shape (2, n_pursuers)
+            ``(v [m/s], omega [rad/s])`` per pursuer: :meth:`track`'s answer, or a batch's
+            (:class:`gutopt.episode.EpisodeBatch`).
         """
         if self.done:
             return True
         clock = self._clock
-        clock.start()
-        command = self.controller.command(self._state())
-        clock.lap("decision")
-        dxu_pursuers = self._track(command)
-        clock.lap("tracking")
         dxu_evader = self._evader_command()
         clock.lap("other")
-        dxu = self._filter(np.hstack((dxu_pursuers, dxu_evader)))
+        dxu = self._filter(np.hstack((pursuer_commands, dxu_evader)))
         clock.lap("safety")
         self._advance(dxu)
         clock.lap("arena")
@@ -174,10 +207,11 @@ class PursuitEpisode:
 
     def _state(self) -> PursuitState:
         """Snapshot the current poses and the evader-velocity estimate for the controller."""
-        cfg, n, poses = self.config, self.config.n_pursuers, self._poses
-        return PursuitState(
-            poses[:, :n],
-            poses[:, n],
+        cfg = self.config
+        # The loop's own arrays (finite, never modified in place): snapshot without
+        # re-validating them; the one check a loop can fail (a robot off the arena) is made.
+        return PursuitState.of_poses(
+            self._poses,
             self._estimator.velocity,
             pursuer_speed=cfg.pursuer_speed,
             evader_speed=cfg.evader_speed,
@@ -191,6 +225,12 @@ class PursuitEpisode:
         dxu = self.tracker.track(self._poses[:, :n], command.references, self._pursuer_limits)
         self._tracking_failures += int(self.tracker.last_failures)
         return dxu
+
+    def _tracked_elsewhere(self, seconds: float, failures: int) -> None:
+        """Account for a tracking stage run by a batch: its time share and its failures."""
+        self._clock.charge("tracking", seconds)
+        self._clock.resume()
+        self._tracking_failures += failures
 
     def _evader_command(self) -> NDArray[np.float64]:
         """Return the evader policy's velocity as a unicycle command (2 x 1); log mode changes."""
@@ -211,7 +251,7 @@ class PursuitEpisode:
 
     def _advance(self, dxu: NDArray[np.float64]) -> None:
         """Command the arena, step it and read the new poses."""
-        self.arena.set_velocities(self._ids, dxu)
+        self.arena.set_all_velocities(dxu)
         self.arena.step()
         self._poses = self.arena.get_poses()
 

@@ -10,10 +10,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gutopt.control.controllers.records import DecisionFailure, DecisionRecord
-from gutopt.geometry import ARENA
+from gutopt.geometry import ARENA, Box
 from gutopt.pursuit import PursuitState, TacticCommand
+from gutopt.pursuit.tactics import STATIC_SPEED, constant_bearing_command, pure_pursuit_command
 
-__all__ = ["TACTIC_BOX", "PursuitCommand", "PursuitController"]
+__all__ = ["TACTIC_BOX", "PursuitCommand", "PursuitController", "fast_tactic"]
 
 #: Default box for CB intercept points [m]: the arena shrunk by 0.1 m; an intercept outside
 #: it falls back to pure pursuit, so no pursuer is sent into a wall.
@@ -68,3 +69,25 @@ class PursuitController(Protocol):
     def command(self, state: PursuitState) -> PursuitCommand:
         """Return the pursuers' references for the current state."""
         ...
+
+
+def fast_tactic(
+    tactic: str,
+    pursuer_positions: NDArray[np.float64],
+    targets: NDArray[np.float64],
+    target_velocities: NDArray[np.float64],
+    pursuer_speed: float,
+    box: Box,
+) -> TacticCommand:
+    """``tactic_command(tactic, ...)`` on a controller's validated (2, N) arrays.
+
+    The controllers' per-step path: the same numbers as
+    :func:`gutopt.pursuit.tactic_command`, without re-validating arrays taken from a
+    :class:`PursuitState` or a formation plan (``targets`` and ``target_velocities`` have
+    one column per pursuer). ``tactic`` is ``"cb"`` or ``"pp"``.
+    """
+    if tactic == "cb":
+        return constant_bearing_command(
+            pursuer_positions, targets, target_velocities, pursuer_speed, box, STATIC_SPEED
+        )
+    return pure_pursuit_command(pursuer_positions, targets, target_velocities, pursuer_speed)

@@ -7,10 +7,12 @@ safety layers as the GUT's, so a comparison isolates the decision layer.
 
 from __future__ import annotations
 
-from gutopt.control.controllers.base import TACTIC_BOX, PursuitCommand
+import numpy as np
+
+from gutopt.control.controllers.base import TACTIC_BOX, PursuitCommand, fast_tactic
 from gutopt.control.controllers.records import DecisionFailure, DecisionRecord
 from gutopt.geometry import Box, check_box
-from gutopt.pursuit import PursuitState, tactic_command
+from gutopt.pursuit import PursuitState
 
 __all__ = ["CBPursuit", "PPPursuit"]
 
@@ -39,13 +41,15 @@ class _EvaderChase:
         -------
         PursuitCommand
         """
-        cmd = tactic_command(
+        p = state.pursuer_positions
+        n = p.shape[1]
+        cmd = fast_tactic(  # the evader is every pursuer's target
             self.tactic,
-            state.pursuer_positions,
-            state.evader_position,  # one (2,) target, broadcast to every pursuer
-            state.evader_velocity,
+            p,
+            np.repeat(state.evader_position[:, None], n, axis=1),
+            np.repeat(state.evader_velocity[:, None], n, axis=1),
             state.pursuer_speed,
-            box=self.tactic_box,
+            self.tactic_box,
         )
         return PursuitCommand(tactic=cmd)
 

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from gutopt import constants
 from gutopt._validation import check_number
-from gutopt.control.controllers.base import TACTIC_BOX, PursuitCommand
+from gutopt.control.controllers.base import TACTIC_BOX, PursuitCommand, fast_tactic
 from gutopt.control.controllers.records import DecisionFailure, DecisionRecord
 from gutopt.games import SolverError
 from gutopt.geometry import Box, check_box
@@ -15,10 +17,8 @@ from gutopt.pursuit import (
     FormationSlots,
     PursuitState,
     build_pursuit_gut,
-    plan_formation,
-    tactic_command,
 )
-from gutopt.pursuit.formations import DEFAULT_FORMATION_SETTINGS
+from gutopt.pursuit.formations import DEFAULT_FORMATION_SETTINGS, FormationPlanner
 from gutopt.tree import UtilityTree
 
 __all__ = ["GUTPursuit", "check_decision_period"]
@@ -78,6 +78,7 @@ class GUTPursuit:
         self.formation_settings = formation_settings
         self.tactic_box = check_box(tactic_box, "tactic_box")
         self.name = name
+        self._planner: FormationPlanner | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -140,31 +141,34 @@ class GUTPursuit:
         record = self.current
         if state.time >= self._next_decision:  # -inf before the first decision
             record = self._try_decide(state)
+        p = state.pursuer_positions
         if record is None:
-            cmd = tactic_command(
+            n = p.shape[1]
+            cmd = fast_tactic(
                 BASELINE_TACTIC,
-                state.pursuer_positions,
-                state.evader_position,
-                state.evader_velocity,
+                p,
+                np.repeat(state.evader_position[:, None], n, axis=1),
+                np.repeat(state.evader_velocity[:, None], n, axis=1),
                 state.pursuer_speed,
-                box=self.tactic_box,
+                self.tactic_box,
             )
             return PursuitCommand(tactic=cmd, formation=None)
-        self._slots = plan_formation(
-            record.formation,
-            state.pursuer_positions,
-            state.evader_position,
-            elapsed=state.time,
-            settings=self.formation_settings,
-            box=state.box,
-            previous=self._slots,
+        planner = self._planner
+        if planner is None or planner.n_pursuers != p.shape[1] or planner.box != state.box:
+            planner = self._planner = FormationPlanner(
+                p.shape[1], self.formation_settings, state.box
+            )
+        # plan_formation(record.formation, p, evader, elapsed=state.time, settings, box,
+        # previous=self._slots), with the constants of the episode computed once.
+        self._slots = slots = planner.plan(
+            record.formation, p, state.evader_position, state.time, self._slots
         )
-        cmd = tactic_command(
+        cmd = fast_tactic(
             record.tactic,
-            state.pursuer_positions,
-            self._slots.positions,
-            self._slots.target_velocities(state.evader_velocity),
+            p,
+            slots.positions,
+            slots.target_velocities(state.evader_velocity),
             state.pursuer_speed,
-            box=self.tactic_box,
+            self.tactic_box,
         )
         return PursuitCommand(tactic=cmd, formation=record.formation)

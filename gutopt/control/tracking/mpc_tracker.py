@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Hashable, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -11,10 +12,10 @@ from numpy.typing import NDArray
 from gutopt import constants
 from gutopt._validation import check_instance
 from gutopt.control.tracking.base import DEFAULT_HORIZON
-from mpc import MPCSettings, UnicycleMPC
+from mpc import BatchSolution, MPCSettings, UnicycleMPC
 from mpc.codegen import find_compiler
 
-__all__ = ["MPCTracker"]
+__all__ = ["MPCTracker", "SharedTrackerSlot"]
 
 _LOG = logging.getLogger("gutopt.control.tracking")
 
@@ -56,6 +57,8 @@ class MPCTracker:
     last_failures : int
         Robots whose last solve was not optimal (the MPC returned its documented
         fallback: the shifted previous plan or braking).
+    last_solution : mpc.BatchSolution or None
+        The last call's plans, statuses and costs (None before the first call).
     """
 
     name = "mpc"
@@ -91,17 +94,23 @@ class MPCTracker:
         self.settings = mpc.settings
         self.compiled = mpc.settings.codegen
         self.last_failures = 0
+        self.last_solution: BatchSolution | None = None
 
-    def reset(self) -> None:
-        """Drop every robot's warm start before a new episode."""
-        self.mpc.reset()
+    def reset(self, ids: Sequence[Hashable] | None = None) -> None:
+        """Drop the warm starts of ``ids`` (default: every robot's) before a new episode."""
+        self.mpc.reset(None if ids is None else list(ids))
         self.last_failures = 0
+
+    def slot(self, key: Hashable) -> SharedTrackerSlot:
+        """Return a tracker for one episode that shares this tracker's solver (see below)."""
+        return SharedTrackerSlot(self, key)
 
     def track(
         self,
         poses: NDArray[np.float64],
         references: NDArray[np.float64],
         max_speed: NDArray[np.float64],
+        ids: Sequence[Hashable] | None = None,
     ) -> NDArray[np.float64]:
         """Return the first MPC input (2 x N: m/s, rad/s) of every robot.
 
@@ -113,7 +122,58 @@ class MPCTracker:
             Reference points [m], held fixed over the horizon.
         max_speed : numpy.ndarray, shape (N,)
             Linear speed limit per robot [m/s].
+        ids : sequence of hashables, optional
+            The robots' warm-start keys (default ``0..N-1``).
         """
-        batch = self.mpc.solve_batch(poses, references, max_speed=max_speed)
+        batch = self.mpc.solve_batch(poses, references, ids=ids, max_speed=max_speed)
+        self.last_solution = batch
         self.last_failures = batch.failures
         return batch.u0
+
+
+class SharedTrackerSlot:
+    """One episode's tracking layer inside a shared :class:`MPCTracker`.
+
+    Its robots' warm starts are kept in the shared solver under the ids ``(key, 0)``,
+    ``(key, 1)``, ...: several episodes can then be tracked by one batched solve
+    (:class:`gutopt.episode.EpisodeBatch`), or each on its own through :meth:`track`; either
+    way every robot's problem, warm start and answer are its own (the same numbers).
+    Follows :class:`~gutopt.control.Tracker`.
+
+    Parameters
+    ----------
+    shared : MPCTracker
+        The tracker whose solver is shared.
+    key : hashable
+        This episode's key (distinct among the slots of one shared tracker).
+    """
+
+    name = "mpc"
+
+    def __init__(self, shared: MPCTracker, key: Hashable) -> None:
+        self.shared = shared
+        self.key = key
+        self.last_failures = 0
+        self._ids: tuple[Hashable, ...] = ()
+
+    def ids(self, n: int) -> tuple[Hashable, ...]:
+        """Return the warm-start ids of this episode's ``n`` robots."""
+        if len(self._ids) != n:
+            self._ids = tuple((self.key, j) for j in range(n))
+        return self._ids
+
+    def reset(self) -> None:
+        """Drop this episode's warm starts (the other slots keep theirs)."""
+        self.shared.reset(self._ids)
+        self.last_failures = 0
+
+    def track(
+        self,
+        poses: NDArray[np.float64],
+        references: NDArray[np.float64],
+        max_speed: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """Solve this episode's robots alone (see :meth:`MPCTracker.track`)."""
+        u0 = self.shared.track(poses, references, max_speed, ids=self.ids(poses.shape[1]))
+        self.last_failures = self.shared.last_failures
+        return u0
