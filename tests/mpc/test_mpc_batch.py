@@ -135,3 +135,41 @@ def test_threaded_batches_give_the_serial_answers():
         b = threaded.solve_many(states, refs, max_speed=speeds)
         for x, y in zip(a, b, strict=True):
             np.testing.assert_array_equal(x.inputs, y.inputs)
+
+
+@pytest.mark.parametrize("moving", [False, True])
+def test_solve_batch_equals_solve_many_bit_for_bit_over_a_closed_loop(pair, moving):
+    arrays, objects = pair
+    arrays.reset()
+    objects.reset()
+    m = 5
+    states, targets, velocities, speeds = _scenario(m, seed=2)
+    ids = [("episode", j) for j in range(m)]
+    for step in range(30):
+        points = targets + velocities * step * 0.033
+        if moving:
+            refs = [Reference.moving(points[:, j], velocities[:, j]) for j in range(m)]
+        else:
+            refs = [points[:, j] for j in range(m)]
+        many = objects.solve_many(states, refs, ids=ids, max_speed=speeds)
+        batch = arrays.solve_batch(
+            states, points, velocities if moving else None, ids=ids, max_speed=speeds
+        )
+        assert batch.u0.tobytes() == np.stack([s.u0 for s in many], axis=1).tobytes()
+        assert batch.inputs.tobytes() == np.stack([s.inputs for s in many], axis=2).tobytes()
+        assert batch.statuses == tuple(s.status for s in many)
+        assert batch.failures == int(batch.fallback.sum()) == 0
+        states = np.stack([robotarium_step(states[:, j], batch.u0[:, j]) for j in range(m)], 1)
+
+
+def test_solve_batch_rejects_bad_arrays_naming_them(pair):
+    mpc, _ = pair
+    states = np.zeros((3, 2))
+    with pytest.raises(ValueError, match="positions"):
+        mpc.solve_batch(states, np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="velocities"):
+        mpc.solve_batch(states, np.zeros((2, 2)), np.zeros((2, 1)))
+    with pytest.raises(ValueError, match="finite"):
+        mpc.solve_batch(states, np.array([[0.0, np.nan], [0.0, 0.0]]))
+    with pytest.raises(ValueError, match="ids"):
+        mpc.solve_batch(states, np.zeros((2, 2)), ids=[0, 0])
