@@ -31,7 +31,13 @@ if TYPE_CHECKING:
     from experiments.stats import CellSummary, Comparison, Estimate, Summary, describe, summarize
     from experiments.store import ResultStore, load_results
     from experiments.sweep import PAPER_SWEEP, QUICK_SWEEP, EpisodeSpec, SweepConfig, trial_seed
-    from experiments.worker import TIMING_COLUMNS, RecordedEpisode, run_recorded, run_spec
+    from experiments.worker import (
+        TIMING_COLUMNS,
+        RecordedEpisode,
+        run_recorded,
+        run_spec,
+        run_specs,
+    )
 
 _HOME = {
     "FigureReport": "artifacts",
@@ -65,6 +71,7 @@ _HOME = {
     "RecordedEpisode": "worker",
     "run_recorded": "worker",
     "run_spec": "worker",
+    "run_specs": "worker",
 }
 
 __all__ = [
@@ -94,6 +101,7 @@ __all__ = [
     "run_recorded",
     "run_robustness",
     "run_spec",
+    "run_specs",
     "run_sweep",
     "summarize",
     "trial_seed",

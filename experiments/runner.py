@@ -33,7 +33,7 @@ from experiments.sweep import (
     shared_settings,
     trial_seed,
 )
-from experiments.worker import run_spec
+from experiments.worker import batches, run_specs
 
 __all__ = ["SWEEP_FILE", "ResultsExistError", "RunSummary", "pending_specs", "run_sweep"]
 
@@ -230,15 +230,17 @@ def _run_locked(
     )
     try:
         with store:
-            for spec, row in backend.map_unordered(run_spec, todo):
-                store.append(row)
-                episode_time += float(row["wall_time"])
-                steps += int(row["steps"])
-                bar.update(1)
-                remaining[spec.cell] -= 1
-                if verbose and remaining[spec.cell] == 0:
-                    cell_rows = [r for r in store.rows() if cell_of(r) == spec.cell]
-                    emit(cell_line(cell_rows))
+            # A task is a few episodes stepped together (experiments.worker.run_specs).
+            for task, rows in backend.map_unordered(run_specs, batches(todo)):
+                for spec, row in zip(task, rows, strict=True):
+                    store.append(row)
+                    episode_time += float(row["wall_time"])
+                    steps += int(row["steps"])
+                    bar.update(1)
+                    remaining[spec.cell] -= 1
+                    if verbose and remaining[spec.cell] == 0:
+                        cell_rows = [r for r in store.rows() if cell_of(r) == spec.cell]
+                        emit(cell_line(cell_rows))
     finally:
         bar.close()
         if own_backend:

@@ -2,11 +2,16 @@
 
 :func:`run_spec` is a plain module-level function of a picklable argument, so it runs
 unchanged in the calling process, in a local worker process or on a Dask worker.
+:func:`run_specs` runs a few episodes as one task (:func:`batches` groups them), stepped
+together by an :class:`~gutopt.episode.EpisodeBatch` so that one MPC solve per control step
+serves all of them; every row equals the one :func:`run_spec` gives, except the wall-time
+columns (:data:`TIMING_COLUMNS`; tested).
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -14,19 +19,22 @@ from numpy.typing import NDArray
 
 import gutopt
 from experiments.sweep import EpisodeSpec
-from gutopt._validation import fail
-from gutopt.control import Tracker
-from gutopt.episode import EpisodeConfig, EpisodeResult, run_episode
+from gutopt._validation import check_integer, fail
+from gutopt.control import MPCTracker, Tracker
+from gutopt.episode import EpisodeBatch, EpisodeConfig, EpisodeResult, run_episode
 from gutopt.episode.factory import make_tracker
 
 __all__ = [
+    "BATCH_SIZE",
     "TIMING_COLUMNS",
     "RecordedEpisode",
     "Row",
+    "batches",
     "cached_tracker",
     "result_row",
     "run_recorded",
     "run_spec",
+    "run_specs",
 ]
 
 #: A result row: column name -> scalar.
@@ -108,6 +116,75 @@ def cached_tracker(config: EpisodeConfig) -> Tracker:
 def run_spec(spec: EpisodeSpec) -> Row:
     """Run one episode and return its result row (see :func:`result_row`)."""
     return result_row(spec, run_episode(spec.config, tracker=cached_tracker(spec.config)))
+
+
+#: Episodes per :func:`run_specs` task in a sweep: one (team size, ratio, method) cell of the
+#: paper's grid. Larger batches share the solver call among more episodes but give a coarser
+#: progress bar and ``--resume``, and a longer tail when the last tasks run.
+BATCH_SIZE = 10
+
+#: The shared MPC trackers of this process's batches, by horizon.
+_SHARED: dict[int, MPCTracker] = {}
+
+
+def _batch_key(config: EpisodeConfig) -> tuple[str, int]:
+    """Episodes of one key can share a batch's MPC solve."""
+    return (config.tracking, config.mpc_horizon)
+
+
+def batches(
+    specs: Sequence[EpisodeSpec], size: int = BATCH_SIZE
+) -> list[tuple[EpisodeSpec, ...]]:
+    """Cut ``specs`` (in order) into tasks for :func:`run_specs`.
+
+    Each task holds at most ``size`` consecutive specs of one tracking layer and MPC
+    horizon (so that they can share one solver).
+
+    Raises
+    ------
+    ValueError
+        If ``size`` is not a positive integer.
+    """
+    size = check_integer(size, "size", minimum=1)
+    out: list[tuple[EpisodeSpec, ...]] = []
+    current: list[EpisodeSpec] = []
+    for spec in specs:
+        if current and (
+            len(current) == size or _batch_key(current[0].config) != _batch_key(spec.config)
+        ):
+            out.append(tuple(current))
+            current = []
+        current.append(spec)
+    if current:
+        out.append(tuple(current))
+    return out
+
+
+def run_specs(specs: Sequence[EpisodeSpec]) -> list[Row]:
+    """Run episodes stepped together; return their rows in ``specs`` order.
+
+    One :class:`~gutopt.episode.EpisodeBatch` steps them in lockstep, the MPC episodes
+    sharing this process's tracker of their horizon (one solve per step for all). Each row
+    equals ``run_spec(spec)``'s except the wall-time columns (:data:`TIMING_COLUMNS`), which
+    hold the episode's share of the batch's time.
+    """
+    specs = tuple(specs)
+    if not specs:
+        return []
+    configs = [spec.config for spec in specs]
+    horizons = {c.mpc_horizon for c in configs if c.tracking == "mpc"}
+    tracker = None
+    if len(horizons) == 1:
+        horizon = horizons.pop()
+        tracker = _SHARED.get(horizon)
+        if tracker is None:
+            tracker = _SHARED[horizon] = MPCTracker(horizon=horizon)
+    try:
+        results = EpisodeBatch(configs, tracker=tracker).run()
+    finally:
+        if tracker is not None:
+            tracker.reset()  # the finished episodes' warm starts go
+    return [result_row(spec, result) for spec, result in zip(specs, results, strict=True)]
 
 
 @dataclass(frozen=True)

@@ -105,23 +105,25 @@ def test_failed_episode_keeps_finished_rows_and_resume_completes(
 ):
     import experiments.runner as runner
 
-    real, calls = runner.run_spec, []
+    real, calls = runner.run_specs, []
 
-    def flaky(spec):
-        calls.append(spec.key)
-        if len(calls) == 4:
+    def flaky(task):  # the second task (a batch of episodes) fails
+        calls.append(task)
+        if len(calls) == 2:
             raise RuntimeError("solver exploded")
-        return real(spec)
+        return real(task)
 
-    monkeypatch.setattr(runner, "run_spec", flaky)
+    monkeypatch.setattr(runner, "run_specs", flaky)
     with LocalBackend(1) as backend, pytest.raises(TaskFailed, match="solver exploded"):
         run_sweep(TINY, tmp_path, backend=backend, progress=False)
-    assert len(ResultStore(tmp_path / "results.csv")) == 3
+    first = len(calls[0])
+    assert 0 < first < TINY.n_episodes
+    assert len(ResultStore(tmp_path / "results.csv")) == first
     with pytest.raises(ResultsExistError, match="--resume"):
         run_sweep(TINY, tmp_path, backend=LocalBackend(1), progress=False)
-    monkeypatch.setattr(runner, "run_spec", real)
+    monkeypatch.setattr(runner, "run_specs", real)
     summary = run_sweep(TINY, tmp_path, backend=LocalBackend(1), progress=False, resume=True)
-    assert (summary.skipped, summary.completed) == (3, 9)
+    assert (summary.skipped, summary.completed) == (first, TINY.n_episodes - first)
     assert deterministic(load_results(tmp_path)) == reference_rows
 
 

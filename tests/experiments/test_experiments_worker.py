@@ -49,3 +49,41 @@ def test_row_carries_every_summary_metric_and_per_pursuer_lists():
     assert list(row)[-1] == "wall_time" and set(TIMING_COLUMNS) <= set(row)
     recorded = run_recorded(spec.config)
     assert recorded.trajectory.shape == (31, 3, 6) and recorded.steps == row["steps"] == 30
+
+
+def test_batched_specs_give_the_rows_of_specs_run_alone():
+    from experiments.worker import batches, run_specs
+
+    sweep = SweepConfig(
+        team_sizes=(1, 3), speed_ratios=(1.05,), methods=("gut", "pp"), trials=2, max_steps=60
+    )
+    specs = sweep.specs()
+    tasks = batches(specs, size=3)
+    assert [len(t) for t in tasks] == [3, 3, 2] and sum(tasks, ()) == tuple(specs)
+    rows = [row for task in tasks for row in run_specs(task)]
+    for spec, row in zip(specs, rows, strict=True):
+        alone = run_spec(spec)
+        assert {k: v for k, v in row.items() if k not in TIMING_COLUMNS} == {
+            k: v for k, v in alone.items() if k not in TIMING_COLUMNS
+        }
+    assert run_specs(()) == []
+    with pytest.raises(ValueError, match="size"):
+        batches(specs, size=0)
+
+
+def test_batches_keep_trackers_and_horizons_apart():
+    from dataclasses import replace
+
+    from experiments.sweep import EpisodeSpec
+    from experiments.worker import batches
+
+    base = SweepConfig(team_sizes=(3,), speed_ratios=(1.05,), methods=("pp",), trials=4)
+    specs = base.specs()
+    mixed = [
+        specs[0],
+        EpisodeSpec(replace(specs[1].config, tracking="proportional"), 1),
+        EpisodeSpec(replace(specs[2].config, mpc_horizon=12), 2),
+        specs[3],
+    ]
+    assert [len(t) for t in batches(mixed)] == [1, 1, 1, 1]
+    assert [len(t) for t in batches(specs)] == [4]
