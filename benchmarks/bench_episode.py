@@ -3,13 +3,17 @@
     python benchmarks/bench_episode.py            # 5 repeats per variant
     python benchmarks/bench_episode.py --quick    # 2 repeats, shorter episodes
 
-Every variant runs the same 5-pursuer scenario (the paper's 5v1 poses, ratio 1.05) for a
-fixed number of steps (the sum rule with a 1 um threshold keeps capture from ending them).
-Printed: median steps per second; the share of wall time per stage (decision = controller:
-GUT, formation, tactic; tracking = MPC or proportional law; safety = barrier certificate;
-arena = simulator step; other = evader, estimation, metrics); the ratio against the
-Robotarium-style baseline in the same run (PP steering with the plain si-to-uni law through
-the same barrier and arena); and the ratio to the original scripts' measured ~44 steps/s.
+Every 5v1 variant runs the same scenario (the paper's 5v1 poses, ratio 1.05) for a fixed
+number of steps (the sum rule with a 1 um threshold keeps capture from ending them); the
+19v1 variant starts from seeded random poses. Printed: median steps per second; the share of
+wall time per stage (decision = controller: GUT, formation, tactic; tracking = MPC or
+proportional law; safety = barrier certificate; arena = simulator step; other = evader,
+estimation, metrics) and the same per step in microseconds; the ratio against the baseline
+measured in the same run: the default episode with the MPC interpreted by CasADi (what the
+closed loop ran before it compiled its solver; the answers are the same to the last bit),
+and the Robotarium-style PP with the proportional law. "batched" steps 10 episodes
+together (:class:`gutopt.episode.EpisodeBatch`, as the sweeps do) and counts every
+episode's steps.
 """
 
 from __future__ import annotations
@@ -18,39 +22,57 @@ import argparse
 import os
 import platform
 import statistics
+import time
+from dataclasses import replace
 
-from gutopt.episode import EpisodeConfig, run_episode
+from gutopt.control import MPCTracker
+from gutopt.episode import EpisodeBatch, EpisodeConfig, run_episode
 
 ORIGINAL_SCRIPTS_STEPS_PER_SECOND = 44.0  # docs/robotarium.md, "The authors' scripts"
+STAGES = ("decision", "tracking", "safety", "arena", "other")
 
 VARIANTS = {
-    "baseline: PP + proportional": dict(method="pp", tracking="proportional"),
-    "PP + MPC h=10": dict(method="pp", tracking="mpc", mpc_horizon=10),
-    "CB + MPC h=10": dict(method="cb", tracking="mpc", mpc_horizon=10),
+    "PP + proportional (Robotarium style)": dict(method="pp", tracking="proportional"),
+    "GUT + MPC h=10 interpreted (baseline)": dict(method="gut", interpreted=True),
+    "PP + MPC h=10": dict(method="pp"),
+    "CB + MPC h=10": dict(method="cb"),
     "GUT + proportional": dict(method="gut", tracking="proportional"),
-    "GUT + MPC h=10 (default)": dict(method="gut", tracking="mpc", mpc_horizon=10),
-    "GUT + MPC h=20": dict(method="gut", tracking="mpc", mpc_horizon=20),
+    "GUT + MPC h=10 (default)": dict(method="gut"),
+    "GUT + MPC h=10, 10 batched": dict(method="gut", batch=10),
+    "GUT + MPC h=20": dict(method="gut", mpc_horizon=20),
+    "19v1 GUT + MPC h=10": dict(method="gut", n_pursuers=19, initial_poses="random"),
 }
 
 
-def measure(steps: int, repeats: int, **kwargs: object) -> tuple[float, dict[str, float]]:
+def measure(steps: int, repeats: int, **kwargs: object) -> tuple[float, dict[str, float], float]:
+    """Median steps/s, median stage shares and median microseconds per step."""
+    interpreted = bool(kwargs.pop("interpreted", False))
+    batch = int(kwargs.pop("batch", 0))  # type: ignore[call-overload]
+    base = dict(
+        n_pursuers=5, speed_ratio=1.05, max_steps=steps, capture_rule="sum", capture_distance=1e-6
+    )
+    base.update(kwargs)
     rates, shares = [], []
+    tracker = None
+    if interpreted:
+        tracker = MPCTracker(horizon=10, compiled=False)
     for seed in range(repeats):
-        cfg = EpisodeConfig(
-            n_pursuers=5,
-            speed_ratio=1.05,
-            max_steps=steps,
-            capture_rule="sum",
-            capture_distance=1e-6,
-            seed=seed,
-            **kwargs,  # type: ignore[arg-type]
-        )
-        result = run_episode(cfg)
-        rates.append(result.steps_per_second)
-        t = result.timings
-        shares.append({k: v / t.total for k, v in vars(t).items()})
-    median_share = {k: statistics.median(s[k] for s in shares) for k in shares[0]}
-    return statistics.median(rates), median_share
+        cfg = EpisodeConfig(seed=seed, **base)  # type: ignore[arg-type]
+        if batch:
+            configs = [replace(cfg, seed=100 * seed + k) for k in range(batch)]
+            start = time.perf_counter()
+            results = EpisodeBatch(configs).run()
+            rates.append(sum(r.steps for r in results) / (time.perf_counter() - start))
+            totals = {k: sum(getattr(r.timings, k) for r in results) for k in STAGES}
+        else:
+            result = run_episode(cfg, tracker=tracker) if tracker else run_episode(cfg)
+            rates.append(result.steps_per_second)
+            totals = {k: getattr(result.timings, k) for k in STAGES}
+        whole = sum(totals.values())
+        shares.append({k: v / whole for k, v in totals.items()})
+    median_share = {k: statistics.median(s[k] for s in shares) for k in STAGES}
+    rate = statistics.median(rates)
+    return rate, median_share, 1e6 / rate
 
 
 def main() -> None:
@@ -59,22 +81,25 @@ def main() -> None:
     args = parser.parse_args()
     steps, repeats = (300, 2) if args.quick else (900, 5)
     print(f"python {platform.python_version()}, {os.cpu_count()} cores, load {os.getloadavg()}")
-    print(f"5 pursuers + 1 evader, {steps} steps x {repeats} seeds per variant (median)\n")
+    print(f"{steps} steps x {repeats} seeds per variant (median)\n")
     header = (
-        f"{'variant':28s} {'steps/s':>8s} {'x base':>7s} {'x 44/s':>7s}  "
-        "decision tracking safety arena other"
+        f"{'variant':38s} {'steps/s':>8s} {'x interp':>8s} {'x 44/s':>7s}  "
+        + " ".join(f"{k:>15s}" for k in STAGES)
     )
     print(header)
     print("-" * len(header))
     base = None
     for name, kwargs in VARIANTS.items():
-        rate, share = measure(steps, repeats, **kwargs)
-        base = base or rate
-        stages = "  ".join(f"{100 * share[k]:5.1f}%" for k in share)
+        rate, share, us = measure(steps, repeats, **kwargs)
+        if "baseline" in name:
+            base = rate
+        ratio = f"{rate / base:8.2f}" if base else f"{'':8s}"
+        stages = " ".join(f"{100 * share[k]:5.1f}% {us * share[k]:5.0f} us" for k in STAGES)
         print(
-            f"{name:28s} {rate:8.0f} {rate / base:7.2f} "
+            f"{name:38s} {rate:8.0f} {ratio} "
             f"{rate / ORIGINAL_SCRIPTS_STEPS_PER_SECOND:7.1f}  {stages}"
         )
+    print(f"\nload after: {os.getloadavg()}")
 
 
 if __name__ == "__main__":

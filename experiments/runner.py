@@ -33,7 +33,7 @@ from experiments.sweep import (
     shared_settings,
     trial_seed,
 )
-from experiments.worker import batches, run_specs
+from experiments.worker import BATCH_SIZE, batches, run_specs
 
 __all__ = ["SWEEP_FILE", "ResultsExistError", "RunSummary", "pending_specs", "run_sweep"]
 
@@ -230,8 +230,12 @@ def _run_locked(
     )
     try:
         with store:
-            # A task is a few episodes stepped together (experiments.worker.run_specs).
-            for task, rows in backend.map_unordered(run_specs, batches(todo)):
+            # A task is a few episodes stepped together (experiments.worker.run_specs), at
+            # least two tasks per worker; the largest teams (the longest tasks) go first, so
+            # that no long task is left to run alone at the end.
+            size = max(1, min(BATCH_SIZE, len(todo) // (2 * max(1, backend.workers))))
+            tasks = sorted(batches(todo, size), key=lambda task: -task[0].config.n_pursuers)
+            for task, rows in backend.map_unordered(run_specs, tasks):
                 for spec, row in zip(task, rows, strict=True):
                     store.append(row)
                     episode_time += float(row["wall_time"])
