@@ -154,6 +154,7 @@ class EpisodeBatch:
             if command is None:
                 continue
             if self._slot(episode) is None:
+                episode._clock.resume()  # the other episodes' decisions are not its time
                 out[i] = episode.track(command)
             else:
                 shared.append(i)
@@ -193,6 +194,7 @@ class EpisodeBatch:
         """Finish the step of every running episode; return :attr:`done`."""
         for episode, dxu in zip(self.episodes, pursuer_commands, strict=True):
             if dxu is not None and not episode.done:
+                episode._clock.resume()  # nor are the other episodes' stages
                 episode.advance(dxu)
         return self.done
 

@@ -1,6 +1,7 @@
 """EpisodeBatch: episodes stepped in lockstep give exactly the numbers they give alone."""
 
 import dataclasses
+import time
 
 import numpy as np
 import pytest
@@ -41,11 +42,16 @@ CONFIGS = [
 def test_a_batch_gives_each_episode_its_solo_numbers_bit_for_bit():
     alone = [fingerprint(run_episode(c)) for c in CONFIGS]
     batch = EpisodeBatch(CONFIGS)
+    start = time.perf_counter()
     results = batch.run()
+    elapsed = time.perf_counter() - start
     assert [r.steps for r in results] == [120, 70, 100, 90]
     assert [fingerprint(r) for r in results] == alone
     # The MPC episodes' tracking time is charged (their share of the one solve).
     assert all(r.timings.tracking > 0.0 for r in results)
+    # Each episode is charged its own stages only: together no more than the batch took.
+    assert sum(r.wall_time for r in results) <= elapsed
+    assert all(r.wall_time == pytest.approx(r.timings.total) for r in results)
 
 
 def test_replaced_slots_start_fresh_and_keep_the_others_exact():
