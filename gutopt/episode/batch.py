@@ -73,6 +73,10 @@ class EpisodeBatch:
             fail("configs", "a non-empty sequence of EpisodeConfig", configs)
         for i, config in enumerate(configs):
             check_instance(config, f"configs[{i}]", EpisodeConfig)
+        if tracker is not None:
+            from gutopt.control.tracking.mpc_tracker import MPCTracker
+
+            check_instance(tracker, "tracker", MPCTracker, "a gutopt.control.MPCTracker or None")
         self._shared = tracker if tracker is not None else self._make_tracker(configs)
         self.episodes: list[PursuitEpisode] = [self._episode(c) for c in configs]
 

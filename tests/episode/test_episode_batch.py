@@ -6,6 +6,7 @@ import time
 import numpy as np
 import pytest
 
+from gutopt.control import ProportionalTracker
 from gutopt.episode import EpisodeBatch, EpisodeConfig, PursuitEpisode, run_episode
 
 
@@ -99,6 +100,8 @@ def test_bad_batches_are_refused_with_the_argument_named():
         EpisodeBatch([CONFIGS[0], dataclasses.replace(CONFIGS[0], mpc_horizon=12)])
     with pytest.raises(ValueError, match="configs\\[1\\]"):
         EpisodeBatch([CONFIGS[0], "not a config"])
+    with pytest.raises(ValueError, match="tracker"):
+        EpisodeBatch([CONFIGS[0]], tracker=ProportionalTracker())
     batch = EpisodeBatch([CONFIGS[0]])
     with pytest.raises(ValueError, match="index"):
         batch.replace(1, CONFIGS[0])
