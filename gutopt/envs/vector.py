@@ -102,9 +102,9 @@ class PursuitVectorEnv:
         )
         self.mpc = None
         if config.action_mode == "waypoint":
-            from mpc import UnicycleMPC
+            from gutopt.control import MPCTracker  # compiled where a C compiler is found
 
-            self.mpc = UnicycleMPC(config.mpc_settings())
+            self.mpc = MPCTracker(settings=config.mpc_settings()).mpc
         self._seeds: list[np.random.Generator] = []
 
     def _ids(self, e: int) -> list[tuple[int, int]]:

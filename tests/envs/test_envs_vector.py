@@ -68,6 +68,8 @@ def test_bad_actions_are_refused():
 
 
 def test_the_real_time_mpc_is_one_line_searched_sqp_step_and_a_flag():
+    from dataclasses import replace
+
     from gutopt import constants
     from gutopt.envs import PursuitEnvConfig
     from mpc import MPCSettings
@@ -77,7 +79,9 @@ def test_the_real_time_mpc_is_one_line_searched_sqp_step_and_a_flag():
     # the default is what the episodes' MPCTracker(horizon=10) builds: results unchanged
     assert PursuitEnvConfig().mpc_settings() == MPCSettings(horizon=10, dt=constants.DT)
     env = pursuit_v0.parallel_env(action_mode="waypoint", mpc_real_time=True)
-    assert env.tracker.settings == MPCSettings.real_time(horizon=10, dt=constants.DT)
+    # the tracker compiles its solver where a C compiler is found (same plans to the bit)
+    tracked = replace(env.tracker.settings, codegen=False)
+    assert tracked == MPCSettings.real_time(horizon=10, dt=constants.DT)
     with pytest.raises(ValueError, match="mpc_real_time"):
         PursuitEnvConfig(mpc_real_time="yes")
 
