@@ -23,7 +23,7 @@ import numpy as np
 
 import gutopt
 from experiments.backends import Backend, LocalBackend
-from experiments.runner import ResultsExistError, RunSummary, pending_specs
+from experiments.runner import ResultsExistError, RunSummary, pending_specs, settings_diff
 from experiments.store import RESULTS_FILE, ResultsError, ResultStore, results_lock, write_atomic
 from experiments.sweep import RATIO_RESOLUTION
 from experiments.worker import Row, cached_tracker
@@ -296,13 +296,9 @@ def _check_store(store: ResultStore, sweep: MultiSweep) -> None:
             )
         found = _shared(config)
         if found != wanted:
-            diff = ", ".join(
-                f"{k}={found[k]!r} there, {wanted[k]!r} now"
-                for k in wanted
-                if found[k] != wanted[k]
-            )
             raise ResultsExistError(
-                f"{store.path} holds episodes with other settings ({diff}); resume with the "
+                f"{store.path} holds episodes with other settings "
+                f"({settings_diff(found, wanted)}); resume with the "
                 "same settings or use another --out directory"
             )
         seed = multi_seed(

@@ -102,15 +102,18 @@ def _check_settings(store: ResultStore, sweep: SweepConfig) -> None:
     for row in store.rows():
         found = shared_settings(config_from_row(row))
         if found != wanted:
-            diff = ", ".join(
-                f"{k}={found[k]!r} there, {wanted[k]!r} now"
-                for k in wanted
-                if found[k] != wanted[k]
-            )
             raise ResultsExistError(
-                f"{store.path} holds episodes with other settings ({diff}); their statistics "
-                "would mix, so resume with the same settings or use another --out directory"
+                f"{store.path} holds episodes with other settings "
+                f"({settings_diff(found, wanted)}); their statistics would mix, so resume "
+                "with the same settings or use another --out directory"
             )
+
+
+def settings_diff(found: dict[str, object], wanted: dict[str, object]) -> str:
+    """``"key=<found> there, <wanted> now"`` for every setting of ``wanted`` that differs."""
+    return ", ".join(
+        f"{k}={found[k]!r} there, {wanted[k]!r} now" for k in wanted if found[k] != wanted[k]
+    )
 
 
 def _check_seeds(store: ResultStore, sweep: SweepConfig) -> None:

@@ -14,7 +14,7 @@ from gutopt.episode.config import EpisodeConfig
 from gutopt.metrics import RobotEnergy
 from gutopt.pursuit import EvaderMode
 
-__all__ = ["EpisodeResult", "StageTimings"]
+__all__ = ["EpisodeResult", "StageTimings", "TeamSummary"]
 
 
 @dataclass(frozen=True)
@@ -37,8 +37,35 @@ class StageTimings:
         return self.decision + self.tracking + self.safety + self.arena + self.other
 
 
+class TeamSummary:
+    """The pursuers' averages and the loop's rate, shared by the single- and multi-evader results.
+
+    Mixed into frozen result dataclasses that have ``steps``, ``wall_time`` [s] and
+    ``pursuer_energy`` (one :class:`~gutopt.metrics.RobotEnergy` per pursuer).
+    """
+
+    steps: int
+    wall_time: float
+    pursuer_energy: tuple[RobotEnergy, ...]
+
+    @property
+    def mean_path_length(self) -> float:
+        """Pursuers' average path length [m]: the paper's energy per round, in metres."""
+        return float(np.mean([e.path_length for e in self.pursuer_energy]))
+
+    @property
+    def mean_actuation_energy(self) -> float:
+        """Pursuers' average actuation energy [m^2/s]."""
+        return float(np.mean([e.actuation_energy for e in self.pursuer_energy]))
+
+    @property
+    def steps_per_second(self) -> float:
+        """Control steps per second of wall time."""
+        return self.steps / self.wall_time if self.wall_time > 0 else math.inf
+
+
 @dataclass(frozen=True)
-class EpisodeResult:
+class EpisodeResult(TeamSummary):
     """Everything measured in one episode.
 
     Attributes
@@ -101,20 +128,6 @@ class EpisodeResult:
     trajectory: NDArray[np.float64] | None = None
     decision_failures: tuple[DecisionFailure, ...] = ()
 
-    @property
-    def mean_path_length(self) -> float:
-        """Pursuers' average path length [m]: the paper's energy per round, in metres."""
-        return float(np.mean([e.path_length for e in self.pursuer_energy]))
-
-    @property
-    def mean_actuation_energy(self) -> float:
-        """Pursuers' average actuation energy [m^2/s]."""
-        return float(np.mean([e.actuation_energy for e in self.pursuer_energy]))
-
-    @property
-    def steps_per_second(self) -> float:
-        """Control steps per second of wall time."""
-        return self.steps / self.wall_time if self.wall_time > 0 else math.inf
 
     def decision_counts(self) -> dict[str, int]:
         """How many GUT decisions chose each ``formation/tactic`` path."""

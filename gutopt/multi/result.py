@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from gutopt.control import DecisionFailure
-from gutopt.episode.result import StageTimings
+from gutopt.episode.result import StageTimings, TeamSummary
 from gutopt.metrics import RobotEnergy
 from gutopt.multi.config import MultiConfig
 from gutopt.multi.decision import GroupingRecord
@@ -22,7 +21,7 @@ def _joined(values: tuple[float | None, ...] | list[float]) -> str:
 
 
 @dataclass(frozen=True)
-class MultiResult:
+class MultiResult(TeamSummary):
     """Everything measured in one multi-evader episode.
 
     Attributes
@@ -99,20 +98,6 @@ class MultiResult:
             return None
         return max(t for t in self.capture_times if t is not None)
 
-    @property
-    def mean_path_length(self) -> float:
-        """Pursuers' average path length [m]."""
-        return float(np.mean([e.path_length for e in self.pursuer_energy]))
-
-    @property
-    def mean_actuation_energy(self) -> float:
-        """Pursuers' average actuation energy [m^2/s]."""
-        return float(np.mean([e.actuation_energy for e in self.pursuer_energy]))
-
-    @property
-    def steps_per_second(self) -> float:
-        """Control steps per second of wall time."""
-        return self.steps / self.wall_time if self.wall_time > 0 else math.inf
 
     def split_counts(self) -> dict[str, int]:
         """How many grouping decisions chose each split."""
