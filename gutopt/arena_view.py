@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
 from gutopt import constants
 from gutopt.geometry import Box
 
-__all__ = ["ArenaView"]
+__all__ = ["ArenaView", "place_robots"]
 
 
 class ArenaView:
@@ -45,13 +48,28 @@ class ArenaView:
 
     def draw(self, poses: NDArray[np.float64]) -> None:
         """Redraw the robots at ``poses`` (3 x N: m, m, rad)."""
-        radius = constants.ROBOT_DIAMETER / 2.0
-        xs: list[float] = []
-        ys: list[float] = []
-        for disc, (x, y, th) in zip(self._discs, poses.T, strict=True):
-            disc.center = (x, y)
-            xs += [x, x + radius * np.cos(th), np.nan]
-            ys += [y, y + radius * np.sin(th), np.nan]
-        self._ticks.set_data(xs, ys)
+        place_robots(self._discs, self._ticks, poses)
         self.figure.canvas.draw_idle()
         self._plt.pause(1e-3)
+
+
+def place_robots(discs: Sequence[Any], ticks: Any, poses: NDArray[np.float64]) -> None:
+    """Move each robot's disc to its pose and draw its heading tick (matplotlib artists).
+
+    Parameters
+    ----------
+    discs : sequence of matplotlib.patches.Circle
+        One disc per robot (column of ``poses``).
+    ticks : matplotlib.lines.Line2D
+        One line holding every robot's heading tick, a robot radius long.
+    poses : numpy.ndarray, shape (3, N)
+        ``(x [m], y [m], theta [rad])`` per robot.
+    """
+    radius = constants.ROBOT_DIAMETER / 2.0
+    xs: list[float] = []
+    ys: list[float] = []
+    for disc, (x, y, th) in zip(discs, poses.T, strict=True):
+        disc.center = (x, y)
+        xs += [x, x + radius * np.cos(th), np.nan]
+        ys += [y, y + radius * np.sin(th), np.nan]
+    ticks.set_data(xs, ys)

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gutopt import constants
+from gutopt.arena_view import place_robots
 from gutopt.geometry import ARENA
 
 __all__ = ["RENDER_MODES", "ArenaPicture"]
@@ -87,14 +88,7 @@ class ArenaPicture:
 
         In ``"human"`` mode the window is updated and ``None`` returned.
         """
-        radius = constants.ROBOT_DIAMETER / 2.0
-        xs: list[float] = []
-        ys: list[float] = []
-        for disc, (x, y, th) in zip(self._discs, poses.T, strict=True):
-            disc.center = (x, y)
-            xs += [x, x + radius * np.cos(th), np.nan]
-            ys += [y, y + radius * np.sin(th), np.nan]
-        self._ticks.set_data(xs, ys)
+        place_robots(self._discs, self._ticks, poses)
         self._capture.center = (poses[0, -1], poses[1, -1])
         if waypoints is None:
             self._waypoints.set_data([], [])
