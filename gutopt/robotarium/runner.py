@@ -72,6 +72,9 @@ class HardwareResult:
         ``step()`` (simulation, plotting, real-time pacing) and ``get_poses()`` excluded.
     decision_ms_max : float
         Slowest iteration's controller share (ms; GUT decisions happen there).
+    barrier_ms_max : float
+        Slowest call of rps's own barrier certificate [ms] (cvxopt; in a crowded step it can
+        take most of an iteration).
     decisions : dict
         How often each team path was chosen (GUT; empty for CB and PP).
     config : dict
@@ -88,6 +91,7 @@ class HardwareResult:
     compute_ms_mean: float
     compute_ms_max: float
     decision_ms_max: float
+    barrier_ms_max: float
     decisions: dict[str, int]
     config: dict[str, Any] = field(default_factory=dict)
     rps: str = ""
@@ -182,7 +186,7 @@ def run_experiment(
     ids = np.arange(n + 1)
     travelled = np.zeros(n + 1)
     compute: list[float] = []
-    decision_max = 0.0
+    decision_max = barrier_max = 0.0
     previous: NDArray[np.float64] | None = None
     capture_time: float | None = None
     steps = 0
@@ -215,7 +219,9 @@ def run_experiment(
         v_evader = evader.velocity(x[:, n], x[:, :n], steps * constants.DT, ARENA, rng)
         dxu[:, n:] = si_to_uni(v_evader.reshape(2, 1), x[:, n:], EVADER_PROJECTION_DISTANCE)
         dxu *= wheel_factors(dxu)  # each nominal within the wheels
+        t2 = clock()
         safe = np.array(barrier(dxu, x), dtype=np.float64)
+        barrier_max = max(barrier_max, clock() - t2)
         # rps's barrier has no wheel rows: scale the whole team by one factor (a convex
         # combination with standing still keeps every barrier row of a safe state).
         safe *= wheel_factors(safe).min()
@@ -239,6 +245,7 @@ def run_experiment(
         compute_ms_mean=1e3 * float(np.mean(compute)) if compute else 0.0,
         compute_ms_max=1e3 * max(compute) if compute else 0.0,
         decision_ms_max=1e3 * decision_max,
+        barrier_ms_max=1e3 * barrier_max,
         decisions=decisions,
         config=asdict(config),
         rps=rps_api,

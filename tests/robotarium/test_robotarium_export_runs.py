@@ -49,5 +49,8 @@ def test_exported_script_captures_without_rps_errors(
     assert result["capture_time"] == pytest.approx(result["steps"] * 0.033)
     assert len(result["path_length"]) == pursuers + 1 and min(result["path_length"]) > 0
     assert result["config"]["method"] == method and result["compute_ms_mean"] > 0
+    # the slowest controller share and the slowest rps barrier call are parts of iterations
+    assert 0 < result["decision_ms_max"] <= result["compute_ms_max"]
+    assert 0 < result["barrier_ms_max"] <= result["compute_ms_max"]
     if method == "gut":
         assert sum(result["decisions"].values()) >= 1
