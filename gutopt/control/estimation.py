@@ -42,6 +42,11 @@ class VelocityEstimator:
         self._velocity = np.zeros(2)
 
     @property
+    def gain(self) -> float:
+        """The filter gain ``a = 1 - exp(-dt / tau)`` (1 for ``tau = 0``)."""
+        return self._gain
+
+    @property
     def velocity(self) -> NDArray[np.float64]:
         """The current estimate [m/s], shape (2,)."""
         return self._velocity.copy()

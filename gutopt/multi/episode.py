@@ -83,10 +83,13 @@ class MultiEpisode:
         self._barriers: dict[int, UnicycleBarrier] = {}
         self._limits = np.full(p, config.pursuer_speed)
         dt = self.arena.dt
-        self._estimators = [VelocityEstimator(config.velocity_time_constant, dt) for _ in range(e)]
+        # One VelocityEstimator per evader, run on all evaders' columns at once (the same
+        # elementwise arithmetic, so the same numbers as E separate estimators).
+        self._estimator = VelocityEstimator(config.velocity_time_constant, dt)
         self._poses = self.arena.get_poses()
-        for j, est in enumerate(self._estimators):
-            est.update(self._poses[:2, p + j])
+        self._last_xy = self._poses[:2, p:].copy()
+        self._velocities = np.zeros((2, e))
+        self._ids: dict[int, NDArray[np.intp]] = {}
         self.captures = CaptureBook(e, base, config.capture_pursuers)
         self._meter = EnergyMeter(self._poses, dt)
         self._min_distance = pairwise_min_distance(self._poses[:2])
@@ -123,12 +126,12 @@ class MultiEpisode:
 
     def state(self) -> MultiState:
         """Snapshot of the current poses and velocity estimates for the controller."""
-        cfg, p, poses = self.config, self.config.n_pursuers, self._poses
-        velocities = np.column_stack([est.velocity for est in self._estimators])
+        cfg = self.config
+        velocities = self._velocities.copy()
         velocities[:, self.captures.captured] = 0.0
-        return MultiState(
-            poses[:, :p],
-            poses[:, p:],
+        # The loop's own arrays: snapshot without re-validating them (the box test is made).
+        return MultiState.of_poses(
+            self._poses,
             velocities,
             self.captures.captured,
             pursuer_speed=cfg.pursuer_speed,
@@ -140,9 +143,12 @@ class MultiEpisode:
     def _evader_commands(self, free: NDArray[np.intp]) -> NDArray[np.float64]:
         p, poses, t, box = self.config.n_pursuers, self._poses, self.arena.time, self.arena.box
         out = np.empty((2, free.size))
+        pursuers = poses[:, :p]
         for k, j in enumerate(free.tolist()):
-            v = self.evaders[j].velocity(poses[:, p + j], poses[:, :p], t, box, self._rngs[j])
-            out[:, k] = v
+            policy = self.evaders[j]
+            fast = getattr(policy, "trusted_velocity", None)  # the loop's fast path
+            call = policy.velocity if fast is None else fast
+            out[:, k] = call(poses[:, p + j], pursuers, t, box, self._rngs[j])
         return si_to_uni(out, poses[:, p + free], EVADER_PROJECTION_DISTANCE)
 
     def _obstacles(self, captured: NDArray[np.intp]) -> NDArray[np.float64] | None:
@@ -172,14 +178,19 @@ class MultiEpisode:
         captured = np.flatnonzero(self.captures.captured)
         dxu_e = self._evader_commands(free)
         clock.lap("other")
-        ids = np.concatenate((np.arange(p), p + free))
+        ids = self._ids.get(free.size)  # captured stays captured: the size names the set
+        if ids is None:
+            ids = self._ids[free.size] = np.concatenate((np.arange(p), p + free))
         barrier = self.barrier(free.size)
         safe = barrier(np.hstack((dxu_p, dxu_e)), self._poses[:, ids], self._obstacles(captured))
         self._fallbacks += int(barrier.last_report.fallback_used)
         clock.lap("safety")
-        dxu = np.zeros((2, cfg.n_robots))
-        dxu[:, ids] = safe
-        self.arena.set_velocities(np.arange(cfg.n_robots), dxu)
+        if ids.size == cfg.n_robots:  # every evader free: ids are 0..N-1
+            dxu = safe
+        else:
+            dxu = np.zeros((2, cfg.n_robots))
+            dxu[:, ids] = safe
+        self.arena.set_all_velocities(dxu)
         self.arena.step()
         self._poses = self.arena.get_poses()
         clock.lap("arena")
@@ -191,8 +202,12 @@ class MultiEpisode:
     def _measure(self, captured: NDArray[np.intp]) -> bool:
         p, poses = self.config.n_pursuers, self._poses
         self._meter.update(poses, self.arena.applied_velocities)
-        for j, est in enumerate(self._estimators):
-            est.update(poses[:2, p + j])
+        xy = poses[:2, p:]
+        # VelocityEstimator.update on every evader's column: v + a ((x - x_last) / dt - v).
+        est = self._estimator
+        raw = (xy - self._last_xy) / est.dt
+        self._velocities = self._velocities + est.gain * (raw - self._velocities)
+        self._last_xy = xy.copy()
         self._min_distance = min(self._min_distance, pairwise_min_distance(poses[:2]))
         if captured.size:
             xy = poses[:2]

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from gutopt._validation import as_array, check_positive, check_speed, fail
 from gutopt.geometry import ARENA, Box, check_box
 from gutopt.pursuit import PursuitState
-from gutopt.pursuit.state import BOX_TOLERANCE
+from gutopt.pursuit.state import BOX_TOLERANCE, _loose
 
 __all__ = ["MultiState"]
 
@@ -85,6 +85,66 @@ class MultiState:
         object.__setattr__(self, "evader_speed", check_speed(self.evader_speed, "evader_speed"))
         object.__setattr__(self, "time", check_positive(self.time, "time", "s", allow_zero=True))
 
+    @classmethod
+    def of_poses(
+        cls,
+        poses: NDArray[np.float64],
+        evader_velocities: NDArray[np.float64],
+        captured: NDArray[np.bool_],
+        *,
+        pursuer_speed: float,
+        evader_speed: float,
+        box: Box = ARENA,
+        time: float = 0.0,
+    ) -> MultiState:
+        """Snapshot a closed loop's own arrays without re-validating them.
+
+        The multi-evader loop's fast path (the twin of
+        :meth:`gutopt.pursuit.PursuitState.of_poses`): ``poses`` (3, P + E), pursuers first,
+        must be a finite float64 array with P = ``poses.shape[1] - captured.size`` >= 1,
+        ``evader_velocities`` a finite float64 (2, E) array, ``captured`` a bool (E,) array,
+        the speeds valid floats [m/s] and ``time`` >= 0 [s] a float. The one check a running
+        loop can fail, every robot inside ``box`` (to the single-evader snapshot's
+        tolerance), is made; where it fails, the validating constructor runs and raises its
+        error. The stored arrays are read-only copies, as the constructor's.
+
+        Returns
+        -------
+        MultiState
+            Equal to ``MultiState(poses[:, :P], poses[:, P:], evader_velocities, captured,
+            ...)`` (tested bit for bit).
+        """
+        p = poses.shape[1] - captured.size
+        loose = _loose(box)
+        x, y = poses[0], poses[1]
+        if not (
+            (x.min() >= loose.xmin)
+            & (x.max() <= loose.xmax)
+            & (y.min() >= loose.ymin)
+            & (y.max() <= loose.ymax)
+        ):
+            return cls(
+                poses[:, :p],
+                poses[:, p:],
+                evader_velocities,
+                captured,
+                pursuer_speed=pursuer_speed,
+                evader_speed=evader_speed,
+                box=box,
+                time=time,
+            )
+        state = object.__new__(cls)
+        setattr_ = object.__setattr__
+        setattr_(state, "pursuers", _frozen(poses[:, :p].copy()))
+        setattr_(state, "evaders", _frozen(poses[:, p:].copy()))
+        setattr_(state, "evader_velocities", _frozen(evader_velocities.copy()))
+        setattr_(state, "captured", _frozen(captured.copy()))
+        setattr_(state, "pursuer_speed", pursuer_speed)
+        setattr_(state, "evader_speed", evader_speed)
+        setattr_(state, "box", box)
+        setattr_(state, "time", time)
+        return state
+
     @property
     def n_pursuers(self) -> int:
         """P."""
@@ -130,26 +190,14 @@ class MultiState:
         """
         pursuer_poses = self.pursuers[:, pursuers]  # a fancy-indexed copy: writeable
         pursuer_poses.setflags(write=False)
-        return _trusted_pursuit_state(
-            pursuers=pursuer_poses,
-            evader=self.evaders[:, evader],  # read-only views of validated arrays
-            evader_velocity=self.evader_velocities[:, evader],
-            pursuer_speed=self.pursuer_speed,
-            evader_speed=self.evader_speed,
-            box=self.box,
-            time=float(time),
+        # Values this snapshot validated (the box test of every robot included): stored as
+        # PursuitState(...) would store them, without re-checking (tested equal).
+        return PursuitState._trusted(
+            pursuer_poses,
+            self.evaders[:, evader],  # read-only views of validated arrays
+            self.evader_velocities[:, evader],
+            self.pursuer_speed,
+            self.evader_speed,
+            self.box,
+            float(time),
         )
-
-
-def _trusted_pursuit_state(**values: object) -> PursuitState:
-    """Build a :class:`PursuitState` of values this snapshot validated, without re-checking.
-
-    The fields are exactly the ones ``PursuitState(**values)`` would store (read-only float64
-    arrays, floats; the box test of every robot was made when the snapshot was built), so the
-    result equals the validated constructor's (tested); it saves its per-group cost every
-    control step.
-    """
-    state = object.__new__(PursuitState)
-    for name, value in values.items():
-        object.__setattr__(state, name, value)
-    return state

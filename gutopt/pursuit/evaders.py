@@ -598,6 +598,35 @@ class ReactiveEvader:
             Source of every random draw.
         """
         e, p, t = _check_call(evader_pose, pursuer_poses, time, box, rng, self._last_time)
+        return self._velocity(e, p, t, box, rng)
+
+    def trusted_velocity(
+        self,
+        evader_pose: NDArray[np.float64],
+        pursuer_poses: NDArray[np.float64],
+        time: float,
+        box: Box,
+        rng: np.random.Generator,
+    ) -> NDArray[np.float64]:
+        """:meth:`velocity` on a closed loop's own arrays, without re-validating them.
+
+        The loops' fast path: ``evader_pose`` (3,) and ``pursuer_poses`` (3, N) finite
+        float64 arrays, ``time`` a float [s], ``box`` a valid :class:`Box` and ``rng`` a
+        Generator; only the clock (non-decreasing) is checked. The same numbers as
+        :meth:`velocity` to the last bit (the same operations on equal copies; tested).
+        """
+        if self._last_time is not None and time < self._last_time:
+            _check_call(evader_pose, pursuer_poses, time, box, rng, self._last_time)
+        return self._velocity(np.array(evader_pose), np.array(pursuer_poses), time, box, rng)
+
+    def _velocity(
+        self,
+        e: NDArray[np.float64],
+        p: NDArray[np.float64],
+        t: float,
+        box: Box,
+        rng: np.random.Generator,
+    ) -> NDArray[np.float64]:
         self._last_time = t
         self._update_mode(t, rng)
         s = self.settings
@@ -751,6 +780,27 @@ class RandomWaypointEvader:
         Parameters are those of :meth:`ReactiveEvader.velocity`; the pursuers are ignored.
         """
         e, _, t = _check_call(evader_pose, pursuer_poses, time, box, rng, self._last_time)
+        return self._velocity(e, t, box, rng)
+
+    def trusted_velocity(
+        self,
+        evader_pose: NDArray[np.float64],
+        pursuer_poses: NDArray[np.float64],
+        time: float,
+        box: Box,
+        rng: np.random.Generator,
+    ) -> NDArray[np.float64]:
+        """:meth:`velocity` on a closed loop's own arrays, without re-validating them.
+
+        See :meth:`ReactiveEvader.trusted_velocity`: only the clock is checked.
+        """
+        if self._last_time is not None and time < self._last_time:
+            _check_call(evader_pose, pursuer_poses, time, box, rng, self._last_time)
+        return self._velocity(np.array(evader_pose), time, box, rng)
+
+    def _velocity(
+        self, e: NDArray[np.float64], t: float, box: Box, rng: np.random.Generator
+    ) -> NDArray[np.float64]:
         self._last_time = t
         s = self.settings
         if self._waypoint is None or t >= self._next_change - 1e-9:

@@ -134,11 +134,39 @@ class PursuitState:
                 box=box,
                 time=time,
             )
+        return cls._trusted(
+            _frozen(poses[:, :-1]),
+            _frozen(poses[:, -1]),
+            _frozen(evader_velocity),
+            pursuer_speed,
+            evader_speed,
+            box,
+            time,
+        )
+
+    @classmethod
+    def _trusted(
+        cls,
+        pursuers: NDArray[np.float64],
+        evader: NDArray[np.float64],
+        evader_velocity: NDArray[np.float64],
+        pursuer_speed: float,
+        evader_speed: float,
+        box: Box,
+        time: float,
+    ) -> PursuitState:
+        """Store fields the caller has validated, exactly as the constructor would store them.
+
+        The fast paths' common tail (:meth:`of_poses`, and the group snapshots of
+        :meth:`gutopt.multi.MultiState.group_state`): read-only finite float64 arrays of the
+        constructor's shapes, robots inside the box (checked by the caller), valid speeds
+        [m/s] and ``time`` >= 0 [s] as floats. Nothing is checked here.
+        """
         state = object.__new__(cls)
         setattr_ = object.__setattr__
-        setattr_(state, "pursuers", _frozen(poses[:, :-1]))
-        setattr_(state, "evader", _frozen(poses[:, -1]))
-        setattr_(state, "evader_velocity", _frozen(evader_velocity))
+        setattr_(state, "pursuers", pursuers)
+        setattr_(state, "evader", evader)
+        setattr_(state, "evader_velocity", evader_velocity)
         setattr_(state, "pursuer_speed", pursuer_speed)
         setattr_(state, "evader_speed", evader_speed)
         setattr_(state, "box", box)
