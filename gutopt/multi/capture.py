@@ -73,6 +73,18 @@ class CaptureBook:
         k = self.capture_pursuers
         if p.shape[1] < k:
             fail("pursuer_positions", f"at least capture_pursuers = {k} pursuers", p.shape[1])
+        return self.trusted_update(p, e, time)
+
+    def trusted_update(
+        self, pursuer_positions: NDArray[np.float64], evader_poses: NDArray[np.float64], time: float
+    ) -> list[int]:
+        """:meth:`update` on a closed loop's own arrays, without re-validating them.
+
+        ``pursuer_positions`` (2, P) with P >= ``capture_pursuers`` and ``evader_poses``
+        (3, E) must be finite float64 arrays; the same test and bookkeeping as
+        :meth:`update` (tested).
+        """
+        p, e, k = pursuer_positions, evader_poses, self.capture_pursuers
         new: list[int] = []
         for j in np.flatnonzero(~self.captured).tolist():
             d = np.hypot(p[0] - e[0, j], p[1] - e[1, j])

@@ -257,6 +257,10 @@ class _Group:
     controller: GUTPursuit
     chasers: tuple[int, ...] = ()
 
+    def __post_init__(self) -> None:
+        self.members = np.array(self.pursuers, dtype=np.intp)  # index arrays, made once
+        self.extra = np.array(self.chasers, dtype=np.intp)
+
 
 class MultiGUTPursuit:
     """The three-level multi-evader GUT.
@@ -447,11 +451,11 @@ class MultiGUTPursuit:
             )
             return MultiCommand(references=cmd.reference_points, assignment=a.copy())
         for g in self._groups.values():
-            members = np.array(g.pursuers, dtype=np.intp)
+            members = g.members
             sub = state.group_state(members, g.evader, max(state.time - g.start, 0.0))
-            refs[:, members] = g.controller.command(sub).references
+            refs[:, members] = g.controller.reference_points(sub)  # command(sub).references
             if g.chasers:
-                extra = np.array(g.chasers, dtype=np.intp)
+                extra = g.extra
                 cmd = pure_pursuit(
                     state.pursuer_positions[:, extra],
                     state.evader_positions[:, g.evader],

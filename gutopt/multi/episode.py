@@ -121,7 +121,8 @@ class MultiEpisode:
 
     def _check_capture(self) -> bool:
         p = self.config.n_pursuers
-        self.captures.update(self._poses[:2, :p], self._poses[:, p:], self.arena.time)
+        # The loop's own finite arrays (P >= capture_pursuers is checked by the config).
+        self.captures.trusted_update(self._poses[:2, :p], self._poses[:, p:], self.arena.time)
         return self.captures.all_captured or self.arena.iterations >= self.config.max_steps
 
     def state(self) -> MultiState:

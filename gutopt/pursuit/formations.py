@@ -513,7 +513,16 @@ class FormationSlots:
         evader_velocity : array_like, shape (2,)
             The evader's velocity [m/s].
         """
-        v = as_array(evader_velocity, "evader_velocity", (2,))
+        return self.trusted_target_velocities(as_array(evader_velocity, "evader_velocity", (2,)))
+
+    def trusted_target_velocities(
+        self, evader_velocity: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """:meth:`target_velocities` of a finite float64 (2,) velocity [m/s], not re-validated.
+
+        The closed loop's fast path (the same numbers, tested).
+        """
+        v = evader_velocity
         g = self.geometry
         spokes = g.slots - g.center[:, None]
         norms = np.hypot(spokes[0], spokes[1])

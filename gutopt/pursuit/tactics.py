@@ -147,12 +147,20 @@ def _los(
     p: NDArray[np.float64], q: NDArray[np.float64], v: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], ...]:
     """Range [m], LOS angle [rad], LOS-normal and LOS-parallel target speed [m/s]."""
+    dx, dy, rng, cross, along = _los_speeds(p, q, v)
+    return rng, np.arctan2(dy, dx), cross, along
+
+
+def _los_speeds(
+    p: NDArray[np.float64], q: NDArray[np.float64], v: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], ...]:
+    """LOS offsets dx, dy [m], range [m], LOS-normal and LOS-parallel target speed [m/s]."""
     dx, dy = q[0] - p[0], q[1] - p[1]
     rng = np.hypot(dx, dy)
     inv = 1.0 / np.where(rng > _AT_TARGET_RANGE, rng, 1.0)
     cross = (dx * v[1] - dy * v[0]) * inv  # |v_t| sin(th_t - lambda)
     along = (dx * v[0] + dy * v[1]) * inv  # |v_t| cos(th_t - lambda)
-    return rng, np.arctan2(dy, dx), cross, along
+    return dx, dy, rng, cross, along
 
 
 def _pp_time(
@@ -197,6 +205,74 @@ def pure_pursuit_capture_time(
     )
 
 
+def _cb_course(
+    rng: NDArray[np.float64],
+    cross: NDArray[np.float64],
+    along: NDArray[np.float64],
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    pursuer_speed: float | NDArray[np.float64],
+    box: Box,
+    static_speed: float,
+) -> tuple[NDArray[np.float64], ...]:
+    """Return the CB collision course: speed, sin of the lead, masks, time and intercept point."""
+    speed = np.hypot(v[0], v[1])
+    sin_d = cross / pursuer_speed
+    cos2 = 1.0 - sin_d * sin_d  # > 0 iff |v_t sin(th_t - lambda)| < v_p
+    closing = pursuer_speed * np.sqrt(np.maximum(cos2, 0.0)) - along
+    at_target = rng <= _AT_TARGET_RANGE
+    moving = speed >= static_speed
+    feasible = (cos2 > 0.0) & (closing > 0.0) & moving & ~at_target
+    t_cb = rng / np.where(feasible, closing, 1.0)
+    t_pt = np.where(feasible, t_cb, 0.0)
+    px, py = q[0] + v[0] * t_pt, q[1] + v[1] * t_pt
+    inside = (px >= box.xmin) & (px <= box.xmax) & (py >= box.ymin) & (py <= box.ymax)
+    ok = feasible & inside
+    return speed, sin_d, at_target, moving, feasible, t_cb, px, py, ok
+
+
+def constant_bearing_points(
+    p: NDArray[np.float64],
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    vp: float,
+    box: Box = ARENA,
+    static_speed: float = STATIC_SPEED,
+) -> NDArray[np.float64]:
+    """Return the reference points of :func:`constant_bearing_command` alone, shape (2, N) [m].
+
+    For loops that use only the references (the multi-evader GUT's groups): the same
+    operations on the same numbers as the full command's ``reference_points`` (tested bit
+    for bit), without the headings, capture times and statuses. Inputs as
+    :func:`constant_bearing_command`'s; nothing is checked.
+    """
+    _, _, rng, cross, along = _los_speeds(p, q, v)  # _los without the LOS angle
+    *_, px, py, ok = _cb_course(rng, cross, along, q, v, vp, box, static_speed)
+    points = np.empty((2, *ok.shape))
+    points[0] = np.where(ok, px, q[0])
+    points[1] = np.where(ok, py, q[1])
+    return points
+
+
+def tactic_points(
+    tactic: str,
+    p: NDArray[np.float64],
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    vp: float,
+    box: Box,
+) -> NDArray[np.float64]:
+    """Return the reference points [m] of ``fast_tactic``'s command alone, shape (2, N).
+
+    ``"cb"``: :func:`constant_bearing_points` (static speed :data:`STATIC_SPEED`);
+    ``"pp"``: the targets themselves (a copy), as :func:`pure_pursuit_command` gives them.
+    Inputs as :func:`constant_bearing_command`'s; nothing is checked.
+    """
+    if tactic == "cb":
+        return constant_bearing_points(p, q, v, vp, box, STATIC_SPEED)
+    return q.copy()
+
+
 def constant_bearing_solution(
     pursuer_xy: NDArray[np.float64],
     target_xy: NDArray[np.float64],
@@ -231,18 +307,9 @@ def constant_bearing_solution(
     q = np.asarray(target_xy, dtype=float)
     v = np.asarray(target_velocity, dtype=float)
     rng, lam, cross, along = _los(p, q, v)
-    speed = np.hypot(v[0], v[1])
-    sin_d = cross / pursuer_speed
-    cos2 = 1.0 - sin_d * sin_d  # > 0 iff |v_t sin(th_t - lambda)| < v_p
-    closing = pursuer_speed * np.sqrt(np.maximum(cos2, 0.0)) - along
-    at_target = rng <= _AT_TARGET_RANGE
-    moving = speed >= static_speed
-    feasible = (cos2 > 0.0) & (closing > 0.0) & moving & ~at_target
-    t_cb = rng / np.where(feasible, closing, 1.0)
-    t_pt = np.where(feasible, t_cb, 0.0)
-    px, py = q[0] + v[0] * t_pt, q[1] + v[1] * t_pt
-    inside = (px >= box.xmin) & (px <= box.xmax) & (py >= box.ymin) & (py <= box.ymax)
-    ok = feasible & inside
+    speed, sin_d, at_target, moving, feasible, t_cb, px, py, ok = _cb_course(
+        rng, cross, along, q, v, pursuer_speed, box, static_speed
+    )
     codes = np.where(
         ok, _INTERCEPT_CODE, np.where(feasible, _OUTSIDE_BOX_CODE, _NO_INTERCEPT_CODE)
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from gutopt import constants
 from gutopt._validation import check_number
@@ -19,6 +20,7 @@ from gutopt.pursuit import (
     build_pursuit_gut,
 )
 from gutopt.pursuit.formations import DEFAULT_FORMATION_SETTINGS, FormationPlanner
+from gutopt.pursuit.tactics import tactic_points
 from gutopt.tree import UtilityTree
 
 __all__ = ["GUTPursuit", "check_decision_period"]
@@ -138,21 +140,37 @@ class GUTPursuit:
             Before any decision could be made (the first one failed), the CB baseline's
             command (``formation`` None).
         """
+        tactic, p, targets, velocities, formation = self._targets(state)
+        cmd = fast_tactic(tactic, p, targets, velocities, state.pursuer_speed, self.tactic_box)
+        return PursuitCommand(tactic=cmd, formation=formation)
+
+    def reference_points(self, state: PursuitState) -> NDArray[np.float64]:
+        """``command(state).references`` alone [m], shape (2, N), with the same side effects.
+
+        For loops that use only the references (the multi-evader GUT's groups): the same
+        decisions, slots and reference points as :meth:`command` to the last bit (tested),
+        without the tactic's headings, capture times and statuses.
+        """
+        tactic, p, targets, velocities, _ = self._targets(state)
+        return tactic_points(tactic, p, targets, velocities, state.pursuer_speed, self.tactic_box)
+
+    def _targets(
+        self, state: PursuitState
+    ) -> tuple[str, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], str | None]:
+        """Re-decide if due; return the tactic, the pursuers' positions and targets.
+
+        Also the targets' velocities and the formation (None: the CB baseline before any
+        decision could be made).
+        """
         record = self.current
         if state.time >= self._next_decision:  # -inf before the first decision
             record = self._try_decide(state)
         p = state.pursuer_positions
         if record is None:
             n = p.shape[1]
-            cmd = fast_tactic(
-                BASELINE_TACTIC,
-                p,
-                np.repeat(state.evader_position[:, None], n, axis=1),
-                np.repeat(state.evader_velocity[:, None], n, axis=1),
-                state.pursuer_speed,
-                self.tactic_box,
-            )
-            return PursuitCommand(tactic=cmd, formation=None)
+            targets = np.repeat(state.evader_position[:, None], n, axis=1)
+            velocities = np.repeat(state.evader_velocity[:, None], n, axis=1)
+            return BASELINE_TACTIC, p, targets, velocities, None
         planner = self._planner
         if planner is None or planner.n_pursuers != p.shape[1] or planner.box != state.box:
             planner = self._planner = FormationPlanner(
@@ -163,12 +181,5 @@ class GUTPursuit:
         self._slots = slots = planner.plan(
             record.formation, p, state.evader_position, state.time, self._slots
         )
-        cmd = fast_tactic(
-            record.tactic,
-            p,
-            slots.positions,
-            slots.target_velocities(state.evader_velocity),
-            state.pursuer_speed,
-            self.tactic_box,
-        )
-        return PursuitCommand(tactic=cmd, formation=record.formation)
+        velocities = slots.trusted_target_velocities(state.evader_velocity)
+        return record.tactic, p, slots.positions, velocities, record.formation
