@@ -25,6 +25,7 @@ from gutopt._validation import check_choice
 from gutopt.control import DecisionFailure, DecisionFallback, DecisionRecord, GUTPursuit
 from gutopt.control.controllers.base import TACTIC_BOX
 from gutopt.games import SolverError
+from gutopt.geometry import Box
 from gutopt.multi.decision import GroupDecision, GroupingRecord, MultiDecision
 from gutopt.multi.grouping import (
     JOINT_APPROACHES,
@@ -35,6 +36,7 @@ from gutopt.multi.grouping import (
 from gutopt.multi.state import MultiState
 from gutopt.pursuit import TACTICS, evader_cell, pure_pursuit, tactic_command
 from gutopt.pursuit.formations import DEFAULT_FORMATION_SETTINGS, assign_slots
+from gutopt.pursuit.tactics import tactic_points
 from gutopt.tree import UtilityTree
 
 __all__ = [
@@ -450,10 +452,15 @@ class MultiGUTPursuit:
                 state.pursuer_speed,
             )
             return MultiCommand(references=cmd.reference_points, assignment=a.copy())
+        # Each group's command(sub).references, the tactic applied once to all the groups
+        # with the same tactic (an elementwise law: the same numbers as group by group).
+        batches: dict[tuple[str, Box], list[tuple[NDArray[np.intp], ...]]] = {}
         for g in self._groups.values():
             members = g.members
             sub = state.group_state(members, g.evader, max(state.time - g.start, 0.0))
-            refs[:, members] = g.controller.reference_points(sub)  # command(sub).references
+            tactic, p, targets, velocities, _ = g.controller.targets(sub)
+            batch = batches.setdefault((tactic, g.controller.tactic_box), [])
+            batch.append((members, p, targets, velocities))
             if g.chasers:
                 extra = g.extra
                 cmd = pure_pursuit(
@@ -463,4 +470,14 @@ class MultiGUTPursuit:
                     state.pursuer_speed,
                 )
                 refs[:, extra] = cmd.reference_points
+        for (tactic, box), parts in batches.items():
+            if len(parts) == 1:
+                members, p, targets, velocities = parts[0]
+            else:
+                members, p, targets, velocities = (
+                    np.concatenate(arrays, axis=-1) for arrays in zip(*parts, strict=True)
+                )
+            refs[:, members] = tactic_points(
+                tactic, p, targets, velocities, state.pursuer_speed, box
+            )
         return MultiCommand(references=refs, assignment=self._assignment.copy())

@@ -164,3 +164,22 @@ def test_episode_velocity_estimates_equal_one_estimator_per_evader():
             est.update(poses[:2, 4 + j])
     expected = np.column_stack([est.velocity for est in estimators])
     assert episode._velocities.tobytes() == expected.tobytes()
+
+
+def test_tactic_points_of_several_groups_at_once_equal_group_by_group():
+    """What the multi-evader GUT relies on when it applies a tactic to all its groups at once."""
+    rng = np.random.default_rng(9)
+    for tactic in ("cb", "pp"):
+        for _ in range(30):
+            sizes = rng.integers(1, 7, 4)
+            parts = [
+                (
+                    rng.uniform(-1.4, 1.4, (2, n)),
+                    rng.uniform(-1.4, 1.4, (2, n)),
+                    rng.normal(0.0, 0.08, (2, n)),
+                )
+                for n in sizes
+            ]
+            alone = np.hstack([tactic_points(tactic, *x, VP, ARENA) for x in parts])
+            joined = [np.concatenate(a, axis=-1) for a in zip(*parts, strict=True)]
+            assert tactic_points(tactic, *joined, VP, ARENA).tobytes() == alone.tobytes()

@@ -140,7 +140,7 @@ class GUTPursuit:
             Before any decision could be made (the first one failed), the CB baseline's
             command (``formation`` None).
         """
-        tactic, p, targets, velocities, formation = self._targets(state)
+        tactic, p, targets, velocities, formation = self.targets(state)
         cmd = fast_tactic(tactic, p, targets, velocities, state.pursuer_speed, self.tactic_box)
         return PursuitCommand(tactic=cmd, formation=formation)
 
@@ -151,16 +151,27 @@ class GUTPursuit:
         decisions, slots and reference points as :meth:`command` to the last bit (tested),
         without the tactic's headings, capture times and statuses.
         """
-        tactic, p, targets, velocities, _ = self._targets(state)
+        tactic, p, targets, velocities, _ = self.targets(state)
         return tactic_points(tactic, p, targets, velocities, state.pursuer_speed, self.tactic_box)
 
-    def _targets(
+    def targets(
         self, state: PursuitState
     ) -> tuple[str, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], str | None]:
-        """Re-decide if due; return the tactic, the pursuers' positions and targets.
+        """Re-decide if due and plan the slots: what the tactic is then applied to.
 
-        Also the targets' velocities and the formation (None: the CB baseline before any
-        decision could be made).
+        :meth:`command` is ``fast_tactic(tactic, positions, targets, velocities,
+        state.pursuer_speed, self.tactic_box)`` of this answer, so a caller may apply the
+        tactic to several teams' targets at once (the multi-evader GUT's groups).
+
+        Returns
+        -------
+        tactic : str
+            ``"cb"`` or ``"pp"``.
+        positions, targets, velocities : numpy.ndarray, shape (2, N)
+            The pursuers' positions [m], their slots [m] and the slots' velocities [m/s].
+        formation : str or None
+            The formation in force; None: the CB baseline at the evader (no decision could
+            be made yet).
         """
         record = self.current
         if state.time >= self._next_decision:  # -inf before the first decision
