@@ -54,42 +54,51 @@ def record(out: Path, trials: int) -> None:
     print(f"{len(entries)} episodes, {steps} steps, {wall:.1f} s -> {out}")
 
 
-def compare(first: Path, second: Path) -> int:
+PARTS = ("row", "trajectory_sha256", "decisions")
+
+
+def compare(first: Path, second: Path, parts: tuple[str, ...] = PARTS) -> int:
+    """Print every episode whose recorded ``parts`` differ; return 1 if any did, else 0."""
     a, b = json.loads(first.read_text()), json.loads(second.read_text())
     if a.keys() != b.keys():
         print(f"different episode sets: {sorted(a.keys() ^ b.keys())}")
         return 1
     differ = 0
     for key in sorted(a):
-        for part in ("row", "trajectory_sha256", "decisions"):
+        for part in parts:
             if a[key][part] != b[key][part]:
                 differ += 1
                 detail = ""
                 if part == "row":
-                    detail = str(
-                        {k: (a[key]["row"][k], b[key]["row"].get(k)) for k in a[key]["row"]
-                         if a[key]["row"][k] != b[key]["row"].get(k)}
-                    )
+                    ra, rb = a[key]["row"], b[key]["row"]
+                    detail = str({k: (ra[k], rb.get(k)) for k in ra if ra[k] != rb.get(k)})
                 print(f"{key}: {part} differs {detail}")
                 break
     print(f"{len(a)} episodes compared: {differ} differ")
     return 1 if differ else 0
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def command_line(
+    description: str, record, size: str, default: int, parts: tuple[str, ...] = PARTS
+) -> None:
+    """``record OUT [--<size> N]`` or ``compare FIRST SECOND`` (exit 1 if any episode differs)."""
+    parser = argparse.ArgumentParser(description=description)
     sub = parser.add_subparsers(dest="command", required=True)
     rec = sub.add_parser("record")
     rec.add_argument("out", type=Path)
-    rec.add_argument("--trials", type=int, default=2)
+    rec.add_argument(f"--{size}", type=int, default=default)
     cmp_ = sub.add_parser("compare")
     cmp_.add_argument("first", type=Path)
     cmp_.add_argument("second", type=Path)
     args = parser.parse_args()
     if args.command == "record":
-        record(args.out, args.trials)
+        record(args.out, getattr(args, size))
     else:
-        sys.exit(compare(args.first, args.second))
+        sys.exit(compare(args.first, args.second, parts))
+
+
+def main() -> None:
+    command_line(__doc__.splitlines()[0], record, "trials", 2)
 
 
 if __name__ == "__main__":

@@ -19,12 +19,12 @@ A baseline is the package at another commit, e.g.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
-import sys
 import time
 from pathlib import Path
+
+from check_identity import command_line  # this folder's script, first on sys.path
 
 from gutopt.multi import MULTI_METHODS, MultiConfig
 from gutopt.multi.episode import MultiEpisode
@@ -84,40 +84,14 @@ def record(out: Path, steps: int) -> None:
     print(f"{len(entries)} episodes, {total} steps, {wall:.1f} s -> {out}")
 
 
-def compare(first: Path, second: Path) -> int:
-    a, b = json.loads(first.read_text()), json.loads(second.read_text())
-    if a.keys() != b.keys():
-        print(f"different episode sets: {sorted(a.keys() ^ b.keys())}")
-        return 1
-    differ = 0
-    for key in sorted(a):
-        for part in ("row", "trajectory_sha256", "decisions", "group_decisions"):
-            if a[key][part] != b[key][part]:
-                differ += 1
-                detail = ""
-                if part == "row":
-                    ra, rb = a[key]["row"], b[key]["row"]
-                    detail = str({k: (ra[k], rb.get(k)) for k in ra if ra[k] != rb.get(k)})
-                print(f"{key}: {part} differs {detail}")
-                break
-    print(f"{len(a)} episodes compared: {differ} differ")
-    return 1 if differ else 0
-
-
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    rec = sub.add_parser("record")
-    rec.add_argument("out", type=Path)
-    rec.add_argument("--steps", type=int, default=300)
-    cmp_ = sub.add_parser("compare")
-    cmp_.add_argument("first", type=Path)
-    cmp_.add_argument("second", type=Path)
-    args = parser.parse_args()
-    if args.command == "record":
-        record(args.out, args.steps)
-    else:
-        sys.exit(compare(args.first, args.second))
+    command_line(
+        __doc__.splitlines()[0],
+        record,
+        "steps",
+        300,
+        ("row", "trajectory_sha256", "decisions", "group_decisions"),
+    )
 
 
 if __name__ == "__main__":
