@@ -13,7 +13,6 @@ from gutopt._validation import (
     check_number,
     check_positive,
     check_speed,
-    fail,
 )
 from gutopt.control.tracking.base import DEFAULT_HORIZON
 from gutopt.episode.config import (
@@ -22,6 +21,8 @@ from gutopt.episode.config import (
     MAX_CAPTURE_DISTANCE,
     MAX_PURSUERS,
     EpisodeConfig,
+    check_paper_team,
+    check_pursuer_speed,
 )
 from gutopt.pursuit.evaders import DEFAULT_EVADER_SPEED
 
@@ -145,20 +146,8 @@ class PursuitEnvConfig:
         check_choice(self.capture_rule, "capture_rule", CAPTURE_RULES)
         check_choice(self.initial_poses, "initial_poses", _INITIAL)
         check_number(self.capture_distance, "capture_distance", "m", maximum=MAX_CAPTURE_DISTANCE)
-        if self.pursuer_speed > constants.MAX_LINEAR_SPEED + 1e-12:
-            fail(
-                "speed_ratio x evader_speed",
-                f"at most the robots' {constants.MAX_LINEAR_SPEED} m/s",
-                self.pursuer_speed,
-                shown=f"{self.speed_ratio} x {self.evader_speed} m/s = "
-                f"{self.pursuer_speed:.4f} m/s",
-            )
-        if self.initial_poses == "paper" and self.n_pursuers not in (1, 3, 5):
-            fail(
-                "n_pursuers",
-                "1, 3 or 5 for the paper's initial poses (else initial_poses='random')",
-                self.n_pursuers,
-            )
+        check_pursuer_speed(self.speed_ratio, self.evader_speed)
+        check_paper_team(self.n_pursuers, self.initial_poses)
 
     @property
     def pursuer_speed(self) -> float:

@@ -149,25 +149,13 @@ class EpisodeConfig:
                 self.capture_distance,
             )
         check_speed(self.evader_speed, "evader_speed")
-        if self.pursuer_speed > constants.MAX_LINEAR_SPEED + 1e-12:
-            fail(
-                "speed_ratio x evader_speed",
-                f"at most the robots' {constants.MAX_LINEAR_SPEED} m/s",
-                self.pursuer_speed,
-                shown=f"{self.speed_ratio} x {self.evader_speed} m/s = "
-                f"{self.pursuer_speed:.4f} m/s",
-            )
+        check_pursuer_speed(self.speed_ratio, self.evader_speed)
         check_choice(self.method, "method", METHODS)
         check_choice(self.capture_rule, "capture_rule", CAPTURE_RULES)
         check_choice(self.evader, "evader", EVADERS)
         check_choice(self.tracking, "tracking", TRACKERS)
         check_choice(self.initial_poses, "initial_poses", _INITIAL)
-        if self.initial_poses == "paper" and self.n_pursuers not in (1, 3, 5):
-            fail(
-                "n_pursuers",
-                "1, 3 or 5 for the paper's initial poses (else initial_poses='random')",
-                self.n_pursuers,
-            )
+        check_paper_team(self.n_pursuers, self.initial_poses)
 
     @property
     def pursuer_speed(self) -> float:
@@ -177,3 +165,25 @@ class EpisodeConfig:
     def as_dict(self) -> dict[str, object]:
         """Return the fields as a plain dict (for CSV rows and logs)."""
         return asdict(self)
+
+
+def check_pursuer_speed(speed_ratio: float, evader_speed: float) -> None:
+    """Refuse a pursuer top speed ``speed_ratio * evader_speed`` [m/s] above the robots'."""
+    pursuer_speed = speed_ratio * evader_speed
+    if pursuer_speed > constants.MAX_LINEAR_SPEED + 1e-12:
+        fail(
+            "speed_ratio x evader_speed",
+            f"at most the robots' {constants.MAX_LINEAR_SPEED} m/s",
+            pursuer_speed,
+            shown=f"{speed_ratio} x {evader_speed} m/s = {pursuer_speed:.4f} m/s",
+        )
+
+
+def check_paper_team(n_pursuers: int, initial_poses: str) -> None:
+    """Refuse the paper's initial poses for a team size the paper has none for (not 1, 3, 5)."""
+    if initial_poses == "paper" and n_pursuers not in (1, 3, 5):
+        fail(
+            "n_pursuers",
+            "1, 3 or 5 for the paper's initial poses (else initial_poses='random')",
+            n_pursuers,
+        )
