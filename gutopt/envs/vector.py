@@ -1,13 +1,31 @@
-"""Several pursuit-evasion environments stepped together, the MPC batched over all robots.
+"""Several pursuit-evasion environments stepped together, every stage batched.
 
-:class:`PursuitVectorEnv` holds ``E`` :class:`~gutopt.envs.core.PursuitSimulation` s of one
-:class:`~gutopt.envs.PursuitEnvConfig` and steps them with array actions. With waypoint
-actions, every environment's robots are planned by **one** ``mpc.UnicycleMPC.solve_many``
-call per control step (warm starts keyed by ``(environment, robot)``); each environment
-keeps its own barrier filter (one QP per environment: the filter's public API solves one
-arena at a time) and its own arena, evader and random streams. Environment ``e`` behaves
-exactly as a :class:`~gutopt.envs.PursuitParallelEnv` reset with seed ``seed + e`` and
-given the same actions (tested), so a vectorised rollout is a batch of single-env rollouts.
+:class:`PursuitVectorEnv` holds ``E`` environments of one :class:`~gutopt.envs.PursuitEnvConfig`
+as arrays and steps them with array actions; no stage of a step runs once per environment
+in the common case:
+
+* the arenas are one :class:`~gutopt.envs.arenas.BatchedArena` (the Robotarium step of
+  :class:`gutopt.arena.Arena`, element-wise over the environments, its tallies per
+  environment);
+* the scripted evaders are one :class:`~gutopt.envs.evaders.BatchedEvader` (each
+  environment's policy state and random stream, the heading arithmetic batched);
+* with waypoint actions, every environment's robots are planned by **one**
+  ``mpc.UnicycleMPC.solve_batch`` call per control step (warm starts keyed by
+  ``(environment, robot)``);
+* with the filter on, the barrier certificates of all environments are **one**
+  block-diagonal QP (:class:`safety.batched.BatchedUnicycleBarrier`: the rows of each
+  environment's own filter, pairs only within an environment), answered exactly robot by
+  robot where the pair rows do not bind and by the environment's own filter where they do;
+* observations, rewards, capture and truncation are array expressions.
+
+Equal to the single environment: environment ``e`` behaves as a
+:class:`~gutopt.envs.PursuitParallelEnv` reset with seed ``seed + e`` and given the same
+actions. With ``joint_filter=False``, or with one environment, that holds to the bit
+(tested: observations, rewards, infos, resets); with the joint filter (the default for
+``E >= 2``) each environment's safe commands are its own QP's optimum within the solver's
+tolerance (the filter's 1e-6 row tolerance; about 1e-12 in practice), not the bits of its
+own OSQP solve, so rollouts agree with the single environment to rounding over short
+horizons and may drift apart over long ones, as two exact solvers' would (tested).
 
 Arrays: actions ``(E, m, 2)``; observations ``(E, m, 4 n + 7)`` float32; rewards ``(E, m)``;
 terminated / truncated ``(E,)`` (``m`` agents per environment, in
@@ -18,13 +36,6 @@ does); the step returns the new episode's first observation and puts the last on
 any reset), ``time`` [s], ``captured``, ``distances`` (the pursuers' distances to the evader
 [m]) and this step's counts: ``violations`` (``boundary``, ``collisions``, ``actuator``),
 ``filter_fallbacks`` and ``tracking_failures``, as in the single environment's infos.
-
-Why the filters are not one QP: the barrier certificate of every environment would be one
-block-diagonal QP, but one OSQP solve of it is not the separate solves (its iterations and
-stopping test are shared), so environment ``e`` would no longer be the single environment;
-each environment keeps its own persistent-workspace barrier instead. The MPC's problems are
-independent per robot in :meth:`mpc.UnicycleMPC.solve_many`, so batching them changes no
-number.
 """
 
 from __future__ import annotations
@@ -35,11 +46,17 @@ import gymnasium
 import numpy as np
 from numpy.typing import NDArray
 
-from gutopt._validation import check_instance, check_integer, fail
+from gutopt import constants
+from gutopt._validation import check_flag, check_instance, check_integer, fail
+from gutopt.envs.arenas import BatchedArena
 from gutopt.envs.config import PursuitEnvConfig
-from gutopt.envs.core import PursuitSimulation
+from gutopt.envs.core import CENTRE, POSITION_SCALE
+from gutopt.envs.evaders import BatchedEvader
 from gutopt.envs.observations import observation_bounds, observations
+from gutopt.episode.components import EVADER_PROJECTION_DISTANCE
 from gutopt.episode.factory import make_barrier
+from gutopt.scenarios import default_scenario, random_scenario
+from safety.batched import BatchedUnicycleBarrier
 
 __all__ = ["PursuitVectorEnv"]
 
@@ -55,6 +72,11 @@ class PursuitVectorEnv:
         Environments E, >= 1.
     config : PursuitEnvConfig, optional
         Their settings; keyword arguments build one when it is omitted.
+    joint_filter : bool
+        Filter all environments' commands as one QP
+        (:class:`safety.batched.BatchedUnicycleBarrier`; default True, used from two
+        environments on). False: each environment's own barrier, one call each (the single
+        environment's numbers to the bit, slower).
     **fields
         :class:`PursuitEnvConfig` fields (only without ``config``).
 
@@ -69,35 +91,68 @@ class PursuitVectorEnv:
         Of the whole batch: (E, m, 4 n + 7) float32 and (E, m, 2) float32 in [-1, 1].
     single_observation_space, single_action_space : gymnasium.spaces.Box
         Of one agent (the single env's spaces).
-    sims : list of PursuitSimulation
-        Every environment's state (poses, steps, capture).
+    arena : BatchedArena
+        Every environment's arena (``arena.poses``: (E, 3, n + 1) [m, m, rad], pursuers
+        first, the evader last).
+    velocities : numpy.ndarray, shape (E, 2, n + 1)
+        The robots' executed planar velocities over the last control step [m/s].
+    steps : numpy.ndarray of int, shape (E,)
+        Control steps of every environment's episode.
+    captured : numpy.ndarray of bool, shape (E,)
+        Whether the capture rule holds.
+    barriers : list of safety.UnicycleBarrier or None
+        Every environment's own filter (None with ``safety_filter=False``).
+    joint : safety.batched.BatchedUnicycleBarrier or None
+        The joint filter, when it is used.
     """
 
-    def __init__(self, n_envs: int, config: PursuitEnvConfig | None = None, **fields: Any) -> None:
+    def __init__(
+        self,
+        n_envs: int,
+        config: PursuitEnvConfig | None = None,
+        *,
+        joint_filter: bool = True,
+        **fields: Any,
+    ) -> None:
         self.n_envs = check_integer(n_envs, "n_envs", minimum=1)
         if config is None:
             config = PursuitEnvConfig(**fields)
         elif fields:
             fail("config", "omitted when fields are given", config, shown=f"with {sorted(fields)}")
         self.config = check_instance(config, "config", PursuitEnvConfig)
-        self.sims = [PursuitSimulation(config) for _ in range(self.n_envs)]
-        self.n_agents = len(self.sims[0].controlled)
-        self.agents = [f"pursuer_{i}" for i in range(config.n_pursuers)]
+        check_flag(joint_filter, "joint_filter")
+        E, n, N = self.n_envs, config.n_pursuers, config.n_robots
+        self._episode = config.episode_config
+        limits = np.full(N, config.pursuer_speed)
+        limits[n] = config.evader_speed
+        self.max_speed = limits
+        self.n_agents = N if config.learn_evader else n
+        self.agents = [f"pursuer_{i}" for i in range(n)]
         if config.learn_evader:
             self.agents.append("evader_0")
-        low, high = observation_bounds(config.n_pursuers)
+        self._controlled = np.arange(self.n_agents)
+        low, high = observation_bounds(n)
         self.single_observation_space = gymnasium.spaces.Box(low, high, dtype=np.float32)
         self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
-        batch = (self.n_envs, self.n_agents)
+        batch = (E, self.n_agents)
         self.observation_space = gymnasium.spaces.Box(
             np.broadcast_to(low, (*batch, low.size)),
             np.broadcast_to(high, (*batch, high.size)),
             dtype=np.float32,
         )
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (*batch, 2), dtype=np.float32)
+        self.arena = BatchedArena(E, N)
+        self.evader = None if config.learn_evader else BatchedEvader(E, self._episode)
+        self._rngs = [np.random.default_rng(0) for _ in range(E)]
+        self.velocities = np.zeros((E, 2, N))
+        self.steps = np.zeros(E, dtype=np.intp)
+        self.captured = np.zeros(E, dtype=bool)
         self.barriers = (
-            [make_barrier(config.episode_config) for _ in range(self.n_envs)]
-            if config.safety_filter
+            [make_barrier(self._episode) for _ in range(E)] if config.safety_filter else None
+        )
+        self.joint = (
+            BatchedUnicycleBarrier(self.barriers)
+            if self.barriers is not None and joint_filter and E > 1
             else None
         )
         self.mpc = None
@@ -105,15 +160,55 @@ class PursuitVectorEnv:
             from gutopt.control import MPCTracker  # compiled where a C compiler is found
 
             self.mpc = MPCTracker(settings=config.mpc_settings()).mpc
+        self._ids = [(e, i) for e in range(E) for i in range(self.n_agents)]
         self._seeds: list[np.random.Generator] = []
 
-    def _ids(self, e: int) -> list[tuple[int, int]]:
-        return [(e, i) for i in range(self.n_agents)]
+    # ------------------------------------------------------------------ state
+    @property
+    def poses(self) -> NDArray[np.float64]:
+        """Every robot's pose, (E, 3, n + 1) [m, m, rad] (the arenas' array: do not write)."""
+        return self.arena.poses
 
+    def distances(self) -> NDArray[np.float64]:
+        """Pursuer-to-evader distances [m], shape (E, n)."""
+        n, p = self.config.n_pursuers, self.arena.poses
+        return np.hypot(p[:, 0, :n] - p[:, 0, n : n + 1], p[:, 1, :n] - p[:, 1, n : n + 1])
+
+    def _is_captured(self, distances: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """:func:`gutopt.episode.components.is_captured` of every row of ``distances``."""
+        rule = self.config.capture_rule
+        d = distances
+        value = d.max(axis=1) if rule == "all" else d.sum(axis=1) if rule == "sum" else d.mean(1)
+        return value <= self.config.capture_distance
+
+    @property
+    def truncated(self) -> NDArray[np.bool_]:
+        """Whether each environment is at its step limit without capture."""
+        return ~self.captured & (self.steps >= self.config.max_steps)
+
+    @property
+    def done(self) -> NDArray[np.bool_]:
+        """Whether each environment's episode is over."""
+        return self.captured | (self.steps >= self.config.max_steps)
+
+    # ------------------------------------------------------------------ episodes
     def _reset_one(self, e: int, seed: int) -> None:
-        self.sims[e].reset(seed)
+        """Start environment ``e``'s episode of ``seed``, as the single env's reset does."""
+        pose_seed, evader_seed = np.random.SeedSequence(seed).spawn(2)
+        n = self.config.n_pursuers
+        if self.config.initial_poses == "paper":
+            scenario = default_scenario(n)
+        else:
+            scenario = random_scenario(n, np.random.default_rng(pose_seed))
+        self._rngs[e] = np.random.default_rng(evader_seed)
+        if self.evader is not None:
+            self.evader.reset(e)
+        self.arena.reset(e, scenario.poses())
+        self.velocities[e] = 0.0
+        self.steps[e] = 0
+        self.captured[e] = self._is_captured(self.distances()[e : e + 1])[0]
         if self.mpc is not None:
-            self.mpc.reset(self._ids(e))
+            self.mpc.reset(self._ids[e * self.n_agents : (e + 1) * self.n_agents])
 
     def reset(self, seed: int | None = None) -> NDArray[np.float32]:
         """Reset every environment (environment ``e`` with seed ``seed + e``); return obs.
@@ -132,50 +227,95 @@ class PursuitVectorEnv:
 
     def _observations(self) -> NDArray[np.float32]:
         """Every environment's observations in one (batched, element-wise) call."""
-        sims = self.sims
-        return observations(
-            np.stack([s.poses for s in sims]),
-            np.stack([s.velocities for s in sims]),
-            np.array([s.steps for s in sims]) / self.config.max_steps,
-            sims[0].controlled,
-        )
+        fraction = self.steps / self.config.max_steps
+        return observations(self.arena.poses, self.velocities, fraction, self._controlled)
 
-    def _commands(
+    # ------------------------------------------------------------------ commands
+    def _agent_commands(
         self, actions: NDArray[np.float64]
-    ) -> tuple[list[NDArray[np.float64]], NDArray[np.intp]]:
-        """Every environment's agent commands, and its MPC failures (one batched MPC call)."""
+    ) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+        """Every agent's unicycle command (E, 2, m) and each environment's MPC failures."""
+        a = np.clip(actions.transpose(0, 2, 1), -1.0, 1.0)  # (E, 2, m)
+        limits = self.max_speed[self._controlled]
         if self.mpc is None:
-            commands = [s.velocity_commands(actions[e].T) for e, s in enumerate(self.sims)]
+            commands = np.empty_like(a)
+            commands[:, 0] = a[:, 0] * limits
+            commands[:, 1] = a[:, 1] * constants.MAX_ANGULAR_SPEED
             return commands, np.zeros(self.n_envs, dtype=np.intp)
-        from mpc import Reference
+        E, m = self.n_envs, self.n_agents
+        points = CENTRE[:, None] + POSITION_SCALE[:, None] * a  # (E, 2, m)
+        flat = lambda x: x.transpose(1, 0, 2).reshape(x.shape[1], -1)  # noqa: E731
+        states = flat(self.arena.poses[:, :, :m])
+        batch = self.mpc.solve_batch(
+            states, flat(points), ids=self._ids, max_speed=np.tile(limits, E)
+        )
+        commands = batch.u0.reshape(2, E, m).transpose(1, 0, 2)
+        return commands, batch.fallback.reshape(E, m).sum(axis=1)
 
-        problems = [s.tracking_problem(actions[e].T) for e, s in enumerate(self.sims)]
-        states = np.hstack([p[0] for p in problems])
-        refs = [Reference.point(point) for p in problems for point in p[1].T]
-        speeds = np.concatenate([p[2] for p in problems])
-        ids = [i for e in range(self.n_envs) for i in self._ids(e)]
-        plans = self.mpc.solve_many(states, refs, ids=ids, max_speed=speeds)
-        u = np.column_stack([plan.u0 for plan in plans])
-        failed = np.array([not plan.solved for plan in plans]).reshape(self.n_envs, -1)
-        m = self.n_agents
-        commands = [u[:, e * m : (e + 1) * m] for e in range(self.n_envs)]
-        return commands, failed.sum(axis=1)
+    def _evader_commands(self, live: NDArray[np.bool_]) -> NDArray[np.float64]:
+        """Return the scripted evaders' unicycle commands (E, 2), zero where not ``live``."""
+        assert self.evader is not None
+        n = self.config.n_pursuers
+        envs = np.flatnonzero(live)
+        out = np.zeros((self.n_envs, 2))
+        if envs.size == 0:
+            return out
+        poses = self.arena.poses[envs]
+        times = self.steps[envs] * constants.DT
+        velocity = self.evader.velocities(
+            poses[:, :, n], poses[:, :, :n], times, self.arena.box, self._rngs, envs
+        )
+        # gutopt.unicycle.si_to_uni through the evader's projection point, per environment
+        theta = poses[:, 2, n].copy()
+        cos, sin = np.cos(theta), np.sin(theta)
+        command = np.empty((envs.size, 2))
+        np.add(cos * velocity[:, 0], sin * velocity[:, 1], out=command[:, 0])
+        np.subtract(cos * velocity[:, 1], sin * velocity[:, 0], out=command[:, 1])
+        command[:, 1] /= EVADER_PROJECTION_DISTANCE
+        out[envs] = command
+        return out
 
-    @staticmethod
-    def _info(sim: PursuitSimulation, counts: NDArray[np.intp]) -> dict[str, Any]:
-        return {
-            "time": sim.time,
-            "captured": sim.captured,
-            "distances": sim.distances.copy(),
-            "violations": {
-                "boundary": int(counts[0]),
-                "collisions": int(counts[1]),
-                "actuator": int(counts[2]),
-            },
-            "filter_fallbacks": int(counts[3]),
-            "tracking_failures": int(counts[4]),
-        }
+    def _filter(
+        self, nominal: NDArray[np.float64], live: NDArray[np.bool_]
+    ) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+        """Safe commands (E, 2, N) and each environment's filter fallbacks (0 or 1)."""
+        fallbacks = np.zeros(self.n_envs, dtype=np.intp)
+        if self.barriers is None:
+            return nominal, fallbacks
+        poses = self.arena.poses
+        if self.joint is not None:
+            safe = self.joint(nominal, poses)
+            report = self.joint.last_report
+            assert report is not None
+            return safe, report.fallback_used.astype(np.intp)
+        safe = nominal.copy()
+        for e in np.flatnonzero(live):
+            barrier = self.barriers[e]
+            safe[e] = barrier(nominal[e], poses[e])
+            assert barrier.last_report is not None
+            fallbacks[e] = int(barrier.last_report.fallback_used)
+        return safe, fallbacks
 
+    def _rewards(
+        self,
+        before: NDArray[np.float64],
+        after: NDArray[np.float64],
+        violations: NDArray[np.intp],
+        captured: NDArray[np.bool_],
+    ) -> NDArray[np.float64]:
+        """:meth:`PursuitSimulation.rewards` of every environment at once, (E, m)."""
+        cfg = self.config
+        closed = before - after
+        penalty = (cfg.violation_penalty * violations.sum(axis=1))[:, None]
+        bonus = np.where(captured, cfg.capture_reward, 0.0)[:, None]
+        pursuers = cfg.progress_weight * closed - cfg.time_penalty + bonus - penalty
+        if not cfg.learn_evader:
+            return pursuers
+        mean = closed.mean(axis=1)[:, None]
+        evader = -cfg.progress_weight * mean + cfg.time_penalty - bonus - penalty
+        return np.hstack((pursuers, evader))
+
+    # ------------------------------------------------------------------ step
     def step(
         self, actions: NDArray[np.floating]
     ) -> tuple[
@@ -215,36 +355,58 @@ class PursuitVectorEnv:
                 a,
                 shown=f"an array of shape {a.shape}",
             )
-        rewards = np.zeros((self.n_envs, self.n_agents))
-        counts = np.zeros((self.n_envs, 5), dtype=np.intp)  # the infos' five counters
-        live = [True] * self.n_envs
+        E, m = self.n_envs, self.n_agents
+        rewards = np.zeros((E, m))
+        counts = np.zeros((E, 5), dtype=np.intp)  # the infos' five counters
+        live = np.ones(E, dtype=bool)
         for _ in range(self.config.action_repeat):
-            commands, failures = self._commands(a)
-            for e, sim in enumerate(self.sims):
-                if not live[e]:
-                    continue
-                nominal = sim.nominal(commands[e])
-                if self.barriers is None:
-                    safe = nominal
-                else:
-                    safe = self.barriers[e](nominal, sim.poses)
-                    counts[e, 3] += int(self.barriers[e].last_report.fallback_used)
-                outcome = sim.advance(safe)
-                rewards[e] += sim.rewards(outcome)
-                v = outcome.violations
-                counts[e, :3] += (v.boundary, v.collisions, v.actuator)
-                counts[e, 4] += failures[e]
-                live[e] = not sim.done
-            if not any(live):
+            commands, failures = self._agent_commands(a)
+            if self.evader is None:
+                nominal = commands
+            else:
+                nominal = np.concatenate((commands, self._evader_commands(live)[:, :, None]), 2)
+            safe, fallbacks = self._filter(nominal, live)
+            before = self.distances()
+            previous = self.arena.poses[:, :2].copy()
+            violations = self.arena.step(safe, live)
+            after = self.distances()
+            moved = (self.arena.poses[:, :2] - previous) / constants.DT
+            self.velocities[live] = moved[live]
+            self.steps[live] += 1
+            self.captured[live] = self._is_captured(after)[live]
+            step_rewards = self._rewards(before, after, violations, self.captured)
+            rewards[live] += step_rewards[live]
+            counts[live, :3] += violations[live]
+            counts[live, 3] += fallbacks[live]
+            counts[live, 4] += failures[live]
+            live &= ~self.done
+            if not live.any():
                 break
-        terminated = np.array([s.captured for s in self.sims])
-        truncated = np.array([s.truncated for s in self.sims])
+        terminated = self.captured.copy()
+        truncated = self.truncated
         obs = self._observations()
-        infos = [self._info(sim, row) for sim, row in zip(self.sims, counts, strict=True)]
-        for e, sim in enumerate(self.sims):
-            if sim.done:
-                infos[e]["final_observation"] = obs[e].copy()
-                self._reset_one(e, int(self._seeds[e].integers(0, _SEED_LIMIT)))
-        if any(s.steps == 0 for s in self.sims):
+        distances = self.distances()
+        infos = [self._info(e, counts[e], distances[e]) for e in range(E)]
+        done = np.flatnonzero(self.done)
+        for e in done:
+            infos[e]["final_observation"] = obs[e].copy()
+            self._reset_one(int(e), int(self._seeds[e].integers(0, _SEED_LIMIT)))
+        if done.size:
             obs = self._observations()
         return obs, rewards, terminated, truncated, infos
+
+    def _info(
+        self, e: int, counts: NDArray[np.intp], distances: NDArray[np.float64]
+    ) -> dict[str, Any]:
+        return {
+            "time": int(self.steps[e]) * constants.DT,
+            "captured": bool(self.captured[e]),
+            "distances": distances,
+            "violations": {
+                "boundary": int(counts[0]),
+                "collisions": int(counts[1]),
+                "actuator": int(counts[2]),
+            },
+            "filter_fallbacks": int(counts[3]),
+            "tracking_failures": int(counts[4]),
+        }
