@@ -13,45 +13,115 @@ CASES = {
     # the scripted evader draws from each environment's own stream; repeats of 2 steps
     "waypoint, scripted evader": {"action_mode": "waypoint", "action_repeat": 2},
     "waypoint, real-time MPC": {"action_mode": "waypoint", "mpc_real_time": True},
+    "velocity, scripted evader, 4 pursuers": {"n_pursuers": 4, "evader": "escape+change_speed"},
 }
 
 
-@pytest.mark.parametrize("case", CASES.values(), ids=CASES.keys())
-def test_each_environment_of_the_batch_is_the_single_env_of_its_seed(case):
-    fields = {"n_pursuers": 2, "max_steps": 15, **case}
-    vec = PursuitVectorEnv(3, **fields)
-    singles = [pursuit_v0.parallel_env(**fields) for _ in range(3)]
+def _rollout(vec, fields, equal, steps=40):
+    """Step ``vec`` and its single envs alike; ``equal(a, b, what)`` compares every output."""
+    E = vec.n_envs
+    singles = [pursuit_v0.parallel_env(**fields) for _ in range(E)]
     obs = vec.reset(seed=7)
     assert vec.agents == singles[0].possible_agents
-    assert obs in vec.observation_space and vec.action_space.shape == (3, vec.n_agents, 2)
+    assert obs in vec.observation_space and vec.action_space.shape == (E, vec.n_agents, 2)
     assert vec.single_observation_space == singles[0].observation_space("pursuer_0")
+    n = vec.config.n_pursuers
     for e, env in enumerate(singles):
         first, _ = env.reset(seed=7 + e)
         assert np.array_equal(obs[e], np.stack([first[a] for a in env.possible_agents]))
     rng = np.random.default_rng(0)
     resets = 0
-    for _ in range(40):  # the step limit 15 makes every env reset several times
-        actions = rng.uniform(-1, 1, (3, vec.n_agents, 2))
+    for _ in range(steps):  # the step limit 15 makes every env reset several times
+        actions = rng.uniform(-1, 1, (E, vec.n_agents, 2))
         obs, rewards, terminated, truncated, infos = vec.step(actions)
         for e, env in enumerate(singles):
             step = {a: actions[e, j] for j, a in enumerate(env.possible_agents)}
             o, r, te, tr, info = env.step(step)
-            assert np.array_equal(rewards[e], [r[a] for a in env.possible_agents])
+            equal(rewards[e], [r[a] for a in env.possible_agents], "rewards")
             single = info["pursuer_0"]
             for key in ("time", "captured", "violations", "filter_fallbacks", "tracking_failures"):
                 assert infos[e][key] == single[key]
-            distances = [info[a]["distance"] for a in env.possible_agents[:2]]
-            assert np.array_equal(infos[e]["distances"], distances)
+            distances = [info[a]["distance"] for a in env.possible_agents[:n]]
+            equal(infos[e]["distances"], distances, "distances")
             assert terminated[e] == te["pursuer_0"] and truncated[e] == tr["pursuer_0"]
             final = np.stack([o[a] for a in env.possible_agents])
             if not env.agents:  # the vector env reset it with the next seed of its generator
-                assert np.array_equal(infos[e]["final_observation"], final)
+                equal(infos[e]["final_observation"], final, "observations")
                 o, _ = env.reset()
                 final = np.stack([o[a] for a in env.possible_agents])
                 resets += 1
-            assert np.array_equal(obs[e], final)
+            equal(obs[e], final, "observations")
     steps_per_episode = -(-15 // vec.config.action_repeat)  # no capture in these runs
-    assert resets == 3 * (40 // steps_per_episode)
+    assert resets == E * (steps // steps_per_episode)
+
+
+def _bits(a, b, what):
+    assert np.array_equal(a, b), what
+
+
+@pytest.mark.parametrize("case", CASES.values(), ids=CASES.keys())
+def test_without_the_joint_filter_each_environment_is_the_single_env_to_the_bit(case):
+    fields = {"n_pursuers": 2, "max_steps": 15, **case}
+    vec = PursuitVectorEnv(3, joint_filter=False, **fields)
+    assert vec.joint is None
+    _rollout(vec, fields, _bits)
+
+
+def test_one_environment_is_the_single_env_to_the_bit():
+    fields = {"n_pursuers": 3, "max_steps": 15, "action_mode": "velocity"}
+    vec = PursuitVectorEnv(1, **fields)
+    assert vec.joint is None  # nothing to batch: its own filter
+    _rollout(vec, fields, _bits)
+
+
+def test_with_the_joint_filter_velocity_rollouts_agree_with_the_single_envs_to_rounding():
+    # The joint QP's answers are each environment's optimum to rounding, not its own OSQP
+    # solve's bits: without a solver in the loop that stays at rounding over the rollouts.
+    fields = {"n_pursuers": 4, "max_steps": 15}
+    vec = PursuitVectorEnv(4, **fields)
+    assert vec.joint is not None
+
+    def close(a, b, what):
+        tol = 1e-6 if what == "observations" else 1e-9  # float32 observations: an ulp
+        assert np.allclose(a, b, rtol=0, atol=tol), what
+
+    _rollout(vec, fields, close, steps=60)
+
+
+class _Checked:
+    """The joint filter, each answer compared with every environment's own barrier."""
+
+    def __init__(self, joint, own):
+        self.joint, self.own, self.batch = joint, own, 0
+
+    @property
+    def last_report(self):
+        return self.joint.last_report
+
+    def __call__(self, nominal, poses):
+        safe = self.joint(nominal, poses)
+        self.batch += int(self.joint.last_report.batch.sum())
+        for e, barrier in enumerate(self.own):
+            assert np.abs(safe[e] - barrier(nominal[e], poses[e])).max() < 1e-6
+        return safe
+
+
+@pytest.mark.parametrize("mode", ["waypoint", "velocity"])
+def test_with_the_joint_filter_each_environments_commands_are_its_own_filters(mode):
+    # Every control step: the joint filter's answer against each environment's own barrier
+    # on the same nominal commands and poses (within the filter's 1e-6 tolerance), along a
+    # rollout whose MPC (waypoints) would amplify rounding differences between rollouts.
+    from gutopt.episode.factory import make_barrier
+
+    vec = PursuitVectorEnv(5, n_pursuers=3, max_steps=30, action_mode=mode)
+    assert vec.joint is not None
+    checked = _Checked(vec.joint, [make_barrier(vec.config.episode_config) for _ in range(5)])
+    vec.joint = checked
+    vec.reset(seed=3)
+    rng = np.random.default_rng(1)
+    for _ in range(60):
+        vec.step(rng.uniform(-1, 1, (vec.n_envs, vec.n_agents, 2)))
+    assert checked.batch > 0
 
 
 def test_bad_actions_are_refused():
