@@ -13,13 +13,15 @@ reset). Measured: the median of the repeats' environment steps per second, the w
 of ``reset`` and the spaces' sampling left out. Baseline in the same run: the closed loop
 ``run_episode`` (the GUT with MPC tracking, the default) of the same team size, in control
 steps per second. With ``--vector E ...`` each variant is also run as
-:class:`gutopt.envs.PursuitVectorEnv` of E environments (waypoints: the MPC batched over all
-of their robots; the same settings, actions drawn alike) for the same number of environment
-steps in all (``steps // E`` vector steps, at least 20), its ratio against the single env of
-the same variant and run (and, for the real-time MPC, against the converged single waypoint
-env). Variants: ``velocity``, ``waypoint`` (the converged MPC, the default) and ``wp-rti``
-(``mpc_real_time=True``). Every variant runs in this one process, one after the other: one
-core.
+:class:`gutopt.envs.PursuitVectorEnv` of E environments (everything batched: arenas,
+evaders, one joint barrier QP, the MPC of all their robots; the same settings, actions
+drawn alike) for the same number of environment steps in all (``steps // E`` vector steps,
+at least 20), its ratio against the single env of the same variant and run (and, for the
+real-time MPC, against the converged single waypoint env); each repeat runs the single env
+and then every vector size with the same seed, interleaved, so that a change of the
+machine's load falls on all of them. Variants: ``velocity``, ``waypoint`` (the converged
+MPC, the default) and ``wp-rti`` (``mpc_real_time=True``). Every variant runs in this one
+process, one after the other: one core.
 """
 
 from __future__ import annotations
@@ -51,36 +53,48 @@ def _fields(n: int, mode: str, steps: int) -> dict[str, object]:
     )
 
 
-def env_rate(n: int, mode: str, steps: int, repeats: int) -> float:
-    rates = []
-    for seed in range(repeats):
-        env = pursuit_v0.parallel_env(**_fields(n, mode, steps))
-        env.reset(seed=seed)
-        rng = np.random.default_rng(seed)
-        actions = rng.uniform(-1.0, 1.0, (steps, len(env.agents), 2)).astype(np.float32)
-        start = time.perf_counter()
-        for k in range(steps):
-            env.step({a: actions[k, j] for j, a in enumerate(env.agents)})
-        rates.append(steps / (time.perf_counter() - start))
-    return statistics.median(rates)
+def env_rate(n: int, mode: str, steps: int, seed: int) -> float:
+    """Env steps/s of one ``pursuit_v0.parallel_env`` run of ``steps`` steps."""
+    env = pursuit_v0.parallel_env(**_fields(n, mode, steps))
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-1.0, 1.0, (steps, len(env.agents), 2)).astype(np.float32)
+    start = time.perf_counter()
+    for k in range(steps):
+        env.step({a: actions[k, j] for j, a in enumerate(env.agents)})
+    return steps / (time.perf_counter() - start)
 
 
-def vector_rate(n: int, mode: str, envs: int, steps: int, repeats: int) -> float:
-    """Env steps/s of ``PursuitVectorEnv(envs)``: ``steps`` env steps in all (>= 20 each)."""
+def vector_rate(n: int, mode: str, envs: int, steps: int, seed: int) -> float:
+    """Env steps/s of one ``PursuitVectorEnv(envs)`` run: ``steps`` env steps (>= 20 each)."""
     from gutopt.envs import PursuitVectorEnv
 
     count = max(steps // envs, 20)
-    rates = []
+    vec = PursuitVectorEnv(envs, **_fields(n, mode, count))
+    vec.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-1.0, 1.0, (count, envs, vec.n_agents, 2)).astype(np.float32)
+    start = time.perf_counter()
+    for k in range(count):
+        vec.step(actions[k])
+    return envs * count / (time.perf_counter() - start)
+
+
+def rates(
+    n: int, mode: str, vectors: list[int], steps: int, repeats: int
+) -> tuple[float, dict[int, float]]:
+    """Median env steps/s of the single env and of each vector size, runs interleaved.
+
+    Every repeat runs the single env, then each vector env, with the same seed, so that a
+    change of the machine's load falls on all of them alike.
+    """
+    single: list[float] = []
+    vector: dict[int, list[float]] = {e: [] for e in vectors}
     for seed in range(repeats):
-        vec = PursuitVectorEnv(envs, **_fields(n, mode, count))
-        vec.reset(seed=seed)
-        rng = np.random.default_rng(seed)
-        actions = rng.uniform(-1.0, 1.0, (count, envs, vec.n_agents, 2)).astype(np.float32)
-        start = time.perf_counter()
-        for k in range(count):
-            vec.step(actions[k])
-        rates.append(envs * count / (time.perf_counter() - start))
-    return statistics.median(rates)
+        single.append(env_rate(n, mode, steps, seed))
+        for envs in vectors:
+            vector[envs].append(vector_rate(n, mode, envs, steps, seed))
+    return statistics.median(single), {e: statistics.median(r) for e, r in vector.items()}
 
 
 def episode_rate(n: int, steps: int, repeats: int) -> float:
@@ -126,10 +140,11 @@ def main() -> None:
     for n in args.pursuers:
         base = episode_rate(n, steps, repeats)
         for mode in MODES:
-            rate = single[n, mode] = env_rate(n, mode, steps, repeats)
+            rate, batch = rates(n, mode, args.vector, steps, repeats)
+            single[n, mode] = rate
             line = f"{n:8d} {mode:>8s} {base:16.0f} {rate:7.0f} {rate / base:5.2f}"
             for envs in args.vector:
-                v = vector[n, mode, envs] = vector_rate(n, mode, envs, steps, repeats)
+                v = vector[n, mode, envs] = batch[envs]
                 line += f" {v:11.0f} {v / rate:6.2f}"
             print(line, flush=True)
     for envs in args.vector:

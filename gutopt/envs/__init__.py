@@ -10,8 +10,9 @@ else in gutopt imports this package.
 * ``gymnasium.make("gutopt/GUTTeam-v0", ...)`` (registered on import): every decision period
   the agent picks the team's strategy path of the GUT (formation x tactic); the rest runs as
   in :func:`gutopt.run_episode`. :func:`gut_policy` is the equilibrium's own choice.
-* :class:`PursuitVectorEnv`: several pursuit environments stepped together, the waypoint
-  MPC batched over all of their robots.
+* :class:`PursuitVectorEnv`: several pursuit environments stepped together as arrays: the
+  arenas, the scripted evaders, the barrier filters (one joint QP) and the waypoint MPC
+  batched over all of them.
 """
 
 from __future__ import annotations

@@ -3,10 +3,11 @@
 :class:`PursuitSimulation` holds what one environment owns: the arena, the scripted
 evader and its random stream, the step counter, the last distances. It turns actions into
 nominal commands and applies safe commands, but never calls a solver itself: the MPC
-(waypoint actions) and the barrier filter are called by whoever steps it, one environment
-(:class:`gutopt.envs.pursuit.PursuitParallelEnv`) or many at once
-(:class:`gutopt.envs.vector.PursuitVectorEnv`, which batches the MPC over every
-environment's robots). Robots are ordered pursuers first, the evader last.
+(waypoint actions) and the barrier filter are called by the single environment
+(:class:`gutopt.envs.pursuit.PursuitParallelEnv`) that steps it. The vector env
+(:class:`gutopt.envs.vector.PursuitVectorEnv`) keeps the same state as arrays of all its
+environments instead (the same arithmetic, element-wise; tested to the bit). Robots are
+ordered pursuers first, the evader last.
 """
 
 from __future__ import annotations
