@@ -8,10 +8,10 @@ to the bit (tested), with the per-step arithmetic vectorised over the environmen
   :mod:`gutopt.pursuit.evaders`): their clocks (mode switches, perturbation events) are
   arrays, and only an environment whose clock fires runs the policy's event code (in
   Python, drawing from that environment's own generator in the policy's order: mode, goal,
-  perturbation); the ``escape`` headings, the turns and the wall slide are computed for all
-  environments at once; the ``infiltrate`` heading (its angular gaps have a different
-  count per environment) is :func:`gutopt.pursuit.evaders.infiltrate_direction` called per
-  environment in that mode;
+  perturbation); the ``escape`` and ``infiltrate`` headings (the angular gaps padded with
+  ``inf``: their counts differ between environments), the turns and the wall slide are
+  computed for all environments at once, with the policy's operations in its order (its
+  ``math`` functions where it calls them, element by element);
 * the waypoint evaders (``"waypoint"``, ``"authors-waypoint"``): one policy object per
   environment, called in turn (they are a few arithmetic operations each).
 """
@@ -32,9 +32,9 @@ from gutopt.pursuit.evaders import (
     PERTURBATIONS,
     EvaderMode,
     EvaderSettings,
+    InfiltrateSettings,
     ReactiveEvader,
     SwitchingEvader,
-    infiltrate_direction,
     slide_off_walls,
 )
 
@@ -186,10 +186,10 @@ class BatchedEvader:
         kinds = np.array([PERTURBATIONS.index(_MODES[m].perturbation) for m in self.mode[envs]])
         directions = np.empty((envs.size, 2))
         ex = evader[:, :2]
-        for k in np.flatnonzero(~approach):
-            e = int(envs[k])
-            goal = self._goal(e, ex[k], box, rngs[e])
-            directions[k] = infiltrate_direction(ex[k], pursuers[k, :2], goal, s.infiltrate)
+        inf = np.flatnonzero(~approach)
+        if inf.size:
+            goals = np.array([self._goal(int(envs[k]), ex[k], box, rngs[envs[k]]) for k in inf])
+            directions[inf] = _infiltrate(ex[inf], pursuers[inf, :2], goals, s.infiltrate)
         esc = np.flatnonzero(approach)
         if esc.size:
             directions[esc] = _escape(ex[esc], pursuers[esc, :2], box, s)
@@ -224,6 +224,48 @@ def _heading_units(n_headings: int) -> NDArray[np.float64]:
     units = np.vstack((np.cos(angles), np.sin(angles)))
     units.setflags(write=False)
     return units
+
+
+def _infiltrate(
+    position: NDArray[np.float64],
+    pursuers: NDArray[np.float64],
+    goals: NDArray[np.float64],
+    settings: InfiltrateSettings,
+) -> NDArray[np.float64]:
+    """:func:`gutopt.pursuit.evaders.infiltrate_direction` of k evaders at once, (k, 2).
+
+    The angular gaps of each evader (a different count of pursuers in range each) are its
+    sorted bearings padded with ``inf``; every choice is the policy's own on the valid part.
+    """
+    k = position.shape[0]
+    g = goals - position
+    goal_bearing = np.array([math.atan2(b, a) for a, b in g])
+    rel = pursuers - position[:, :, None]  # (k, 2, n)
+    near = np.hypot(rel[:, 0], rel[:, 1]) < settings.sensing_range
+    count = near.sum(axis=1)
+    bearings = np.where(near, np.arctan2(rel[:, 1], rel[:, 0]), np.inf)
+    starts = np.sort(bearings, axis=1)
+    at = np.arange(k)
+    last = np.maximum(count - 1, 0)
+    widths = np.full(starts.shape, -np.inf)
+    cols = np.arange(starts.shape[1])
+    valid = cols[None, :] < count[:, None]
+    with np.errstate(invalid="ignore"):  # inf - inf in the padding, never used
+        inner = np.diff(starts, axis=1)  # valid where both ends are in range
+        widths[:, :-1] = np.where(cols[None, :-1] < (count - 1)[:, None], inner, -np.inf)
+        widths[at, last] = starts[at, 0] + 2.0 * np.pi - starts[at, last]
+        offsets = np.mod(goal_bearing[:, None] - starts, 2.0 * np.pi)
+    inside = valid & (offsets < widths)
+    widest = widths.argmax(axis=1)
+    j = np.where(inside.any(axis=1), inside.argmax(axis=1), widest)
+    wj, oj, sj = widths[at, j], offsets[at, j], starts[at, j]
+    angle = starts[at, widest] + widths[at, widest] / 2.0
+    through = wj >= settings.min_gap
+    c = np.minimum(settings.gap_clearance, wj / 2.0)
+    clamped = sj + np.minimum(np.maximum(oj, c), wj - c)
+    angle = np.where(through, clamped, angle)
+    angle = np.where(count > 0, angle, goal_bearing)
+    return np.array([[math.cos(a), math.sin(a)] for a in angle]).reshape(k, 2)
 
 
 def _escape(
