@@ -14,6 +14,13 @@ CASES = {
     "waypoint, scripted evader": {"action_mode": "waypoint", "action_repeat": 2},
     "waypoint, real-time MPC": {"action_mode": "waypoint", "mpc_real_time": True},
     "velocity, scripted evader, 4 pursuers": {"n_pursuers": 4, "evader": "escape+change_speed"},
+    "velocity, filter off, paper poses": {
+        "n_pursuers": 3,
+        "initial_poses": "paper",
+        "safety_filter": False,
+        "violation_penalty": 0.5,
+        "evader": "waypoint",
+    },
 }
 
 
@@ -122,6 +129,18 @@ def test_with_the_joint_filter_each_environments_commands_are_its_own_filters(mo
     for _ in range(60):
         vec.step(rng.uniform(-1, 1, (vec.n_envs, vec.n_agents, 2)))
     assert checked.batch > 0
+
+
+@pytest.mark.parametrize("rule", ["all", "sum", "mean"])
+def test_the_capture_rule_of_every_environment_is_the_episodes(rule):
+    from gutopt.episode.components import is_captured
+
+    vec = PursuitVectorEnv(2, n_pursuers=7, capture_rule=rule, capture_distance=0.3)
+    rng = np.random.default_rng(5)
+    d = rng.uniform(0.0, 0.1, (400, 7)) * rng.uniform(0, 4, (400, 1))
+    got = vec._is_captured(d)
+    want = [is_captured(vec.config.episode_config, row) for row in d]
+    assert got.tolist() == want and 0 < sum(want) < len(want)
 
 
 def test_bad_actions_are_refused():
