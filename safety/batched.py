@@ -1,35 +1,38 @@
-"""Many independent unicycle certificates as one block-diagonal QP on one OSQP workspace.
+"""Many independent unicycle certificates as one block-diagonal QP, solved exactly.
 
 :class:`BatchedUnicycleBarrier` filters ``E`` groups of robots that never interact (the
 arenas of ``E`` environments): every group has the rows of its own
 :class:`~safety.barriers.UnicycleBarrier` (pairs within the group, boundary, speed octagon,
 wheel rows), built with the same functions (:func:`safety.pairs.pair_terms`,
-:func:`safety.constraints.boundary_bounds`, the wheel map of :mod:`safety.wheels`), and the
-groups' problems are stacked into one QP whose constraint matrix is block-diagonal. Its cost
-``1/2 ||v - v_nom||^2`` is a sum over the groups, so its optimum is the stack of the groups'
-own optima; one OSQP solve (the groups' own :class:`~safety.settings.SolverSettings`,
-polished) replaces ``E`` solves and their per-call overhead.
+:func:`safety.pairs.binding_candidates`, :func:`safety.constraints.boundary_bounds`, the
+wheel map of :mod:`safety.wheels`), stacked into one QP whose constraint matrix is
+block-diagonal (one fixed sparsity pattern: all ``N (N - 1) / 2`` pair rows of a group,
+those the screening proves non-binding with the bound ``+inf``, which with the octagon rows
+changes no optimum, :mod:`safety.pairs`). Its cost ``1/2 ||v - v_nom||^2`` is a sum over
+the groups, so its optimum is the stack of the groups' own optima. It is solved without an
+iterative solver wherever the structure allows, which is almost everywhere:
 
-Equal within the solver's tolerance, not to the bit: ADMM's iterations and stopping test
-are shared by all groups, so a group's answer is its own QP's optimum to the polished
-solve's accuracy (about 1e-9; tested within 1e-6 against daqp per group and against the
-group's own filter), not the bits its own filter would return. Where a group's own filter
-returns its nominal bit for bit (a nominal that satisfies every row), so does this one.
+1. a group whose nominal satisfies every row gets its nominal, bit for bit (as from its
+   own filter);
+2. without its pair rows a group's QP separates robot by robot: each robot's box, octagon
+   and wheel rows bound a convex polygon in its projection point velocity, and the answer
+   is the nominal's projection onto it, computed exactly and vectorised over all robots
+   (:func:`polygon_projection`). Where that answer satisfies the group's kept pair rows it
+   is feasible for the group's QP and optimal for a relaxation of it, hence the group's
+   optimum; its rows are then measured (``feasibility_tol``, never trusted);
+3. a group where a pair row binds (robots close and closing in: 3-5 % of the calls in
+   the environments' random-action loops), or whose polygon is empty, is filtered by its
+   own barrier (``barriers[e]``: OSQP on its persistent workspace, with its whole fallback
+   chain); the report says which.
 
-Per call:
-
-1. the rows of every group (pairs: all ``N (N - 1) / 2`` of a group are in the pattern, so
-   it never changes; a pair that the screening of :mod:`safety.pairs` proves non-binding
-   gets the bound ``+inf``: with the octagon rows that changes no optimum);
-2. groups whose nominal satisfies every row are answered with it, exactly;
-3. if any group is left, one solve of the joint QP; each group's block of the answer is
-   checked against the group's rows (``feasibility_tol``, measured, never the solver's word);
-4. a group whose block fails the check (or every group left, if the joint solve fails) is
-   filtered by its own barrier (``barriers[e]``), with its whole fallback chain; the report
-   says which.
+Equal within rounding, not to the bit: a group's answer is its own QP's optimum (tested
+within 1e-6 against daqp per group and against the group's own filter; below 1e-14
+measured), not the bits of its own OSQP solve. A block-diagonal OSQP solve of all groups
+was measured first and gained only 1.6x over the separate solves at 8 groups of 6 robots:
+ADMM's iterations are set by the slowest group and each costs the whole problem's size.
 
 Only the certificates the environments use are supported: unicycle barriers with the
-octagon speed rows (``speed_limit="octagon"`` or ``"both"``), no static obstacles, all
+octagon speed rows and no prescale (``speed_limit="octagon"``), no static obstacles, all
 ``E`` built alike.
 """
 
@@ -101,7 +104,7 @@ class BatchedUnicycleBarrier:
     Parameters
     ----------
     barriers : sequence of UnicycleBarrier
-        One per group, all built with the same settings (octagon speed rows required).
+        One per group, all built with the same settings (``speed_limit="octagon"``).
         Each is also its group's fallback: a group the joint answer does not serve is
         filtered by its own barrier.
 
@@ -122,10 +125,10 @@ class BatchedUnicycleBarrier:
         if not all(_same_build(first, b) for b in barriers[1:]):
             raise ValueError("barriers must all be built with the same settings")
         settings = first.settings
-        if not settings.octagon:
+        if settings.speed_limit != "octagon":
             raise ValueError(
-                "barriers must have the octagon speed rows (speed_limit='octagon' or 'both'), "
-                f"got speed_limit={settings.speed_limit!r}"
+                "barriers must have the octagon speed rows without prescale "
+                f"(speed_limit='octagon'), got speed_limit={settings.speed_limit!r}"
             )
         self.barriers = barriers
         self.n_groups = len(barriers)

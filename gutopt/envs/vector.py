@@ -23,7 +23,7 @@ Equal to the single environment: environment ``e`` behaves as a
 actions. With ``joint_filter=False``, or with one environment, that holds to the bit
 (tested: observations, rewards, infos, resets); with the joint filter (the default for
 ``E >= 2``) each environment's safe commands are its own QP's optimum within the solver's
-tolerance (the filter's 1e-6 row tolerance; about 1e-12 in practice), not the bits of its
+tolerance (the filter's 1e-6 row tolerance; below 1e-14 in the tests), not the bits of its
 own OSQP solve, so rollouts agree with the single environment to rounding over short
 horizons and may drift apart over long ones, as two exact solvers' would (tested).
 

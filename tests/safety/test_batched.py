@@ -131,13 +131,26 @@ def test_a_feasible_nominal_is_returned_bit_for_bit_and_a_binding_pair_goes_to_i
     assert out[1, 0, 0] < 0.1 and out[1, 0, 1] < 0.1  # slowed down before the collision
 
 
+def test_without_boundary_or_wheel_rows_each_group_is_its_own_filter():
+    rng = np.random.default_rng(4)
+    for kwargs in ({"boundary": None, "wheel_limits": WheelLimits()}, {"max_speed": 0.15}):
+        batched = BatchedUnicycleBarrier([UnicycleBarrier(**kwargs) for _ in range(6)])
+        for _ in range(4):
+            dxu, poses = _states(rng, 6)
+            out = batched(dxu, poses)
+            for g in range(6):
+                own = UnicycleBarrier(**kwargs)(dxu[g], poses[g])
+                assert np.abs(out[g] - own).max() < 1e-6
+
+
 def test_bad_barriers_and_inputs_are_refused_by_name():
     with pytest.raises(ValueError, match="barriers"):
         BatchedUnicycleBarrier([])
     with pytest.raises(ValueError, match="barriers"):
         BatchedUnicycleBarrier([_barrier(), UnicycleBarrier()])
-    with pytest.raises(ValueError, match="octagon"):
-        BatchedUnicycleBarrier([UnicycleBarrier(speed_limit="prescale")])
+    for mode in ("prescale", "both"):  # a prescaled nominal is not supported
+        with pytest.raises(ValueError, match="octagon"):
+            BatchedUnicycleBarrier([UnicycleBarrier(speed_limit=mode)])
     batched = BatchedUnicycleBarrier([_barrier(), _barrier()])
     dxu, poses = _states(np.random.default_rng(2), 2)
     with pytest.raises(ValueError, match="dxu"):
