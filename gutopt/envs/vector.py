@@ -63,6 +63,11 @@ __all__ = ["PursuitVectorEnv"]
 _SEED_LIMIT = 2**63 - 1
 
 
+def _columns(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(E, k, m) -> (k, E m): every environment's columns side by side, environment-major."""
+    return x.transpose(1, 0, 2).reshape(x.shape[1], -1)
+
+
 class PursuitVectorEnv:
     """``n_envs`` pursuit environments stepped together (module notes).
 
@@ -244,10 +249,9 @@ class PursuitVectorEnv:
             return commands, np.zeros(self.n_envs, dtype=np.intp)
         E, m = self.n_envs, self.n_agents
         points = CENTRE[:, None] + POSITION_SCALE[:, None] * a  # (E, 2, m)
-        flat = lambda x: x.transpose(1, 0, 2).reshape(x.shape[1], -1)  # noqa: E731
-        states = flat(self.arena.poses[:, :, :m])
+        states = _columns(self.arena.poses[:, :, :m])
         batch = self.mpc.solve_batch(
-            states, flat(points), ids=self._ids, max_speed=np.tile(limits, E)
+            states, _columns(points), ids=self._ids, max_speed=np.tile(limits, E)
         )
         commands = batch.u0.reshape(2, E, m).transpose(1, 0, 2)
         return commands, batch.fallback.reshape(E, m).sum(axis=1)

@@ -81,10 +81,11 @@ def test_one_environment_is_the_single_env_to_the_bit():
     _rollout(vec, fields, _bits)
 
 
-def test_with_the_joint_filter_velocity_rollouts_agree_with_the_single_envs_to_rounding():
+@pytest.mark.parametrize("case", [{}, {"action_repeat": 2, "learn_evader": True}])
+def test_with_the_joint_filter_velocity_rollouts_agree_with_the_single_envs_to_rounding(case):
     # The joint QP's answers are each environment's optimum to rounding, not its own OSQP
     # solve's bits: without a solver in the loop that stays at rounding over the rollouts.
-    fields = {"n_pursuers": 4, "max_steps": 15}
+    fields = {"n_pursuers": 4, "max_steps": 15, **case}
     vec = PursuitVectorEnv(4, **fields)
     assert vec.joint is not None
 
