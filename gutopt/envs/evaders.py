@@ -111,21 +111,36 @@ class BatchedEvader:
             self._set_mode(e, others[int(rng.integers(len(others)))])
             self.next_switch[e] += float(rng.exponential(1.0 / rate))
 
-    def _goal(
-        self, e: int, position: NDArray[np.float64], box: Box, rng: np.random.Generator
+    def _goals(
+        self,
+        envs: NDArray[np.intp],
+        position: NDArray[np.float64],
+        box: Box,
+        rngs: list[np.random.Generator],
     ) -> NDArray[np.float64]:
-        """:meth:`ReactiveEvader._goal_for` of environment ``e``."""
+        """:meth:`ReactiveEvader._goal_for` of environments ``envs`` (evaders at ``position``).
+
+        The policy tests ``math.dist(position, goal) <= goal_radius``; ``numpy.hypot`` agrees
+        with it to a few ulps, so only a distance that close to the radius is re-tested with
+        ``math.dist`` itself.
+        """
         s = self.settings.infiltrate
         if s.goal is not None:
-            return box.clip(np.array(s.goal))
-        if not self.has_goal[e] or math.dist(position, self.goal[e]) <= s.goal_radius:
+            return np.tile(box.clip(np.array(s.goal)), (envs.size, 1))
+        g = self.goal[envs] - position
+        dist = np.hypot(g[:, 0], g[:, 1])
+        reached = dist <= s.goal_radius
+        for k in np.flatnonzero(np.abs(dist - s.goal_radius) <= 1e-12):
+            reached[k] = math.dist(position[k], self.goal[envs[k]]) <= s.goal_radius
+        for k in np.flatnonzero(~self.has_goal[envs] | reached):
+            e, rng = int(envs[k]), rngs[envs[k]]
             region = shrunk(box, min(s.goal_margin, 0.49 * min(box.width, box.height)))
             self.goal[e] = [
                 rng.uniform(region.xmin, region.xmax),
                 rng.uniform(region.ymin, region.ymax),
             ]
             self.has_goal[e] = True
-        return self.goal[e].copy()
+        return self.goal[envs]
 
     def _events(self, kind: int, e: int, t: float, rng: np.random.Generator) -> None:
         """Run the perturbation clock (kind ``kind``) of environment ``e``, as the policy does."""
@@ -188,7 +203,7 @@ class BatchedEvader:
         ex = evader[:, :2]
         inf = np.flatnonzero(~approach)
         if inf.size:
-            goals = np.array([self._goal(int(envs[k]), ex[k], box, rngs[envs[k]]) for k in inf])
+            goals = self._goals(envs[inf], ex[inf], box, rngs)
             directions[inf] = _infiltrate(ex[inf], pursuers[inf, :2], goals, s.infiltrate)
         esc = np.flatnonzero(approach)
         if esc.size:
