@@ -153,6 +153,8 @@ def test_bad_actions_are_refused():
         vec.step(np.zeros((2, 2, 2)))
     with pytest.raises(ValueError, match="n_envs"):
         PursuitVectorEnv(0)
+    with pytest.raises(ValueError, match="joint_filter"):
+        PursuitVectorEnv(2, joint_filter="yes")
     with pytest.raises(ValueError, match="config"):
         PursuitVectorEnv(2, config={"n_pursuers": 3})
 

@@ -143,6 +143,22 @@ def test_without_boundary_or_wheel_rows_each_group_is_its_own_filter():
                 assert np.abs(out[g] - own).max() < 1e-6
 
 
+def test_an_infeasible_group_gets_its_own_filters_fallback():
+    # robot 0 of group 1 is 0.1 m beyond the wall: its boundary row asks for more than its
+    # speed octagon allows (an empty polygon); its own filter's relaxed QP answers
+    dxu, poses = _states(np.random.default_rng(3), 2)
+    poses[1, :, 0] = (1.7, 0.0, 0.0)
+    poses[1, 0, 1:] = np.minimum(poses[1, 0, 1:], 1.2)
+    batched = BatchedUnicycleBarrier([_barrier(), _barrier()])
+    out = batched(dxu, poses)
+    report = batched.last_report
+    assert report.separate[1] and report.fallback_used[1] and not report.fallback_used[0]
+    own = _barrier()
+    assert np.abs(out[1] - own(dxu[1], poses[1])).max() < 1e-6
+    assert own.last_report.fallback_used
+    assert np.isfinite(out).all()
+
+
 def test_bad_barriers_and_inputs_are_refused_by_name():
     with pytest.raises(ValueError, match="barriers"):
         BatchedUnicycleBarrier([])
