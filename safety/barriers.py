@@ -390,12 +390,10 @@ class UnicycleBarrier(_EngineFacade):
         )
         if m:
             safe = safe[:, :-m]
-        report = self._engine.last_report
-        assert report is not None
         # The round trip u -> point velocity -> u is exact only up to rounding: a nominal
         # that passed every row unchanged is returned bit for bit.
         u = call.commands
-        out = u.copy() if report.max_correction == 0.0 else _si_to_uni(safe, call.heading, d, None)
+        out = u.copy() if self._engine.last_unchanged else _si_to_uni(safe, call.heading, d, None)
         if self.max_angular_speed is not None:
             np.clip(out[1], -self.max_angular_speed, self.max_angular_speed, out=out[1])
         return out

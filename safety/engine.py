@@ -46,6 +46,7 @@ from safety.pairs import binding_candidates, pair_indices, pair_lhs, pair_terms,
 from safety.report import Fallback, FilterReport
 from safety.scaled import scaled_nominal
 from safety.settings import BarrierSettings, SolverSettings
+from safety.shortcut import DenseShortcut
 
 __all__ = ["BarrierEngine"]
 
@@ -53,6 +54,9 @@ _RELAXED_TOL_FACTOR = 100.0  # fallback answers are accepted with 100x feasibili
 _MODERATE_PENALTY = 100.0  # slack weight of the last relaxed attempt (well scaled for ADMM)
 _SHRINK_INTERVAL = 50  # calls between checks whether the kept pair set became too large
 _SHRINK_SLACK = 8  # ... it is rebuilt when larger than 1.5x the fresh set plus this
+
+# Report names of the engine's own solver-free answers (QPResult.raw_status).
+_SHORTCUTS = {"nominal feasible": "nominal", "active set": "active set"}
 
 _Box = tuple[NDArray[np.float64], NDArray[np.float64]]
 _PairRhs = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
@@ -163,7 +167,17 @@ class BarrierEngine:
         self.solver_settings = solver_settings
         self.pinned = int(num_robots) if num_robots is not None else fixed
         self.wheel_bound = wheel_bound
-        self.last_report: FilterReport | None = None
+        self._last_report: FilterReport | None = None
+        # With active_set and no wheel rows, small QPs are first tried dense (safety.shortcut).
+        self._shortcut: DenseShortcut | None = None
+        if solver_settings.active_set and wheel_bound is None:
+            self._shortcut = DenseShortcut(
+                settings, solver_settings.feasibility_tol, solver_settings.active_tol
+            )
+        self._from_shortcut = False
+        self._prescale_on = settings.prescale
+        #: Whether the last answer was the caller's nominal, bit for bit.
+        self.last_unchanged = False
         # Screening bounds are computed without the wheel rows; those only shrink the
         # feasible set, so the bounds (and the prescale check at the answer) stay valid.
         self._verify = solver_settings.prune_pairs and not settings.octagon
@@ -180,6 +194,14 @@ class BarrierEngine:
     def num_robots(self) -> int | None:
         """Robot count the current workspace was built for (None before the first call)."""
         return self._n
+
+    @property
+    def last_report(self) -> FilterReport | None:
+        """Report of the most recent call (None before the first; built when first asked)."""
+        if self._from_shortcut:
+            assert self._shortcut is not None
+            return self._shortcut.report(self.solver)
+        return self._last_report
 
     def _reset(self, n: int) -> None:
         s = self.settings
@@ -245,9 +267,27 @@ class BarrierEngine:
         """
         n = points.shape[1]
         self._workspace(n)
+        self._from_shortcut = False
         if n == 0:
-            self.last_report = FilterReport.empty(self.solver, time.perf_counter() - t_start)
+            self._last_report = FilterReport.empty(self.solver, time.perf_counter() - t_start)
+            self.last_unchanged = True
             return np.zeros((2, 0))
+        shortcut = self._shortcut
+        if shortcut is not None and not num_static:
+            scaled = self._prescale(nominal) if self._prescale_on else nominal
+            try:
+                out = shortcut.solve(nominal, points, self._limits, scaled, pair_rhs, t_start)
+            except Exception:  # never the command path's problem: the engine answers
+                shortcut.forget()
+                out = None
+            if out is not None:
+                self._from_shortcut = True
+                self.last_unchanged = shortcut.unchanged
+                return out
+            warm = shortcut.warm_start(n, self._layout)
+            if warm is not None:  # the shortcut answered last: warm-start from its answer
+                self._x_prev, self._y_prev = warm
+                self._stale_iterate = True
         call = self._prepare(nominal, points, wheel_coef, pair_rhs, num_static)
         budget = WorkBudget(self.solver_settings.work_limit)
         budget.reserve_fallback()
@@ -258,7 +298,12 @@ class BarrierEngine:
             budget.release()
             answer = self._fall_back(call, exact, budget)
         out = answer.v.reshape(n, 2).T.copy()
-        self.last_report = self._report(out, call, exact, answer, t_start)
+        report = self._report(out, call, exact, answer, t_start)
+        self._last_report = report
+        self.last_unchanged = report.max_correction == 0.0
+        if shortcut is not None:
+            accepted = answer.fallback is Fallback.NONE
+            shortcut.absorb(self._layout, self._y_prev if accepted else None)
         return out
 
     def _workspace(self, n: int) -> None:
@@ -415,6 +460,7 @@ class BarrierEngine:
             workspace_rebuilt=exact.rebuilt,
             num_wheel_rows=layout.num_wheel_rows,
             detail=answer.detail,
+            shortcut=_SHORTCUTS.get(exact.result.raw_status, "") if exact.accepted else "",
         )
 
     # -- screening and assembly -----------------------------------------------------------

@@ -82,6 +82,12 @@ class FilterReport:
         Why the exact answer was not used (the solver's status, an exception, the check
         that failed, the work budget), and why a relaxed answer was refused; empty
         without a fallback.
+    shortcut : str
+        How the exact answer was found without the solver: ``"nominal"`` (the nominal
+        satisfies every row, so it is the optimum), ``"active set"`` (the previous call's
+        active rows, KKT-certified; ``SolverSettings(active_set=True)``), ``"updated active
+        set"`` (that guess with rows dropped or added, certified the same way;
+        :mod:`safety.shortcut`); empty when the solver ran or a fallback was used.
     """
 
     status: QPStatus
@@ -100,6 +106,7 @@ class FilterReport:
     workspace_rebuilt: bool
     num_wheel_rows: int = 0
     detail: str = ""
+    shortcut: str = ""
 
     @classmethod
     def empty(cls, solver: str, total_time: float) -> FilterReport:

@@ -1,0 +1,391 @@
+"""The filter's QP for a few robots as one dense system: answers without a solver, certified.
+
+:class:`DenseShortcut` sits in front of :class:`safety.engine.BarrierEngine` when
+``SolverSettings(active_set=True)`` (the rps drop-ins) and there are no wheel rows.  For
+``N <= MAX_ROBOTS`` it holds the exact QP, **every** pair row included (no screening), as one
+dense one-sided system ``G v <= h`` with the two-sided robot rows split into their two sides
+(so all multipliers are ``>= 0``), and ``-h`` stored as an extra column of ``G`` so that
+``G v - h`` is one matrix-vector product.  Variables are in planar order
+``[v_0x .. v_(N-1)x, v_0y .. v_(N-1)y]``, which is the caller's 2xN array read row by row.
+
+One call writes only what changed: the pair coefficients (one matrix product of the
+positions with a fixed +-2 difference matrix gives ``-2 e`` and ``2 e`` of every pair, put in
+place by one indexed assignment), the pair right sides and, with a boundary, the wall rows'
+bounds.  Then, with ``r = G v_nom - h``:
+
+1. **nominal**: ``max r <= 0``, every row holds at the nominal, which is then the optimum;
+2. **active set**: the previous call's active rows ``S`` (or, when it had none, the rows the
+   nominal violates) are solved as equalities, ``(G_S G_S^T) y = r_S`` (Cholesky, LAPACK
+   ``dposv``), ``v = v_nom - G_S^T y``.  ``v`` is returned only if ``y >= 0`` (to rounding,
+   1e-9) and every row holds to ``feasibility_tol``: the KKT conditions of the strictly
+   convex QP, so ``v`` is its unique optimum (:mod:`safety.active_set`);
+3. **updated active set**: when the certificate fails, rows with a negative multiplier are
+   dropped and rows violated by ``v`` are added, and the new guess is certified the same way
+   (at most ``_ATTEMPTS`` guesses in all).
+
+Anything else (no certified guess, a new robot count above ``MAX_ROBOTS``, static obstacle
+points, any exception) returns None and the engine solves as always: screening, the
+persistent OSQP workspace (warm-started from this path's last answer and multipliers),
+fallbacks.  The engine's final multipliers become the next call's guess.  The rows are the
+engine's (boundary and octagon axis faces merged into one two-sided row), so the optimum is
+the engine's; answers agree to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg.lapack import dposv
+
+from safety.active_set import _DUAL_TOL
+from safety.backends.base import QPStatus
+from safety.constraints import OCTAGON_FACE, ConstraintLayout
+from safety.pairs import pair_indices
+from safety.report import Fallback, FilterReport
+from safety.settings import BarrierSettings
+
+__all__ = ["MAX_ROBOTS", "DenseShortcut"]
+
+MAX_ROBOTS = 30
+"""Largest robot count held dense (N = 30: 435 pair rows + 240 robot rows, 61 columns)."""
+
+_PairRhs = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
+_ATTEMPTS = 3  # active-set guesses per call before the engine takes over
+_S = float(np.sqrt(0.5))
+
+
+class DenseShortcut:
+    """Solver-free, KKT-certified answers of the filter's QP for small robot counts.
+
+    Parameters
+    ----------
+    settings : BarrierSettings
+        The engine's rows and gains.
+    feasibility_tol : float
+        Accepted row violation of a certified answer (row units).
+    active_tol : float
+        A multiplier of the engine's answer above this marks its row active.
+    """
+
+    def __init__(self, settings: BarrierSettings, feasibility_tol: float, active_tol: float):
+        self._settings = settings
+        self._tol = feasibility_tol
+        self._active_tol = active_tol
+        self._r2 = settings.safety_radius * settings.safety_radius
+        self._gain = settings.barrier_gain
+        self._n: int | None = None
+        self._fresh = False  # the stored answer is the last one returned (for this N)
+        self._shift: NDArray[np.float64] | None = None
+        #: Which path produced the last answer: "nominal", "active set", "updated active
+        #: set", or "" (the engine's).
+        self.path = ""
+        self._report: FilterReport | None = None
+
+    # -- per robot count --------------------------------------------------------------------
+    def _reset(self, n: int, limits: NDArray[np.float64]) -> None:
+        s = self._settings
+        i, j = pair_indices(n)
+        p, n2 = i.size, 2 * n
+        robot_rows = s.boundary is not None or s.octagon
+        r = (2 * n if robot_rows else 0) + (2 * n if s.octagon else 0)
+        m, width = p + 2 * r, n2 + 1
+        self._n, self._p, self._r = n, p, r
+        self._i, self._j = i, j
+        # positions @ D3 = [-2 e, 2 e, e] for every pair, e = p_i - p_j (x row, then y row);
+        # the +-1 and +-2 entries make every value exact (one rounding, as p_i - p_j).
+        k = np.arange(p)
+        d3 = np.zeros((n, 3 * p))
+        d3[i, k], d3[j, k] = -2.0, 2.0
+        d3[i, p + k], d3[j, p + k] = 2.0, -2.0
+        d3[i, 2 * p + k], d3[j, 2 * p + k] = 1.0, -1.0
+        self._d3 = d3
+        # Where each coefficient of (positions @ D3)[:, :2P] goes in G (flat, row-major).
+        self._pair_pos = np.tile(np.concatenate([k, k]), 2) * width + np.concatenate(
+            [i, j, n + i, n + j]
+        )
+        g = np.zeros((m, width))
+        robots = np.arange(n)
+        face = np.full(n, np.inf) if not s.octagon else limits * OCTAGON_FACE
+        lower_face = -np.concatenate([face, face])  # per axis row, planar order
+        col = np.zeros(m)
+        if robot_rows:
+            up = p + np.arange(n2)
+            g[up, np.arange(n2)] = 1.0
+            col[p : p + n2] = lower_face  # -u with u = face (a boundary is merged per call)
+        if s.octagon:
+            plus, minus = p + n2 + robots, p + n2 + n + robots
+            g[plus, robots], g[plus, n + robots] = _S, _S
+            g[minus, robots], g[minus, n + robots] = -_S, _S
+            col[p + n2 : p + r] = lower_face
+        g[p + r :, :n2] = -g[p : p + r, :n2]
+        col[p + r :] = col[p : p + r]  # -u on the upper sides, l = -face on the lower ones
+        g[:, n2] = col
+        self._g = g
+        self._g_flat = g.reshape(-1)
+        self._g_vars = g[:, :n2]
+        self._rhs_col = g[:p, n2]
+        # Two nominal buffers [v_nom, 1], used in turn: the previous call's stays intact.
+        self._bufs = [np.ones(width), np.ones(width)]
+        self._box: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None
+        self._box = None
+        if s.boundary is not None:
+            xmin, xmax, ymin, ymax = s.boundary
+            half = 0.5 * s.safety_radius
+            hi = np.repeat([xmax - half, ymax - half], n)
+            lo = np.repeat([xmin + half, ymin + half], n)
+            # Wall rows: -h = max(c (p - hi)^3, -face) (upper side), max(c (lo - p)^3, -face).
+            walls = g[p:, n2].reshape(2, r)[:, :n2]
+            if not np.shares_memory(walls, g):  # a view of G's last column, written in place
+                raise AssertionError("wall bounds must be a view of G")
+            self._box = (np.array([[1.0], [-1.0]]), np.vstack([hi, -lo]), walls)
+            self._lower_face = lower_face
+        self._active = np.zeros(0, dtype=np.intp)
+        self._y = np.zeros(0)
+        self._fresh = False
+
+    # -- one call ---------------------------------------------------------------------------
+    def solve(
+        self,
+        nominal: NDArray[np.float64],
+        points: NDArray[np.float64],
+        limits: NDArray[np.float64],
+        scaled: NDArray[np.float64],
+        pair_rhs: _PairRhs | None,
+        t_start: float,
+    ) -> NDArray[np.float64] | None:
+        """Return the certified optimum as a new (2, N) array, or None (the engine decides).
+
+        Parameters
+        ----------
+        nominal : numpy.ndarray, shape (2, N)
+            The caller's nominal velocities [m/s] (validated, finite).
+        points : numpy.ndarray, shape (2, N)
+            Point positions [m] (validated, finite).
+        limits : numpy.ndarray, shape (N,)
+            Speed limits [m/s] (the engine's, for this N).
+        scaled : numpy.ndarray, shape (2, N)
+            The nominal after the prescale (``nominal`` itself without one).
+        pair_rhs : callable or None
+            Replaces the pair right sides, ``pair_rhs(e, gamma h^3)`` (as in the engine).
+        t_start : float
+            ``time.perf_counter()`` at the start of the call, for the report.
+
+        Returns
+        -------
+        numpy.ndarray or None
+            Safe velocities [m/s], or None when no guess was certified.
+        """
+        n = points.shape[1]
+        if n != self._n:
+            if n > MAX_ROBOTS:
+                return None
+            self._reset(n, limits)
+        if not self._g.shape[0]:  # no rows at all: the engine reports it as skipped
+            return None
+        bufs = self._bufs
+        v = bufs[0]
+        bufs.reverse()  # v stays intact until the call after next
+        v[:-1].reshape(2, n)[...] = scaled
+        self._shift = None if scaled is nominal else (scaled - nominal).reshape(-1)
+        p = self._p
+        if p:
+            e3 = points @ self._d3  # [-2 e, 2 e, e]
+            self._g_flat[self._pair_pos] = e3[:, : 2 * p].ravel()
+            e = e3[:, 2 * p :]
+            sq = e * e
+            h = sq[0] + sq[1]
+            h -= self._r2
+            rhs = h * h
+            rhs *= h
+            if pair_rhs is None:
+                np.multiply(rhs, -self._gain, out=self._rhs_col)
+            else:
+                rhs *= self._gain
+                np.negative(pair_rhs(e, rhs), out=self._rhs_col)
+        box = self._box
+        if box is not None:
+            sign, corner, walls = box
+            w = np.multiply(sign, points.reshape(-1))
+            w -= corner
+            cube = w * w
+            cube *= w
+            cube *= self._settings.effective_boundary_gain
+            np.maximum(cube, self._lower_face, out=walls)
+        r = self._g @ v  # G v_nom - h
+        active = self._active
+        if active.size:  # the previous active set first: in a closed loop it usually holds
+            out = self._certify(r, v, active, "active set", t_start)
+            if out is not None:
+                return out
+        if r.max() <= 0.0:  # every row holds: the nominal is the optimum
+            self._finish(t_start, "nominal", v, None, active[:0], self._y[:0], 0.0)
+            return v[:-1].reshape(2, n).copy()
+        return self._certify(r, v, np.flatnonzero(r > 0.0), "updated active set", t_start)
+
+    def _certify(
+        self,
+        r: NDArray[np.float64],
+        v: NDArray[np.float64],
+        active: NDArray[np.intp],
+        path: str,
+        t_start: float,
+    ) -> NDArray[np.float64] | None:
+        """Run steps 2 and 3 of the module docstring from the guess ``active``."""
+        gv, tol = self._g_vars, self._tol
+        v_nom = v[:-1]
+        for _ in range(_ATTEMPTS):
+            k = active.size
+            if k == 0 or k > v_nom.size:
+                return None
+            rows = gv.take(active, axis=0)
+            _, y, info = dposv(rows @ rows.T, r.take(active))
+            if info != 0:  # dependent rows: not a vertex guess
+                return None
+            if y.min() >= -_DUAL_TOL:  # (a NaN fails)
+                corr = y @ rows
+                rx = gv @ corr
+                np.subtract(r, rx, out=rx)  # G (v_nom - corr) - h
+                worst = rx.max()
+                if worst <= tol:
+                    self._finish(t_start, path, v, corr, active, y, float(worst))
+                    out = v_nom - corr
+                    return out.reshape(2, -1)
+                if not math.isfinite(worst):
+                    return None
+                active = np.concatenate([active, np.flatnonzero(rx > tol)])
+            else:
+                active = active[y >= -_DUAL_TOL]
+            path = "updated active set"
+        return None
+
+    def _finish(
+        self,
+        t_start: float,
+        path: str,
+        v: NDArray[np.float64],
+        corr: NDArray[np.float64] | None,
+        active: NDArray[np.intp],
+        y: NDArray[np.float64],
+        worst: float,
+    ) -> None:
+        """Keep what the next call and the (lazy) report need."""
+        self._fresh = True
+        self.path = path
+        self._v_last, self._corr, self._active, self._y = v, corr, active, y
+        self._worst = max(worst, 0.0)
+        self._times = (t_start, time.perf_counter())
+        self._report = None
+
+    # -- the report, built when asked -----------------------------------------------------
+    @property
+    def unchanged(self) -> bool:
+        """Whether the last answer is the caller's nominal itself (no prescale, no row)."""
+        return self.path == "nominal" and self._shift is None
+
+    def report(self, solver: str) -> FilterReport:
+        """Return the :class:`FilterReport` of this path's last answer (built once, when asked).
+
+        Parameters
+        ----------
+        solver : str
+            The engine's backend name.
+        """
+        if self._report is None:
+            n = self._n or 0
+            diff = np.zeros(2 * n) if self._corr is None else -self._corr
+            if self._shift is not None:
+                diff = diff + self._shift
+            sq = diff * diff
+            correction = math.sqrt(float((sq[:n] + sq[n:]).max(initial=0.0)))
+            t0, t1 = self._times
+            self._report = FilterReport(
+                status=QPStatus.SOLVED,
+                fallback=Fallback.NONE,
+                solver=solver,
+                iterations=0,
+                solve_time=0.0,
+                total_time=t1 - t0,
+                num_robots=n,
+                num_rows=self._p + self._r,
+                num_pairs=self._p,
+                num_pairs_kept=self._p,
+                num_active=int(self._active.size),
+                max_correction=correction,
+                max_violation=self._worst,
+                workspace_rebuilt=False,
+                shortcut=self.path,
+            )
+        return self._report
+
+    # -- hand-over to and from the engine -------------------------------------------------
+    def warm_start(
+        self, n: int, layout: ConstraintLayout | None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None] | None:
+        """Return the last answer and its multipliers in the engine's terms, if it is the latest.
+
+        Parameters
+        ----------
+        n : int
+            The robot count of the current call.
+        layout : ConstraintLayout or None
+            The engine's current layout (None: no multipliers).
+
+        Returns
+        -------
+        tuple or None
+            ``(x, y)``: interleaved velocities (2N,) and the multipliers of ``layout``'s rows
+            (None without a layout); None when the engine's own state is the latest.
+        """
+        if not self._fresh or n != self._n:
+            return None
+        p, r = self._p, self._r
+        x = self._v_last[:-1] if self._corr is None else self._v_last[:-1] - self._corr
+        x = x.reshape(2, n).T.ravel()
+        if layout is None or layout.num_robots != n:
+            return x, None
+        one = np.zeros(p + 2 * r)
+        one[self._active] = self._y
+        two = one[p : p + r] - one[p + r :]
+        y = np.zeros(layout.num_rows)
+        y[: layout.num_pairs] = one[:p].take(layout.pair_index)
+        if layout.robot_rows:
+            y[layout.axis_start : layout.axis_start + 2 * n] = two[: 2 * n].reshape(2, n).T.ravel()
+        if layout.octagon:
+            y[layout.diag_start : layout.diag_start + 2 * n] = two[2 * n :].reshape(2, n).T.ravel()
+        return x, y
+
+    def forget(self) -> None:
+        """Drop every per-count structure (after an exception: rebuilt on the next call)."""
+        self._n = None
+        self._fresh = False
+        self.path = ""
+
+    def absorb(self, layout: ConstraintLayout | None, y: NDArray[np.float64] | None) -> None:
+        """Take the active rows of the engine's answer as the next guess.
+
+        Parameters
+        ----------
+        layout : ConstraintLayout or None
+            The engine's layout of that answer.
+        y : numpy.ndarray or None
+            Its multipliers (None after a fallback: no guess).
+        """
+        self._fresh = False
+        self.path = ""
+        self._active = np.zeros(0, dtype=np.intp)
+        if layout is None or y is None or layout.num_robots != self._n:
+            return
+        n, p, r = self._n, self._p, self._r
+        pairs = np.zeros(p)
+        pairs[layout.pair_index] = y[: layout.num_pairs]
+        two = np.zeros(r)
+        if layout.robot_rows:
+            two[: 2 * n] = y[layout.axis_start : layout.axis_start + 2 * n].reshape(n, 2).T.ravel()
+        if layout.octagon:
+            two[2 * n :] = y[layout.diag_start : layout.diag_start + 2 * n].reshape(n, 2).T.ravel()
+        one = np.concatenate([pairs, two, -two])
+        self._active = np.flatnonzero(one > self._active_tol)
