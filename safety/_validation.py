@@ -60,9 +60,10 @@ def as_finite_array(
         ) from exc
     if arr.ndim != 2 or arr.shape[0] not in allowed:
         raise ValueError(f"{name} must be a {_shapes(allowed)} array, got shape {arr.shape}")
-    # One reduction instead of an elementwise test: a NaN or inf makes the sum non-finite
-    # (an overflowing sum of finite values is re-checked elementwise).
-    if not math.isfinite(arr.sum()) and not np.isfinite(arr).all():
+    # One dot product instead of an elementwise test: a NaN or inf makes the sum of squares
+    # non-finite (an overflowing sum of finite values is re-checked elementwise).
+    flat = arr.reshape(-1)
+    if not math.isfinite(np.dot(flat, flat)) and not np.isfinite(arr).all():
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(
             f"{name} must be finite, got {arr[tuple(bad)]} at row {bad[0]}, column (robot) {bad[1]}"

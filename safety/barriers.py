@@ -351,6 +351,9 @@ class UnicycleBarrier(_EngineFacade):
         self._engine = BarrierEngine(
             settings, solver, solver_settings, num_robots, wheel_bound=wheel_bound
         )
+        # With the engine's dense shortcut, calls without obstacles take a leaner mapping.
+        self._lean = solver_settings.active_set and wheel_limits is None
+        self._rot = np.array([[-self.projection_distance], [self.projection_distance]])
 
     def __call__(
         self, dxu: ArrayLike, x: ArrayLike, obstacles: ArrayLike | None = None
@@ -382,6 +385,8 @@ class UnicycleBarrier(_EngineFacade):
             different from the pinned one.
         """
         t0 = time.perf_counter()
+        if self._lean and obstacles is None:
+            return self._lean_call(dxu, x, t0)
         d = self.projection_distance
         call = _unicycle_call(dxu, x, obstacles, d, self._wheel_map)
         m = call.num_static
@@ -394,6 +399,27 @@ class UnicycleBarrier(_EngineFacade):
         # that passed every row unchanged is returned bit for bit.
         u = call.commands
         out = u.copy() if self._engine.last_unchanged else _si_to_uni(safe, call.heading, d, None)
+        if self.max_angular_speed is not None:
+            np.clip(out[1], -self.max_angular_speed, self.max_angular_speed, out=out[1])
+        return out
+
+    def _lean_call(self, dxu: ArrayLike, x: ArrayLike, t0: float) -> NDArray[np.float64]:
+        """:meth:`__call__` without obstacles or wheel rows, in fewer array operations.
+
+        Bit for bit what the general path computes (the same products in the same order).
+        """
+        u = as_finite_array(dxu, "dxu", 2)
+        poses = as_finite_array(x, "x", 3)
+        check_same_count(u, "dxu", poses, "x")
+        d = self.projection_distance
+        h = _heading(poses)
+        nominal = h * u[0]  # (cos v, sin v) + (-sin d omega, cos d omega)
+        nominal += h[::-1] * (u[1] * self._rot)
+        points = h * d
+        points += poses[:2]
+        engine = self._engine
+        safe = engine.filter(nominal, points, t0, pair_rhs=self._pair_rhs)
+        out = u.copy() if engine.last_unchanged else _si_to_uni(safe, h, d, None)
         if self.max_angular_speed is not None:
             np.clip(out[1], -self.max_angular_speed, self.max_angular_speed, out=out[1])
         return out

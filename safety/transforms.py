@@ -56,9 +56,10 @@ def _si_to_uni(
     max_angular_speed: float | None,
 ) -> NDArray[np.float64]:
     out = np.empty_like(dxi)
-    along = heading * dxi
+    along = heading * dxi  # (cos vx, sin vy)
     np.add(along[0], along[1], out=out[0])
-    np.subtract(heading[0] * dxi[1], heading[1] * dxi[0], out=out[1])
+    across = heading[::-1] * dxi  # (sin vx, cos vy)
+    np.subtract(across[1], across[0], out=out[1])
     out[1] /= d
     if max_angular_speed is not None:
         np.clip(out[1], -max_angular_speed, max_angular_speed, out=out[1])
