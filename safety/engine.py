@@ -7,6 +7,9 @@ barriers in :mod:`safety.barriers` validate inputs and map unicycles to projecti
 One call (:meth:`BarrierEngine.filter`) is a pipeline of six stages:
 
 1. **workspace**: a new robot count gets a fresh layout (:meth:`~BarrierEngine._workspace`);
+   then, with ``SolverSettings(active_set=True)`` and no wheel rows, the dense shortcut
+   (:mod:`safety.shortcut`) may answer at once, certified; otherwise the engine goes on,
+   warm-started from the shortcut's last answer;
 2. **prepare**: prescale the nominal, compute the pair terms, the boundary bounds and the
    static points' rows (:meth:`~BarrierEngine._prepare`, a :class:`_Call`);
 3. **screen and solve**: choose the pairs that may bind, solve the exact QP, check the

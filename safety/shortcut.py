@@ -9,19 +9,23 @@ dense one-sided system ``G v <= h`` with the two-sided robot rows split into the
 ``[v_0x .. v_(N-1)x, v_0y .. v_(N-1)y]``, which is the caller's 2xN array read row by row.
 
 One call writes only what changed: the pair coefficients (one matrix product of the
-positions with a fixed +-2 difference matrix gives ``-2 e`` and ``2 e`` of every pair, put in
-place by one indexed assignment), the pair right sides and, with a boundary, the wall rows'
-bounds.  Then, with ``r = G v_nom - h``:
+positions with a fixed difference matrix of +-2 and +-1 gives ``-2 e``, ``2 e`` and ``e`` of
+every pair, ``e = p_i - p_j`` rounded once as by a subtraction; the coefficients go in place
+by one indexed assignment), the pair right sides and, with a boundary, the wall rows'
+bounds; about 25 array operations per call in all, no sparse matrix, no solver object.
+Then, with ``r = G v_nom - h``:
 
-1. **nominal**: ``max r <= 0``, every row holds at the nominal, which is then the optimum;
-2. **active set**: the previous call's active rows ``S`` (or, when it had none, the rows the
-   nominal violates) are solved as equalities, ``(G_S G_S^T) y = r_S`` (Cholesky, LAPACK
+1. **active set** (first when the previous call had active rows): the previous call's
+   active rows ``S`` are solved as equalities, ``(G_S G_S^T) y = r_S`` (Cholesky, LAPACK
    ``dposv``), ``v = v_nom - G_S^T y``.  ``v`` is returned only if ``y >= 0`` (to rounding,
    1e-9) and every row holds to ``feasibility_tol``: the KKT conditions of the strictly
    convex QP, so ``v`` is its unique optimum (:mod:`safety.active_set`);
-3. **updated active set**: when the certificate fails, rows with a negative multiplier are
-   dropped and rows violated by ``v`` are added, and the new guess is certified the same way
-   (at most ``_ATTEMPTS`` guesses in all).
+2. **nominal**: ``max r <= 0``, every row holds at the nominal, which is then the optimum
+   (returned bit for bit);
+3. **updated active set**: when a certificate fails, rows with a negative multiplier are
+   dropped and rows violated by ``v`` are added, and the new guess is certified the same way;
+   without a previous set, the first guess is the rows the nominal violates (at most
+   ``_ATTEMPTS`` guesses per start).
 
 Anything else (no certified guess, a new robot count above ``MAX_ROBOTS``, static obstacle
 points, any exception) returns None and the engine solves as always: screening, the
@@ -103,11 +107,14 @@ class DenseShortcut:
         d3[i, p + k], d3[j, p + k] = 2.0, -2.0
         d3[i, 2 * p + k], d3[j, 2 * p + k] = 1.0, -1.0
         self._d3 = d3
-        # Where each coefficient of (positions @ D3)[:, :2P] goes in G (flat, row-major).
-        self._pair_pos = np.tile(np.concatenate([k, k]), 2) * width + np.concatenate(
-            [i, j, n + i, n + j]
-        )
-        g = np.zeros((m, width))
+        # Where each entry of positions @ D3 goes (flat): the coefficients into G (row-major),
+        # the differences e into a scratch area behind G (no copy of either part).
+        coef = np.tile(np.concatenate([k, k]), 2) * width + np.concatenate([i, j, n + i, n + j])
+        scratch = m * width + np.arange(2 * p).reshape(2, p)
+        self._pair_pos = np.hstack([coef.reshape(2, 2 * p), scratch]).ravel()
+        buffer = np.zeros(m * width + 2 * p)
+        self._e = buffer[m * width :].reshape(2, p)
+        g = buffer[: m * width].reshape(m, width)
         robots = np.arange(n)
         face = np.full(n, np.inf) if not s.octagon else limits * OCTAGON_FACE
         lower_face = -np.concatenate([face, face])  # per axis row, planar order
@@ -125,7 +132,7 @@ class DenseShortcut:
         col[p + r :] = col[p : p + r]  # -u on the upper sides, l = -face on the lower ones
         g[:, n2] = col
         self._g = g
-        self._g_flat = g.reshape(-1)
+        self._g_flat = buffer
         self._g_vars = g[:, :n2]
         self._rhs_col = g[:p, n2]
         # Two nominal buffers [v_nom, 1], used in turn: the previous call's stays intact.
@@ -193,9 +200,8 @@ class DenseShortcut:
         self._shift = None if scaled is nominal else (scaled - nominal).reshape(-1)
         p = self._p
         if p:
-            e3 = points @ self._d3  # [-2 e, 2 e, e]
-            self._g_flat[self._pair_pos] = e3[:, : 2 * p].ravel()
-            e = e3[:, 2 * p :]
+            self._g_flat[self._pair_pos] = (points @ self._d3).reshape(-1)  # [-2 e, 2 e, e]
+            e = self._e
             sq = e * e
             h = sq[0] + sq[1]
             h -= self._r2
