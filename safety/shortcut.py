@@ -60,6 +60,11 @@ MAX_ROBOTS = 30
 _PairRhs = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 _ATTEMPTS = 3  # active-set guesses per call before the engine takes over
 _S = float(np.sqrt(0.5))
+# Called as C functions, not through ndarray methods or the matmul ufunc: between two calls
+# of a closed loop the caches are cold, and these paths touch the least code (measured).
+_dot = np.dot
+_max = np.maximum.reduce
+_min = np.minimum.reduce
 
 
 class DenseShortcut:
@@ -200,7 +205,7 @@ class DenseShortcut:
         self._shift = None if scaled is nominal else (scaled - nominal).reshape(-1)
         p = self._p
         if p:
-            self._g_flat[self._pair_pos] = (points @ self._d3).reshape(-1)  # [-2 e, 2 e, e]
+            self._g_flat[self._pair_pos] = _dot(points, self._d3).reshape(-1)  # [-2e, 2e, e]
             e = self._e
             sq = e * e
             h = sq[0] + sq[1]
@@ -221,13 +226,13 @@ class DenseShortcut:
             cube *= w
             cube *= self._settings.effective_boundary_gain
             np.maximum(cube, self._lower_face, out=walls)
-        r = self._g @ v  # G v_nom - h
+        r = _dot(self._g, v)  # G v_nom - h
         active = self._active
         if active.size:  # the previous active set first: in a closed loop it usually holds
             out = self._certify(r, v, active, "active set", t_start)
             if out is not None:
                 return out
-        if r.max() <= 0.0:  # every row holds: the nominal is the optimum
+        if _max(r) <= 0.0:  # every row holds: the nominal is the optimum
             self._finish(t_start, "nominal", v, None, active[:0], self._y[:0], 0.0)
             return v[:-1].reshape(2, n).copy()
         return self._certify(r, v, np.flatnonzero(r > 0.0), "updated active set", t_start)
@@ -248,14 +253,14 @@ class DenseShortcut:
             if k == 0 or k > v_nom.size:
                 return None
             rows = gv.take(active, axis=0)
-            _, y, info = dposv(rows @ rows.T, r.take(active))
+            _, y, info = dposv(_dot(rows, rows.T), r.take(active))
             if info != 0:  # dependent rows: not a vertex guess
                 return None
-            if y.min() >= -_DUAL_TOL:  # (a NaN fails)
-                corr = y @ rows
-                rx = gv @ corr
+            if _min(y) >= -_DUAL_TOL:  # (a NaN fails)
+                corr = _dot(y, rows)
+                rx = _dot(gv, corr)
                 np.subtract(r, rx, out=rx)  # G (v_nom - corr) - h
-                worst = rx.max()
+                worst = _max(rx)
                 if worst <= tol:
                     self._finish(t_start, path, v, corr, active, y, float(worst))
                     out = v_nom - corr
