@@ -103,7 +103,6 @@ class DenseShortcut:
         r = (2 * n if robot_rows else 0) + (2 * n if s.octagon else 0)
         m, width = p + 2 * r, n2 + 1
         self._n, self._p, self._r = n, p, r
-        self._i, self._j = i, j
         # positions @ D3 = [-2 e, 2 e, e] for every pair, e = p_i - p_j (x row, then y row);
         # the +-1 and +-2 entries make every value exact (one rounding, as p_i - p_j).
         k = np.arange(p)
@@ -151,8 +150,7 @@ class DenseShortcut:
             lo = np.repeat([xmin + half, ymin + half], n)
             # Wall rows: -h = max(c (p - hi)^3, -face) (upper side), max(c (lo - p)^3, -face).
             walls = g[p:, n2].reshape(2, r)[:, :n2]
-            if not np.shares_memory(walls, g):  # a view of G's last column, written in place
-                raise AssertionError("wall bounds must be a view of G")
+            assert np.shares_memory(walls, g)  # a view of G's last column, written in place
             self._box = (np.array([[1.0], [-1.0]]), np.vstack([hi, -lo]), walls)
             self._lower_face = lower_face
         self._active = np.zeros(0, dtype=np.intp)
@@ -245,7 +243,7 @@ class DenseShortcut:
         path: str,
         t_start: float,
     ) -> NDArray[np.float64] | None:
-        """Run steps 2 and 3 of the module docstring from the guess ``active``."""
+        """Certify the guess ``active`` (step 1 of the module docstring), then updates (step 3)."""
         gv, tol = self._g_vars, self._tol
         v_nom = v[:-1]
         for _ in range(_ATTEMPTS):
