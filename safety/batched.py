@@ -17,7 +17,8 @@ iterative solver wherever the structure allows, which is almost everywhere:
 2. without its pair rows a group's QP separates robot by robot: each robot's box, octagon
    and wheel rows bound a convex polygon in its projection point velocity, and the answer
    is the nominal's projection onto it, computed exactly and vectorised over all robots
-   (:func:`polygon_projection`). Where that answer satisfies the group's kept pair rows it
+   (:func:`safety.polygon.polygon_projection`, shared with the engine's separable
+   path, :mod:`safety.engine`). Where that answer satisfies the group's kept pair rows it
    is feasible for the group's QP and optimal for a relaxation of it, hence the group's
    optimum; its rows are then measured (``feasibility_tol``, never trusted);
 3. a group where a pair row binds (robots close and closing in: 3-5 % of the calls in
@@ -38,7 +39,6 @@ octagon speed rows and no prescale (``speed_limit="octagon"``), no static obstac
 
 from __future__ import annotations
 
-import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -50,9 +50,10 @@ from numpy.typing import ArrayLike, NDArray
 from safety.barriers import UnicycleBarrier
 from safety.constraints import OCTAGON_FACE, boundary_bounds
 from safety.pairs import binding_candidates, pair_indices, pair_terms
+from safety.polygon import ROBOT_NORMALS, polygon_projection
 from safety.wheels import _wheel_entries, wheel_row_bound
 
-__all__ = ["BatchReport", "BatchedUnicycleBarrier", "polygon_projection"]
+__all__ = ["BatchReport", "BatchedUnicycleBarrier"]
 
 _S = float(np.sqrt(0.5))
 
@@ -363,7 +364,7 @@ class BatchedUnicycleBarrier:
         robots = np.flatnonzero(np.repeat(groups, n))  # global robot indices
         k = 6 if coef is not None else 4
         normals = np.empty((robots.size, k, 2))
-        normals[:, :4] = _ROBOT_NORMALS
+        normals[:, :4] = ROBOT_NORMALS
         lo = np.empty((robots.size, k))
         hi = np.empty((robots.size, k))
         g, r = np.divmod(robots, n)
@@ -393,97 +394,3 @@ class BatchedUnicycleBarrier:
         ok &= worst <= self.solver_settings.feasibility_tol
         self._v, self._worst = v, worst
         return ok
-
-
-#: The axis and diagonal rows' normals of one robot, in the pattern's order.
-_ROBOT_NORMALS = np.array([[1.0, 0.0], [0.0, 1.0], [_S, _S], [-_S, _S]])
-
-
-@functools.lru_cache(maxsize=4)
-def _vertex_pairs(k: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """Pairs of the ``2 k`` half-planes whose lines may meet (not a row's two sides)."""
-    a, b = np.triu_indices(2 * k, 1)
-    keep = b != a + k
-    return a[keep], b[keep]
-
-
-def polygon_projection(
-    z: NDArray[np.float64],
-    normals: NDArray[np.float64],
-    lower: NDArray[np.float64],
-    upper: NDArray[np.float64],
-    tol: float = 1e-10,
-) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """Project points onto planar polygons ``lower <= normals @ v <= upper``, exactly.
-
-    Each polygon is the intersection of half-planes ``n_k . v <= c_k``. Its projection of
-    ``z`` is ``z`` if ``z`` is inside; else, for a half-plane that ``z`` violates, ``z``'s
-    projection onto that half-plane's line if it lies in the polygon (the polygon is inside
-    the half-plane, so nothing in it is nearer); else a vertex (two lines' intersection,
-    one of them violated by ``z``), the nearest one in the polygon. Every tier is
-    vectorised over the points that reach it.
-
-    Parameters
-    ----------
-    z : numpy.ndarray, shape (R, 2)
-        The points (velocities [m/s]).
-    normals : numpy.ndarray, shape (R, K, 2)
-        Each point's K two-sided rows.
-    lower, upper : numpy.ndarray, shape (R, K)
-        Their finite bounds.
-    tol : float, optional
-        Relative rounding allowance of the feasibility tests.
-
-    Returns
-    -------
-    v : numpy.ndarray, shape (R, 2)
-        The projections (``z`` where a polygon is empty).
-    found : numpy.ndarray of bool, shape (R,)
-        False where no candidate is feasible (an empty polygon).
-    """
-    k = normals.shape[1]
-    N = np.concatenate((normals, -normals), axis=1)  # (R, 2K, 2): N v <= c
-    c = np.concatenate((upper, -lower), axis=1)
-    limit = c + tol * np.maximum(1.0, np.abs(c))
-    nx, ny = N[..., 0], N[..., 1]
-    slack = c - (nx * z[:, :1] + ny * z[:, 1:])
-    violated = slack < 0.0
-    v = z.copy()
-    found = np.ones(z.shape[0], dtype=bool)
-    out = np.flatnonzero(violated.any(axis=1))
-    if out.size == 0:
-        return v, found
-    # tier 2: the projection onto a violated half-plane's line, if it is in the polygon
-    nxo, nyo, lim, zo = nx[out], ny[out], limit[out], z[out]
-    step = slack[out] / (nxo * nxo + nyo * nyo)
-    ex = zo[:, :1] + step * nxo  # (r, 2K): candidate m of each point
-    ey = zo[:, 1:] + step * nyo
-    rows = nxo[:, None, :] * ex[:, :, None] + nyo[:, None, :] * ey[:, :, None]
-    ok = (rows <= lim[:, None, :]).all(axis=2) & violated[out]
-    edge = ok.any(axis=1)
-    m = ok.argmax(axis=1)
-    at = np.arange(out.size)
-    v[out[edge], 0] = ex[at, m][edge]
-    v[out[edge], 1] = ey[at, m][edge]
-    rest = out[~edge]
-    if rest.size == 0:
-        return v, found
-    # tier 3: the nearest vertex in the polygon on a violated half-plane's line
-    a, b = _vertex_pairs(k)
-    nxr, nyr, cr, zr = nx[rest], ny[rest], c[rest], z[rest]
-    det = nxr[:, a] * nyr[:, b] - nyr[:, a] * nxr[:, b]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        vx = (cr[:, a] * nyr[:, b] - cr[:, b] * nyr[:, a]) / det
-        vy = (nxr[:, a] * cr[:, b] - nxr[:, b] * cr[:, a]) / det
-        rows = nxr[:, None, :] * vx[:, :, None] + nyr[:, None, :] * vy[:, :, None]
-        feasible = (rows <= limit[rest][:, None, :]).all(axis=2)
-    vio = violated[rest]
-    feasible &= vio[:, a] | vio[:, b]
-    dist = np.where(feasible, (vx - zr[:, :1]) ** 2 + (vy - zr[:, 1:]) ** 2, np.inf)
-    best = dist.argmin(axis=1)
-    at = np.arange(rest.size)
-    hit = np.isfinite(dist[at, best])
-    v[rest[hit], 0] = vx[at, best][hit]
-    v[rest[hit], 1] = vy[at, best][hit]
-    found[rest[~hit]] = False
-    return v, found

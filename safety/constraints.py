@@ -205,10 +205,35 @@ class ConstraintLayout:
         """
         if self.num_rows == 0:
             return 0.0
-        av = np.bincount(
+        av = self.row_values(v)
+        return float(np.maximum(av - self.upper, self.lower - av).max(initial=0.0))
+
+    def row_values(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Return ``A v``, evaluated as :meth:`violation` does (the same rounding).
+
+        Parameters
+        ----------
+        v : numpy.ndarray, shape (2N,)
+            Interleaved velocities [m/s].
+
+        Returns
+        -------
+        numpy.ndarray, shape (num_rows,)
+            Every row's left side (row units).
+        """
+        return np.bincount(
             self.A.indices, weights=self.A.data * v.take(self._data_col), minlength=self.num_rows
         )
-        return float(np.maximum(av - self.upper, self.lower - av).max(initial=0.0))
+
+    def wheel_coefficients(self) -> NDArray[np.float64]:
+        """Return the wheel rows' current coefficients (as written by :meth:`set_wheels`).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 2, 2)
+            ``[robot, (left, right), (ux, uy)]`` [rad/m]; shape (N, 0, 2) without wheel rows.
+        """
+        return self.A.data[self._wheel_pos].reshape(self.num_robots, -1, 2)
 
     @property
     def matrix_varies(self) -> bool:

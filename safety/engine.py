@@ -12,8 +12,11 @@ One call (:meth:`BarrierEngine.filter`) is a pipeline of six stages:
    warm-started from the shortcut's last answer;
 2. **prepare**: prescale the nominal, compute the pair terms, the boundary bounds and the
    static points' rows (:meth:`~BarrierEngine._prepare`, a :class:`_Call`);
-3. **screen and solve**: choose the pairs that may bind, solve the exact QP, check the
-   answer, and in prescale mode add the pairs it violates and solve again
+3. **screen and solve**: choose the pairs that may bind, solve the exact QP (without a
+   solver where the nominal is feasible, or, with ``SolverSettings(separable=True)`` and
+   the octagon rows, where the per-robot projections of the QP without its pair rows
+   satisfy every pair row: :meth:`~BarrierEngine._separable`), check the answer, and in
+   prescale mode add the pairs it violates and solve again
    (:meth:`~BarrierEngine._solve_screened`, an :class:`_Exact`);
 4. **accept** the checked answer (:meth:`~BarrierEngine._accept`), or
 5. **fall back** to the relaxed QP, then the scaled nominal
@@ -46,6 +49,7 @@ from safety.budget import WorkBudget
 from safety.constraints import OCTAGON_FACE, ConstraintLayout, boundary_bounds
 from safety.fallback import RowSet, solve_relaxed
 from safety.pairs import binding_candidates, pair_indices, pair_lhs, pair_terms, with_margin
+from safety.polygon import ROBOT_NORMALS, polygon_projection
 from safety.report import Fallback, FilterReport
 from safety.scaled import scaled_nominal
 from safety.settings import BarrierSettings, SolverSettings
@@ -59,7 +63,7 @@ _SHRINK_INTERVAL = 50  # calls between checks whether the kept pair set became t
 _SHRINK_SLACK = 8  # ... it is rebuilt when larger than 1.5x the fresh set plus this
 
 # Report names of the engine's own solver-free answers (QPResult.raw_status).
-_SHORTCUTS = {"nominal feasible": "nominal", "active set": "active set"}
+_SHORTCUTS = {"nominal feasible": "nominal", "active set": "active set", "separable": "separable"}
 
 _Box = tuple[NDArray[np.float64], NDArray[np.float64]]
 _PairRhs = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
@@ -609,8 +613,9 @@ class BarrierEngine:
     ) -> QPResult | None:
         """Return the answer when no solve is needed, else None.
 
-        That is a feasible nominal, the previous call's active set (with ``active_set``),
-        or rows that no velocity satisfies (``l > u``).
+        That is a feasible nominal, the separable answer (with ``separable``, see
+        :meth:`_separable`), the previous call's active set (with ``active_set``), or rows
+        that no velocity satisfies (``l > u``).
         """
         lower, upper = layout.lower, layout.upper
         if ((av <= upper) & (av >= lower)).all():
@@ -624,6 +629,11 @@ class BarrierEngine:
                 polished=True,
                 raw_status="nominal feasible",
             )
+        if self.solver_settings.separable and layout.octagon:
+            separable = self._separable(layout, v_nom)
+            if separable is not None:
+                self._stale_iterate = True
+                return separable
         previous = self._y_prev
         if dense is not None and previous is not None and previous.shape == (layout.num_rows,):
             # Closed loops keep their active set for many calls: try the previous one.
@@ -642,6 +652,65 @@ class BarrierEngine:
         if (lower > upper).any():
             return QPResult.failed("l > u", status=QPStatus.INFEASIBLE)
         return None
+
+    def _separable(self, layout: ConstraintLayout, v_nom: NDArray[np.float64]) -> QPResult | None:
+        """Return the exact QP's optimum from its relaxation without pair rows, or None.
+
+        Without the pair rows, the cost ``1/2 ||v - v_nom||^2`` and every other row
+        (axis, octagon, wheel) are per robot, so the relaxed QP separates into one
+        projection of each robot's nominal onto its convex polygon, solved exactly
+        (:func:`safety.polygon.polygon_projection`).  The relaxation's feasible set
+        contains the full QP's, so its optimum costs at most the full optimum; if it is
+        also feasible for the full QP (every kept pair row holds at it, measured here with
+        no tolerance; the pairs left out by the screening are implied by the octagon rows,
+        :mod:`safety.pairs`), it is the full QP's optimum (unique: the cost is strictly
+        convex).  Its per-robot rows are measured too (within ``feasibility_tol``; the
+        projection is exact up to rounding).  None when a polygon is empty, a pair row
+        is violated, or the measurement fails: the solver then runs as before.  The
+        multipliers (of the polygon rows; 0 for the pairs) warm-start later calls.
+        """
+        n = self._n or 0
+        a, d, w = layout.axis_start, layout.diag_start, layout.wheel_start
+        lower, upper = layout.lower, layout.upper
+        k = 6 if layout.wheels else 4
+        normals = np.empty((n, k, 2))
+        normals[:, :4] = ROBOT_NORMALS
+        lo = np.empty((n, k))
+        hi = np.empty((n, k))
+        lo[:, :2] = lower[a:d].reshape(n, 2)
+        hi[:, :2] = upper[a:d].reshape(n, 2)
+        lo[:, 2:4] = lower[d:w].reshape(n, 2)
+        hi[:, 2:4] = upper[d:w].reshape(n, 2)
+        if layout.wheels:
+            normals[:, 4:] = layout.wheel_coefficients()
+            lo[:, 4:] = lower[w:].reshape(n, 2)
+            hi[:, 4:] = upper[w:].reshape(n, 2)
+        v, found, y_robot = polygon_projection(
+            v_nom.reshape(n, 2), normals, lo, hi, multipliers=True
+        )
+        if not found.all():
+            return None
+        x = v.ravel()
+        av = layout.row_values(x)
+        p = layout.num_pairs
+        if (av[:p] > upper[:p]).any():
+            return None  # a pair row binds: the relaxation is not the optimum
+        violation = float(np.maximum(av - upper, lower - av).max(initial=0.0))
+        if not violation <= self.solver_settings.feasibility_tol:
+            return None
+        y = np.zeros(layout.num_rows)
+        y[a:d] = y_robot[:, :2].ravel()
+        y[d:w] = y_robot[:, 2:4].ravel()
+        if layout.wheels:
+            y[w:] = y_robot[:, 4:].ravel()
+        return QPResult(
+            x=x,
+            y=y,
+            status=QPStatus.SOLVED,
+            primal_residual=violation,
+            polished=True,
+            raw_status="separable",
+        )
 
     def _backend_solve(
         self, layout: ConstraintLayout, v_nom: NDArray[np.float64], budget: WorkBudget

@@ -87,7 +87,9 @@ class FilterReport:
         satisfies every row, so it is the optimum), ``"active set"`` (the previous call's
         active rows, KKT-certified; ``SolverSettings(active_set=True)``), ``"updated active
         set"`` (that guess with rows dropped or added, certified the same way;
-        :mod:`safety.shortcut`); empty when the solver ran or a fallback was used.
+        :mod:`safety.shortcut`), ``"separable"`` (the exact per-robot projections of the
+        QP without its pair rows, which satisfy every pair row; ``SolverSettings(separable=
+        True)``, :mod:`safety.engine`); empty when the solver ran or a fallback was used.
     """
 
     status: QPStatus

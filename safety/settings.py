@@ -224,6 +224,17 @@ class SolverSettings:
         ``benchmarks/bench_safety_worst.py``) and never binds in sparse crowds of N <= 50.
         None removes the cap (then a jam of 100 robots can take seconds).  Sparse
         qpsolvers backends (clarabel, proxqp, ...) are not metered.
+    separable : bool
+        With the octagon speed rows, before the solver runs (and after a feasible nominal),
+        try the QP without its pair rows: it separates robot by robot into projecting each
+        robot's nominal onto a small convex polygon (its axis, octagon and wheel rows),
+        solved exactly (:func:`safety.polygon.polygon_projection`).  The answer is accepted
+        only if it satisfies every kept pair row (measured, no tolerance) and every other
+        row within ``feasibility_tol``; it is then the exact optimum (feasible for the full
+        QP and optimal for a relaxation of it), reported as ``shortcut="separable"``.
+        Otherwise the solver runs as before.  ``True`` (default) changes answers only
+        within the solver's tolerance (the exact optimum instead of the solver's bits);
+        ``False`` always asks the solver when the nominal is infeasible.
     """
 
     eps_abs: float = 1e-5
@@ -241,8 +252,10 @@ class SolverSettings:
     solver_options: Mapping[str, Any] = field(default_factory=dict)
     active_set: bool = False
     work_limit: float | None = 6e6
+    separable: bool = True
 
     def __post_init__(self) -> None:
+        check_instance(self.separable, bool, "separable", optional=False)
         for name in ("eps_abs", "eps_rel", "feasibility_tol", "slack_penalty", "active_tol"):
             object.__setattr__(self, name, check_real(getattr(self, name), name))
         object.__setattr__(

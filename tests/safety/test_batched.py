@@ -7,7 +7,8 @@ import pytest
 import qpsolvers
 
 from safety import UnicycleBarrier, WheelLimits
-from safety.batched import BatchedUnicycleBarrier, polygon_projection
+from safety.batched import BatchedUnicycleBarrier
+from safety.polygon import polygon_projection
 from tests.safety._reference import ARENA, robotarium_rows
 
 D = 0.03  # the Robotarium V2 projection distance (UnicycleBarrier's default)
