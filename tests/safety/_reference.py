@@ -141,3 +141,32 @@ def wheel_speeds_reference(dxu, r=0.016, base=0.11):
     """(phiL, phiR) [rad/s] of 2xN commands, as the rps V2.0.0 simulator computes them."""
     v, w = dxu
     return np.vstack([(2 * v - base * w) / (2 * r), (2 * v + base * w) / (2 * r)])
+
+
+def wheel_qp_optimum(dxu, poses, limits, d=0.03, ds=0.12, gamma=150.0, tol=1e-6):
+    """A unicycle barrier's QP with wheel rows, from the documented rows, solved by daqp.
+
+    The rows of ``UnicycleBarrier(max_speed=limits, wheel_limits=WheelLimits())`` (point
+    radius ``ds + 2 d``, the arena, the octagon, the wheel rows tightened as in
+    :func:`safety.wheels.wheel_row_bound`), built here without the package.
+    Returns ``(v, omega)`` and the point velocities, both (2, N).
+    """
+    n = poses.shape[1]
+    c, s = np.cos(poses[2]), np.sin(poses[2])
+    points = poses[:2] + d * np.vstack((c, s))
+    u_nom = np.vstack((c * dxu[0] - d * s * dxu[1], s * dxu[0] + d * c * dxu[1]))
+    A, b = robotarium_rows(points, ds + 2 * d, gamma, ARENA, limits)
+    radius, base, phi_max = 0.016, 0.11, 12.5  # the GRITSBot (safety.constants)
+    k = base / (2 * d)
+    bound = phi_max * (1 - 1e-9) - tol
+    rows = []
+    for i in range(n):  # phi_L, phi_R as rows in the point velocity (safety.wheels' formulas)
+        for a in ((c[i] + k * s[i], s[i] - k * c[i]), (c[i] - k * s[i], s[i] + k * c[i])):
+            row = np.zeros(2 * n)
+            row[2 * i : 2 * i + 2] = np.array(a) / radius
+            rows += [row, -row]
+    A = np.vstack((A, rows))
+    b = np.concatenate((b, np.full(len(rows), bound)))
+    u = qpsolvers.solve_qp(np.eye(2 * n), -u_nom.T.ravel(), A, b, solver="daqp")
+    u = u.reshape(n, 2).T
+    return np.vstack((c * u[0] + s * u[1], (c * u[1] - s * u[0]) / d)), u

@@ -9,7 +9,7 @@ import qpsolvers
 from safety import UnicycleBarrier, WheelLimits
 from safety.batched import BatchedUnicycleBarrier
 from safety.polygon import polygon_projection
-from tests.safety._reference import ARENA, robotarium_rows
+from tests.safety._reference import wheel_qp_optimum
 
 D = 0.03  # the Robotarium V2 projection distance (UnicycleBarrier's default)
 LIMITS = np.array([0.126, 0.126, 0.126, 0.126, 0.12])  # pursuers, then the evader [m/s]
@@ -21,25 +21,7 @@ def _barrier(limits=LIMITS):
 
 def _exact(dxu, poses, limits=LIMITS):
     """One group's QP from the documented rows, solved by daqp: (v, omega) and point velocity."""
-    n = poses.shape[1]
-    c, s = np.cos(poses[2]), np.sin(poses[2])
-    points = poses[:2] + D * np.vstack((c, s))
-    u_nom = np.vstack((c * dxu[0] - D * s * dxu[1], s * dxu[0] + D * c * dxu[1]))
-    A, b = robotarium_rows(points, 0.12 + 2 * D, 150.0, ARENA, limits)
-    wheels = WheelLimits()
-    k = wheels.base_length / (2 * D)
-    bound = wheels.max_wheel_speed * (1 - 1e-9) - 1e-6
-    rows = []
-    for i in range(n):  # phi_L, phi_R as rows in the point velocity (safety.wheels' formulas)
-        for a in ((c[i] + k * s[i], s[i] - k * c[i]), (c[i] - k * s[i], s[i] + k * c[i])):
-            row = np.zeros(2 * n)
-            row[2 * i : 2 * i + 2] = np.array(a) / wheels.wheel_radius
-            rows += [row, -row]
-    A = np.vstack((A, rows))
-    b = np.concatenate((b, np.full(len(rows), bound)))
-    u = qpsolvers.solve_qp(np.eye(2 * n), -u_nom.T.ravel(), A, b, solver="daqp")
-    u = u.reshape(n, 2).T
-    return np.vstack((c * u[0] + s * u[1], (c * u[1] - s * u[0]) / D)), u
+    return wheel_qp_optimum(dxu, poses, limits)
 
 
 def _point_velocity(dxu, poses):
