@@ -13,8 +13,15 @@ sequence of (nominal, positions):
   call (same assembly, settings and polishing; no persistence, no warm start);
 * ``daqp full``: the full QP solved by daqp (dual active set), the reference optimum.
 
-A last table compares :class:`safety.UnicycleBarrier` (Robotarium v2 rows) without and with
-the exact wheel-speed rows (``wheel_limits=WheelLimits()``) on one recorded unicycle run.
+A further table compares :class:`safety.UnicycleBarrier` (Robotarium v2 rows) without and
+with the exact wheel-speed rows (``wheel_limits=WheelLimits()``) on one recorded unicycle run.
+
+The last (``--loop`` runs only it) is the closed loop's own filter: the (commands, poses) of a
+default 5v1 GUT + MPC episode (``gutopt.episode``, speed ratio 1.05, seeds ``--seed`` on) are
+recorded with ``SolverSettings(separable=False)`` (OSQP whenever the nominal is infeasible),
+then the loop's barrier (per-robot limits, wheel rows) is timed on them with the setting off
+and on, the two calls interleaved in alternating order: medians, their ratio, the share of
+calls each path answered, and the largest difference of the answers.
 
 Times are medians of the per-call wall time, assembly included; ``x`` columns are ratios
 to ``safety``; deviations are max-abs differences from the reference optimum [m/s].
@@ -23,6 +30,7 @@ to ``safety``; deviations are max-abs differences from the reference optimum [m/
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -30,7 +38,14 @@ import qpsolvers
 from cvxopt import matrix, solvers
 
 import safety.engine
-from safety import SingleIntegratorBarrier, UnicycleBarrier, WheelLimits, si_to_uni, wheel_speeds
+from safety import (
+    SingleIntegratorBarrier,
+    SolverSettings,
+    UnicycleBarrier,
+    WheelLimits,
+    si_to_uni,
+    wheel_speeds,
+)
 from safety.backends import OSQPBackend, make_backend
 
 ARENA = (-1.6, 1.6, -1.0, 1.0)
@@ -232,11 +247,83 @@ def bench_wheels(n, steps, seed):
         )
 
 
+class RecordingBarrier(UnicycleBarrier):
+    """The loop's barrier, keeping a copy of every call's (commands, poses)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.calls = []
+
+    def __call__(self, dxu, x, obstacles=None):
+        self.calls.append((np.array(dxu, dtype=float), np.array(x, dtype=float)))
+        return super().__call__(dxu, x, obstacles)
+
+
+def loop_barrier(config, separable, cls=UnicycleBarrier):
+    """The barrier of ``gutopt.episode.factory.make_barrier`` with the setting chosen."""
+    limits = np.full(config.n_pursuers + 1, config.pursuer_speed)
+    limits[-1] = config.evader_speed
+    settings = SolverSettings(separable=separable)
+    return cls(max_speed=limits, wheel_limits=WheelLimits(), solver_settings=settings)
+
+
+def record_loop(seeds, max_steps):
+    """(commands, poses) of every filter call of default 5v1 GUT + MPC episodes."""
+    from gutopt.episode import EpisodeConfig, PursuitEpisode
+
+    calls, config = [], None
+    for seed in seeds:
+        config = EpisodeConfig(n_pursuers=5, speed_ratio=1.05, seed=seed, max_steps=max_steps)
+        recorder = loop_barrier(config, False, RecordingBarrier)
+        result = PursuitEpisode(config, barrier=recorder).run()
+        calls += recorder.calls
+        print(f"  seed {seed}: {result.steps} steps, captured {result.captured}")
+    return calls, config
+
+
+def bench_loop(seeds, max_steps, repeats):
+    """Time the loop's filter with ``separable`` off and on, interleaved, on recorded calls."""
+    print(f"\nLoop filter (5v1 GUT + MPC, wheel rows), load {os.getloadavg()[0]:.2f}")
+    calls, config = record_loop(seeds, max_steps)
+    times = {False: [], True: []}
+    paths, deviation, fallbacks = {}, 0.0, {False: 0, True: 0}
+    for rep in range(repeats):
+        barriers = {flag: loop_barrier(config, flag) for flag in (False, True)}
+        for t, (dxu, x) in enumerate(calls):
+            out = {}
+            for flag in (False, True) if (t + rep) % 2 == 0 else (True, False):
+                barrier = barriers[flag]
+                t0 = time.perf_counter()
+                out[flag] = barrier(dxu, x)
+                times[flag].append(time.perf_counter() - t0)
+                fallbacks[flag] += int(barrier.last_report.fallback_used)
+            if rep == 0:
+                name = barriers[True].last_report.shortcut or "solver"
+                paths[name] = paths.get(name, 0) + 1
+                deviation = max(deviation, float(np.abs(out[True] - out[False]).max()))
+    off, on = np.median(times[False]), np.median(times[True])
+    print(f"  {len(calls)} calls x {repeats} repeats, interleaved")
+    print(f"  separable=False median {off * 1e6:.1f}us, mean {np.mean(times[False]) * 1e6:.1f}us")
+    print(f"  separable=True  median {on * 1e6:.1f}us, mean {np.mean(times[True]) * 1e6:.1f}us")
+    print(f"  ratio off/on {off / on:.2f}x (medians)")
+    shares = ", ".join(f"{k} {v / len(calls):.1%}" for k, v in sorted(paths.items()))
+    print(f"  paths with separable=True: {shares}")
+    print(f"  fallbacks off/on: {fallbacks[False]}/{fallbacks[True]}")
+    print(f"  max |u_on - u_off|: {deviation:.2e} (v [m/s], omega [rad/s])")
+    print(f"  load after {os.getloadavg()[0]:.2f}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short trajectories, N = 5 and 20")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--loop", action="store_true", help="only the loop filter's table")
     args = ap.parse_args()
+    loop_seeds = range(args.seed, args.seed + (1 if args.quick else 3))
+    loop_steps, loop_repeats = (600, 2) if args.quick else (5000, 3)
+    if args.loop:
+        bench_loop(loop_seeds, loop_steps, loop_repeats)
+        return
     counts = (5, 20) if args.quick else (5, 10, 20, 50)
     steps = 60 if args.quick else 300
     solvers.options.update(show_progress=False, reltol=1e-2, feastol=1e-2, maxiters=50)
@@ -259,6 +346,7 @@ def main():
     print("-" * len(header))
     for n in (6,) if args.quick else (6, 20):
         bench_wheels(n, steps, args.seed)
+    bench_loop(loop_seeds, loop_steps, loop_repeats)
 
 
 if __name__ == "__main__":

@@ -224,6 +224,7 @@ class BarrierEngine:
         self._kept = np.zeros(self._i.size, dtype=bool)
         self._calls_since_rebuild = 0
         self._P = sp.identity(2 * n, format="csc")
+        self._robot_normals: NDArray[np.float64] | None = None  # the separable path's
         self._x_prev: NDArray[np.float64] | None = None
         self._y_prev: NDArray[np.float64] | None = None
         self._stale_iterate = False
@@ -670,21 +671,19 @@ class BarrierEngine:
         multipliers (of the polygon rows; 0 for the pairs) warm-start later calls.
         """
         n = self._n or 0
-        a, d, w = layout.axis_start, layout.diag_start, layout.wheel_start
-        lower, upper = layout.lower, layout.upper
-        k = 6 if layout.wheels else 4
-        normals = np.empty((n, k, 2))
-        normals[:, :4] = ROBOT_NORMALS
-        lo = np.empty((n, k))
-        hi = np.empty((n, k))
-        lo[:, :2] = lower[a:d].reshape(n, 2)
-        hi[:, :2] = upper[a:d].reshape(n, 2)
-        lo[:, 2:4] = lower[d:w].reshape(n, 2)
-        hi[:, 2:4] = upper[d:w].reshape(n, 2)
+        a = layout.axis_start
+        groups = 3 if layout.wheels else 2  # axis, diagonal (, wheel) rows, 2 per robot
+        normals = self._robot_normals
+        if normals is None or normals.shape[1] != 2 * groups:
+            normals = np.empty((n, 2 * groups, 2))
+            normals[:, :4] = ROBOT_NORMALS
+            self._robot_normals = normals
         if layout.wheels:
             normals[:, 4:] = layout.wheel_coefficients()
-            lo[:, 4:] = lower[w:].reshape(n, 2)
-            hi[:, 4:] = upper[w:].reshape(n, 2)
+        # the per-robot rows, grouped by robot: (axis x, axis y, diag +, diag -, left, right)
+        lower, upper = layout.lower, layout.upper
+        lo = lower[a:].reshape(groups, n, 2).transpose(1, 0, 2).reshape(n, -1)
+        hi = upper[a:].reshape(groups, n, 2).transpose(1, 0, 2).reshape(n, -1)
         v, found, y_robot = polygon_projection(
             v_nom.reshape(n, 2), normals, lo, hi, multipliers=True
         )
@@ -699,10 +698,7 @@ class BarrierEngine:
         if not violation <= self.solver_settings.feasibility_tol:
             return None
         y = np.zeros(layout.num_rows)
-        y[a:d] = y_robot[:, :2].ravel()
-        y[d:w] = y_robot[:, 2:4].ravel()
-        if layout.wheels:
-            y[w:] = y_robot[:, 4:].ravel()
+        y[a:] = y_robot.reshape(n, groups, 2).transpose(1, 0, 2).ravel()
         return QPResult(
             x=x,
             y=y,

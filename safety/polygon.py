@@ -11,6 +11,8 @@ nominal's projection onto the polygon (:func:`polygon_projection`).  Used by
 from __future__ import annotations
 
 import functools
+import math
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +20,7 @@ from numpy.typing import NDArray
 __all__ = ["ROBOT_NORMALS", "polygon_projection"]
 
 _S = float(np.sqrt(0.5))
+_SCALAR_MAX = 32  # points up to which the scalar walk is the faster (measured)
 
 #: The axis and diagonal rows' normals of one robot, in the constraint layout's order
 #: (:mod:`safety.constraints`): ``v_x``, ``v_y``, ``(v_x + v_y)/sqrt 2``, ``(-v_x + v_y)/sqrt 2``.
@@ -40,6 +43,7 @@ def polygon_projection(
     tol: float = 1e-10,
     *,
     multipliers: bool = False,
+    method: Literal["auto", "scalar", "vectorised"] = "auto",
 ) -> tuple[NDArray[np.float64], ...]:
     """Project points onto planar polygons ``lower <= normals @ v <= upper``, exactly.
 
@@ -62,6 +66,12 @@ def polygon_projection(
         Relative rounding allowance of the feasibility tests.
     multipliers : bool, optional
         Also return the rows' multipliers at the projection (keyword only).
+    method : {"auto", "scalar", "vectorised"}, optional
+        ``"scalar"`` walks the tiers point by point in plain Python floats (no array
+        temporaries: the fastest for a handful of points, as one barrier call has);
+        ``"vectorised"`` runs each tier on all the points that reach it at once (the
+        fastest from about 40 points on); ``"auto"`` (default) picks by ``R``.  Both
+        compute the same projection (up to rounding).
 
     Returns
     -------
@@ -74,6 +84,24 @@ def polygon_projection(
         stationarity; ``y > 0`` at an upper bound, ``< 0`` at a lower bound, 0 for rows
         not active), from the one or two lines the projection lies on.
     """
+    if method == "auto":
+        method = "scalar" if z.shape[0] <= _SCALAR_MAX else "vectorised"
+    if method == "scalar":
+        return _scalar(z, normals, lower, upper, tol, multipliers)
+    if method != "vectorised":
+        raise ValueError(f"method must be 'auto', 'scalar' or 'vectorised', got {method!r}")
+    return _vectorised(z, normals, lower, upper, tol, multipliers)
+
+
+def _vectorised(
+    z: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    tol: float,
+    multipliers: bool,
+) -> tuple[NDArray[np.float64], ...]:
+    """:func:`polygon_projection`, each tier vectorised over the points that reach it."""
     k = normals.shape[1]
     N = np.concatenate((normals, -normals), axis=1)  # (R, 2K, 2): N v <= c
     c = np.concatenate((upper, -lower), axis=1)
@@ -138,3 +166,91 @@ def polygon_projection(
         lam[h, ia] = (rx * by - ry * bx) / d
         lam[h, ib] = (ax * ry - ay * rx) / d
     return done()
+
+
+def _scalar(
+    z: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    tol: float,
+    multipliers: bool,
+) -> tuple[NDArray[np.float64], ...]:
+    """:func:`polygon_projection` point by point on Python floats (the same tiers).
+
+    Rows are two-sided: a row ``lower <= n . v <= upper`` is violated by ``z`` on at most
+    one side, whose line is the one to project on; feasibility tests allow the same
+    relative ``tol`` as the vectorised tiers.
+    """
+    r_count, k = lower.shape
+    table = np.empty((r_count, k, 6))  # per row: nx, ny, lower, upper, and the two with tol
+    table[..., :2] = normals
+    table[..., 2] = lower
+    table[..., 3] = upper
+    np.abs(table[..., 2:4], out=table[..., 4:])
+    np.maximum(table[..., 4:], 1.0, out=table[..., 4:])
+    table[..., 4:] *= tol
+    table[..., 4] *= -1.0
+    table[..., 4:] += table[..., 2:4]
+    points = z.tolist()
+    v = z.copy()
+    found = np.ones(r_count, dtype=bool)
+    y = np.zeros((r_count, k)) if multipliers else None
+    for r, rows in enumerate(table.tolist()):
+        zx, zy = points[r]
+        violated = []  # (row, normal x, normal y, bound of the violated side, n . z)
+        for m, (px, py, lo, hi, _, _) in enumerate(rows):
+            t = px * zx + py * zy
+            if t > hi:
+                violated.append((m, px, py, hi, t))
+            elif t < lo:
+                violated.append((m, px, py, lo, t))
+        if not violated:
+            continue
+        # tier 2: the projection onto a violated row's line, if it is in the polygon
+        edge = None
+        for m, px, py, c, t in violated:
+            step = (c - t) / (px * px + py * py)
+            x, w = zx + step * px, zy + step * py
+            for qx, qy, _, _, lo, hi in rows:
+                u = qx * x + qy * w
+                if u > hi or u < lo:
+                    break
+            else:
+                edge = (m, step, x, w)
+                break
+        if edge is not None:
+            m, step, x, w = edge
+            v[r] = x, w
+            if y is not None:
+                y[r, m] = -step
+            continue
+        # tier 3: the nearest vertex in the polygon on a violated row's line
+        best, vertex = math.inf, None
+        for m, px, py, c, _ in violated:
+            for q, (qx, qy, lo_q, hi_q, _, _) in enumerate(rows):
+                det = px * qy - py * qx
+                if q == m or det == 0.0:
+                    continue
+                for cq in (lo_q, hi_q):
+                    x = (c * qy - cq * py) / det
+                    w = (px * cq - qx * c) / det
+                    dist = (x - zx) ** 2 + (w - zy) ** 2
+                    if not dist < best:
+                        continue
+                    for sx, sy, _, _, lo, hi in rows:
+                        u = sx * x + sy * w
+                        if u > hi or u < lo:
+                            break
+                    else:
+                        best, vertex = dist, (m, q, px, py, qx, qy, det, x, w)
+        if vertex is None:
+            found[r] = False
+            continue
+        m, q, px, py, qx, qy, det, x, w = vertex
+        v[r] = x, w
+        if y is not None:  # z - v = y_m n_m + y_q n_q (Cramer's rule)
+            rx, ry = zx - x, zy - w
+            y[r, m] = (rx * qy - ry * qx) / det
+            y[r, q] = (px * ry - py * rx) / det
+    return (v, found) if y is None else (v, found, y)

@@ -232,9 +232,11 @@ class SolverSettings:
         only if it satisfies every kept pair row (measured, no tolerance) and every other
         row within ``feasibility_tol``; it is then the exact optimum (feasible for the full
         QP and optimal for a relaxation of it), reported as ``shortcut="separable"``.
-        Otherwise the solver runs as before.  ``True`` (default) changes answers only
-        within the solver's tolerance (the exact optimum instead of the solver's bits);
-        ``False`` always asks the solver when the nominal is infeasible.
+        Otherwise the solver runs as before.  ``True`` changes answers only within the
+        solver's tolerance (the exact optimum instead of the solver's bits).  ``False``
+        (default) always asks the solver when the nominal is infeasible, bit for bit as
+        before: in the 5v1 closed loop the path answered about 60 % of the calls but was
+        measured no faster than the warm OSQP solve it replaces (docs/safety.md).
     """
 
     eps_abs: float = 1e-5
@@ -252,7 +254,7 @@ class SolverSettings:
     solver_options: Mapping[str, Any] = field(default_factory=dict)
     active_set: bool = False
     work_limit: float | None = 6e6
-    separable: bool = True
+    separable: bool = False
 
     def __post_init__(self) -> None:
         check_instance(self.separable, bool, "separable", optional=False)

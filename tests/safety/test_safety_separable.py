@@ -155,16 +155,19 @@ def test_the_setting_is_validated(value):
         SolverSettings(separable=value)
 
 
-def test_polygon_multipliers_satisfy_the_kkt_conditions():
+@pytest.mark.parametrize("method", ["scalar", "vectorised"])
+def test_polygon_projection_and_multipliers_are_exact(method):
     rng = np.random.default_rng(3)
     r = 300
     normals = rng.normal(size=(r, 6, 2))
     hi = rng.uniform(0.05, 1.0, (r, 6))
     lo = -rng.uniform(0.05, 1.0, (r, 6))
     z = rng.uniform(-1.5, 1.5, (r, 2))
-    v, found, y = polygon_projection(z, normals, lo, hi, multipliers=True)
-    plain, _ = polygon_projection(z, normals, lo, hi)
+    z[:30] *= 0.01  # inside
+    v, found, y = polygon_projection(z, normals, lo, hi, multipliers=True, method=method)
+    plain, _ = polygon_projection(z, normals, lo, hi, method=method)
     assert found.all() and np.array_equal(v, plain)
+    assert np.array_equal(v[:30], z[:30])  # a point inside stays itself, to the bit
     # stationarity v - z + N^T y = 0, signs, complementarity
     assert np.abs(v - z + np.einsum("rkj,rk->rj", normals, y)).max() < 1e-12
     rows = np.einsum("rkj,rj->rk", normals, v)
@@ -172,8 +175,28 @@ def test_polygon_multipliers_satisfy_the_kkt_conditions():
     assert np.abs(rows - lo)[y < -1e-12].max() < 1e-12
     tiers = np.count_nonzero(y, axis=1)
     assert set(tiers.tolist()) == {0, 1, 2}  # inside, on an edge, at a vertex
-    for k in range(0, r, 10):  # the multipliers are daqp's (unique: at most 2 active rows)
+    for k in range(
+        0, r, 5
+    ):  # the projection and multipliers are daqp's (unique: at most 2 active rows)
         G = np.vstack((normals[k], -normals[k]))
         h = np.concatenate((hi[k], -lo[k]))
         sol = qpsolvers.solve_problem(qpsolvers.Problem(np.eye(2), -z[k], G, h), solver="daqp")
         assert np.abs(sol.z[:6] - sol.z[6:] - y[k]).max() < 1e-9
+        assert np.abs(sol.x - v[k]).max() < 1e-9
+    # an empty polygon (lower > upper on one row) is reported, the point returned unchanged
+    lo[0, 0], hi[0, 0] = 0.5, 0.4
+    v, found = polygon_projection(z[:1], normals[:1], lo[:1], hi[:1], method=method)
+    assert not found[0] and np.array_equal(v[0], z[0])
+
+
+def test_the_two_methods_agree():
+    rng = np.random.default_rng(4)
+    normals = rng.normal(size=(80, 6, 2))
+    hi = rng.uniform(0.05, 1.0, (80, 6))
+    lo = -rng.uniform(0.05, 1.0, (80, 6))
+    z = rng.uniform(-1.5, 1.5, (80, 2))
+    scalar = polygon_projection(z, normals, lo, hi, method="scalar")[0]
+    vectorised = polygon_projection(z, normals, lo, hi, method="vectorised")[0]
+    assert np.abs(scalar - vectorised).max() < 1e-12
+    with pytest.raises(ValueError, match="method"):
+        polygon_projection(z, normals, lo, hi, method="dense")
