@@ -286,7 +286,7 @@ def bench_loop(seeds, max_steps, repeats):
     print(f"\nLoop filter (5v1 GUT + MPC, wheel rows), load {os.getloadavg()[0]:.2f}")
     calls, config = record_loop(seeds, max_steps)
     times = {False: [], True: []}
-    paths, deviation, fallbacks = {}, 0.0, {False: 0, True: 0}
+    paths, deviation, fallbacks, taken = {}, 0.0, {False: 0, True: 0}, []
     for rep in range(repeats):
         barriers = {flag: loop_barrier(config, flag) for flag in (False, True)}
         for t, (dxu, x) in enumerate(calls):
@@ -297,8 +297,9 @@ def bench_loop(seeds, max_steps, repeats):
                 out[flag] = barrier(dxu, x)
                 times[flag].append(time.perf_counter() - t0)
                 fallbacks[flag] += int(barrier.last_report.fallback_used)
+            name = barriers[True].last_report.shortcut or "solver"
+            taken.append(name)
             if rep == 0:
-                name = barriers[True].last_report.shortcut or "solver"
                 paths[name] = paths.get(name, 0) + 1
                 deviation = max(deviation, float(np.abs(out[True] - out[False]).max()))
     off, on = np.median(times[False]), np.median(times[True])
@@ -308,6 +309,15 @@ def bench_loop(seeds, max_steps, repeats):
     print(f"  ratio off/on {off / on:.2f}x (medians)")
     shares = ", ".join(f"{k} {v / len(calls):.1%}" for k, v in sorted(paths.items()))
     print(f"  paths with separable=True: {shares}")
+    taken = np.array(taken)
+    for name in sorted(paths):
+        at = taken == name
+        split_off = np.median(np.array(times[False])[at])
+        split_on = np.median(np.array(times[True])[at])
+        print(
+            f"    where {name!r} answered: off {split_off * 1e6:.1f}us, on {split_on * 1e6:.1f}us,"
+            f" ratio {split_off / split_on:.2f}x"
+        )
     print(f"  fallbacks off/on: {fallbacks[False]}/{fallbacks[True]}")
     print(f"  max |u_on - u_off|: {deviation:.2e} (v [m/s], omega [rad/s])")
     print(f"  load after {os.getloadavg()[0]:.2f}")
