@@ -235,8 +235,9 @@ class SolverSettings:
         Otherwise the solver runs as before.  ``True`` changes answers only within the
         solver's tolerance (the exact optimum instead of the solver's bits).  ``False``
         (default) always asks the solver when the nominal is infeasible, bit for bit as
-        before: in the 5v1 closed loop the path answered about 60 % of the calls but was
-        measured no faster than the warm OSQP solve it replaces (docs/safety.md).
+        before: in the 5v1 closed loop the path answered about half of the calls, only
+        1.06x faster there than the warm OSQP solve it replaces, and the failed attempts
+        made the filter 0.80x overall (docs/safety.md).
     """
 
     eps_abs: float = 1e-5
