@@ -36,14 +36,16 @@ class Equilibrium:
     col_value : float
         Column player's expected payoff ``x^T B y`` [payoff units]; ``-row_value`` when zero-sum.
     status : LPStatus
-        ``LPStatus.OPTIMAL``: HiGHS solved the LP(s) to optimality and the answer passed
-        :func:`~gutopt.games.is_nash` at tolerance ``tol`` (a failure raises instead).
+        ``LPStatus.OPTIMAL``: HiGHS solved the LP(s) to optimality (or the 2x2 closed form
+        applied) and the answer passed :func:`~gutopt.games.is_nash` at tolerance ``tol``
+        (a failure raises instead).
     solve_time : float
         Wall-clock time of the solver call that produced this equilibrium, including set-up
         and verification; for :func:`~gutopt.games.nash_equilibria` the whole enumeration
         [s].
     method : str
-        ``"zero-sum-lp"`` or ``"support-enumeration"``.
+        ``"zero-sum-lp"``, ``"zero-sum-2x2"`` (closed form, see
+        :mod:`gutopt.games.closed_form`) or ``"support-enumeration"``.
     degenerate : bool
         ``True`` if the equilibrium witnesses a degenerate game: a player has more pure best
         responses than its support size, or the support pair's indifference equations are
@@ -55,7 +57,8 @@ class Equilibrium:
         ``1e-9`` times the largest absolute payoff of that player (see
         :data:`~gutopt.games.certificates.CERTIFICATE_RTOL`).
     backend : str
-        LP backend used (``"highspy"`` or ``"scipy"``).
+        LP backend used (``"highspy"`` or ``"scipy"``; ``"closed-form"`` when no LP was
+        solved).
     """
 
     row_strategy: np.ndarray

@@ -100,7 +100,9 @@ class MatrixGame:
         """Whether ``A + B`` is constant (to ``1e-12`` relative): strategically zero-sum."""
         return self._constant is not None
 
-    def solve(self, selection: str = "row", *, backend: str = "auto") -> Equilibrium:
+    def solve(
+        self, selection: str = "row", *, backend: str = "auto", closed_form: bool = True
+    ) -> Equilibrium:
         """One equilibrium of the game.
 
         Constant-sum games (including zero-sum) are solved by the zero-sum LP on ``A``
@@ -120,6 +122,9 @@ class MatrixGame:
             ``"row"``, ``"welfare"`` or ``"first"`` (ignored for constant-sum games).
         backend : str
             LP backend: ``"auto"``, ``"highspy"`` or ``"scipy"``.
+        closed_form : bool
+            Solve constant-sum 2x2 games with a unique equilibrium by formula (see
+            :func:`~gutopt.games.solve_zero_sum`).
 
         Returns
         -------
@@ -128,7 +133,7 @@ class MatrixGame:
         """
         check_choice(selection, "selection", SELECTIONS)
         if self._constant is not None:
-            eq = solve_zero_sum(self._A, backend=backend)
+            eq = solve_zero_sum(self._A, backend=backend, closed_form=closed_form)
             if self._zero_sum:
                 return eq
             return replace(eq, col_value=float(eq.row_strategy @ self._B @ eq.col_strategy))

@@ -1,4 +1,8 @@
-"""Zero-sum matrix games: the value and both optimal strategies from one LP and its duals."""
+"""Zero-sum matrix games: the value and both optimal strategies from one LP and its duals.
+
+A 2x2 game with a unique equilibrium is solved in closed form instead
+(:mod:`gutopt.games.closed_form`), verified by the same certificate as the LP's answer.
+"""
 
 from __future__ import annotations
 
@@ -10,11 +14,12 @@ from numpy.typing import ArrayLike
 from gutopt.games._strategies import clean_distribution, first_occurrences
 from gutopt.games._validation import as_payoff_matrix
 from gutopt.games.certificates import certificate_tol, nash_regrets
+from gutopt.games.closed_form import solve_2x2
 from gutopt.games.equilibrium import Equilibrium
-from gutopt.games.lp import LinearProgram, SolverError, solve_lp
+from gutopt.games.lp import LinearProgram, LPStatus, SolverError, resolve_backend, solve_lp
 
 
-def solve_zero_sum(A: ArrayLike, *, backend: str = "auto") -> Equilibrium:
+def solve_zero_sum(A: ArrayLike, *, backend: str = "auto", closed_form: bool = True) -> Equilibrium:
     """Solve the zero-sum game with row payoff ``A`` (row maximises, column minimises ``A``).
 
     The row player's maximin LP, on ``M = A / max|A|`` (scale-free tolerances)::
@@ -26,6 +31,13 @@ def solve_zero_sum(A: ArrayLike, *, backend: str = "auto") -> Equilibrium:
     (LP duality), so one LP gives both strategies. The answer is verified before it is
     returned: the value must equal the row strategy's worst case ``min_j (x^T A)_j`` and
     the column strategy's worst case ``max_i (A y)_i`` within ``tol``.
+
+    A 2x2 game whose equilibrium is unique (a strict pure saddle point, or no pure saddle
+    point at all) is solved in closed form when ``closed_form`` is true
+    (:func:`gutopt.games.closed_form.solve_2x2`; ``method="zero-sum-2x2"``,
+    ``backend="closed-form"``): the same strategies as the LP's up to rounding, verified by
+    the same certificate (an answer failing it falls back to the LP). The other 2x2 games
+    (ties) and all larger ones are solved by the LP.
 
     Ties: exactly equal rows (columns) are merged before solving and the merged strategy's
     probability goes to the first of them, so equal strategies never split their mass and
@@ -39,6 +51,8 @@ def solve_zero_sum(A: ArrayLike, *, backend: str = "auto") -> Equilibrium:
         Row player's payoff, shape ``(m, n)`` [payoff units]; the column player receives ``-A``.
     backend : str
         LP backend: ``"auto"``, ``"highspy"`` or ``"scipy"`` (see :mod:`gutopt.games.lp`).
+    closed_form : bool
+        Solve 2x2 games with a unique equilibrium by formula (default) rather than the LP.
 
     Returns
     -------
@@ -56,6 +70,11 @@ def solve_zero_sum(A: ArrayLike, *, backend: str = "auto") -> Equilibrium:
     """
     start = time.perf_counter()
     a = as_payoff_matrix(A, "A")
+    backend = resolve_backend(backend)  # a bad name fails whichever path solves the game
+    if closed_form and a.shape == (2, 2):
+        eq = _closed_form(a, start)
+        if eq is not None:
+            return eq
     rows = first_occurrences(a)
     cols = first_occurrences(a.T)
     sub = a[np.ix_(rows, cols)]
@@ -100,4 +119,35 @@ def solve_zero_sum(A: ArrayLike, *, backend: str = "auto") -> Equilibrium:
         row_tol=tol,
         col_tol=tol,
         backend=sol.backend,
+    )
+
+
+def _closed_form(a: np.ndarray, start: float) -> Equilibrium | None:
+    """Return the closed-form equilibrium of the 2x2 game ``a``, certified (None: use the LP)."""
+    answer = solve_2x2(a)
+    if answer is None:
+        return None
+    x, y, formula_value = answer
+    ay = a @ y
+    xa = x @ a
+    value = float(xa @ y)
+    tol = certificate_tol(a)
+    # the LP path's certificate: no pure deviation gains more than tol, and the value
+    # agrees with the formula's (written as "not <=" so that a NaN fails it)
+    row_regret = float(ay.max()) - value
+    col_regret = value - float(xa.min())
+    if not (row_regret <= tol and col_regret <= tol and abs(formula_value - value) <= tol):
+        return None
+    return Equilibrium(
+        row_strategy=x,
+        col_strategy=y,
+        row_value=value,
+        col_value=-value,
+        status=LPStatus.OPTIMAL,
+        solve_time=time.perf_counter() - start,
+        method="zero-sum-2x2",
+        degenerate=False,
+        row_tol=tol,
+        col_tol=tol,
+        backend="closed-form",
     )

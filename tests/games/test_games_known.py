@@ -61,7 +61,7 @@ def test_rock_paper_scissors_value_zero_uniform(backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_pure_saddle_point(backend):
-    eq = solve_zero_sum(SADDLE, backend=backend)
+    eq = solve_zero_sum(SADDLE, backend=backend, closed_form=False)
     assert eq.row_value == pytest.approx(2.0)
     assert eq.col_value == pytest.approx(-2.0)
     _assert_strategies(eq, [0.0, 1.0], [0.0, 1.0])
@@ -217,7 +217,8 @@ class TestMatrixGame:
         with pytest.raises(ValueError, match=r"label must be one of \('a', 'b'\), got 'z'"):
             g.row_index("z")
         eq = g.solve()
-        assert eq.method == "zero-sum-lp" and eq.row_value == pytest.approx(2.0)
+        assert eq.method == "zero-sum-2x2" and eq.row_value == pytest.approx(2.0)
+        assert g.solve(closed_form=False).method == "zero-sum-lp"
         assert g.is_nash(eq.row_strategy, eq.col_strategy)
         assert not g.row_payoff.flags.writeable
 
@@ -229,9 +230,10 @@ class TestMatrixGame:
         A = np.array([[1.0, 2.0], [3.0, 4.0]])
         g = MatrixGame(A, 10.0 - A)
         assert not g.is_zero_sum and g.is_constant_sum
-        eq = g.solve()
-        assert eq.method == "zero-sum-lp"
-        assert eq.row_value == pytest.approx(3.0) and eq.col_value == pytest.approx(7.0)
+        for closed_form, method in ((True, "zero-sum-2x2"), (False, "zero-sum-lp")):
+            eq = g.solve(closed_form=closed_form)
+            assert eq.method == method
+            assert eq.row_value == pytest.approx(3.0) and eq.col_value == pytest.approx(7.0)
 
     def test_general_sum_selection(self):
         g = MatrixGame(BOS_A, BOS_B)

@@ -167,7 +167,12 @@ def test_a_highs_failure_is_a_solver_error(monkeypatch):
 
     monkeypatch.setattr(highspy.Highs, "run", broken)
     with pytest.raises(SolverError, match="HiGHS crashed"):
-        solve_zero_sum([[1.0, 2.0], [3.0, 0.0]], backend="highspy")
+        solve_zero_sum([[1.0, 2.0], [3.0, 0.0]], backend="highspy", closed_form=False)
+    with pytest.raises(SolverError, match="HiGHS crashed"):  # ties: the closed form defers
+        solve_zero_sum([[1.0, 1.0], [0.0, 1.0]], backend="highspy")
+    # a unique 2x2 equilibrium needs no LP
+    eq = solve_zero_sum([[1.0, 2.0], [3.0, 0.0]], backend="highspy")
+    assert eq.method == "zero-sum-2x2" and eq.row_value == pytest.approx(1.5)
     with pytest.raises(SolverError):
         nash_equilibria([[1.0, 0.0], [0.0, 1.0]], [[0.0, 1.0], [1.0, 0.0]], backend="highspy")
 

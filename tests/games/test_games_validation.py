@@ -90,7 +90,7 @@ def _failed(status, message):
 def test_solver_failure_raises(monkeypatch):
     monkeypatch.setattr(zero_sum_module, "solve_lp", _failed(LPStatus.ERROR, "Time limit reached"))
     with pytest.raises(SolverError, match="error: Time limit reached"):
-        solve_zero_sum(np.eye(2))
+        solve_zero_sum(np.eye(2), closed_form=False)
 
 
 def _optimal(x, z, objective):
@@ -109,14 +109,26 @@ def test_wrong_answer_fails_certificate(monkeypatch):
     garbage = _optimal(np.array([1.0, 0.0, 0.5]), np.array([0.5, 0.5]), -0.5)
     monkeypatch.setattr(zero_sum_module, "solve_lp", garbage)
     with pytest.raises(SolverError, match="certificate"):
-        solve_zero_sum(np.array([[1.0, -1.0], [-1.0, 1.0]]))
+        solve_zero_sum(np.array([[1.0, -1.0], [-1.0, 1.0]]), closed_form=False)
 
 
 def test_nan_answer_fails_certificate(monkeypatch):
     nan_answer = _optimal(np.full(3, np.nan), np.full(2, np.nan), np.nan)
     monkeypatch.setattr(zero_sum_module, "solve_lp", nan_answer)
     with pytest.raises(SolverError, match="certificate"):
-        solve_zero_sum(np.array([[1.0, -1.0], [-1.0, 1.0]]))
+        solve_zero_sum(np.array([[1.0, -1.0], [-1.0, 1.0]]), closed_form=False)
+
+
+def test_a_closed_form_failing_its_certificate_falls_back_to_the_lp(monkeypatch):
+    pennies = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    wrong = (np.array([1.0, 0.0]), np.array([0.5, 0.5]), 0.0)  # row 0 pure: exploitable
+    monkeypatch.setattr(zero_sum_module, "solve_2x2", lambda A: wrong)
+    eq = solve_zero_sum(pennies)
+    assert eq.method == "zero-sum-lp"
+    np.testing.assert_allclose(eq.row_strategy, [0.5, 0.5], atol=1e-12)
+    nan = (np.full(2, np.nan), np.full(2, np.nan), np.nan)
+    monkeypatch.setattr(zero_sum_module, "solve_2x2", lambda A: nan)
+    assert solve_zero_sum(pennies).method == "zero-sum-lp"
 
 
 @pytest.mark.parametrize("backend", available_backends())
