@@ -28,6 +28,7 @@ from gutopt import constants
 
 __all__ = [
     "InvalidValue",
+    "all_finite",
     "as_array",
     "as_points",
     "check_choice",
@@ -203,6 +204,21 @@ def check_instance(value: object, name: str, kind: type[T], what: str | None = N
     return value
 
 
+#: Up to this many entries :func:`all_finite` checks in Python (below, faster than numpy).
+_SMALL = 64
+
+
+def all_finite(array: NDArray[np.float64]) -> bool:
+    """Whether every entry of a float array is finite (no NaN, no inf).
+
+    ``bool(numpy.isfinite(array).all())``; on small arrays (the closed loop's, a few dozen
+    entries) a Python pass over the values, which costs a fraction of numpy's reduction.
+    """
+    if array.size <= _SMALL:
+        return all(map(math.isfinite, array.ravel().tolist()))
+    return bool(np.isfinite(array).all())
+
+
 def as_array(
     value: ArrayLike, name: str, shape: tuple[int | None, ...], *, nonempty: bool = False
 ) -> NDArray[np.float64]:
@@ -233,7 +249,7 @@ def as_array(
         for got, want in zip(arr.shape, shape, strict=True)
     ):
         fail(name, _shape_expectation(shape, nonempty), value, shown=f"shape {arr.shape}")
-    if not np.isfinite(arr).all():
+    if not all_finite(arr):
         fail(name, _shape_expectation(shape, nonempty), value, shown=_shown(arr.tolist()))
     return arr
 

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gutopt import constants
-from gutopt._validation import check_flag, check_integer, check_positive
+from gutopt._validation import all_finite, check_flag, check_integer, check_positive
 from gutopt.arena_init import charger_poses, drive_to_initial_conditions
 from gutopt.geometry import ARENA, Box, check_box, wrap_angle
 from gutopt.placement import random_initial_poses
@@ -226,9 +226,10 @@ def _validate(
     half = 1 / (2 * r)
     limit = constants.MAX_LINEAR_SPEED / r
     two_v, turn = 2 * velocities[0], base * velocities[1]
-    excess = bool(
-        (np.abs(half * (two_v - turn)) > limit).any()
-        or (np.abs(half * (two_v + turn)) > limit).any()
+    # (``True in ... .tolist()``: ``.any()`` without a reduction's overhead)
+    excess = (
+        True in (np.abs(half * (two_v - turn)) > limit).tolist()
+        or True in (np.abs(half * (two_v + turn)) > limit).tolist()
     )
     n_outside = int(np.count_nonzero(outside))
     n_exceeded = int(np.count_nonzero(exceeded))
@@ -416,7 +417,7 @@ class Arena:
             raise ValueError(
                 f"velocities must have shape {self._velocities.shape}, got {vel.shape}"
             )
-        if not np.isfinite(vel).all():
+        if not all_finite(vel):
             raise ValueError("velocities contain NaN or inf")
         self._velocities[...] = vel
 

@@ -76,14 +76,15 @@ def pairwise_min_distance(xy: NDArray[np.float64]) -> float:
     Parameters
     ----------
     xy : numpy.ndarray, shape (2, N)
-        Positions [m].
+        Positions [m] (finite).
     """
     n = xy.shape[1]
     if n < 2:
         return float("inf")
     i, j = _pairs(n)
     x, y = xy[0], xy[1]
-    return float(np.hypot(x[i] - x[j], y[i] - y[j]).min())
+    # min of finite floats in Python: numpy's value, without a reduction's overhead
+    return min(np.hypot(x[i] - x[j], y[i] - y[j]).tolist())
 
 
 @functools.lru_cache(maxsize=16)

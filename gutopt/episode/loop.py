@@ -235,9 +235,11 @@ class PursuitEpisode:
     def _evader_command(self) -> NDArray[np.float64]:
         """Return the evader policy's velocity as a unicycle command (2 x 1); log mode changes."""
         n, poses = self.config.n_pursuers, self._poses
-        velocity = self.evader.velocity(
-            poses[:, n], poses[:, :n], self.arena.time, self.arena.box, self._rng
-        )
+        # The loop's own finite arrays: the policy's trusted fast path where it has one
+        # (the numbers of ``velocity``, tested), else the validating call.
+        fast = getattr(self.evader, "trusted_velocity", None)
+        call = self.evader.velocity if fast is None else fast
+        velocity = call(poses[:, n], poses[:, :n], self.arena.time, self.arena.box, self._rng)
         mode = self.evader.mode
         if not self._modes or self._modes[-1][1] != mode:
             self._modes.append((self.arena.time, mode))

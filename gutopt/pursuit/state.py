@@ -118,12 +118,12 @@ class PursuitState:
             Equal to ``PursuitState(poses[:, :-1], poses[:, -1], evader_velocity, ...)``.
         """
         loose = _loose(box)
-        x, y = poses[0], poses[1]
+        x, y = poses[0].tolist(), poses[1].tolist()  # finite: Python's min/max are numpy's
         if not (
-            (x.min() >= loose.xmin)
-            & (x.max() <= loose.xmax)
-            & (y.min() >= loose.ymin)
-            & (y.max() <= loose.ymax)
+            min(x) >= loose.xmin
+            and max(x) <= loose.xmax
+            and min(y) >= loose.ymin
+            and max(y) <= loose.ymax
         ):
             return cls(
                 poses[:, :-1],

@@ -13,13 +13,18 @@ import pytest
 from gutopt import EpisodeConfig, run_episode
 from gutopt.control import CBPursuit, DecisionFallback, GUTPursuit
 from gutopt.episode import PursuitEpisode
+from gutopt.games import zero_sum
 from gutopt.pursuit import PursuitState
 from gutopt.scenarios import Scenario, default_scenario
 
 
 def _highs_fails(monkeypatch):
-    """Every HiGHS run from now on returns an error status (HighsStatus.kError)."""
+    """Every HiGHS run from now on returns an error status (HighsStatus.kError).
+
+    The 2x2 games' closed form is switched off too, so that every game needs HiGHS.
+    """
     monkeypatch.setattr(highspy.Highs, "run", lambda self: highspy.HighsStatus.kError)
+    monkeypatch.setattr(zero_sum, "solve_2x2", lambda A: None)
 
 
 def test_a_decision_that_fails_keeps_the_decision_in_force(monkeypatch):
