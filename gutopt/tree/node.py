@@ -137,6 +137,8 @@ class GameNode:
                     f"{self}: payoff must be a MatrixGame or an {m}x{n} array of team payoffs "
                     f"(or a callable returning one); {exc}"
                 ) from None
+            if matrix.shape == (m, n):  # labelled at once: the game the relabelling gives
+                return MatrixGame(matrix, None, self.team_strategies, self.adversary_strategies)
             game = MatrixGame(matrix)
         if game.shape != (m, n):
             raise ValueError(
