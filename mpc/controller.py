@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
@@ -365,7 +366,8 @@ class TrackingMPC:
 
     @staticmethod
     def _finite_states(x0: FloatArray) -> FloatArray:
-        if not np.isfinite(x0).all():
+        # (a Python pass over a few states costs less than numpy's isfinite and reduction)
+        if not all(map(math.isfinite, x0.ravel().tolist())):
             raise ValueError(f"state(s) must be finite, got {x0!r}")
         return x0
 
@@ -411,7 +413,7 @@ class TrackingMPC:
                 f"{name} must be None, a scalar or {m} values, got shape {array.shape}"
             )
         # NaN fails both comparisons and +-inf one of them: one pass checks everything.
-        if not ((array >= 0.0) & (array <= cap)).all():
+        if not all(0.0 <= value <= cap for value in array.tolist()):
             raise ValueError(f"{name} must be finite and in [0, {cap}], got {array!r}")
         return array
 
@@ -675,13 +677,14 @@ class TrackingMPC:
             raw = np.where(np.isfinite(raw), raw, 0.0)
         plans = self.model.project(raw, *bounds)
         repredict = ~good | (np.abs(plans - raw).max(axis=(0, 1)) > 1e-12)
-        if not good.all():
+        all_good = False not in good.tolist()  # (good.all(), without a reduction's overhead)
+        if not all_good:
             shifted = ~good & was_warm
             plans[:, :, shifted] = guess[:, :, shifted]
             plans[:, :, ~good & ~was_warm] = 0.0
             out.cost = np.where(good, out.cost, np.where(shifted, out.cost_guess, np.nan))
             out.stationarity = np.where(good, out.stationarity, np.nan)
-        if repredict.any():  # fallbacks and plans nudged into the bounds
+        if True in repredict.tolist():  # fallbacks and plans nudged into the bounds
             out.states[:, :, repredict] = self.model.rollout(
                 x0[:, repredict], plans[:, :, repredict]
             )
@@ -715,7 +718,7 @@ class TrackingMPC:
         store[:, size : 2 * size] = out.lam_x.T
         store[:, 2 * size :] = out.lam_g.T
         multipliers = store[:, size:]
-        if not good.all() or not np.isfinite(multipliers).all():
+        if False in good.tolist() or not np.isfinite(multipliers).all():
             multipliers[...] = np.where(good[:, None] & np.isfinite(multipliers), multipliers, 0.0)
         self._warm.store(ids, store)
 

@@ -461,7 +461,7 @@ def _assign(
         prev_total = float(cost[rows, prev].sum())
         gain_needed = max(settings.reassign_threshold, settings.reassign_fraction * prev_total)
         if prev_total - best_total <= gain_needed:
-            chosen, kept = prev, not np.array_equal(prev, best)
+            chosen, kept = prev, prev.tolist() != best.tolist()  # (np.array_equal, cheaper)
     travel = cost[rows, chosen]
     return SlotAssignment(
         assignment=chosen,

@@ -100,3 +100,39 @@ def test_tactic_fast_paths_equal_the_validating_tactics():
             assert x.status == y.status
             for name in ("reference_points", "headings", "capture_times"):
                 assert getattr(x, name).tobytes() == getattr(y, name).tobytes()
+
+
+def test_fast_tactic_defers_the_command_without_changing_a_bit():
+    import pickle
+
+    from gutopt.control.controllers.base import DeferredTacticCommand, fast_tactic
+    from gutopt.pursuit import TacticCommand
+
+    rng = np.random.default_rng(3)
+    for k in range(40):
+        p = rng.uniform(-1.4, 1.4, (2, 5))
+        q = rng.uniform(-1.4, 1.4, (2, 5))
+        v = rng.normal(0.0, 0.08, (2, 5)) * (k % 3 > 0)  # static targets too (CB falls back)
+        for tactic in ("cb", "pp"):
+            eager = (
+                constant_bearing_command(p, q, v, 0.126, ARENA, STATIC_SPEED)
+                if tactic == "cb"
+                else pure_pursuit_command(p, q, v, 0.126)
+            )
+            fast = fast_tactic(tactic, p, q, v, 0.126, ARENA)
+            assert isinstance(fast, DeferredTacticCommand) and fast.tactic == tactic
+            assert fast.reference_points.tobytes() == eager.reference_points.tobytes()
+            assert "headings" not in vars(fast)  # not computed until read
+            p += 1.0  # the caller's arrays change after the call: the command does not
+            q *= 2.0
+            v[:] = 0.0
+            assert fast.status == eager.status
+            for name in ("headings", "capture_times"):
+                assert getattr(fast, name).tobytes() == getattr(eager, name).tobytes()
+            plain = pickle.loads(pickle.dumps(fast))
+            assert type(plain) is TacticCommand and plain.status == eager.status
+            assert plain.headings.tobytes() == eager.headings.tobytes()
+            assert repr(fast) == repr(fast.eager())
+            p -= 1.0
+            q /= 2.0
+            v = rng.normal(0.0, 0.08, (2, 5)) * (k % 3 > 0)

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Protocol
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -12,7 +12,12 @@ from numpy.typing import NDArray
 from gutopt.control.controllers.records import DecisionFailure, DecisionRecord
 from gutopt.geometry import ARENA, Box
 from gutopt.pursuit import PursuitState, TacticCommand
-from gutopt.pursuit.tactics import STATIC_SPEED, constant_bearing_command, pure_pursuit_command
+from gutopt.pursuit.tactics import (
+    STATIC_SPEED,
+    constant_bearing_command,
+    pure_pursuit_command,
+    tactic_points,
+)
 
 __all__ = ["TACTIC_BOX", "PursuitCommand", "PursuitController", "fast_tactic"]
 
@@ -71,6 +76,55 @@ class PursuitController(Protocol):
         ...
 
 
+#: The fields of a :class:`TacticCommand` a deferred one computes when first read.
+_DEFERRED = ("headings", "capture_times", "status")
+
+
+class DeferredTacticCommand(TacticCommand):
+    """A :class:`TacticCommand` whose headings, capture times and statuses wait until read.
+
+    :func:`fast_tactic`'s answer: the closed loop steers at the reference points only, so the
+    rest of the command (arctangents, capture times, one status per pursuer) is computed on
+    first access, from copies of the inputs taken at creation: the numbers the eager command
+    has (tested). Pickles, compares and prints as the eager command.
+    """
+
+    def __init__(
+        self, tactic: str, reference_points: NDArray[np.float64], full: Callable[[], TacticCommand]
+    ) -> None:
+        object.__setattr__(self, "tactic", tactic)
+        object.__setattr__(self, "reference_points", reference_points)
+        object.__setattr__(self, "_full", full)
+
+    def __getattr__(self, name: str) -> Any:
+        # Only called for attributes not set yet: the deferred fields before their first use.
+        full = self.__dict__.get("_full")
+        if name not in _DEFERRED or full is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        command = full()
+        for field_name in _DEFERRED:
+            object.__setattr__(self, field_name, getattr(command, field_name))
+        object.__setattr__(self, "_full", None)
+        return getattr(command, name)
+
+    def eager(self) -> TacticCommand:
+        """Return the same command as a plain :class:`TacticCommand` (every field computed)."""
+        return TacticCommand(**{f.name: getattr(self, f.name) for f in fields(TacticCommand)})
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, DeferredTacticCommand):
+            other = other.eager()
+        return self.eager() == other
+
+    __hash__ = None  # type: ignore[assignment]  # (as the eager command's: arrays)
+
+    def __repr__(self) -> str:
+        return repr(self.eager())
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (TacticCommand, tuple(getattr(self, f.name) for f in fields(TacticCommand)))
+
+
 def fast_tactic(
     tactic: str,
     pursuer_positions: NDArray[np.float64],
@@ -85,9 +139,21 @@ def fast_tactic(
     :func:`gutopt.pursuit.tactic_command`, without re-validating arrays taken from a
     :class:`PursuitState` or a formation plan (``targets`` and ``target_velocities`` have
     one column per pursuer). ``tactic`` is ``"cb"`` or ``"pp"``.
+
+    The answer is a :class:`DeferredTacticCommand`: its reference points are
+    :func:`~gutopt.pursuit.tactics.tactic_points`' (the same numbers as the full command's,
+    tested), the other fields are computed when first read.
     """
+    p, q, v = pursuer_positions.copy(), targets.copy(), target_velocities.copy()
+    points = tactic_points(tactic, p, q, v, pursuer_speed, box)
     if tactic == "cb":
-        return constant_bearing_command(
-            pursuer_positions, targets, target_velocities, pursuer_speed, box, STATIC_SPEED
-        )
-    return pure_pursuit_command(pursuer_positions, targets, target_velocities, pursuer_speed)
+
+        def full() -> TacticCommand:
+            return constant_bearing_command(p, q, v, pursuer_speed, box, STATIC_SPEED)
+
+    else:
+
+        def full() -> TacticCommand:
+            return pure_pursuit_command(p, q, v, pursuer_speed)
+
+    return DeferredTacticCommand(tactic, points, full)
