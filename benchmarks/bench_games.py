@@ -64,12 +64,25 @@ def zero_sum_cases(quick: bool) -> list[Case]:
             cases.append(
                 Case(
                     name=f"solve_zero_sum {k}x{k} [{backend}]",
-                    run=lambda A=A, b=backend: solve_zero_sum(A, backend=b),
+                    # the LP (a 2x2 game would otherwise take the closed form)
+                    run=lambda A=A, b=backend: solve_zero_sum(A, backend=b, closed_form=False),
                     baseline=lambda A=A: naive_zero_sum(A),
                     baseline_name="naive linprog",
                     repeats=repeats,
                 )
             )
+    # 2x2 by formula (a mixed game and a saddle point) against the HiGHS LP of the same game
+    two = {"mixed": [[3.0, -1.0], [-2.0, 1.0]], "saddle": [[3.0, 1.0], [4.0, 2.0]]}
+    for label, A in ((k, np.array(v)) for k, v in two.items()):
+        cases.append(
+            Case(
+                name=f"solve_zero_sum 2x2 closed form ({label})",
+                run=lambda A=A: solve_zero_sum(A),
+                baseline=lambda A=A: solve_zero_sum(A, backend="highspy", closed_form=False),
+                baseline_name="the same with the HiGHS LP",
+                repeats=100 if quick else 2000,
+            )
+        )
     return cases
 
 
