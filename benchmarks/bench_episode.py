@@ -2,6 +2,7 @@
 
     python benchmarks/bench_episode.py            # 5 repeats per variant
     python benchmarks/bench_episode.py --quick    # 2 repeats, shorter episodes
+    python benchmarks/bench_episode.py --against DIR   # this checkout vs the package in DIR
 
 Every 5v1 variant runs the same scenario (the paper's 5v1 poses, ratio 1.05) for a fixed
 number of steps (the sum rule with a 1 um threshold keeps capture from ending them); the
@@ -14,14 +15,24 @@ closed loop ran before it compiled its solver; the answers are the same to the l
 and the Robotarium-style PP with the proportional law. "batched" steps 10 episodes
 together (:class:`gutopt.episode.EpisodeBatch`, as the sweeps do) and counts every
 episode's steps.
+
+``--against DIR`` compares this checkout with another one (e.g. ``git archive main gutopt
+mpc safety experiments | tar -x -C DIR``) on the default 5v1 and the 19v1 episode: rounds
+of one subprocess per checkout, alternating, each running the same seeds. Per round it
+prints both steps/s (wall clock) and CPU steps/s (``time.process_time``: on a machine other
+jobs load, the time the process was actually running, so far steadier than the wall clock),
+then the medians of the per-round ratios.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import statistics
+import subprocess
+import sys
 import time
 from dataclasses import replace
 
@@ -75,11 +86,66 @@ def measure(steps: int, repeats: int, **kwargs: object) -> tuple[float, dict[str
     return rate, median_share, 1e6 / rate
 
 
+# Run in a subprocess with the checkout under test first on sys.path: per team size, the
+# median wall and CPU steps/s over the seeds (the default episode's configuration above).
+_PAIRED = """
+import json, statistics, sys, time
+from gutopt.episode import EpisodeConfig, run_episode
+steps, seeds = int(sys.argv[1]), int(sys.argv[2])
+out = {}
+for n in (5, 19):
+    base = dict(n_pursuers=n, speed_ratio=1.05, max_steps=steps, capture_rule="sum",
+                capture_distance=1e-6)
+    if n != 5:
+        base["initial_poses"] = "random"
+    run_episode(EpisodeConfig(seed=99, **dict(base, max_steps=30)))  # build and load once
+    wall, cpu = [], []
+    for seed in range(seeds):
+        start = time.process_time()
+        result = run_episode(EpisodeConfig(seed=seed, **base))
+        cpu.append(result.steps / (time.process_time() - start))
+        wall.append(result.steps_per_second)
+    out[n] = (statistics.median(wall), statistics.median(cpu))
+print(json.dumps(out))
+"""
+
+
+def paired(against: str, rounds: int, steps: int, seeds: int) -> None:
+    """Alternate subprocesses of the package in ``against`` and of this checkout."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    print(f"python {platform.python_version()}, load {os.getloadavg()}")
+    print(f"baseline {against} vs this checkout {here}: {rounds} rounds, {seeds} x {steps} steps")
+    ratios: dict[str, list[float]] = {}
+    for r in range(rounds):
+        rates = {}
+        for label, path in (("baseline", against), ("this", here)):
+            env = dict(os.environ, PYTHONPATH=path)
+            command = [sys.executable, "-c", _PAIRED, str(steps), str(seeds)]
+            text = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
+            rates[label] = json.loads(text.stdout.strip().splitlines()[-1])
+        for n in ("5", "19"):
+            (bw, bc), (tw, tc) = rates["baseline"][n], rates["this"][n]
+            ratios.setdefault(f"{n} wall", []).append(tw / bw)
+            ratios.setdefault(f"{n} cpu", []).append(tc / bc)
+            print(
+                f"round {r}: {n:>2}v1  wall {bw:6.0f} -> {tw:6.0f} steps/s ({tw / bw:.3f}x)   "
+                f"cpu {bc:6.0f} -> {tc:6.0f} steps/s ({tc / bc:.3f}x)   "
+                f"load {os.getloadavg()[0]:.2f}"
+            )
+    for key, values in ratios.items():
+        print(f"median ratio {key:8s} {statistics.median(values):.3f}x  ({len(values)} rounds)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2 repeats of 300 steps")
+    parser.add_argument("--against", metavar="DIR", help="compare with the package in DIR")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of --against (5)")
     args = parser.parse_args()
     steps, repeats = (300, 2) if args.quick else (900, 5)
+    if args.against:
+        paired(args.against, args.rounds, steps, 3 if args.quick else repeats)
+        return
     print(f"python {platform.python_version()}, {os.cpu_count()} cores, load {os.getloadavg()}")
     print(f"{steps} steps x {repeats} seeds per variant (median)\n")
     header = (

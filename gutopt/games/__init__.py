@@ -1,6 +1,7 @@
 """Two-player matrix games solved exactly as linear programs (HiGHS).
 
-- :func:`solve_zero_sum`: value and both optimal strategies of a zero-sum game (one LP).
+- :func:`solve_zero_sum`: value and both optimal strategies of a zero-sum game (one LP; a
+  2x2 game with a unique equilibrium in closed form, :mod:`gutopt.games.closed_form`).
 - :func:`nash_equilibria`: all equilibria of a nondegenerate bimatrix game by support
   enumeration (one LP per support pair), with a ``degenerate`` flag otherwise (and a
   capped list with a :class:`DegenerateGameWarning` on games with too many).
