@@ -18,7 +18,6 @@ to the bit (tested), with the per-step arithmetic vectorised over the environmen
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -35,6 +34,7 @@ from gutopt.pursuit.evaders import (
     InfiltrateSettings,
     ReactiveEvader,
     SwitchingEvader,
+    heading_units,
     slide_off_walls,
 )
 
@@ -232,15 +232,6 @@ class BatchedEvader:
         return (s.speed * factor)[:, None] * directions
 
 
-@functools.lru_cache(maxsize=8)
-def _heading_units(n_headings: int) -> NDArray[np.float64]:
-    """Return the escape candidates' unit vectors (2, n), as the policy computes them."""
-    angles = 2.0 * np.pi * np.arange(n_headings) / n_headings
-    units = np.vstack((np.cos(angles), np.sin(angles)))
-    units.setflags(write=False)
-    return units
-
-
 def _infiltrate(
     position: NDArray[np.float64],
     pursuers: NDArray[np.float64],
@@ -291,7 +282,7 @@ def _escape(
 ) -> NDArray[np.float64]:
     """:func:`gutopt.pursuit.evaders.escape_direction` of k evaders at once, (k, 2)."""
     esc = settings.escape
-    units = _heading_units(esc.n_headings)
+    units = heading_units(esc.n_headings)
     pts = position[:, :, None] + settings.speed * esc.lookahead * units  # (k, 2, H)
     if pursuers.shape[2]:
         diff = pts[:, :, :, None] - pursuers[:, :, None, :]  # (k, 2, H, n)

@@ -107,19 +107,7 @@ def solve_zero_sum(A: ArrayLike, *, backend: str = "auto", closed_form: bool = T
             f"LP value {lp_value:.12g}, row worst case {float((x @ a).min()):.12g}, column worst "
             f"case {float((a @ y).max()):.12g}, tolerance {tol:.3g}"
         )
-    return Equilibrium(
-        row_strategy=x,
-        col_strategy=y,
-        row_value=value,
-        col_value=-value,
-        status=sol.status,
-        solve_time=time.perf_counter() - start,
-        method="zero-sum-lp",
-        degenerate=False,
-        row_tol=tol,
-        col_tol=tol,
-        backend=sol.backend,
-    )
+    return _certified(x, y, value, tol, sol.status, start, "zero-sum-lp", sol.backend)
 
 
 def _closed_form(a: np.ndarray, start: float) -> Equilibrium | None:
@@ -138,16 +126,30 @@ def _closed_form(a: np.ndarray, start: float) -> Equilibrium | None:
     col_regret = value - float(xa.min())
     if not (row_regret <= tol and col_regret <= tol and abs(formula_value - value) <= tol):
         return None
+    return _certified(x, y, value, tol, LPStatus.OPTIMAL, start, "zero-sum-2x2", "closed-form")
+
+
+def _certified(
+    x: np.ndarray,
+    y: np.ndarray,
+    value: float,
+    tol: float,
+    status: LPStatus,
+    start: float,
+    method: str,
+    backend: str,
+) -> Equilibrium:
+    """Return the certified zero-sum equilibrium ``(x, y)`` of row value ``value``."""
     return Equilibrium(
         row_strategy=x,
         col_strategy=y,
         row_value=value,
         col_value=-value,
-        status=LPStatus.OPTIMAL,
+        status=status,
         solve_time=time.perf_counter() - start,
-        method="zero-sum-2x2",
+        method=method,
         degenerate=False,
         row_tol=tol,
         col_tol=tol,
-        backend="closed-form",
+        backend=backend,
     )

@@ -367,8 +367,14 @@ def infiltrate_direction(
 
 
 @functools.lru_cache(maxsize=8)
-def _heading_units(n_headings: int) -> NDArray[np.float64]:
-    """Return the escape candidates' unit vectors (2, n), at angles ``2 pi k / n`` (read-only)."""
+def heading_units(n_headings: int) -> NDArray[np.float64]:
+    """Return the escape candidates' unit vectors (2, n), at angles ``2 pi k / n`` (read-only).
+
+    Parameters
+    ----------
+    n_headings : int
+        Number of candidate headings, evenly spaced from 0 rad.
+    """
     angles = 2.0 * np.pi * np.arange(n_headings) / n_headings
     units = np.vstack((np.cos(angles), np.sin(angles)))
     units.setflags(write=False)
@@ -408,7 +414,7 @@ def escape_direction(
     """
     e = np.asarray(evader_position, dtype=float)
     p = np.asarray(pursuer_positions, dtype=float).reshape(2, -1)
-    units = _heading_units(settings.n_headings)
+    units = heading_units(settings.n_headings)
     pts = e[:, None] + speed * settings.lookahead * units
     if p.shape[1]:
         diff = pts[:, :, None] - p[:, None, :]
