@@ -48,7 +48,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from safety.barriers import UnicycleBarrier
-from safety.constraints import OCTAGON_FACE, boundary_bounds
+from safety.constraints import OCTAGON_FACE, boundary_bounds, boundary_corners
 from safety.pairs import binding_candidates, pair_indices, pair_terms
 from safety.polygon import ROBOT_NORMALS, polygon_projection
 from safety.wheels import _wheel_entries, wheel_row_bound
@@ -144,11 +144,7 @@ class BatchedUnicycleBarrier:
             if first.wheel_limits is None
             else wheel_row_bound(first.wheel_limits, self.solver_settings.feasibility_tol)
         )
-        self._corners: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
-        if settings.boundary is not None:
-            xmin, xmax, ymin, ymax = settings.boundary
-            r = 0.5 * settings.safety_radius
-            self._corners = (np.array([xmin + r, ymin + r]), np.array([xmax - r, ymax - r]))
+        self._corners = boundary_corners(settings.boundary, settings.safety_radius)
         self._n: int | None = None
         self.last_report: BatchReport | None = None
 

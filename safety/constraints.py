@@ -33,6 +33,31 @@ OCTAGON_FACE = float(np.cos(np.pi / 8.0))
 _S = float(np.sqrt(0.5))
 
 
+def boundary_corners(
+    boundary: tuple[float, float, float, float] | None, safety_radius: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """Return the corners of the box the boundary rows keep robots in (None: no boundary).
+
+    Parameters
+    ----------
+    boundary : tuple of float or None
+        ``(xmin, xmax, ymin, ymax)`` of the arena [m].
+    safety_radius : float
+        Centre distance ``Ds`` [m]; the box is shrunk by ``Ds / 2``.
+
+    Returns
+    -------
+    tuple of numpy.ndarray or None
+        ``(xmin + r, ymin + r)`` and ``(xmax - r, ymax - r)`` with ``r = Ds / 2`` [m], the
+        corners :func:`boundary_bounds` takes.
+    """
+    if boundary is None:
+        return None
+    xmin, xmax, ymin, ymax = boundary
+    r = 0.5 * safety_radius
+    return np.array([xmin + r, ymin + r]), np.array([xmax - r, ymax - r])
+
+
 def boundary_bounds(
     points: NDArray[np.float64],
     low_corner: NDArray[np.float64],

@@ -46,7 +46,12 @@ from safety.backends import (
     max_row_violation,
 )
 from safety.budget import WorkBudget
-from safety.constraints import OCTAGON_FACE, ConstraintLayout, boundary_bounds
+from safety.constraints import (
+    OCTAGON_FACE,
+    ConstraintLayout,
+    boundary_bounds,
+    boundary_corners,
+)
 from safety.fallback import RowSet, solve_relaxed
 from safety.pairs import binding_candidates, pair_indices, pair_lhs, pair_terms, with_margin
 from safety.polygon import ROBOT_NORMALS, polygon_projection
@@ -188,11 +193,7 @@ class BarrierEngine:
         # Screening bounds are computed without the wheel rows; those only shrink the
         # feasible set, so the bounds (and the prescale check at the answer) stay valid.
         self._verify = solver_settings.prune_pairs and not settings.octagon
-        self._corners: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
-        if settings.boundary is not None:
-            xmin, xmax, ymin, ymax = settings.boundary
-            r = 0.5 * settings.safety_radius
-            self._corners = (np.array([xmin + r, ymin + r]), np.array([xmax - r, ymax - r]))
+        self._corners = boundary_corners(settings.boundary, settings.safety_radius)
         self._n: int | None = None
         if self.pinned is not None:
             self._reset(self.pinned)
