@@ -76,6 +76,17 @@ def _crossing_step(x, target, unicycle, d):
     return np.vstack([c * dxi[0] + s * dxi[1], (-s * dxi[0] + c * dxi[1]) / d])
 
 
+def _rps_optimum(v2, ref_f, name, nominal, x):
+    """daqp's exact optimum (2, N) of the QP rps's ``ref_f`` builds on (nominal, x), as point
+    velocities; V2's asymmetric first octagon face made symmetric (the documented difference)."""
+    with Capture(v2, "_solve_qp", _v2_problem) as cap:
+        ref_f(nominal.copy(), x.copy())
+    P, q, G, h = cap.problems[0]
+    if name in ("create_si_barrier_certificate", "create_uni_barrier_certificate"):
+        h = symmetric_octagon(G, h, 0.2)
+    return tight_qp(P, q, G, h).reshape(-1, 2).T
+
+
 @pytest.mark.parametrize("n", [5, 20])
 @pytest.mark.parametrize("name", V2_NAMES)
 def test_closed_loop_matches_rps_qp_on_every_path(v2, name, n):
@@ -91,12 +102,7 @@ def test_closed_loop_matches_rps_qp_on_every_path(v2, name, n):
     for _ in range(110):
         nominal = _crossing_step(x, -start, unicycle, d)
         before = (nominal.copy(), x.copy())
-        with Capture(v2, "_solve_qp", _v2_problem) as cap:
-            ref_f(nominal.copy(), x.copy())
-        P, q, G, h = cap.problems[0]
-        if name in ("create_si_barrier_certificate", "create_uni_barrier_certificate"):
-            h = symmetric_octagon(G, h, 0.2)
-        ref = tight_qp(P, q, G, h).reshape(-1, 2).T
+        ref = _rps_optimum(v2, ref_f, name, nominal, x)
         out = f(nominal, x)
         assert np.array_equal(nominal, before[0]) and np.array_equal(x, before[1])
         got = uni_to_si(out, x, d) if unicycle else out
@@ -129,12 +135,7 @@ def test_perturbed_sequences_match_rps_qp(v2, name, kind):
             x = points(rng, n, kind, spacing=0.16)
             nominal = nominal_si(rng, x, kind)
         for _ in range(6):
-            with Capture(v2, "_solve_qp", _v2_problem) as cap:
-                ref_f(nominal.copy(), x.copy())
-            P, q, G, h = cap.problems[0]
-            if name in ("create_si_barrier_certificate", "create_uni_barrier_certificate"):
-                h = symmetric_octagon(G, h, 0.2)
-            ref = tight_qp(P, q, G, h).reshape(-1, 2).T
+            ref = _rps_optimum(v2, ref_f, name, nominal, x)
             out = f(nominal, x)
             got = uni_to_si(out, x, d) if unicycle else out
             assert np.abs(got - ref).max() <= TOL
