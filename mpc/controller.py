@@ -18,6 +18,7 @@ from mpc.models import RobotModel, SingleIntegratorModel, UnicycleModel
 from mpc.reference import Reference, as_reference, moving_positions
 from mpc.settings import MPCSettings
 from mpc.solution import STATUS_ORDER, BatchSolution, MPCSolution, SolveStatus
+from mpc.steady import RowBounds, SteadyBatch
 from mpc.terminal import single_integrator_terminal_cost, unicycle_terminal_cost
 from mpc.transcription import Transcription, transcribe
 from mpc.warm import WarmStarts
@@ -143,9 +144,15 @@ class TrackingMPC:
         self._n_rows_stage = self._g_rows.shape[0]
         self._dims = (n, nu, self.model.nx)
         self._steps = np.arange(n + 1) * self.settings.dt
+        self._zero_steps = np.zeros((1, n + 1, 1))  # 0 * t_k of a fixed reference point
+        self._checked_ids: tuple[Hashable, ...] = ()  # the last ids found valid (see _ids)
         # The last call's limits and the bounds computed from them (see _bounds).
         self._bounds_key: bytes | None = None
         self._bounds_value: tuple[_Bounds, tuple[FloatArray, FloatArray]] | None = None
+        self._row_bounds: RowBounds | None = None  # the same bounds as rows (mpc.steady)
+        self._steady = SteadyBatch(
+            self._g_rows, self._dims, self.settings.tolerance, (_OPTIMAL, _ITERATION_LIMIT)
+        )
 
     def _terminal_cost(self) -> FloatArray:
         raise NotImplementedError
@@ -336,20 +343,23 @@ class TrackingMPC:
         if p.shape == (2, n + 1, m):
             if velocities is not None:
                 raise ValueError("velocities must be None with trajectory positions (2, N+1, M)")
-            refs = p
+            refs = finite = p
+        elif p.shape == (2, m) and velocities is None:
+            # p + 0 * t_k, the fixed point's values as ``Reference.moving`` would give them
+            refs = p[:, None, :] + self._zero_steps
+            finite = p  # (p + 0 is finite where p is)
         elif p.shape == (2, m):
-            if velocities is None:
-                v = np.zeros((2, m))
-            else:
-                v = as_numeric_array(velocities, "velocities")
-                if v.shape != (2, m):
-                    raise ValueError(f"velocities must have shape (2, {m}), got shape {v.shape}")
+            v = as_numeric_array(velocities, "velocities")
+            if v.shape != (2, m):
+                raise ValueError(f"velocities must have shape (2, {m}), got shape {v.shape}")
             refs = p[:, None, :] + v[:, None, :] * self._steps[None, :, None]
+            finite = refs
         else:
             raise ValueError(
                 f"positions must have shape (2, {m}) or (2, {n + 1}, {m}), got shape {p.shape}"
             )
-        if not np.isfinite(refs).all():
+        # (a Python pass over a few numbers costs less than numpy's isfinite and reduction)
+        if not all(map(math.isfinite, finite.ravel().tolist())):
             raise ValueError(f"positions and velocities must be finite, got {p!r}, {velocities!r}")
         robot_ids = self._ids(ids, m)
         x0 = self._finite_states(x)
@@ -371,10 +381,13 @@ class TrackingMPC:
             raise ValueError(f"state(s) must be finite, got {x0!r}")
         return x0
 
-    @staticmethod
-    def _ids(ids: Sequence[Hashable] | None, m: int) -> tuple[Hashable, ...]:
+    def _ids(self, ids: Sequence[Hashable] | None, m: int) -> tuple[Hashable, ...]:
         if ids is None:
-            return tuple(range(m))
+            ids = tuple(range(m))
+        # A closed loop passes the same tuple every step: checked once.
+        checked = self._checked_ids
+        if len(checked) == m and (ids is checked or (type(ids) is tuple and ids == checked)):
+            return checked
         if isinstance(ids, str | bytes) or not isinstance(ids, Sequence | np.ndarray):
             raise ValueError(
                 f"ids must be a sequence of {m} distinct hashable robot ids, got {ids!r}"
@@ -388,6 +401,7 @@ class TrackingMPC:
             check_hashable(robot, "ids entries")
         if len(set(robot_ids)) != m:
             raise ValueError(f"ids must be distinct, got {list(robot_ids)!r}")
+        self._checked_ids = robot_ids
         return robot_ids
 
     def _call_limits(
@@ -465,6 +479,7 @@ class TrackingMPC:
             bounds = self.model.input_bounds(v_lim, w_lim)
             self._bounds_value = (bounds, self.model.solver_box(bounds[0], bounds[1]))
             self._bounds_key = key
+            self._row_bounds = None
         bounds, box = self._bounds_value
         return bounds, box, key
 
@@ -498,7 +513,7 @@ class TrackingMPC:
             )
         if previous is not None:  # shift by one step, repeat the last input
             stored = previous.T
-            inputs = stored[:size].reshape(nu, n, -1)
+            inputs = previous[:, :size].reshape(-1, n, nu).transpose(2, 1, 0)
             guess[:, :-1, hot] = inputs[:, 1:]
             guess[:, -1, hot] = inputs[:, -1]
             u_prev[:, hot] = inputs[:, 0]
@@ -519,6 +534,10 @@ class TrackingMPC:
         model = self.model
         bounds, solver_box, key = self._bounds(v_lim, w_lim)
         previous, warm = self._warm.lookup(ids)
+        if warm is None and previous is not None:
+            steady = self._solve_steady(x0, refs, ids, previous, bounds, solver_box, key)
+            if steady is not None:
+                return steady
         guess, lam_x, lam_g, u_prev = self._guess(x0, refs, previous, warm, v_lim, w_lim)
         guess = model.project(guess, *bounds)
 
@@ -547,31 +566,100 @@ class TrackingMPC:
         (CasADi errors, ``MemoryError``, ...): that is a failed solve, answered by the
         documented fallback, never an exception on the command path.
         """
-        n, nu, nx = self._dims
+        n, nu, _ = self._dims
         m = x0.shape[1]
         try:
             # Solver layout (one row per robot): U = (u_0, u_1, ...), P = (x_0, r_0..r_N,
             # u_prev).
             work = self._workspace(m)
-            u_init, params, lbx, ubx, lbg, ubg, lam_x0, lam_g0 = work.inputs
-            u_init.reshape(m, n, nu)[:] = guess.T
-            params[:, :nx] = x0.T
-            params[:, nx : nx + 2 * (n + 1)] = refs.T.reshape(m, 2 * (n + 1))
-            params[:, nx + 2 * (n + 1) :] = u_prev.T
-            if self._written_bounds.get(m) != key:
-                self._written_bounds.pop(m, None)
-                lbx.reshape(m, n, nu)[:] = solver_box[0].T[:, None, :]
-                ubx.reshape(m, n, nu)[:] = solver_box[1].T[:, None, :]
-                if self._n_rows_stage:
-                    lbg.reshape(m, n, -1)[:] = bounds[2].T[:, None, :]
-                    ubg.reshape(m, n, -1)[:] = bounds[3].T[:, None, :]
-                self._written_bounds[m] = key
+            work.inputs[0].reshape(m, n, nu)[:] = guess.T
+            self._write_problem(work, x0, refs, u_prev.T, bounds, solver_box, key)
             if self._n_rows_stage:
-                lam_g0[:] = lam_g.T
-            lam_x0[:] = lam_x.T
+                work.inputs[7][:] = lam_g.T
+            work.inputs[6][:] = lam_x.T
             return work if work() else None
         except Exception:
             return None
+
+    def _write_problem(
+        self,
+        work: Workspace,
+        x0: FloatArray,
+        refs: FloatArray,
+        u_prev: FloatArray,
+        bounds: _Bounds,
+        solver_box: tuple[FloatArray, FloatArray],
+        key: bytes,
+    ) -> None:
+        """Write a batch's parameters (and its bounds, when they changed) into ``work``.
+
+        ``u_prev`` holds the previous inputs as rows ``(M, nu)``.  Solver layout, one row
+        per robot: U = (u_0, u_1, ...), P = (x_0, r_0..r_N, u_prev).
+        """
+        n, nu, nx = self._dims
+        m = x0.shape[1]
+        _, params, lbx, ubx, lbg, ubg, _, _ = work.inputs
+        params[:, :nx] = x0.T
+        params[:, nx : nx + 2 * (n + 1)] = refs.T.reshape(m, 2 * (n + 1))
+        params[:, nx + 2 * (n + 1) :] = u_prev
+        if self._written_bounds.get(m) != key:
+            self._written_bounds.pop(m, None)
+            lbx.reshape(m, n, nu)[:] = solver_box[0].T[:, None, :]
+            ubx.reshape(m, n, nu)[:] = solver_box[1].T[:, None, :]
+            if self._n_rows_stage:
+                lbg.reshape(m, n, -1)[:] = bounds[2].T[:, None, :]
+                ubg.reshape(m, n, -1)[:] = bounds[3].T[:, None, :]
+            self._written_bounds[m] = key
+
+    def _solve_steady(
+        self,
+        x0: FloatArray,
+        refs: FloatArray,
+        ids: tuple[Hashable, ...],
+        previous: FloatArray,
+        bounds: _Bounds,
+        solver_box: tuple[FloatArray, FloatArray],
+        key: bytes,
+    ) -> tuple[BatchSolution, Workspace | None] | None:
+        """Solve a batch whose robots are all warm (:mod:`mpc.steady`); None: not done.
+
+        None only when the solver could not be prepared (then the general path solves
+        the batch from scratch); once evaluated, an answer the steady path does not take
+        goes to the general checks with this guess and evaluation.
+        """
+        n, nu, nx = self._dims
+        m = x0.shape[1]
+        try:
+            work = self._workspace(m)
+            rows = self._row_bounds
+            if rows is None:
+                rows = self._row_bounds = RowBounds.of(bounds, solver_box, _BOUND_SLACK, n)
+            u_prev = self._steady.write_guess(work, previous, rows)
+            self._write_problem(work, x0, refs, u_prev, bounds, solver_box, key)
+        except Exception:
+            return None
+        start = time.perf_counter()
+        done = work()
+        elapsed = time.perf_counter() - start
+        accepted = self._steady.accept(work, rows) if done else None
+        if accepted is None:
+            guess = work.inputs[0].reshape(m, n, nu).T.copy()
+            evaluated = work if done else None
+            was_warm = np.ones(m, dtype=bool)
+            batch = self._results(x0, ids, evaluated, guess, was_warm, bounds, solver_box, elapsed)
+            return batch, evaluated
+        plans, store, codes, cost, stationarity = accepted
+        self._warm.store(ids, store)
+        batch = BatchSolution(
+            u0=plans[:, 0, :].T.copy(),
+            inputs=plans.T,
+            predicted_states=work.outputs[3].reshape(m, n + 1, nx).T.copy(),
+            codes=codes,
+            cost=cost,
+            stationarity=stationarity,
+            solve_time=elapsed,
+        )
+        return batch, work
 
     def _results(
         self,
@@ -709,12 +797,12 @@ class TrackingMPC:
     ) -> None:
         """Keep each robot's plan and multipliers (zero where failed or not finite).
 
-        Stores one row per robot: (plan (nu, N) row-major, lam_x, lam_g).
+        Stores one row per robot: (plan (N, nu) row-major, lam_x, lam_g).
         """
         m = len(ids)
         size = out.lam_x.shape[0]
         store = np.empty((m, 2 * size + out.lam_g.shape[0]))
-        store[:, :size] = out.inputs.transpose(2, 0, 1).reshape(m, size)
+        store[:, :size] = out.inputs.transpose(2, 1, 0).reshape(m, size)
         store[:, size : 2 * size] = out.lam_x.T
         store[:, 2 * size :] = out.lam_g.T
         multipliers = store[:, size:]

@@ -1,7 +1,7 @@
 """Warm starts per robot id: one row per robot, and the last batch's rows as one block.
 
-A robot's warm start is one row ``(plan (nu, N) row-major, lam_x, lam_g)`` of the batch it
-was last solved in (the previous input of the rate cost is the plan's column 0).  The rows
+A robot's warm start is one row ``(plan (N, nu) row-major, lam_x, lam_g)`` of the batch it
+was last solved in (the previous input of the rate cost is the plan's first input).  The rows
 are kept in a dict by robot id, so any id set can be solved in any order; and, because a
 closed loop solves the same ids in the same order every step, the last batch's rows are
 also kept as the one ``(M, row)`` array they were written in: when the next batch has the
