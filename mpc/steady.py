@@ -121,10 +121,19 @@ class SteadyBatch:
         """``G u_k`` ``(M, N, ng)`` of plans ``(M, N, nu)`` (the model's ``rows``, as rows)."""
         return plans[:, :, 0:1] * self._g0 + plans[:, :, 1:2] * self._g1
 
-    def project(self, plans: FloatArray, bounds: RowBounds) -> FloatArray:
-        """Apply the model's ``project`` to plans ``(M, N, nu)``: clip the box, scale to rows."""
-        u = np.minimum(np.maximum(plans, bounds.lbu), bounds.ubu)
-        return self._scale(u, np.abs(self.rows(u)), bounds)
+    def project(
+        self, plans: FloatArray, bounds: RowBounds, out: FloatArray | None = None
+    ) -> FloatArray:
+        """Apply the model's ``project`` to plans ``(M, N, nu)``: clip the box, scale to rows.
+
+        With ``out`` (which may be ``plans``) the result is written there and returned.
+        """
+        u = np.minimum(np.maximum(plans, bounds.lbu, out=out), bounds.ubu, out=out)
+        scaled = self._scale(u, np.abs(self.rows(u)), bounds)
+        if out is not None and scaled is not u:
+            out[:] = scaled
+            return out
+        return scaled
 
     def _scale(self, u: FloatArray, magnitude: FloatArray, bounds: RowBounds) -> FloatArray:
         over = magnitude > bounds.ubg
@@ -144,10 +153,10 @@ class SteadyBatch:
         m, size, ng = previous.shape[0], n * nu, self._ng
         u_init, _, _, _, _, _, lam_x0, lam_g0 = work.inputs
         stored = previous[:, :size].reshape(m, n, nu)
-        shifted = np.empty((m, n, nu))
-        shifted[:, :-1] = stored[:, 1:]
-        shifted[:, -1] = stored[:, -1]
-        u_init.reshape(m, n, nu)[:] = self.project(shifted, bounds)
+        guess = u_init.reshape(m, n, nu)
+        guess[:, :-1] = stored[:, 1:]
+        guess[:, -1] = stored[:, -1]
+        self.project(guess, bounds, out=guess)
         lam_x0[:, :-nu] = previous[:, size + nu : 2 * size]
         lam_x0[:, -nu:] = 0.0
         if ng:

@@ -132,6 +132,9 @@ def test_row_projection_equals_the_models_projection(kind):
         expected = model.project(plans, *bounds)
         got = steady.project(np.ascontiguousarray(plans.T), rows)
         assert got.T.tobytes() == np.ascontiguousarray(expected).tobytes()
+        in_place = np.ascontiguousarray(plans.T)
+        assert steady.project(in_place, rows, out=in_place) is in_place
+        assert in_place.tobytes() == got.tobytes()
         clipped = np.minimum(np.maximum(plans, bounds[0][:, None, :]), bounds[1][:, None, :])
         scaled += not np.array_equal(expected, clipped)
     assert scaled > 0  # the rows rescaled some plans
