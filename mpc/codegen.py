@@ -26,7 +26,14 @@ import casadi as ca
 
 from mpc.settings import MPCSettings
 
-__all__ = ["BuildReport", "cache_key", "compiled_function", "find_compiler", "load_compiled"]
+__all__ = [
+    "BuildReport",
+    "cache_key",
+    "compiled_function",
+    "find_compiler",
+    "load_compiled",
+    "load_instances",
+]
 
 _LOG = logging.getLogger("mpc.codegen")
 
@@ -150,6 +157,42 @@ def load_compiled(
         _LOG.info("loaded compiled %s from %s", function.name(), library)
     report = BuildReport(library=library, build_time=build_time, cached=cached)
     return ca.external(function.name(), str(library)), report
+
+
+def load_instances(report: BuildReport, name: str, count: int) -> list[ca.Function]:
+    """Load ``count`` further instances of a compiled library, each with its own memory.
+
+    The generated solver keeps working memory in static variables, so threads must not
+    share one loaded library (:mod:`mpc.threads`).  Instance ``t`` is loaded from its own
+    copy of the library file (``<library stem>.instance<t>.so`` beside it, made once; a
+    distinct file is a distinct ``dlopen`` handle with its own static memory).
+
+    Parameters
+    ----------
+    report : BuildReport
+        The library, as :func:`load_compiled` reported it.
+    name : str
+        The function's name in the library.
+    count : int
+        Instances to load (>= 0).
+
+    Returns
+    -------
+    list of casadi.Function
+        ``count`` functions, one per copy.
+    """
+    library = report.library
+    instances = []
+    for t in range(1, count + 1):
+        copy = library.with_name(f"{library.stem}.instance{t}{library.suffix}")
+        if not copy.exists():  # a private copy renamed into place: safe under races
+            with tempfile.NamedTemporaryFile(dir=library.parent, delete=False) as handle:
+                private = Path(handle.name)
+            shutil.copyfile(library, private)
+            private.chmod(0o755)
+            os.replace(private, copy)
+        instances.append(ca.external(name, str(copy)))
+    return instances
 
 
 def _build(function: ca.Function, settings: MPCSettings, library: Path) -> None:

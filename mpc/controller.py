@@ -13,13 +13,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mpc._validation import as_numeric_array, check_hashable, check_instance
-from mpc.codegen import BuildReport, load_compiled
+from mpc.codegen import BuildReport, load_compiled, load_instances
 from mpc.models import RobotModel, SingleIntegratorModel, UnicycleModel
 from mpc.reference import Reference, as_reference, moving_positions
 from mpc.settings import MPCSettings
 from mpc.solution import STATUS_ORDER, BatchSolution, MPCSolution, SolveStatus
 from mpc.steady import RowBounds, SteadyBatch
 from mpc.terminal import single_integrator_terminal_cost, unicycle_terminal_cost
+from mpc.threads import AnyWorkspace, ThreadedWorkspace
 from mpc.transcription import Transcription, transcribe
 from mpc.warm import WarmStarts
 from mpc.workspace import Workspace
@@ -59,7 +60,7 @@ class _BatchOutputs:
     finite: bool
 
     @classmethod
-    def read(cls, work: Workspace, m: int, dims: tuple[int, int, int]) -> _BatchOutputs:
+    def read(cls, work: AnyWorkspace, m: int, dims: tuple[int, int, int]) -> _BatchOutputs:
         """Copy the outputs of an evaluated fused solver (rows per robot) into columns."""
         n, nu, nx = dims
         u, lam_x, lam_g, states, cost, cost_guess, stationarity = work.outputs
@@ -129,12 +130,19 @@ class TrackingMPC:
         self._problem: Transcription = transcribe(self.model, self.settings, self.terminal_cost)
         self._fused: ca.Function = self._problem.fused
         self.codegen_report: BuildReport | None = None
+        # With codegen and threads > 1: one loaded instance of the library per thread.
+        self._instances: list[ca.Function] = []
         if self.settings.codegen:
             self._fused, self.codegen_report = load_compiled(
                 self._fused, self.settings, type(self).__name__
             )
+            if self.settings.threads > 1:
+                copies = load_instances(
+                    self.codegen_report, self._fused.name(), self.settings.threads - 1
+                )
+                self._instances = [self._fused, *copies]
         self._maps: dict[int, ca.Function] = {}
-        self._workspaces: dict[int, Workspace] = {}
+        self._workspaces: dict[int, AnyWorkspace] = {}
         # The bounds written into each workspace's bound arrays, by batch size: rewritten
         # only when a call's limits differ (they are constant in a closed loop).
         self._written_bounds: dict[int, bytes] = {}
@@ -441,11 +449,14 @@ class TrackingMPC:
                 self._maps[m] = self._fused.map(m)
         return self._maps[m]
 
-    def _workspace(self, m: int) -> Workspace:
+    def _workspace(self, m: int) -> AnyWorkspace:
         """Return the fused solver for M robots (mapped for M > 1) bound to its arrays."""
         work = self._workspaces.get(m)
         if work is None:
-            work = Workspace(self._fused if m == 1 else self._fused_map(m))
+            if self._instances and m > 1:
+                work = ThreadedWorkspace(self._instances, m)
+            else:
+                work = Workspace(self._fused if m == 1 else self._fused_map(m))
             self._workspaces[m] = work
             self._written_bounds.pop(m, None)
         return work
@@ -529,7 +540,7 @@ class TrackingMPC:
         ids: tuple[Hashable, ...],
         v_lim: FloatArray,
         w_lim: FloatArray,
-    ) -> tuple[BatchSolution, Workspace | None]:
+    ) -> tuple[BatchSolution, AnyWorkspace | None]:
         """Solve a validated batch: guess, evaluate, check, fall back, store warm starts."""
         model = self.model
         bounds, solver_box, key = self._bounds(v_lim, w_lim)
@@ -559,7 +570,7 @@ class TrackingMPC:
         bounds: _Bounds,
         solver_box: tuple[FloatArray, FloatArray],
         key: bytes,
-    ) -> Workspace | None:
+    ) -> AnyWorkspace | None:
         """Run the solver for a batch of M; the workspace, or None if anything failed.
 
         Building the batch's solver (first use of a batch size) or evaluating it may raise
@@ -583,7 +594,7 @@ class TrackingMPC:
 
     def _write_problem(
         self,
-        work: Workspace,
+        work: AnyWorkspace,
         x0: FloatArray,
         refs: FloatArray,
         u_prev: FloatArray,
@@ -620,7 +631,7 @@ class TrackingMPC:
         bounds: _Bounds,
         solver_box: tuple[FloatArray, FloatArray],
         key: bytes,
-    ) -> tuple[BatchSolution, Workspace | None] | None:
+    ) -> tuple[BatchSolution, AnyWorkspace | None] | None:
         """Solve a batch whose robots are all warm (:mod:`mpc.steady`); None: not done.
 
         None only when the solver could not be prepared (then the general path solves
@@ -665,7 +676,7 @@ class TrackingMPC:
         self,
         x0: FloatArray,
         ids: tuple[Hashable, ...],
-        work: Workspace | None,
+        work: AnyWorkspace | None,
         guess: FloatArray,
         was_warm: NDArray[np.bool_],
         bounds: _Bounds,

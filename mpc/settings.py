@@ -207,10 +207,12 @@ class MPCSettings:
     solver_options : Mapping
         Extra ``nlpsol`` options, merged over the defaults.
     threads : int
-        Threads for batched solves (``Function.map(..., "thread", threads)``); 1 means
-        serial evaluation, which is best when episodes already run in parallel.  Must be 1
-        with ``codegen``: a compiled solver mapped over threads corrupts its memory (it
-        aborted with "double free or corruption" on CasADi 3.8.2).
+        Threads for batched solves; 1 (default) means serial evaluation, which is best
+        when episodes already run in parallel.  Interpreted, CasADi's
+        ``Function.map(..., "thread", threads)``; with ``codegen``, the batch's robots are
+        split into ``threads`` row blocks, each solved by its own loaded copy of the
+        compiled library in its own thread (:mod:`mpc.threads`: one loaded library must
+        not run in two threads, its memory is static).  Same answers to the last bit.
     codegen : bool
         Generate C code for the solver with CasADi, compile it with the system C
         compiler and load it (cached on disk by a hash of these settings; the first build
@@ -273,11 +275,6 @@ class MPCSettings:
         check_instance(self.solver_options, Mapping, f"{owner}.solver_options")
         for name in ("codegen", "dense_hessian"):
             check_bool(getattr(self, name), f"{owner}.{name}")
-        if self.codegen and self.threads > 1:
-            raise ValueError(
-                f"{owner}.threads must be 1 with codegen=True (a compiled solver mapped over "
-                f"threads corrupts its memory), got threads={self.threads}"
-            )
         if self.codegen_dir is not None and not isinstance(self.codegen_dir, str):
             raise ValueError(f"{owner}.codegen_dir must be a str or None, got {self.codegen_dir!r}")
         # Freeze the options mapping (a copy, so later edits of the caller's dict are moot).

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mpc.workspace import Workspace
+from mpc.threads import AnyWorkspace
 
 __all__ = ["RowBounds", "SteadyBatch"]
 
@@ -143,7 +143,9 @@ class SteadyBatch:
             ratio = np.where(over, bounds.ubg / magnitude, 1.0)
         return u * np.min(ratio, axis=2, initial=1.0)[:, :, None]
 
-    def write_guess(self, work: Workspace, previous: FloatArray, bounds: RowBounds) -> FloatArray:
+    def write_guess(
+        self, work: AnyWorkspace, previous: FloatArray, bounds: RowBounds
+    ) -> FloatArray:
         """Write the shifted, projected plans and multipliers of ``previous`` into ``work``.
 
         ``previous`` holds the M warm-start rows.  Returns the previous inputs ``(M, nu)``
@@ -165,7 +167,7 @@ class SteadyBatch:
         return stored[:, 0]
 
     def accept(
-        self, work: Workspace, bounds: RowBounds
+        self, work: AnyWorkspace, bounds: RowBounds
     ) -> tuple[FloatArray, FloatArray, NDArray[np.int8], FloatArray, FloatArray] | None:
         """Return the good answer of an evaluated ``work``, or None for the general path.
 

@@ -39,6 +39,25 @@ def _column_arrays(
     return buffer, arrays
 
 
+def _checked(
+    arrays: list[NDArray[np.float64]], sizes: list[tuple[int, int]]
+) -> list[NDArray[np.float64]]:
+    """Return the caller's arrays if each is C-contiguous float64 of shape ``(columns, rows)``."""
+    if len(arrays) != len(sizes):
+        raise ValueError(f"arrays must hold {len(sizes)} arrays, got {len(arrays)}")
+    for array, (rows, columns) in zip(arrays, sizes, strict=True):
+        if (
+            array.shape != (columns, rows)
+            or array.dtype != np.float64
+            or not array.flags.c_contiguous
+        ):
+            raise ValueError(
+                f"arrays must be C-contiguous float64 arrays of shape {(columns, rows)}, "
+                f"got {array.dtype} {array.shape}"
+            )
+    return arrays
+
+
 class Workspace:
     """A CasADi function bound to preallocated input and output arrays.
 
@@ -47,6 +66,9 @@ class Workspace:
     function : casadi.Function
         A function with dense inputs and outputs (sparse ones are stored as their
         nonzeros and then need the caller's care; none of this package's are sparse).
+    arrays : tuple of two lists of ndarray, optional
+        Bind these ``(inputs, outputs)`` arrays (C-contiguous, shaped as below) instead of
+        new ones; ``output_buffer`` is then empty.
 
     Attributes
     ----------
@@ -58,7 +80,11 @@ class Workspace:
         The flat array the outputs are consecutive views of.
     """
 
-    def __init__(self, function: ca.Function) -> None:
+    def __init__(
+        self,
+        function: ca.Function,
+        arrays: tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]] | None = None,
+    ) -> None:
         for i in range(function.n_in()):
             if not function.sparsity_in(i).is_dense():
                 raise ValueError(f"Workspace needs dense inputs; input {i} of {function} is not")
@@ -66,10 +92,17 @@ class Workspace:
             if not function.sparsity_out(i).is_dense():
                 raise ValueError(f"Workspace needs dense outputs; output {i} of {function} is not")
         self.function = function
-        _, self.inputs = _column_arrays([function.size_in(i) for i in range(function.n_in())])
-        self.output_buffer, self.outputs = _column_arrays(
-            [function.size_out(i) for i in range(function.n_out())]
-        )
+        in_sizes = [function.size_in(i) for i in range(function.n_in())]
+        out_sizes = [function.size_out(i) for i in range(function.n_out())]
+        if arrays is None:
+            _, self.inputs = _column_arrays(in_sizes)
+            self.output_buffer, self.outputs = _column_arrays(out_sizes)
+        else:  # the caller's arrays (mpc.threads: row blocks of a larger batch's arrays)
+            self.inputs, self.outputs = (
+                _checked(arrays[0], in_sizes),
+                _checked(arrays[1], out_sizes),
+            )
+            self.output_buffer = np.empty(0)  # (no one flat buffer: the caller has it)
         self._buffer, self._evaluate = function.buffer()
         for i, array in enumerate(self.inputs):
             self._buffer.set_arg(i, memoryview(array))

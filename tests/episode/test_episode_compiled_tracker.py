@@ -42,14 +42,13 @@ def test_a_failed_build_falls_back_to_the_interpreted_solver_and_says_why(monkey
         MPCTracker(compiled=True)
 
 
-def test_without_a_compiler_or_with_threads_the_solver_is_interpreted(monkeypatch):
+def test_without_a_compiler_the_solver_is_interpreted_and_threads_compile(monkeypatch):
     monkeypatch.setattr(tracker_module, "find_compiler", lambda: None)
     tracker = MPCTracker()
     assert not tracker.compiled and tracker.build_error is None
     monkeypatch.undo()
+    # threads: one loaded copy of the compiled library per thread (mpc.threads)
     threaded = MPCTracker(settings=MPCSettings(horizon=10, dt=0.033, threads=2))
-    assert not threaded.compiled and threaded.settings.threads == 2
-    with pytest.raises(ValueError, match="threads"):
-        MPCSettings(codegen=True, threads=2)
+    assert threaded.compiled and threaded.settings.threads == 2
     with pytest.raises(ValueError, match="compiled"):
         MPCTracker(compiled="yes")

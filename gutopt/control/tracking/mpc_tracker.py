@@ -78,7 +78,7 @@ class MPCTracker:
         self.build_error: str | None = None
         want = compiled
         if want is None:
-            want = settings.threads == 1 and find_compiler() is not None
+            want = find_compiler() is not None
         mpc = None
         if want:
             try:
