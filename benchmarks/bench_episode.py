@@ -14,7 +14,9 @@ measured in the same run: the default episode with the MPC interpreted by CasADi
 closed loop ran before it compiled its solver; the answers are the same to the last bit),
 and the Robotarium-style PP with the proportional law. "batched" steps 10 episodes
 together (:class:`gutopt.episode.EpisodeBatch`, as the sweeps do) and counts every
-episode's steps.
+episode's steps. "2 threads" splits each step's MPC batch over two threads, each with its
+own loaded copy of the compiled solver (``MPCSettings(threads=2)``, :mod:`mpc.threads`; same
+numbers), which pays only where the second core is idle.
 
 ``--against DIR`` compares this checkout with another one (e.g. ``git archive main gutopt
 mpc safety experiments | tar -x -C DIR``) on the default 5v1 and the 19v1 episode: rounds
@@ -36,8 +38,10 @@ import sys
 import time
 from dataclasses import replace
 
+from gutopt.constants import DT
 from gutopt.control import MPCTracker
 from gutopt.episode import EpisodeBatch, EpisodeConfig, run_episode
+from mpc import MPCSettings
 
 ORIGINAL_SCRIPTS_STEPS_PER_SECOND = 44.0  # docs/robotarium.md, "The authors' scripts"
 STAGES = ("decision", "tracking", "safety", "arena", "other")
@@ -52,12 +56,17 @@ VARIANTS = {
     "GUT + MPC h=10, 10 batched": dict(method="gut", batch=10),
     "GUT + MPC h=20": dict(method="gut", mpc_horizon=20),
     "19v1 GUT + MPC h=10": dict(method="gut", n_pursuers=19, initial_poses="random"),
+    "GUT + MPC h=10, 2 threads": dict(method="gut", threads=2),
+    "19v1 GUT + MPC h=10, 2 threads": dict(
+        method="gut", n_pursuers=19, initial_poses="random", threads=2
+    ),
 }
 
 
 def measure(steps: int, repeats: int, **kwargs: object) -> tuple[float, dict[str, float], float]:
     """Median steps/s, median stage shares and median microseconds per step."""
     interpreted = bool(kwargs.pop("interpreted", False))
+    threads = int(kwargs.pop("threads", 1))  # type: ignore[call-overload]
     batch = int(kwargs.pop("batch", 0))  # type: ignore[call-overload]
     base = dict(
         n_pursuers=5, speed_ratio=1.05, max_steps=steps, capture_rule="sum", capture_distance=1e-6
@@ -67,6 +76,8 @@ def measure(steps: int, repeats: int, **kwargs: object) -> tuple[float, dict[str
     tracker = None
     if interpreted:
         tracker = MPCTracker(horizon=10, compiled=False)
+    elif threads > 1:  # one compiled library instance per thread (mpc.threads)
+        tracker = MPCTracker(settings=MPCSettings(horizon=10, dt=DT, threads=threads))
     for seed in range(repeats):
         cfg = EpisodeConfig(seed=seed, **base)  # type: ignore[arg-type]
         if batch:
@@ -148,9 +159,8 @@ def main() -> None:
         return
     print(f"python {platform.python_version()}, {os.cpu_count()} cores, load {os.getloadavg()}")
     print(f"{steps} steps x {repeats} seeds per variant (median)\n")
-    header = (
-        f"{'variant':38s} {'steps/s':>8s} {'x interp':>8s} {'x 44/s':>7s}  "
-        + " ".join(f"{k:>15s}" for k in STAGES)
+    header = f"{'variant':38s} {'steps/s':>8s} {'x interp':>8s} {'x 44/s':>7s}  " + " ".join(
+        f"{k:>15s}" for k in STAGES
     )
     print(header)
     print("-" * len(header))
