@@ -10,7 +10,8 @@ import pytest
 from gutopt.geometry import ARENA, Box
 from gutopt.pursuit import evader_cell, voronoi_references
 from gutopt.pursuit import voronoi as voronoi_module
-from gutopt.pursuit.voronoi import INSET, evader_cell_area_gradient, polygon_area
+from gutopt.pursuit.voronoi import COINCIDENT, INSET, evader_cell_area_gradient, polygon_area
+from tests.pursuit._voronoi_qhull import qhull_cell
 
 
 def _cell(pursuers, evader, box=ARENA):
@@ -164,15 +165,48 @@ def test_coincident_pursuers_share_their_edge():
     assert math.isclose(cell.area, 0.5 * 2.0, rel_tol=1e-9)
 
 
-def test_a_qhull_failure_is_reported_and_falls_back_to_pure_pursuit(monkeypatch):
-    def broken(points):
-        raise voronoi_module.QhullError("QH6154 simulated")
-
-    monkeypatch.setattr(voronoi_module, "Voronoi", broken)
+def test_a_failed_clipping_is_reported_and_falls_back_to_pure_pursuit(monkeypatch):
+    monkeypatch.setattr(voronoi_module, "_cell_polygon", lambda *args: ([(0.0, 0.0)], [-1]))
     refs, cell = voronoi_references(np.array([[0.5], [0.0]]), np.zeros(2))
     assert cell.fallback and not cell.neighbours.any()
     assert cell.area == pytest.approx(ARENA.width * ARENA.height)
     np.testing.assert_array_equal(refs, [[0.0], [0.0]])
+
+
+def _compare_with_qhull(pursuers: np.ndarray, evader: np.ndarray, box: Box = ARENA) -> None:
+    """The clipped cell against Qhull's diagram of the mirrored generators (to 1e-12 m)."""
+    cell = evader_cell(pursuers, evader, box)
+    inner = box.shrink(INSET)
+    corners, lengths, midpoints = qhull_cell(
+        np.ascontiguousarray(inner.clip(pursuers).T), inner.clip(evader), box, COINCIDENT
+    )
+    np.testing.assert_allclose(cell.vertices.T, corners, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(cell.edge_lengths, lengths, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(cell.edge_midpoints, midpoints, rtol=0, atol=1e-12)
+    assert math.isclose(cell.area, polygon_area(corners.T), rel_tol=1e-12, abs_tol=1e-15)
+    np.testing.assert_array_equal(cell.neighbours, lengths > 0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 8, 19])
+def test_the_cell_is_qhulls_on_random_and_crowded_configurations(n):
+    rng = np.random.default_rng(n)
+    for _ in range(40):  # anywhere in the arena
+        _compare_with_qhull(
+            rng.uniform([-1.6, -1.0], [1.6, 1.0], (n, 2)).T, rng.uniform(-0.9, 0.9, 2)
+        )
+    for _ in range(40):  # crowded round the evader, some at the walls
+        e = rng.uniform([-1.5, -0.9], [1.5, 0.9])
+        p = np.clip(e + rng.normal(0.0, 0.15, (n, 2)), [-1.6, -1.0], [1.6, 1.0])
+        _compare_with_qhull(p.T, e)
+
+
+def test_the_cell_is_qhulls_on_degenerate_configurations():
+    # four co-circular pursuers (cells touching at corners), an evader in a corner, robots
+    # on the walls, a pursuer exactly on the line of two others
+    _compare_with_qhull(np.array([[0.5, 0.0, -0.5, 0.0], [0.0, 0.5, 0.0, -0.5]]), np.zeros(2))
+    _compare_with_qhull(np.array([[1.2, 1.6], [0.8, 0.6]]), np.array([1.6, 1.0]))
+    _compare_with_qhull(np.array([[-1.6, 0.0, 1.6], [0.0, -1.0, 1.0]]), np.array([0.1, 0.2]))
+    _compare_with_qhull(np.array([[0.2, 0.4, 0.6], [0.0, 0.0, 0.0]]), np.array([0.0, 0.3]))
 
 
 def test_a_small_box_and_the_inset():
@@ -194,3 +228,8 @@ def test_a_small_box_and_the_inset():
 def test_bad_input_names_the_argument(pursuers, evader, match):
     with pytest.raises(ValueError, match=match):
         evader_cell(pursuers, evader)
+
+
+def test_a_box_too_small_for_the_inset_is_refused():
+    with pytest.raises(ValueError, match="margin"):
+        evader_cell(np.array([[1e-7], [1e-7]]), np.zeros(2), Box(0.0, 1.5e-6, 0.0, 1.0))
