@@ -211,7 +211,7 @@ class MultiVoronoiPursuit:
     Attributes
     ----------
     fallbacks : int
-        Evader cells since :meth:`reset` for which Qhull failed (their pursuers head at
+        Evader cells since :meth:`reset` for which the clipping failed (their pursuers head at
         the evader).
     """
 

@@ -25,8 +25,8 @@ class VoronoiPursuit:
     last_cell : EvaderCell or None
         The evader's cell at the last command (``None`` with one pursuer, or before the first).
     fallbacks : int
-        Commands since :meth:`reset` in which Qhull failed and every pursuer fell back to pure
-        pursuit (:attr:`EvaderCell.fallback`).
+        Commands since :meth:`reset` in which the cell's clipping failed and every pursuer
+        fell back to pure pursuit (:attr:`EvaderCell.fallback`).
     """
 
     name = "voronoi"
