@@ -21,7 +21,8 @@ mpc safety experiments | tar -x -C DIR``) on the default 5v1 and the 19v1 episod
 of one subprocess per checkout, alternating, each running the same seeds. Per round it
 prints both steps/s (wall clock) and CPU steps/s (``time.process_time``: on a machine other
 jobs load, the time the process was actually running, so far steadier than the wall clock),
-then the medians of the per-round ratios.
+and the safety stage's wall time per step (``timings.safety``, the barrier certificate),
+then the medians of the per-round ratios (for safety: baseline time over this checkout's).
 """
 
 from __future__ import annotations
@@ -99,13 +100,14 @@ for n in (5, 19):
     if n != 5:
         base["initial_poses"] = "random"
     run_episode(EpisodeConfig(seed=99, **dict(base, max_steps=30)))  # build and load once
-    wall, cpu = [], []
+    wall, cpu, safe = [], [], []
     for seed in range(seeds):
         start = time.process_time()
         result = run_episode(EpisodeConfig(seed=seed, **base))
         cpu.append(result.steps / (time.process_time() - start))
         wall.append(result.steps_per_second)
-    out[n] = (statistics.median(wall), statistics.median(cpu))
+        safe.append(1e6 * result.timings.safety / result.steps)
+    out[n] = (statistics.median(wall), statistics.median(cpu), statistics.median(safe))
 print(json.dumps(out))
 """
 
@@ -124,12 +126,14 @@ def paired(against: str, rounds: int, steps: int, seeds: int) -> None:
             text = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
             rates[label] = json.loads(text.stdout.strip().splitlines()[-1])
         for n in ("5", "19"):
-            (bw, bc), (tw, tc) = rates["baseline"][n], rates["this"][n]
+            (bw, bc, bs), (tw, tc, ts) = rates["baseline"][n], rates["this"][n]
             ratios.setdefault(f"{n} wall", []).append(tw / bw)
             ratios.setdefault(f"{n} cpu", []).append(tc / bc)
+            ratios.setdefault(f"{n} safety", []).append(bs / ts)
             print(
                 f"round {r}: {n:>2}v1  wall {bw:6.0f} -> {tw:6.0f} steps/s ({tw / bw:.3f}x)   "
                 f"cpu {bc:6.0f} -> {tc:6.0f} steps/s ({tc / bc:.3f}x)   "
+                f"safety {bs:5.0f} -> {ts:5.0f} us/step ({bs / ts:.2f}x)   "
                 f"load {os.getloadavg()[0]:.2f}"
             )
     for key, values in ratios.items():

@@ -352,7 +352,7 @@ class UnicycleBarrier(_EngineFacade):
             settings, solver, solver_settings, num_robots, wheel_bound=wheel_bound
         )
         # With the engine's dense shortcut, calls without obstacles take a leaner mapping.
-        self._lean = solver_settings.active_set and wheel_limits is None
+        self._lean = solver_settings.active_set
         self._rot = np.array([[-self.projection_distance], [self.projection_distance]])
 
     def __call__(
@@ -404,7 +404,7 @@ class UnicycleBarrier(_EngineFacade):
         return out
 
     def _lean_call(self, dxu: ArrayLike, x: ArrayLike, t0: float) -> NDArray[np.float64]:
-        """:meth:`__call__` without obstacles or wheel rows, in fewer array operations.
+        """:meth:`__call__` without obstacles, in fewer array operations.
 
         Bit for bit what the general path computes (the same products in the same order).
         """
@@ -418,7 +418,9 @@ class UnicycleBarrier(_EngineFacade):
         points = h * d
         points += poses[:2]
         engine = self._engine
-        safe = engine.filter(nominal, points, t0, pair_rhs=self._pair_rhs)
+        wheel_map = self._wheel_map
+        coef = None if wheel_map is None else _wheel_rows(h, wheel_map)
+        safe = engine.filter(nominal, points, t0, coef, pair_rhs=self._pair_rhs)
         out = u.copy() if engine.last_unchanged else _si_to_uni(safe, h, d, None)
         if self.max_angular_speed is not None:
             np.clip(out[1], -self.max_angular_speed, self.max_angular_speed, out=out[1])

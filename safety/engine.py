@@ -7,7 +7,7 @@ barriers in :mod:`safety.barriers` validate inputs and map unicycles to projecti
 One call (:meth:`BarrierEngine.filter`) is a pipeline of six stages:
 
 1. **workspace**: a new robot count gets a fresh layout (:meth:`~BarrierEngine._workspace`);
-   then, with ``SolverSettings(active_set=True)`` and no wheel rows, the dense shortcut
+   then, with ``SolverSettings(active_set=True)``, the dense shortcut
    (:mod:`safety.shortcut`) may answer at once, certified; otherwise the engine goes on,
    warm-started from the shortcut's last answer;
 2. **prepare**: prescale the nominal, compute the pair terms, the boundary bounds and the
@@ -180,11 +180,14 @@ class BarrierEngine:
         self.pinned = int(num_robots) if num_robots is not None else fixed
         self.wheel_bound = wheel_bound
         self._last_report: FilterReport | None = None
-        # With active_set and no wheel rows, small QPs are first tried dense (safety.shortcut).
+        # With active_set, small QPs are first tried dense (safety.shortcut).
         self._shortcut: DenseShortcut | None = None
-        if solver_settings.active_set and wheel_bound is None:
+        if solver_settings.active_set:
             self._shortcut = DenseShortcut(
-                settings, solver_settings.feasibility_tol, solver_settings.active_tol
+                settings,
+                solver_settings.feasibility_tol,
+                solver_settings.active_tol,
+                wheel_bound,
             )
         self._from_shortcut = False
         self._prescale_on = settings.prescale
@@ -277,6 +280,9 @@ class BarrierEngine:
         n = points.shape[1]
         self._workspace(n)
         self._from_shortcut = False
+        if self.wheel_bound is not None and (wheel_coef is None or wheel_coef.shape != (n, 2, 2)):
+            got = None if wheel_coef is None else f"shape {wheel_coef.shape}"
+            raise ValueError(f"wheel_coef must be an array of shape ({n}, 2, 2), got {got}")
         if n == 0:
             self._last_report = FilterReport.empty(self.solver, time.perf_counter() - t_start)
             self.last_unchanged = True
@@ -285,7 +291,9 @@ class BarrierEngine:
         if shortcut is not None and not num_static:
             scaled = self._prescale(nominal) if self._prescale_on else nominal
             try:
-                out = shortcut.solve(nominal, points, self._limits, scaled, pair_rhs, t_start)
+                out = shortcut.solve(
+                    nominal, points, self._limits, scaled, pair_rhs, t_start, wheel_coef
+                )
             except Exception:  # never the command path's problem: the engine answers
                 shortcut.forget()
                 out = None
@@ -332,9 +340,6 @@ class BarrierEngine:
     ) -> _Call:
         """Stage 2: the prescaled nominal, the pair terms, the boundary and static rows."""
         s, n = self.settings, points.shape[1]
-        if self.wheel_bound is not None and (wheel_coef is None or wheel_coef.shape != (n, 2, 2)):
-            got = None if wheel_coef is None else f"shape {wheel_coef.shape}"
-            raise ValueError(f"wheel_coef must be an array of shape ({n}, 2, 2), got {got}")
         v_nom = self._prescale(nominal) if s.prescale else nominal
         e, dist, rhs = pair_terms(points, self._i, self._j, s.safety_radius, s.barrier_gain)
         if pair_rhs is not None:

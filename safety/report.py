@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from enum import Enum
 
 from safety.backends.base import QPStatus
@@ -138,7 +138,37 @@ class FilterReport:
             workspace_rebuilt=False,
         )
 
+    @classmethod
+    def from_fields(cls, base: dict[str, object], **more: object) -> FilterReport:
+        """Return the report with the fields ``base`` and ``more``, every field given.
+
+        The same object as the keyword constructor, built without its per-field frozen
+        assignments (a closed loop asks for one report per control step).
+
+        Parameters
+        ----------
+        base : dict
+            Field values by name (not modified).
+        **more
+            The remaining field values.
+
+        Raises
+        ------
+        TypeError
+            If a field is missing or a name is not a field.
+        """
+        values = {**base, **more}
+        if values.keys() != _FIELDS:
+            missing, extra = sorted(_FIELDS - values.keys()), sorted(values.keys() - _FIELDS)
+            raise TypeError(f"FilterReport fields missing {missing}, unknown {extra}")
+        report = object.__new__(cls)
+        report.__dict__.update(values)
+        return report
+
     @property
     def fallback_used(self) -> bool:
         """Whether the exact QP's answer was replaced."""
         return self.fallback is not Fallback.NONE
+
+
+_FIELDS = frozenset(f.name for f in fields(FilterReport))

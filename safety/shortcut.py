@@ -52,6 +52,11 @@ from safety.pairs import pair_indices
 from safety.report import Fallback, FilterReport
 from safety.settings import BarrierSettings
 
+try:  # a dependency of the package; without it the shortcut skips step 4
+    import daqp as _daqp
+except ImportError:  # pragma: no cover
+    _daqp = None
+
 __all__ = ["MAX_ROBOTS", "DenseShortcut"]
 
 MAX_ROBOTS = 30
@@ -78,10 +83,20 @@ class DenseShortcut:
         Accepted row violation of a certified answer (row units).
     active_tol : float
         A multiplier of the engine's answer above this marks its row active.
+    wheel_bound : float or None
+        ``phi_max`` of the engine's wheel rows [rad/s] (two per robot, coefficients given
+        with every call); None: no wheel rows.
     """
 
-    def __init__(self, settings: BarrierSettings, feasibility_tol: float, active_tol: float):
+    def __init__(
+        self,
+        settings: BarrierSettings,
+        feasibility_tol: float,
+        active_tol: float,
+        wheel_bound: float | None = None,
+    ):
         self._settings = settings
+        self._wheel_bound = wheel_bound
         self._tol = feasibility_tol
         self._active_tol = active_tol
         self._r2 = settings.safety_radius * settings.safety_radius
@@ -93,6 +108,9 @@ class DenseShortcut:
         #: set", or "" (the engine's).
         self.path = ""
         self._report: FilterReport | None = None
+        self._dual_work: tuple[NDArray[np.float64], ...] | None = None
+        self._template: dict[str, object] | None = None  # the report's per-count fields
+        self._dual_iterations = 0
 
     # -- per robot count --------------------------------------------------------------------
     def _reset(self, n: int, limits: NDArray[np.float64]) -> None:
@@ -100,9 +118,12 @@ class DenseShortcut:
         i, j = pair_indices(n)
         p, n2 = i.size, 2 * n
         robot_rows = s.boundary is not None or s.octagon
-        r = (2 * n if robot_rows else 0) + (2 * n if s.octagon else 0)
+        wheels = self._wheel_bound is not None
+        # Row groups of each side, 2N rows each: axis (robot rows), diagonal (octagon), wheel.
+        w0 = (2 * n if robot_rows else 0) + (2 * n if s.octagon else 0)
+        r = w0 + (2 * n if wheels else 0)
         m, width = p + 2 * r, n2 + 1
-        self._n, self._p, self._r = n, p, r
+        self._n, self._p, self._r, self._w0 = n, p, r, w0
         # positions @ D3 = [-2 e, 2 e, e] for every pair, e = p_i - p_j (x row, then y row);
         # the +-1 and +-2 entries make every value exact (one rounding, as p_i - p_j).
         k = np.arange(p)
@@ -131,7 +152,18 @@ class DenseShortcut:
             plus, minus = p + n2 + robots, p + n2 + n + robots
             g[plus, robots], g[plus, n + robots] = _S, _S
             g[minus, robots], g[minus, n + robots] = -_S, _S
-            col[p + n2 : p + r] = lower_face
+            col[p + n2 : p + w0] = lower_face
+        self._wheel_pos: tuple[NDArray[np.intp], NDArray[np.intp]] | None = None
+        if wheels:
+            assert self._wheel_bound is not None
+            # Wheel w of robot i: rows p + w0 + w N + i (upper side, coef) and r rows later
+            # (lower side, -coef), entries at columns a N + i for a = ux, uy.  Flat positions
+            # in the order of wheel_coef.ravel(), i.e. [robot, wheel, axis].
+            ii, ww, aa = np.meshgrid(robots, [0, 1], [0, 1], indexing="ij")
+            up = (p + w0 + ww * n + ii) * width + aa * n + ii
+            self._wheel_pos = (up.ravel(), up.ravel() + r * width)
+            self._wheel_neg = np.empty(4 * n)
+            col[p + w0 : p + r] = -self._wheel_bound
         g[p + r :, :n2] = -g[p : p + r, :n2]
         col[p + r :] = col[p : p + r]  # -u on the upper sides, l = -face on the lower ones
         g[:, n2] = col
@@ -166,6 +198,7 @@ class DenseShortcut:
         scaled: NDArray[np.float64],
         pair_rhs: _PairRhs | None,
         t_start: float,
+        wheel_coef: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64] | None:
         """Return the certified optimum as a new (2, N) array, or None (the engine decides).
 
@@ -183,6 +216,9 @@ class DenseShortcut:
             Replaces the pair right sides, ``pair_rhs(e, gamma h^3)`` (as in the engine).
         t_start : float
             ``time.perf_counter()`` at the start of the call, for the report.
+        wheel_coef : numpy.ndarray, shape (N, 2, 2), or None
+            The wheel rows' coefficients ``[robot, (left, right), (ux, uy)]`` [rad/m] of this
+            call (required with a ``wheel_bound``).
 
         Returns
         -------
@@ -224,6 +260,13 @@ class DenseShortcut:
             cube *= w
             cube *= self._settings.effective_boundary_gain
             np.maximum(cube, self._lower_face, out=walls)
+        wheel_pos = self._wheel_pos
+        if wheel_pos is not None:
+            assert wheel_coef is not None  # the engine checks it first
+            c = wheel_coef.reshape(-1)
+            g_flat = self._g_flat
+            g_flat[wheel_pos[0]] = c
+            g_flat[wheel_pos[1]] = np.negative(c, out=self._wheel_neg)
         r = _dot(self._g, v)  # G v_nom - h
         active = self._active
         if active.size:  # the previous active set first: in a closed loop it usually holds
@@ -233,7 +276,33 @@ class DenseShortcut:
         if _max(r) <= 0.0:  # every row holds: the nominal is the optimum
             self._finish(t_start, "nominal", v, None, active[:0], self._y[:0], 0.0)
             return v[:-1].reshape(2, n).copy()
-        return self._certify(r, v, np.flatnonzero(r > 0.0), "updated active set", t_start)
+        out = self._certify(r, v, np.flatnonzero(r > 0.0), "updated active set", t_start)
+        if out is None:
+            out = self._dual(r, v, t_start)
+        return out
+
+    def _dual(
+        self, r: NDArray[np.float64], v: NDArray[np.float64], t_start: float
+    ) -> NDArray[np.float64] | None:
+        """Step 4: daqp's active set of the whole dense QP, certified like any guess.
+
+        daqp (a dual active-set method) solves ``min 1/2 ||z||^2 s.t. G z <= -r`` for the
+        correction ``z = v - v_nom``; its nonzero multipliers name the guess.  Its answer is
+        not used: the guess is solved and certified by :meth:`_certify`.
+        """
+        if _daqp is None:
+            return None
+        k = r.size
+        if self._dual_work is None or self._dual_work[0].size != k:
+            n2 = v.size - 1
+            self._dual_work = (np.full(k, -1e30), np.eye(n2), np.zeros(n2))
+        lower, eye, zero = self._dual_work
+        _, _, flag, info = _daqp.solve(eye, zero, self._g_vars, -r, lower)
+        if flag != 1:
+            return None
+        self._dual_iterations = int(info["iterations"])
+        lam = np.asarray(info["lam"])
+        return self._certify(r, v, np.flatnonzero(lam > 0.0), "dual active set", t_start)
 
     def _certify(
         self,
@@ -268,7 +337,8 @@ class DenseShortcut:
                 active = np.concatenate([active, np.flatnonzero(rx > tol)])
             else:
                 active = active[y >= -_DUAL_TOL]
-            path = "updated active set"
+            if path == "active set":
+                path = "updated active set"
         return None
 
     def _finish(
@@ -305,28 +375,38 @@ class DenseShortcut:
         """
         if self._report is None:
             n = self._n or 0
-            diff = np.zeros(2 * n) if self._corr is None else -self._corr
-            if self._shift is not None:
-                diff = diff + self._shift
-            sq = diff * diff
-            correction = math.sqrt(float((sq[:n] + sq[n:]).max(initial=0.0)))
+            template = self._template
+            if template is None or template["solver"] != solver or template["num_robots"] != n:
+                template = self._template = {
+                    "status": QPStatus.SOLVED,
+                    "fallback": Fallback.NONE,
+                    "solver": solver,
+                    "iterations": 0,
+                    "solve_time": 0.0,
+                    "num_robots": n,
+                    "num_rows": self._p + self._r,
+                    "num_pairs": self._p,
+                    "num_pairs_kept": self._p,
+                    "workspace_rebuilt": False,
+                    "num_wheel_rows": 2 * n if self._wheel_pos is not None else 0,
+                    "detail": "",
+                }
+            corr, shift = self._corr, self._shift
+            if shift is not None:
+                corr = shift if corr is None else shift - corr
+            correction = 0.0
+            if corr is not None:
+                sq = corr * corr
+                correction = math.sqrt(float(_max(sq[:n] + sq[n:])))
             t0, t1 = self._times
-            self._report = FilterReport(
-                status=QPStatus.SOLVED,
-                fallback=Fallback.NONE,
-                solver=solver,
-                iterations=0,
-                solve_time=0.0,
+            self._report = FilterReport.from_fields(
+                template,
                 total_time=t1 - t0,
-                num_robots=n,
-                num_rows=self._p + self._r,
-                num_pairs=self._p,
-                num_pairs_kept=self._p,
                 num_active=int(self._active.size),
                 max_correction=correction,
                 max_violation=self._worst,
-                workspace_rebuilt=False,
                 shortcut=self.path,
+                iterations=self._dual_iterations if self.path == "dual active set" else 0,
             )
         return self._report
 
@@ -363,8 +443,14 @@ class DenseShortcut:
         y[: layout.num_pairs] = one[:p].take(layout.pair_index)
         if layout.robot_rows:
             y[layout.axis_start : layout.axis_start + 2 * n] = two[: 2 * n].reshape(2, n).T.ravel()
+        d0 = 2 * n if layout.robot_rows else 0
         if layout.octagon:
-            y[layout.diag_start : layout.diag_start + 2 * n] = two[2 * n :].reshape(2, n).T.ravel()
+            y[layout.diag_start : layout.diag_start + 2 * n] = (
+                two[d0 : d0 + 2 * n].reshape(2, n).T.ravel()
+            )
+        if layout.wheels and self._wheel_pos is not None:
+            w0 = self._w0
+            y[layout.wheel_start :] = two[w0 : w0 + 2 * n].reshape(2, n).T.ravel()
         return x, y
 
     def forget(self) -> None:
@@ -394,7 +480,13 @@ class DenseShortcut:
         two = np.zeros(r)
         if layout.robot_rows:
             two[: 2 * n] = y[layout.axis_start : layout.axis_start + 2 * n].reshape(n, 2).T.ravel()
+        d0 = 2 * n if layout.robot_rows else 0
         if layout.octagon:
-            two[2 * n :] = y[layout.diag_start : layout.diag_start + 2 * n].reshape(n, 2).T.ravel()
+            two[d0 : d0 + 2 * n] = (
+                y[layout.diag_start : layout.diag_start + 2 * n].reshape(n, 2).T.ravel()
+            )
+        if layout.wheels and self._wheel_pos is not None:
+            w0 = self._w0
+            two[w0 : w0 + 2 * n] = y[layout.wheel_start :].reshape(n, 2).T.ravel()
         one = np.concatenate([pairs, two, -two])
         self._active = np.flatnonzero(one > self._active_tol)

@@ -11,7 +11,7 @@ import numpy as np
 from gutopt.control import MPCTracker, ProportionalTracker, Tracker
 from gutopt.episode.components import make_controller, make_evader
 from gutopt.episode.config import EpisodeConfig
-from safety import UnicycleBarrier, WheelLimits
+from safety import SolverSettings, UnicycleBarrier, WheelLimits
 
 __all__ = ["make_barrier", "make_controller", "make_evader", "make_tracker"]
 
@@ -28,8 +28,11 @@ def make_barrier(config: EpisodeConfig) -> UnicycleBarrier:
 
     Per-robot speed limits (pursuers ``config.pursuer_speed``, the evader
     ``config.evader_speed``) are rows of the QP, so the filter never pushes a robot above
-    its own top speed; the wheel-speed rows keep every output executable.
+    its own top speed; the wheel-speed rows keep every output executable.  The QP is
+    answered by the dense, KKT-certified shortcut (``SolverSettings(active_set=True)``,
+    :mod:`safety.shortcut`) wherever it certifies an answer, by OSQP otherwise.
     """
     limits = np.full(config.n_pursuers + 1, config.pursuer_speed)
     limits[-1] = config.evader_speed
-    return UnicycleBarrier(max_speed=limits, wheel_limits=WheelLimits())
+    settings = SolverSettings(active_set=True)
+    return UnicycleBarrier(max_speed=limits, wheel_limits=WheelLimits(), solver_settings=settings)

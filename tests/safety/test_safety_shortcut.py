@@ -225,9 +225,16 @@ def test_active_set_shrinks_when_a_pair_lets_go():
     assert np.array_equal(f(apart, pts), apart) and _path(f) == "nominal"  # all let go
 
 
-def test_without_a_certified_guess_osqp_answers_and_seeds_the_next_guess():
-    """Cold crowded clusters: where no guess is certified the engine solves (OSQP
-    iterations, no shortcut); every answer is daqp's; the next call reuses its set."""
+@pytest.mark.parametrize("with_daqp", [False, True])
+def test_without_a_certified_guess_osqp_answers_and_seeds_the_next_guess(
+    monkeypatch, with_daqp
+):
+    """Cold crowded clusters: where neither guess is certified, daqp's active set is
+    (``"dual active set"``, with its iterations), or without it the engine solves (OSQP
+    iterations, no shortcut); every answer is daqp's optimum; the next call reuses its set."""
+    if not with_daqp:
+        monkeypatch.setattr(shortcut_module, "_daqp", None)
+    taken = "dual active set" if with_daqp else ""
     rng = np.random.default_rng(1)
     solved = 0
     for _ in range(30):
@@ -238,7 +245,8 @@ def test_without_a_certified_guess_osqp_answers_and_seeds_the_next_guess():
         out = f(nominal, pts)
         ref = _reference(pts, nominal)[0]
         assert np.abs(out - ref).max() <= TOL
-        if _path(f) == "":
+        assert _path(f) != ("" if with_daqp else "dual active set")
+        if _path(f) == taken:
             solved += 1
             assert f.last_report.iterations > 0 and f.last_report.fallback is Fallback.NONE
             moved = pts + rng.normal(scale=1e-4, size=pts.shape)
