@@ -119,53 +119,76 @@ class DenseShortcut:
         p, n2 = i.size, 2 * n
         robot_rows = s.boundary is not None or s.octagon
         wheels = self._wheel_bound is not None
-        # Row groups of each side, 2N rows each: axis (robot rows), diagonal (octagon), wheel.
-        w0 = (2 * n if robot_rows else 0) + (2 * n if s.octagon else 0)
-        r = w0 + (2 * n if wheels else 0)
+        box = s.boundary is not None
+        # Rows: the p pairs, then per group of two-sided robot rows (axis, diagonal, wheel;
+        # 2N rows each, x rows then y rows / left then right) its upper side, then its lower
+        # side.  ``two`` (the engine's signed multipliers) is in group order.
+        groups = int(robot_rows) + int(s.octagon) + int(wheels)
+        r = groups * n2
         m, width = p + 2 * r, n2 + 1
-        self._n, self._p, self._r, self._w0 = n, p, r, w0
-        # positions @ D3 = [-2 e, 2 e, e] for every pair, e = p_i - p_j (x row, then y row);
-        # the +-1 and +-2 entries make every value exact (one rounding, as p_i - p_j).
+        upper = (p + 2 * n2 * np.repeat(np.arange(groups), n2) + np.tile(np.arange(n2), groups))
+        lower = upper + n2
+        self._upper, self._lower = upper, lower
+        self._n, self._p, self._r = n, p, r
+        self._w0 = (int(robot_rows) + int(s.octagon)) * n2  # first wheel row of ``two``
+        # positions @ D = [-2 e, 2 e, e] for every pair, e = p_i - p_j (x row, then y row),
+        # then with a boundary [p_i, -p_i] for the wall rows; the +-1 and +-2 entries make
+        # every value exact (one rounding, as p_i - p_j).
         k = np.arange(p)
-        d3 = np.zeros((n, 3 * p))
+        robots = np.arange(n)
+        d3 = np.zeros((n, 3 * p + (n2 if box else 0)))
         d3[i, k], d3[j, k] = -2.0, 2.0
         d3[i, p + k], d3[j, p + k] = 2.0, -2.0
         d3[i, 2 * p + k], d3[j, 2 * p + k] = 1.0, -1.0
+        if box:
+            d3[robots, 3 * p + robots], d3[robots, 3 * p + n + robots] = 1.0, -1.0
         self._d3 = d3
-        # Where each entry of positions @ D3 goes (flat): the coefficients into G (row-major),
-        # the differences e into a scratch area behind G (no copy of either part).
+        # Behind G in one buffer: e (2, p), then z = [h_ij (p), wall gaps (4N)].  Where each
+        # entry of positions @ D goes (flat): the coefficients into G (row-major), e and the
+        # walls' +-p_i into the scratch (the latter at z[p + side 2N + axis N + i], the
+        # order of the axis rows in G).
+        zlen = p + (2 * n2 if box else 0)
+        e_at, z_at = m * width, m * width + 2 * p
         coef = np.tile(np.concatenate([k, k]), 2) * width + np.concatenate([i, j, n + i, n + j])
-        scratch = m * width + np.arange(2 * p).reshape(2, p)
-        self._pair_pos = np.hstack([coef.reshape(2, 2 * p), scratch]).ravel()
-        buffer = np.zeros(m * width + 2 * p)
-        self._e = buffer[m * width :].reshape(2, p)
+        parts = [coef.reshape(2, 2 * p), e_at + np.arange(2 * p).reshape(2, p)]
+        if box:
+            side_axis = np.arange(2)[:, None, None] * n2 + np.arange(2)[None, :, None] * n
+            walls_at = z_at + p + side_axis + robots  # [side, axis, robot]
+            parts.append(walls_at.transpose(1, 0, 2).reshape(2, n2))  # dot order [axis, side, i]
+        self._pair_pos = np.hstack(parts).ravel()
+        buffer = np.zeros(z_at + zlen)
+        self._e = buffer[e_at:z_at].reshape(2, p)
+        self._z = buffer[z_at:]
+        self._z_pairs = self._z[:p]
         g = buffer[: m * width].reshape(m, width)
-        robots = np.arange(n)
         face = np.full(n, np.inf) if not s.octagon else limits * OCTAGON_FACE
         lower_face = -np.concatenate([face, face])  # per axis row, planar order
         col = np.zeros(m)
+        rows = iter(range(groups))
         if robot_rows:
-            up = p + np.arange(n2)
-            g[up, np.arange(n2)] = 1.0
-            col[p : p + n2] = lower_face  # -u with u = face (a boundary is merged per call)
+            at = p + 2 * n2 * next(rows)
+            g[at + np.arange(n2), np.arange(n2)] = 1.0
+            col[at : at + n2] = lower_face  # -u with u = face (a boundary is merged per call)
         if s.octagon:
-            plus, minus = p + n2 + robots, p + n2 + n + robots
+            at = p + 2 * n2 * next(rows)
+            plus, minus = at + robots, at + n + robots
             g[plus, robots], g[plus, n + robots] = _S, _S
             g[minus, robots], g[minus, n + robots] = -_S, _S
-            col[p + n2 : p + w0] = lower_face
+            col[at : at + n2] = lower_face
         self._wheel_pos: tuple[NDArray[np.intp], NDArray[np.intp]] | None = None
         if wheels:
             assert self._wheel_bound is not None
-            # Wheel w of robot i: rows p + w0 + w N + i (upper side, coef) and r rows later
+            at = p + 2 * n2 * next(rows)
+            # Wheel w of robot i: rows at + w N + i (upper side, coef) and 2N rows later
             # (lower side, -coef), entries at columns a N + i for a = ux, uy.  Flat positions
             # in the order of wheel_coef.ravel(), i.e. [robot, wheel, axis].
             ii, ww, aa = np.meshgrid(robots, [0, 1], [0, 1], indexing="ij")
-            up = (p + w0 + ww * n + ii) * width + aa * n + ii
-            self._wheel_pos = (up.ravel(), up.ravel() + r * width)
+            up = (at + ww * n + ii) * width + aa * n + ii
+            self._wheel_pos = (up.ravel(), up.ravel() + n2 * width)
             self._wheel_neg = np.empty(4 * n)
-            col[p + w0 : p + r] = -self._wheel_bound
-        g[p + r :, :n2] = -g[p : p + r, :n2]
-        col[p + r :] = col[p : p + r]  # -u on the upper sides, l = -face on the lower ones
+            col[at : at + n2] = -self._wheel_bound
+        g[lower, :n2] = -g[upper, :n2]
+        col[lower] = col[upper]  # -u on the upper sides, l = -face on the lower ones
         g[:, n2] = col
         self._g = g
         self._g_flat = buffer
@@ -173,18 +196,26 @@ class DenseShortcut:
         self._rhs_col = g[:p, n2]
         # Two nominal buffers [v_nom, 1], used in turn: the previous call's stays intact.
         self._bufs = [np.ones(width), np.ones(width)]
-        self._box: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None
-        self._box = None
-        if s.boundary is not None:
+        # The right sides written per call, z -> -h: pairs -gamma (|e|^2 - Ds^2)^3 and, with a
+        # boundary, the wall rows max(c (p - hi)^3, -face) (upper side), max(c (lo - p)^3,
+        # -face) (lower side), all from z by one offset, one cube, one gain and one max.
+        self._box = box
+        offset = np.full(zlen, self._r2)
+        gains = np.full(zlen, -self._gain)
+        floor = np.full(zlen, -np.inf)
+        if box:
+            assert s.boundary is not None
             xmin, xmax, ymin, ymax = s.boundary
             half = 0.5 * s.safety_radius
             hi = np.repeat([xmax - half, ymax - half], n)
             lo = np.repeat([xmin + half, ymin + half], n)
-            # Wall rows: -h = max(c (p - hi)^3, -face) (upper side), max(c (lo - p)^3, -face).
-            walls = g[p:, n2].reshape(2, r)[:, :n2]
-            assert np.shares_memory(walls, g)  # a view of G's last column, written in place
-            self._box = (np.array([[1.0], [-1.0]]), np.vstack([hi, -lo]), walls)
-            self._lower_face = lower_face
+            offset[p:] = np.concatenate([hi, -lo])  # z = p - hi (upper), -p + lo (lower)
+            gains[p:] = s.effective_boundary_gain
+            floor[p:] = np.concatenate([lower_face, lower_face])
+        self._offset, self._gains, self._floor = offset, gains, floor
+        # G's last column over the pair rows and the axis rows (adjacent): written by one max.
+        self._rhs_all = g[:zlen, n2]
+        assert np.shares_memory(self._rhs_all, g)  # a view, written in place
         self._active = np.zeros(0, dtype=np.intp)
         self._y = np.zeros(0)
         self._fresh = False
@@ -237,29 +268,21 @@ class DenseShortcut:
         bufs.reverse()  # v stays intact until the call after next
         v[:-1].reshape(2, n)[...] = scaled
         self._shift = None if scaled is nominal else (scaled - nominal).reshape(-1)
-        p = self._p
-        if p:
-            self._g_flat[self._pair_pos] = _dot(points, self._d3).reshape(-1)  # [-2e, 2e, e]
-            e = self._e
-            sq = e * e
-            h = sq[0] + sq[1]
-            h -= self._r2
-            rhs = h * h
-            rhs *= h
-            if pair_rhs is None:
-                np.multiply(rhs, -self._gain, out=self._rhs_col)
-            else:
-                rhs *= self._gain
-                np.negative(pair_rhs(e, rhs), out=self._rhs_col)
-        box = self._box
-        if box is not None:
-            sign, corner, walls = box
-            w = np.multiply(sign, points.reshape(-1))
-            w -= corner
-            cube = w * w
-            cube *= w
-            cube *= self._settings.effective_boundary_gain
-            np.maximum(cube, self._lower_face, out=walls)
+        z = self._z
+        if z.size:
+            # [-2e, 2e, e] (and the walls' +-p_i) in place, then every right side at once
+            self._g_flat[self._pair_pos] = _dot(points, self._d3).reshape(-1)
+            if self._p:
+                e = self._e
+                sq = e * e
+                np.add(sq[0], sq[1], out=self._z_pairs)
+            z -= self._offset
+            cube = z * z
+            cube *= z
+            cube *= self._gains  # -gamma h^3 on the pairs, c gap^3 on the walls
+            np.maximum(cube, self._floor, out=self._rhs_all)
+            if pair_rhs is not None and self._p:
+                np.negative(pair_rhs(e, np.negative(cube[: self._p])), out=self._rhs_col)
         wheel_pos = self._wheel_pos
         if wheel_pos is not None:
             assert wheel_coef is not None  # the engine checks it first
@@ -438,7 +461,7 @@ class DenseShortcut:
             return x, None
         one = np.zeros(p + 2 * r)
         one[self._active] = self._y
-        two = one[p : p + r] - one[p + r :]
+        two = one[self._upper] - one[self._lower]
         y = np.zeros(layout.num_rows)
         y[: layout.num_pairs] = one[:p].take(layout.pair_index)
         if layout.robot_rows:
@@ -488,5 +511,7 @@ class DenseShortcut:
         if layout.wheels and self._wheel_pos is not None:
             w0 = self._w0
             two[w0 : w0 + 2 * n] = y[layout.wheel_start :].reshape(n, 2).T.ravel()
-        one = np.concatenate([pairs, two, -two])
+        one = np.zeros(p + 2 * r)
+        one[:p] = pairs
+        one[self._upper], one[self._lower] = two, -two
         self._active = np.flatnonzero(one > self._active_tol)
