@@ -410,7 +410,8 @@ class UnicycleBarrier(_EngineFacade):
         """
         u = as_finite_array(dxu, "dxu", 2)
         poses = as_finite_array(x, "x", 3)
-        check_same_count(u, "dxu", poses, "x")
+        if u.shape[1] != poses.shape[1]:
+            check_same_count(u, "dxu", poses, "x")  # raises, naming both
         d = self.projection_distance
         h = _heading(poses)
         nominal = h * u[0]  # (cos v, sin v) + (-sin d omega, cos d omega)

@@ -278,7 +278,8 @@ class BarrierEngine:
             without octagon rows.
         """
         n = points.shape[1]
-        self._workspace(n)
+        if n != self._n:
+            self._workspace(n)
         self._from_shortcut = False
         if self.wheel_bound is not None and (wheel_coef is None or wheel_coef.shape != (n, 2, 2)):
             got = None if wheel_coef is None else f"shape {wheel_coef.shape}"

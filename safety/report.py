@@ -157,12 +157,12 @@ class FilterReport:
         TypeError
             If a field is missing or a name is not a field.
         """
-        values = {**base, **more}
+        report = object.__new__(cls)
+        values = report.__dict__
+        values.update(base, **more)
         if values.keys() != _FIELDS:
             missing, extra = sorted(_FIELDS - values.keys()), sorted(values.keys() - _FIELDS)
             raise TypeError(f"FilterReport fields missing {missing}, unknown {extra}")
-        report = object.__new__(cls)
-        report.__dict__.update(values)
         return report
 
     @property

@@ -126,7 +126,7 @@ class DenseShortcut:
         groups = int(robot_rows) + int(s.octagon) + int(wheels)
         r = groups * n2
         m, width = p + 2 * r, n2 + 1
-        upper = (p + 2 * n2 * np.repeat(np.arange(groups), n2) + np.tile(np.arange(n2), groups))
+        upper = p + 2 * n2 * np.repeat(np.arange(groups), n2) + np.tile(np.arange(n2), groups)
         lower = upper + n2
         self._upper, self._lower = upper, lower
         self._n, self._p, self._r = n, p, r

@@ -226,9 +226,7 @@ def test_active_set_shrinks_when_a_pair_lets_go():
 
 
 @pytest.mark.parametrize("with_daqp", [False, True])
-def test_without_a_certified_guess_osqp_answers_and_seeds_the_next_guess(
-    monkeypatch, with_daqp
-):
+def test_without_a_certified_guess_osqp_answers_and_seeds_the_next_guess(monkeypatch, with_daqp):
     """Cold crowded clusters: where neither guess is certified, daqp's active set is
     (``"dual active set"``, with its iterations), or without it the engine solves (OSQP
     iterations, no shortcut); every answer is daqp's optimum; the next call reuses its set."""
