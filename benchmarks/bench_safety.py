@@ -16,12 +16,14 @@ sequence of (nominal, positions):
 A further table compares :class:`safety.UnicycleBarrier` (Robotarium v2 rows) without and
 with the exact wheel-speed rows (``wheel_limits=WheelLimits()``) on one recorded unicycle run.
 
-The last (``--loop`` runs only it) is the closed loop's own filter: the (commands, poses) of a
-default 5v1 GUT + MPC episode (``gutopt.episode``, speed ratio 1.05, seeds ``--seed`` on) are
-recorded with ``SolverSettings(separable=False)`` (OSQP whenever the nominal is infeasible),
-then the loop's barrier (per-robot limits, wheel rows) is timed on them with the setting off
-and on, the two calls interleaved in alternating order: medians, their ratio, the share of
-calls each path answered, and the largest difference of the answers.
+The last (``--loop`` runs only it, and then the same for 19v1) is the closed loop's own
+filter: the (commands, poses) of default 5v1 GUT + MPC episodes (``gutopt.episode``, speed
+ratio 1.05, seeds ``--seed`` on) are recorded with ``SolverSettings()`` (OSQP whenever the
+nominal is infeasible), then the loop's barrier (per-robot limits, wheel rows) is timed on
+them with ``SolverSettings()`` (``osqp``, the loop's filter before issue 13),
+``separable=True`` and ``active_set=True`` (``shortcut``, the loop's filter now), the calls
+interleaved in rotating order: medians, the ratio to ``osqp``, the share of calls each path
+answered, and the largest difference of the answers from ``osqp``'s.
 
 Times are medians of the per-call wall time, assembly included; ``x`` columns are ratios
 to ``safety``; deviations are max-abs differences from the reference optimum [m/s].
@@ -259,67 +261,73 @@ class RecordingBarrier(UnicycleBarrier):
         return super().__call__(dxu, x, obstacles)
 
 
-def loop_barrier(config, separable, cls=UnicycleBarrier):
-    """The barrier of ``gutopt.episode.factory.make_barrier`` with the setting chosen."""
+LOOP_SETTINGS = {
+    "osqp": SolverSettings(),
+    "separable": SolverSettings(separable=True),
+    "shortcut": SolverSettings(active_set=True),  # the loop's own (make_barrier)
+}
+
+
+def loop_barrier(config, settings, cls=UnicycleBarrier):
+    """The barrier of ``gutopt.episode.factory.make_barrier`` with the settings chosen."""
     limits = np.full(config.n_pursuers + 1, config.pursuer_speed)
     limits[-1] = config.evader_speed
-    settings = SolverSettings(separable=separable)
     return cls(max_speed=limits, wheel_limits=WheelLimits(), solver_settings=settings)
 
 
-def record_loop(seeds, max_steps):
-    """(commands, poses) of every filter call of default 5v1 GUT + MPC episodes."""
+def record_loop(seeds, max_steps, n_pursuers=5):
+    """(commands, poses) of every filter call of GUT + MPC episodes (OSQP filtering)."""
     from gutopt.episode import EpisodeConfig, PursuitEpisode
 
     calls, config = [], None
     for seed in seeds:
-        config = EpisodeConfig(n_pursuers=5, speed_ratio=1.05, seed=seed, max_steps=max_steps)
-        recorder = loop_barrier(config, False, RecordingBarrier)
+        extra = {} if n_pursuers == 5 else {"initial_poses": "random"}
+        config = EpisodeConfig(
+            n_pursuers=n_pursuers, speed_ratio=1.05, seed=seed, max_steps=max_steps, **extra
+        )
+        recorder = loop_barrier(config, LOOP_SETTINGS["osqp"], RecordingBarrier)
         result = PursuitEpisode(config, barrier=recorder).run()
         calls += recorder.calls
         print(f"  seed {seed}: {result.steps} steps, captured {result.captured}")
     return calls, config
 
 
-def bench_loop(seeds, max_steps, repeats):
-    """Time the loop's filter with ``separable`` off and on, interleaved, on recorded calls."""
-    print(f"\nLoop filter (5v1 GUT + MPC, wheel rows), load {os.getloadavg()[0]:.2f}")
-    calls, config = record_loop(seeds, max_steps)
-    times = {False: [], True: []}
-    paths, deviation, fallbacks, taken = {}, 0.0, {False: 0, True: 0}, []
+def bench_loop(seeds, max_steps, repeats, n_pursuers=5):
+    """Time the loop's filter under each of LOOP_SETTINGS, interleaved, on recorded calls."""
+    print(f"\nLoop filter ({n_pursuers}v1 GUT + MPC, wheel rows), load {os.getloadavg()[0]:.2f}")
+    calls, config = record_loop(seeds, max_steps, n_pursuers)
+    names = list(LOOP_SETTINGS)
+    times = {k: [] for k in names}
+    paths = {k: {} for k in names}
+    deviation = {k: 0.0 for k in names}
+    fallbacks = {k: 0 for k in names}
     for rep in range(repeats):
-        barriers = {flag: loop_barrier(config, flag) for flag in (False, True)}
+        barriers = {k: loop_barrier(config, LOOP_SETTINGS[k]) for k in names}
         for t, (dxu, x) in enumerate(calls):
             out = {}
-            for flag in (False, True) if (t + rep) % 2 == 0 else (True, False):
-                barrier = barriers[flag]
+            shift = (t + rep) % len(names)
+            for k in names[shift:] + names[:shift]:  # rotate the order
+                barrier = barriers[k]
                 t0 = time.perf_counter()
-                out[flag] = barrier(dxu, x)
-                times[flag].append(time.perf_counter() - t0)
-                fallbacks[flag] += int(barrier.last_report.fallback_used)
-            name = barriers[True].last_report.shortcut or "solver"
-            taken.append(name)
+                out[k] = barrier(dxu, x)
+                times[k].append(time.perf_counter() - t0)
+                fallbacks[k] += int(barrier.last_report.fallback_used)
+                if rep == 0:
+                    name = barrier.last_report.shortcut or "solver"
+                    paths[k][name] = paths[k].get(name, 0) + 1
             if rep == 0:
-                paths[name] = paths.get(name, 0) + 1
-                deviation = max(deviation, float(np.abs(out[True] - out[False]).max()))
-    off, on = np.median(times[False]), np.median(times[True])
-    print(f"  {len(calls)} calls x {repeats} repeats, interleaved")
-    print(f"  separable=False median {off * 1e6:.1f}us, mean {np.mean(times[False]) * 1e6:.1f}us")
-    print(f"  separable=True  median {on * 1e6:.1f}us, mean {np.mean(times[True]) * 1e6:.1f}us")
-    print(f"  ratio off/on {off / on:.2f}x (medians)")
-    shares = ", ".join(f"{k} {v / len(calls):.1%}" for k, v in sorted(paths.items()))
-    print(f"  paths with separable=True: {shares}")
-    taken = np.array(taken)
-    for name in sorted(paths):
-        at = taken == name
-        split_off = np.median(np.array(times[False])[at])
-        split_on = np.median(np.array(times[True])[at])
+                for k in names:
+                    deviation[k] = max(deviation[k], float(np.abs(out[k] - out["osqp"]).max()))
+    print(f"  {len(calls)} calls x {repeats} repeats, interleaved (order rotated per call)")
+    base = np.median(times["osqp"])
+    for k in names:
+        med = np.median(times[k])
+        shares = ", ".join(f"{p} {v / len(calls):.1%}" for p, v in sorted(paths[k].items()))
         print(
-            f"    where {name!r} answered: off {split_off * 1e6:.1f}us, on {split_on * 1e6:.1f}us,"
-            f" ratio {split_off / split_on:.2f}x"
+            f"  {k:<10} median {med * 1e6:6.1f}us  mean {np.mean(times[k]) * 1e6:6.1f}us  "
+            f"osqp/this {base / med:5.2f}x  fallbacks {fallbacks[k]}  "
+            f"max |u - u_osqp| {deviation[k]:.1e}  paths: {shares}"
         )
-    print(f"  fallbacks off/on: {fallbacks[False]}/{fallbacks[True]}")
-    print(f"  max |u_on - u_off|: {deviation:.2e} (v [m/s], omega [rad/s])")
     print(f"  load after {os.getloadavg()[0]:.2f}")
 
 
@@ -327,12 +335,13 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short trajectories, N = 5 and 20")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--loop", action="store_true", help="only the loop filter's table")
+    ap.add_argument("--loop", action="store_true", help="only the loop filter's tables")
     args = ap.parse_args()
     loop_seeds = range(args.seed, args.seed + (1 if args.quick else 3))
     loop_steps, loop_repeats = (600, 2) if args.quick else (5000, 3)
     if args.loop:
         bench_loop(loop_seeds, loop_steps, loop_repeats)
+        bench_loop(loop_seeds, loop_steps // 2, loop_repeats, n_pursuers=19)
         return
     counts = (5, 20) if args.quick else (5, 10, 20, 50)
     steps = 60 if args.quick else 300

@@ -211,11 +211,12 @@ class SolverSettings:
         Before calling the solver, try the previous call's active set (one small dense
         solve, accepted only with a KKT certificate, :mod:`safety.active_set`), and polish
         the solver's answer on its own active set the same way: in closed loops most calls
-        then need no iterative solve (the rps drop-ins turn it on).  Without wheel rows and
-        for N <= 30 this runs on the whole QP held dense (:mod:`safety.shortcut`: the
-        nominal, the previous active set, an updated guess, all certified) before the
-        engine and its backend are asked.  ``False`` (default) always runs the backend and
-        returns its answer as is, bit for bit as before.
+        then need no iterative solve (the rps drop-ins and the closed loop's barrier turn
+        it on).  For N <= 30 this runs on the whole QP held dense, wheel rows included
+        (:mod:`safety.shortcut`: the nominal, the previous active set, an updated guess,
+        daqp's active set, all certified) before the engine and its backend are asked.
+        ``False`` (default) always runs the backend and returns its answer as is, bit for
+        bit as before.
     work_limit : float or None
         Deterministic cap on the solver work of one call, in nonzero-iterations (see
         :mod:`safety.budget`): OSQP solves are cut short and dense solves (daqp) skipped when

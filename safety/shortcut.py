@@ -1,19 +1,25 @@
 """The filter's QP for a few robots as one dense system: answers without a solver, certified.
 
 :class:`DenseShortcut` sits in front of :class:`safety.engine.BarrierEngine` when
-``SolverSettings(active_set=True)`` (the rps drop-ins) and there are no wheel rows.  For
-``N <= MAX_ROBOTS`` it holds the exact QP, **every** pair row included (no screening), as one
-dense one-sided system ``G v <= h`` with the two-sided robot rows split into their two sides
-(so all multipliers are ``>= 0``), and ``-h`` stored as an extra column of ``G`` so that
-``G v - h`` is one matrix-vector product.  Variables are in planar order
+``SolverSettings(active_set=True)`` (the rps drop-ins and the closed loop's barrier,
+``gutopt.episode.factory.make_barrier``).  For ``N <= MAX_ROBOTS`` it holds the exact QP,
+**every** pair row included (no screening), as one dense one-sided system ``G v <= h`` with
+the two-sided robot rows (axis rows with the boundary merged, octagon diagonals, and with a
+``wheel_bound`` the wheel rows of :mod:`safety.wheels`) split into their two sides (so all
+multipliers are ``>= 0``), and ``-h`` stored as an extra column of ``G`` so that ``G v - h``
+is one matrix-vector product.  Variables are in planar order
 ``[v_0x .. v_(N-1)x, v_0y .. v_(N-1)y]``, which is the caller's 2xN array read row by row.
+Rows: the pairs, then for each group of robot rows (axis, diagonal, wheel; 2N each) its
+upper side and then its lower side.
 
 One call writes only what changed: the pair coefficients (one matrix product of the
-positions with a fixed difference matrix of +-2 and +-1 gives ``-2 e``, ``2 e`` and ``e`` of
-every pair, ``e = p_i - p_j`` rounded once as by a subtraction; the coefficients go in place
-by one indexed assignment), the pair right sides and, with a boundary, the wall rows'
-bounds; about 25 array operations per call in all, no sparse matrix, no solver object.
-Then, with ``r = G v_nom - h``:
+positions with a fixed matrix of +-2 and +-1 gives ``-2 e``, ``2 e`` and ``e`` of every pair,
+``e = p_i - p_j`` rounded once as by a subtraction, and ``+-p_i`` for the wall rows; the
+coefficients go in place by one indexed assignment), then every pair right side
+``-gamma h_ij^3`` and wall bound ``max(c gap^3, -face)`` at once (one offset, one cube, one
+gain, one max into G's last column, where the pair rows and the axis rows are adjacent),
+and the wheel rows' heading-dependent coefficients (two indexed assignments); about 20
+array operations, no sparse matrix, no solver object.  Then, with ``r = G v_nom - h``:
 
 1. **active set** (first when the previous call had active rows): the previous call's
    active rows ``S`` are solved as equalities, ``(G_S G_S^T) y = r_S`` (Cholesky, LAPACK
@@ -25,14 +31,17 @@ Then, with ``r = G v_nom - h``:
 3. **updated active set**: when a certificate fails, rows with a negative multiplier are
    dropped and rows violated by ``v`` are added, and the new guess is certified the same way;
    without a previous set, the first guess is the rows the nominal violates (at most
-   ``_ATTEMPTS`` guesses per start).
+   ``_ATTEMPTS`` guesses per start);
+4. **dual active set**: daqp (a dual active-set method in C, a dependency) solves the dense
+   QP from scratch; its nonzero multipliers are the guess, certified as in step 1 (its
+   answer itself is never returned).  This catches the guesses step 3 cannot repair, e.g.
+   a robot whose nominal violates three of its rows at once (dependent rows).
 
 Anything else (no certified guess, a new robot count above ``MAX_ROBOTS``, static obstacle
 points, any exception) returns None and the engine solves as always: screening, the
 persistent OSQP workspace (warm-started from this path's last answer and multipliers),
 fallbacks.  The engine's final multipliers become the next call's guess.  The rows are the
-engine's (boundary and octagon axis faces merged into one two-sided row), so the optimum is
-the engine's; answers agree to rounding.
+engine's, so the optimum is the engine's; answers agree to rounding.
 """
 
 from __future__ import annotations
@@ -105,7 +114,7 @@ class DenseShortcut:
         self._fresh = False  # the stored answer is the last one returned (for this N)
         self._shift: NDArray[np.float64] | None = None
         #: Which path produced the last answer: "nominal", "active set", "updated active
-        #: set", or "" (the engine's).
+        #: set", "dual active set", or "" (the engine's).
         self.path = ""
         self._report: FilterReport | None = None
         self._dual_work: tuple[NDArray[np.float64], ...] | None = None
