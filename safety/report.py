@@ -88,9 +88,10 @@ class FilterReport:
         active rows, KKT-certified; ``SolverSettings(active_set=True)``), ``"updated active
         set"`` (that guess with rows dropped or added, certified the same way;
         :mod:`safety.shortcut`), ``"dual active set"`` (daqp's active set of the dense QP,
-        certified the same way; ``iterations`` are daqp's), ``"separable"`` (the exact per-robot projections of the
-        QP without its pair rows, which satisfy every pair row; ``SolverSettings(separable=
-        True)``, :mod:`safety.engine`); empty when the solver ran or a fallback was used.
+        certified the same way; ``iterations`` are daqp's), ``"separable"`` (the exact
+        per-robot projections of the QP without its pair rows, which satisfy every pair
+        row; ``SolverSettings(separable=True)``, :mod:`safety.engine`); empty when the
+        solver ran or a fallback was used.
     """
 
     status: QPStatus

@@ -224,7 +224,7 @@ class DenseShortcut:
         self._offset, self._gains, self._floor = offset, gains, floor
         # G's last column over the pair rows and the axis rows (adjacent): written by one max.
         self._rhs_all = g[:zlen, n2]
-        assert np.shares_memory(self._rhs_all, g)  # a view, written in place
+        assert not zlen or np.shares_memory(self._rhs_all, g)  # a view, written in place
         self._active = np.zeros(0, dtype=np.intp)
         self._y = np.zeros(0)
         self._fresh = False

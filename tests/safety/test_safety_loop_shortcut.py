@@ -241,3 +241,30 @@ def test_report_from_fields_is_the_constructors_report():
         FilterReport.from_fields(values)
     with pytest.raises(TypeError, match="unknown \\['speed'\\]"):
         FilterReport.from_fields(values, shortcut="", speed=1.0)
+
+
+@pytest.mark.parametrize("boundary", [None, ARENA])
+@pytest.mark.parametrize("speed_limit", ["prescale", "octagon", "both"])
+def test_every_row_set_is_answered_by_the_shortcut(speed_limit, boundary):
+    """Wheel rows with every speed mode, with and without the boundary, N = 1 to 8 (random
+    poses, fast turns): the shortcut answers every call the QP is feasible for, with the
+    answer of the barrier without it (OSQP, polished) to 1e-9 in point velocity."""
+    rng = np.random.default_rng(8)
+    kwargs = dict(boundary=boundary, speed_limit=speed_limit, wheel_limits=WheelLimits())
+    on = UnicycleBarrier(**kwargs, solver_settings=SolverSettings(active_set=True))
+    off = UnicycleBarrier(**kwargs)
+    answered = 0
+    for _ in range(50):
+        n = int(rng.integers(1, 9))
+        poses = np.vstack(
+            [rng.uniform(-1.3, 1.3, n), rng.uniform(-0.8, 0.8, n), rng.uniform(-np.pi, np.pi, n)]
+        )
+        dxu = np.vstack([rng.uniform(-0.3, 0.3, n), rng.uniform(-6.0, 6.0, n)])
+        out, reference = on(dxu, poses), off(dxu, poses)
+        assert on.last_report.fallback_used == off.last_report.fallback_used
+        if off.last_report.fallback_used:  # robots drawn inside each other: no exact QP
+            continue
+        assert on.last_report.shortcut != ""
+        assert np.abs(_point(out, poses) - _point(reference, poses)).max() <= 1e-9
+        answered += 1
+    assert answered >= 30

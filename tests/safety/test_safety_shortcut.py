@@ -16,7 +16,13 @@ import numpy as np
 import pytest
 
 import safety.shortcut as shortcut_module
-from safety import SingleIntegratorBarrier, SolverSettings, UnicycleBarrier, uni_to_si
+from safety import (
+    SingleIntegratorBarrier,
+    SolverSettings,
+    UnicycleBarrier,
+    WheelLimits,
+    uni_to_si,
+)
 from safety import robotarium as ours
 from safety.report import Fallback
 from tests._rps import load_rps, tight_qp, v2_copy
@@ -377,12 +383,15 @@ def test_prescale_and_unsafe_gain_through_the_shortcut():
     assert seen["active set"] >= 6, seen
 
 
-def test_unicycle_lean_path_is_the_general_path_bit_for_bit():
-    """Without obstacles the drop-ins map (v, omega) in fewer operations: the same floats."""
+@pytest.mark.parametrize("wheels", [None, WheelLimits()])
+def test_unicycle_lean_path_is_the_general_path_bit_for_bit(wheels):
+    """Without obstacles the drop-ins (and, with wheel rows, the closed loop's barrier) map
+    (v, omega) in fewer operations: the same floats."""
     rng = np.random.default_rng(3)
     for kind in KINDS:
-        lean = UnicycleBarrier(solver_settings=SolverSettings(active_set=True))
-        general = UnicycleBarrier(solver_settings=SolverSettings(active_set=True))
+        settings = SolverSettings(active_set=True)
+        lean = UnicycleBarrier(wheel_limits=wheels, solver_settings=settings)
+        general = UnicycleBarrier(wheel_limits=wheels, solver_settings=settings)
         for _ in range(8):
             poses, dxu = unicycle_case(rng, 6, kind, 0.2, 0.03)
             a = lean(dxu, poses)
