@@ -184,11 +184,18 @@ def test_pursuit_state_names_bad_scalars(kwargs, message):
 
 
 def test_a_5v1_episode_survives_every_layer_failing_at_once(monkeypatch):
-    # Steps 30-150: HiGHS returns errors, CasADi's evaluation raises, and OSQP claims
-    # "solved, polished, residual 0" while returning the nominal (the issue's lying solver).
+    # Steps 30-150: HiGHS returns errors, CasADi's evaluation raises, every Cholesky
+    # factorisation of the barrier's active-set certificates fails (its dense shortcut and
+    # warm active set then decline every call), and OSQP claims "solved, polished,
+    # residual 0" while returning the nominal (the issue's lying solver).
     import casadi as ca
 
+    import safety.active_set
+    import safety.shortcut
     from safety.backends import OSQPBackend, QPResult, QPStatus
+
+    def failing_cholesky(a, b):
+        return a, b, 1  # LAPACK's info > 0: not positive definite
 
     def lying_solve(self, budget=None):
         v = -np.asarray(self._q, dtype=float)
@@ -219,6 +226,8 @@ def test_a_5v1_episode_survives_every_layer_failing_at_once(monkeypatch):
     with monkeypatch.context() as patch:
         _highs_fails(patch)
         patch.setattr(OSQPBackend, "solve", lying_solve)
+        patch.setattr(safety.shortcut, "dposv", failing_cholesky)
+        patch.setattr(safety.active_set, "dposv", failing_cholesky)
         patch.setattr(ca.Function, "buffer", failing_buffer)
         episode.tracker.mpc._workspaces.clear()  # rebuilt through Function.buffer
         for _ in range(120):
