@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from enum import Enum
 
 from safety.backends.base import QPStatus
@@ -87,9 +87,11 @@ class FilterReport:
         satisfies every row, so it is the optimum), ``"active set"`` (the previous call's
         active rows, KKT-certified; ``SolverSettings(active_set=True)``), ``"updated active
         set"`` (that guess with rows dropped or added, certified the same way;
-        :mod:`safety.shortcut`), ``"separable"`` (the exact per-robot projections of the
-        QP without its pair rows, which satisfy every pair row; ``SolverSettings(separable=
-        True)``, :mod:`safety.engine`); empty when the solver ran or a fallback was used.
+        :mod:`safety.shortcut`), ``"dual active set"`` (daqp's active set of the dense QP,
+        certified the same way; ``iterations`` are daqp's), ``"separable"`` (the exact
+        per-robot projections of the QP without its pair rows, which satisfy every pair
+        row; ``SolverSettings(separable=True)``, :mod:`safety.engine`); empty when the
+        solver ran or a fallback was used.
     """
 
     status: QPStatus
@@ -138,7 +140,37 @@ class FilterReport:
             workspace_rebuilt=False,
         )
 
+    @classmethod
+    def from_fields(cls, base: dict[str, object], **more: object) -> FilterReport:
+        """Return the report with the fields ``base`` and ``more``, every field given.
+
+        The same object as the keyword constructor, built without its per-field frozen
+        assignments (a closed loop asks for one report per control step).
+
+        Parameters
+        ----------
+        base : dict
+            Field values by name (not modified).
+        **more
+            The remaining field values.
+
+        Raises
+        ------
+        TypeError
+            If a field is missing or a name is not a field.
+        """
+        report = object.__new__(cls)
+        values = report.__dict__
+        values.update(base, **more)
+        if values.keys() != _FIELDS:
+            missing, extra = sorted(_FIELDS - values.keys()), sorted(values.keys() - _FIELDS)
+            raise TypeError(f"FilterReport fields missing {missing}, unknown {extra}")
+        return report
+
     @property
     def fallback_used(self) -> bool:
         """Whether the exact QP's answer was replaced."""
         return self.fallback is not Fallback.NONE
+
+
+_FIELDS = frozenset(f.name for f in fields(FilterReport))

@@ -16,7 +16,13 @@ import numpy as np
 import pytest
 
 import safety.shortcut as shortcut_module
-from safety import SingleIntegratorBarrier, SolverSettings, UnicycleBarrier, uni_to_si
+from safety import (
+    SingleIntegratorBarrier,
+    SolverSettings,
+    UnicycleBarrier,
+    WheelLimits,
+    uni_to_si,
+)
 from safety import robotarium as ours
 from safety.report import Fallback
 from tests._rps import load_rps, tight_qp, v2_copy
@@ -225,9 +231,14 @@ def test_active_set_shrinks_when_a_pair_lets_go():
     assert np.array_equal(f(apart, pts), apart) and _path(f) == "nominal"  # all let go
 
 
-def test_without_a_certified_guess_osqp_answers_and_seeds_the_next_guess():
-    """Cold crowded clusters: where no guess is certified the engine solves (OSQP
-    iterations, no shortcut); every answer is daqp's; the next call reuses its set."""
+@pytest.mark.parametrize("with_daqp", [False, True])
+def test_without_a_certified_guess_osqp_answers_and_seeds_the_next_guess(monkeypatch, with_daqp):
+    """Cold crowded clusters: where neither guess is certified, daqp's active set is
+    (``"dual active set"``, with its iterations), or without it the engine solves (OSQP
+    iterations, no shortcut); every answer is daqp's optimum; the next call reuses its set."""
+    if not with_daqp:
+        monkeypatch.setattr(shortcut_module, "_daqp", None)
+    taken = "dual active set" if with_daqp else ""
     rng = np.random.default_rng(1)
     solved = 0
     for _ in range(30):
@@ -238,7 +249,8 @@ def test_without_a_certified_guess_osqp_answers_and_seeds_the_next_guess():
         out = f(nominal, pts)
         ref = _reference(pts, nominal)[0]
         assert np.abs(out - ref).max() <= TOL
-        if _path(f) == "":
+        assert _path(f) != ("" if with_daqp else "dual active set")
+        if _path(f) == taken:
             solved += 1
             assert f.last_report.iterations > 0 and f.last_report.fallback is Fallback.NONE
             moved = pts + rng.normal(scale=1e-4, size=pts.shape)
@@ -371,12 +383,15 @@ def test_prescale_and_unsafe_gain_through_the_shortcut():
     assert seen["active set"] >= 6, seen
 
 
-def test_unicycle_lean_path_is_the_general_path_bit_for_bit():
-    """Without obstacles the drop-ins map (v, omega) in fewer operations: the same floats."""
+@pytest.mark.parametrize("wheels", [None, WheelLimits()])
+def test_unicycle_lean_path_is_the_general_path_bit_for_bit(wheels):
+    """Without obstacles the drop-ins (and, with wheel rows, the closed loop's barrier) map
+    (v, omega) in fewer operations: the same floats."""
     rng = np.random.default_rng(3)
     for kind in KINDS:
-        lean = UnicycleBarrier(solver_settings=SolverSettings(active_set=True))
-        general = UnicycleBarrier(solver_settings=SolverSettings(active_set=True))
+        settings = SolverSettings(active_set=True)
+        lean = UnicycleBarrier(wheel_limits=wheels, solver_settings=settings)
+        general = UnicycleBarrier(wheel_limits=wheels, solver_settings=settings)
         for _ in range(8):
             poses, dxu = unicycle_case(rng, 6, kind, 0.2, 0.03)
             a = lean(dxu, poses)
