@@ -47,6 +47,7 @@ from gutopt._validation import (
     check_speed,
 )
 from gutopt.geometry import ARENA, Box, check_box, wrap_angle
+from gutopt.pursuit.cb_scalar import cb_points_scalar
 
 #: The tactics, in the order the GUT's level 2 lists them. PP comes first so that exact ties
 #: (CB fell back to PP for every pursuer, or every pursuer already sits on its target) are
@@ -57,6 +58,10 @@ TACTICS: tuple[str, ...] = ("pp", "cb")
 STATIC_SPEED: float = 1e-3
 
 _AT_TARGET_RANGE = 1e-9
+
+#: Up to this many pursuers the CB points are computed in scalar arithmetic
+#: (:mod:`gutopt.pursuit.cb_scalar`, the same numbers); larger teams use the vectorised form.
+_SCALAR_TEAM = 64
 
 
 class TacticStatus(str, enum.Enum):
@@ -246,6 +251,9 @@ def constant_bearing_points(
     for bit), without the headings, capture times and statuses. Inputs as
     :func:`constant_bearing_command`'s; nothing is checked.
     """
+    if isinstance(vp, (float, int)) and p.shape[1] <= _SCALAR_TEAM:
+        # the same operations per pursuer on Python floats (tested bit for bit)
+        return cb_points_scalar(p, q, v, vp, box, static_speed, _AT_TARGET_RANGE)
     _, _, rng, cross, along = _los_speeds(p, q, v)  # _los without the LOS angle
     *_, px, py, ok = _cb_course(rng, cross, along, q, v, vp, box, static_speed)
     points = np.empty((2, *ok.shape))
