@@ -51,6 +51,22 @@ class VelocityEstimator:
         """The current estimate [m/s], shape (2,)."""
         return self._velocity.copy()
 
+    def trusted_update(self, x: float, y: float) -> None:
+        """:meth:`update` with the newest position ``(x, y)`` [m] as two finite floats.
+
+        The closed loop's fast path: nothing is validated or returned; the same operations
+        in scalar arithmetic, so the same estimate to the last bit (tested).
+        """
+        last = self._last
+        if last is not None:
+            lx, ly = last.tolist()
+            vx, vy = self._velocity.tolist()
+            dt, gain = self.dt, self._gain
+            self._velocity = np.array(
+                (vx + gain * ((x - lx) / dt - vx), vy + gain * ((y - ly) / dt - vy))
+            )
+        self._last = np.array((x, y))
+
     def update(self, position: ArrayLike) -> NDArray[np.float64]:
         """Feed the newest position [m], shape (2,), and return the estimate [m/s]."""
         p = as_array(position, "position", (2,))

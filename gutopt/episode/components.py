@@ -7,6 +7,7 @@ same builders on the Robotarium, where CasADi and OSQP are absent.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -29,11 +30,32 @@ from gutopt.pursuit import (
 )
 from gutopt.pursuit.evaders import AUTHORS_WAYPOINT_SETTINGS
 
-__all__ = ["EVADER_PROJECTION_DISTANCE", "is_captured", "make_controller", "make_evader"]
+__all__ = [
+    "EVADER_PROJECTION_DISTANCE",
+    "evader_unicycle_command",
+    "is_captured",
+    "make_controller",
+    "make_evader",
+]
 
 #: Projection distance of the evader's go-to-velocity map [m], the Robotarium's default
 #: (``create_si_to_uni_mapping``); the same in the simulated episodes and on the hardware.
 EVADER_PROJECTION_DISTANCE: float = 0.05
+
+
+def evader_unicycle_command(
+    velocity: NDArray[np.float64], theta: float, projection_distance: float
+) -> NDArray[np.float64]:
+    """``safety.si_to_uni(velocity.reshape(2, 1), pose, projection_distance)`` of one robot.
+
+    The closed loop's fast path for the evader's command (finite inputs, not validated): the
+    unicycle command (2, 1) ``(v [m/s], omega [rad/s])`` that moves the point
+    ``projection_distance`` [m] ahead of a robot at heading ``theta`` [rad] with ``velocity``
+    (2,) [m/s]; the same operations in scalar arithmetic, so the same numbers (tested).
+    """
+    c, s = math.cos(theta), math.sin(theta)
+    vx, vy = float(velocity[0]), float(velocity[1])
+    return np.array(((c * vx + s * vy,), ((c * vy - s * vx) / projection_distance,)))
 
 
 def is_captured(config: EpisodeConfig, distances: NDArray[np.float64]) -> bool:

@@ -14,7 +14,11 @@ from numpy.typing import NDArray
 from gutopt._validation import check_instance, fail
 from gutopt.arena import Arena
 from gutopt.control import PursuitCommand, PursuitController, Tracker, VelocityEstimator
-from gutopt.episode.components import EVADER_PROJECTION_DISTANCE, is_captured
+from gutopt.episode.components import (
+    EVADER_PROJECTION_DISTANCE,
+    evader_unicycle_command,
+    is_captured,
+)
 from gutopt.episode.config import EpisodeConfig
 from gutopt.episode.factory import make_barrier, make_controller, make_evader, make_tracker
 from gutopt.episode.result import EpisodeResult
@@ -22,7 +26,7 @@ from gutopt.episode.timing import StageClock
 from gutopt.metrics import EnergyMeter, pairwise_min_distance
 from gutopt.pursuit import EvaderMode, EvaderPolicy, PursuitState
 from gutopt.scenarios import Scenario, default_scenario, random_scenario
-from safety import UnicycleBarrier, si_to_uni
+from safety import UnicycleBarrier
 
 __all__ = ["PursuitEpisode", "run_episode"]
 
@@ -243,7 +247,8 @@ class PursuitEpisode:
         mode = self.evader.mode
         if not self._modes or self._modes[-1][1] != mode:
             self._modes.append((self.arena.time, mode))
-        return si_to_uni(velocity.reshape(2, 1), poses[:, n : n + 1], EVADER_PROJECTION_DISTANCE)
+        # si_to_uni(velocity.reshape(2, 1), poses[:, n : n + 1], EVADER_PROJECTION_DISTANCE)
+        return evader_unicycle_command(velocity, float(poses[2, n]), EVADER_PROJECTION_DISTANCE)
 
     def _filter(self, dxu: NDArray[np.float64]) -> NDArray[np.float64]:
         """Filter every robot's command through the barrier certificate together."""
@@ -261,7 +266,8 @@ class PursuitEpisode:
         """Update the metrics and the velocity estimate; return whether the episode is over."""
         poses = self._poses
         self._meter.update(poses, self.arena.applied_velocities)
-        self._estimator.update(poses[:2, self.config.n_pursuers])
+        n = self.config.n_pursuers
+        self._estimator.trusted_update(float(poses[0, n]), float(poses[1, n]))
         self._min_distance = min(self._min_distance, pairwise_min_distance(poses[:2]))
         if self._trajectory is not None:
             self._trajectory.append(poses.copy())

@@ -65,7 +65,7 @@ def cb_points_scalar(
         along = (dx * v0 + dy * v1) * inv
         sin_d = cross / vp
         cos2 = 1.0 - sin_d * sin_d
-        closing = vp * sqrt(cos2 if cos2 >= 0.0 else 0.0) - along
+        closing = vp * sqrt(cos2 if cos2 > 0.0 else 0.0) - along
         feasible = (
             cos2 > 0.0 and closing > 0.0 and speed >= static_speed and not r <= at_target_range
         )

@@ -233,6 +233,12 @@ def _unit(angle: float) -> NDArray[np.float64]:
     return np.array([math.cos(angle), math.sin(angle)])
 
 
+def _clamp01(value: float) -> float:
+    """``np.minimum(np.maximum(value, 0.0), 1.0)`` of one finite float (-0.0 gives 0.0 too)."""
+    value = value if value > 0.0 else 0.0
+    return value if value < 1.0 else 1.0
+
+
 def slide_off_walls(
     position: NDArray[np.float64],
     direction: NDArray[np.float64],
@@ -260,20 +266,20 @@ def slide_off_walls(
         on which the evader already sits.
     """
     inner = shrunk(box, margin)
-    d = inner.wall_distances(position)  # [xmin, xmax, ymin, ymax], negative outside
-    scale = np.minimum(np.maximum(d / influence, 0.0), 1.0)
-    out = direction.astype(float).copy()
-    if out[0] < 0.0:
-        out[0] *= scale[0]
-    elif out[0] > 0.0:
-        out[0] *= scale[1]
-    if out[1] < 0.0:
-        out[1] *= scale[2]
-    elif out[1] > 0.0:
-        out[1] *= scale[3]
-    norm = math.hypot(out[0], out[1])
+    # Python floats: the numbers of the elementwise numpy form (clamp, scale, normalise)
+    x, y = float(position[0]), float(position[1])
+    ox, oy = float(direction[0]), float(direction[1])
+    if ox < 0.0:
+        ox *= _clamp01((x - inner.xmin) / influence)
+    elif ox > 0.0:
+        ox *= _clamp01((inner.xmax - x) / influence)
+    if oy < 0.0:
+        oy *= _clamp01((y - inner.ymin) / influence)
+    elif oy > 0.0:
+        oy *= _clamp01((inner.ymax - y) / influence)
+    norm = math.hypot(ox, oy)
     if norm > 1e-9:
-        return out / norm
+        return np.array((ox / norm, oy / norm))
     inward = inner.clip(position) - position
     if math.hypot(*inward) > 1e-12:
         return inward / math.hypot(*inward)

@@ -1,5 +1,7 @@
 """Scalar-arithmetic fast paths give the vectorised numpy forms' numbers to the last bit."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -57,3 +59,54 @@ def test_cb_points_equal_the_full_commands_reference_points():
         full = constant_bearing_command(p, q, v, 0.126, ARENA, STATIC_SPEED)
         fast = cb_points_scalar(p, q, v, 0.126, ARENA, STATIC_SPEED, _AT_TARGET_RANGE)
         assert fast.tobytes() == full.reference_points.tobytes()
+
+
+def test_evader_unicycle_command_equals_si_to_uni_bit_for_bit():
+    from gutopt.episode.components import EVADER_PROJECTION_DISTANCE, evader_unicycle_command
+    from safety import si_to_uni
+
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        pose = np.array([rng.uniform(-1.5, 1.5), rng.uniform(-1, 1), rng.uniform(-40, 40)])
+        velocity = rng.normal(0.0, 0.1, 2)
+        slow = si_to_uni(velocity.reshape(2, 1), pose[:, None], EVADER_PROJECTION_DISTANCE)
+        fast = evader_unicycle_command(velocity, float(pose[2]), EVADER_PROJECTION_DISTANCE)
+        assert fast.shape == (2, 1) and fast.tobytes() == slow.tobytes()
+
+
+def test_trusted_estimator_update_equals_update_bit_for_bit():
+    from gutopt.control import VelocityEstimator
+
+    rng = np.random.default_rng(4)
+    slow, fast = VelocityEstimator(0.25, 0.033), VelocityEstimator(0.25, 0.033)
+    position = np.zeros(2)
+    for _ in range(500):
+        position = position + rng.normal(0.0, 0.005, 2)
+        slow.update(position)
+        fast.trusted_update(float(position[0]), float(position[1]))
+        assert fast.velocity.tobytes() == slow.velocity.tobytes()
+    assert np.abs(slow.velocity).max() > 0.0
+
+
+def test_slide_off_walls_equals_the_elementwise_numpy_form():
+    from gutopt.geometry import shrunk
+    from gutopt.pursuit.evaders import slide_off_walls
+
+    def numpy_form(position, direction, box, margin, influence):
+        d = shrunk(box, margin).wall_distances(position)
+        scale = np.minimum(np.maximum(d / influence, 0.0), 1.0)
+        out = direction.astype(float).copy()
+        out[0] *= scale[0] if out[0] < 0.0 else scale[1] if out[0] > 0.0 else 1.0
+        out[1] *= scale[2] if out[1] < 0.0 else scale[3] if out[1] > 0.0 else 1.0
+        norm = math.hypot(out[0], out[1])
+        return out / norm if norm > 1e-9 else None
+
+    rng = np.random.default_rng(5)
+    for _ in range(3000):
+        position = rng.uniform([-1.6, -1.0], [1.6, 1.0])
+        angle = rng.uniform(-np.pi, np.pi)
+        direction = np.array([np.cos(angle), np.sin(angle)])
+        fast = slide_off_walls(position, direction, ARENA, 0.1, 0.3)
+        slow = numpy_form(position, direction, ARENA, 0.1, 0.3)
+        if slow is not None:  # the normal branch (the others are unchanged code)
+            assert fast.tobytes() == slow.tobytes()
