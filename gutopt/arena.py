@@ -150,6 +150,35 @@ def threshold_unicycle(
     return applied, exceeded
 
 
+def _wheel_map(
+    dxu: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], bool]:
+    """:func:`threshold_unicycle` at the default constants, and rps V2's actuator test.
+
+    One pass over the wheel speeds for :meth:`Arena.step`: ``applied`` and ``exceeded`` are
+    ``threshold_unicycle(dxu)``'s, the flag is whether rps's ``(1 / (2 r)) (2 v -+ L omega)``
+    exceeds ``v_max / r`` for some robot (``_validate``'s rps arithmetic); the same operations
+    on the same numbers, on both wheels at once (tested bit for bit).
+    """
+    r, base, top = constants.WHEEL_RADIUS, constants.BASE_LENGTH, constants.MAX_WHEEL_SPEED
+    two_v = 2.0 * dxu[0]
+    turn = base * dxu[1]
+    sides = np.empty((2, two_v.shape[0]))  # 2 v - L omega (left), 2 v + L omega (right)
+    np.subtract(two_v, turn, out=sides[0])
+    np.add(two_v, turn, out=sides[1])
+    # rps: (1 / (2 r)) * (2 v -+ L omega) against MAX_LINEAR_SPEED / r
+    rps_wheels = np.abs((1 / (2 * r)) * sides)
+    excess = True in (rps_wheels > constants.MAX_LINEAR_SPEED / r).ravel().tolist()
+    phi = sides / (2.0 * r)
+    over = np.abs(phi) > top
+    exceeded = over[0] | over[1]
+    np.minimum(np.maximum(phi, -top, out=phi), top, out=phi)
+    applied = np.empty((2, two_v.shape[0]))
+    np.divide(r * (phi[0] + phi[1]), 2.0, out=applied[0])
+    np.divide(r * (phi[1] - phi[0]), base, out=applied[1])
+    return applied, exceeded, excess
+
+
 def _check_poses(poses: NDArray[np.float64], box: Box, name: str) -> None:
     """Raise ValueError unless ``poses`` are finite, inside ``box`` and not overlapping."""
     if poses.ndim != 2 or poses.shape[0] != 3 or poses.shape[1] < 1:
@@ -197,6 +226,7 @@ def _validate(
     exceeded: NDArray[np.bool_],
     box: Box,
     heading: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+    excess: bool | None = None,
 ) -> tuple[StepViolations, tuple[int, int, int]]:
     """Count this step's violations: Arena's own, and what rps V2's ``_validate`` adds.
 
@@ -205,7 +235,8 @@ def _validate(
     collision diameter; ``(1 / (2 r)) (2 v -+ L omega)`` against ``v_max / r``), so that
     boundary cases count alike.  Arena's pair count uses ``hypot`` (as before), its
     actuator count the wheel map of :func:`threshold_unicycle`.  ``heading`` is
-    ``(cos theta, sin theta)`` of the poses if the caller has it.
+    ``(cos theta, sin theta)`` of the poses if the caller has it, ``excess`` rps's actuator
+    test (:func:`_wheel_map`'s flag) if the caller has made it.
     """
     x, y = poses[0], poses[1]
     outside = ~((x >= box.xmin) & (x <= box.xmax) & (y >= box.ymin) & (y <= box.ymax))
@@ -222,15 +253,16 @@ def _validate(
         rps_pairs = int(
             np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
         )
-    r, base = constants.WHEEL_RADIUS, constants.BASE_LENGTH
-    half = 1 / (2 * r)
-    limit = constants.MAX_LINEAR_SPEED / r
-    two_v, turn = 2 * velocities[0], base * velocities[1]
-    # (``True in ... .tolist()``: ``.any()`` without a reduction's overhead)
-    excess = (
-        True in (np.abs(half * (two_v - turn)) > limit).tolist()
-        or True in (np.abs(half * (two_v + turn)) > limit).tolist()
-    )
+    if excess is None:
+        r, base = constants.WHEEL_RADIUS, constants.BASE_LENGTH
+        half = 1 / (2 * r)
+        limit = constants.MAX_LINEAR_SPEED / r
+        two_v, turn = 2 * velocities[0], base * velocities[1]
+        # (``True in ... .tolist()``: ``.any()`` without a reduction's overhead)
+        excess = (
+            True in (np.abs(half * (two_v - turn)) > limit).tolist()
+            or True in (np.abs(half * (two_v + turn)) > limit).tolist()
+        )
     n_outside = int(np.count_nonzero(outside))
     n_exceeded = int(np.count_nonzero(exceeded))
     own = (
@@ -438,14 +470,14 @@ class Arena:
             raise RuntimeError("call get_poses() before each step(), as on the Robotarium")
         self._checked_poses = False
         poses = self._poses
-        applied, exceeded = threshold_unicycle(self._velocities)
+        applied, exceeded, excess = _wheel_map(self._velocities)
         theta = poses[2].copy()
         cos, sin = np.cos(theta), np.sin(theta)
         if self.initializing:
             violations = StepViolations.none()
         else:
             violations, rps_counts = _validate(
-                poses, self._velocities, exceeded, self.box, (cos, sin)
+                poses, self._velocities, exceeded, self.box, (cos, sin), excess
             )
             if violations is not _NO_VIOLATION:
                 self._boundary += violations.boundary
@@ -456,8 +488,9 @@ class Arena:
                     if count:
                         self._errors[key] = self._errors.get(key, 0) + count
         self.last_violations = violations
-        poses[0] += self.dt * applied[0] * cos
-        poses[1] += self.dt * applied[0] * sin
+        step = self.dt * applied[0]
+        poses[0] += step * cos
+        poses[1] += step * sin
         poses[2] = wrap_angle(theta + self.dt * applied[1])
         self._applied = applied
         self.iterations += 1

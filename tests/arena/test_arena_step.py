@@ -6,6 +6,7 @@ import pytest
 
 from gutopt import constants
 from gutopt.arena import Arena, random_initial_poses, threshold_unicycle
+from gutopt.geometry import Box
 
 DT = constants.DT
 
@@ -192,3 +193,31 @@ def test_live_view_draws_the_poses():
     # heading ticks: from each centre to the rim along theta
     np.testing.assert_allclose(xs[1], poses[0, 0] + 0.055 * np.cos(poses[2, 0]))
     np.testing.assert_allclose(ys[4], poses[1, 1] + 0.055 * np.sin(poses[2, 1]))
+
+
+def test_fused_wheel_map_equals_threshold_unicycle_and_the_rps_test_bit_for_bit():
+    from gutopt.arena import _validate, _wheel_map
+
+    rng = np.random.default_rng(11)
+    flagged = clean = 0
+    for n in (1, 6, 20):
+        for _ in range(200):
+            dxu = np.vstack((rng.uniform(-0.25, 0.25, n), rng.uniform(-5.0, 5.0, n)))
+            if rng.random() < 0.5:
+                dxu *= 0.3  # mostly within the limits
+            applied, exceeded, excess = _wheel_map(dxu)
+            slow_applied, slow_exceeded = threshold_unicycle(dxu)
+            assert applied.tobytes() == slow_applied.tobytes()
+            assert exceeded.tobytes() == slow_exceeded.tobytes()
+            poses = np.zeros((3, n))
+            poses[0] = np.linspace(-1.2, 1.2, n)
+            _, rps = _validate(poses, dxu, slow_exceeded, Box())
+            _, rps_fused = _validate(poses, dxu, slow_exceeded, Box(), None, excess)
+            assert rps == rps_fused
+            flagged += excess
+            clean += not excess
+    assert flagged and clean
+    # the boundary itself: exactly at the wheel limit is not an excess, in both tallies
+    v = constants.MAX_LINEAR_SPEED
+    _, exceeded, excess = _wheel_map(np.array([[v], [0.0]]))
+    assert not exceeded[0] and not excess
