@@ -449,6 +449,54 @@ def _assign(
     function), so it is not validated again.
     """
     _, best = linear_sum_assignment(cost)  # square: rows come back as 0..N-1 in order
+    n = best.size
+    if n >= _SUM_IN_ORDER:
+        return _assign_arrays(cost, best, previous, settings, checked)
+    # numpy sums fewer than 8 numbers in order: the totals in Python, the same values
+    rows = cost.tolist()
+    best_list = best.tolist()
+    best_total = _total(rows, best_list)
+    chosen, chosen_list, kept = best, best_list, False
+    if previous is not None:
+        prev = np.asarray(previous)
+        if not checked and (prev.shape != (n,) or sorted(prev.tolist()) != list(range(n))):
+            fail("previous", f"a permutation of 0..{n - 1}", previous)
+        prev = prev.astype(np.intp)
+        prev_list = prev.tolist()
+        prev_total = _total(rows, prev_list)
+        gain_needed = max(settings.reassign_threshold, settings.reassign_fraction * prev_total)
+        if prev_total - best_total <= gain_needed:
+            chosen, chosen_list, kept = prev, prev_list, prev_list != best_list
+    travel = [row[j] for row, j in zip(rows, chosen_list, strict=True)]
+    return SlotAssignment(
+        assignment=chosen,
+        travel=np.array(travel, dtype=float),
+        total_travel=_total(rows, chosen_list),
+        optimal_travel=best_total,
+        kept_previous=kept,
+    )
+
+
+#: From this many pursuers on numpy sums pairwise (eight accumulators), not in order.
+_SUM_IN_ORDER = 8
+
+
+def _total(rows: list[list[float]], columns: list[int]) -> float:
+    """``cost[arange(n), columns].sum()`` for n < 8: in order, numpy's value."""
+    total = 0.0
+    for row, j in zip(rows, columns, strict=True):
+        total += row[j]
+    return total
+
+
+def _assign_arrays(
+    cost: NDArray[np.float64],
+    best: NDArray[np.intp],
+    previous: ArrayLike | None,
+    settings: FormationSettings,
+    checked: bool,
+) -> SlotAssignment:
+    """:func:`_assign`'s bookkeeping in numpy (any team size)."""
     rows = np.arange(best.size)
     best_total = float(cost[rows, best].sum())
     chosen, kept = best, False
@@ -522,14 +570,19 @@ class FormationSlots:
 
         The closed loop's fast path (the same numbers, tested).
         """
-        v = evader_velocity
         g = self.geometry
         spokes = g.slots - g.center[:, None]
-        norms = np.hypot(spokes[0], spokes[1])
-        units = np.divide(spokes, norms, out=np.zeros_like(spokes), where=norms > 0.0)
-        vel = v[:, None] + g.radius_rate * units
-        vel[g.clipped] = 0.0
-        return vel[:, self.assignment.assignment]
+        norms = np.hypot(spokes[0], spokes[1]).tolist()
+        # v + rate * spoke / |spoke| (0 for a zero spoke), 0 where clipped: per slot in
+        # Python floats, the numbers of the elementwise numpy form (tested)
+        rate, v0, v1 = g.radius_rate, float(evader_velocity[0]), float(evader_velocity[1])
+        (sx, sy), (hold_x, hold_y) = spokes.tolist(), g.clipped.tolist()
+        vel_x, vel_y = [], []
+        for k in self.assignment.assignment.tolist():
+            norm = norms[k]
+            vel_x.append(0.0 if hold_x[k] else v0 + rate * (sx[k] / norm if norm > 0.0 else 0.0))
+            vel_y.append(0.0 if hold_y[k] else v1 + rate * (sy[k] / norm if norm > 0.0 else 0.0))
+        return np.array((vel_x, vel_y), dtype=float).reshape(2, len(norms))
 
 
 def plan_formation(
@@ -734,16 +787,24 @@ class FormationPlanner:
         else:
             wall = self._wall(evader_position, previous.geometry.wall if same else None)  # type: ignore[union-attr]
         cos, sin, psi = self._unit_directions(kind, wall)
-        center = np.array(evader_position, dtype=float)
-        raw_x = center[0] + radius * cos[0]
-        raw_y = center[1] + radius * sin[0]
+        cx, cy = float(evader_position[0]), float(evader_position[1])
+        center = np.array((cx, cy))
+        # centre + radius * (cos, sin) clipped into the inner box, per slot in Python floats:
+        # np.maximum / np.minimum's values (the second argument on ties), tested
         inner = self._inner
-        slots = np.empty((2, n))
-        np.minimum(np.maximum(raw_x, inner.xmin), inner.xmax, out=slots[0])
-        np.minimum(np.maximum(raw_y, inner.ymin), inner.ymax, out=slots[1])
-        clipped = np.empty((2, n), dtype=bool)
-        np.not_equal(slots[0], raw_x, out=clipped[0])
-        np.not_equal(slots[1], raw_y, out=clipped[1])
+        xs, ys, hold_x, hold_y = [], [], [], []
+        for c, s_ in zip(cos[0].tolist(), sin[0].tolist(), strict=True):
+            raw_x, raw_y = cx + radius * c, cy + radius * s_
+            x = raw_x if raw_x > inner.xmin else inner.xmin
+            x = x if x < inner.xmax else inner.xmax
+            y = raw_y if raw_y > inner.ymin else inner.ymin
+            y = y if y < inner.ymax else inner.ymax
+            xs.append(x)
+            ys.append(y)
+            hold_x.append(x != raw_x)
+            hold_y.append(y != raw_y)
+        slots = np.array((xs, ys), dtype=float).reshape(2, n)
+        clipped = np.array((hold_x, hold_y), dtype=bool).reshape(2, n)
         geometry = FormationGeometry(
             kind=kind,
             center=center,

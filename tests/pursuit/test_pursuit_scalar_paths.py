@@ -110,3 +110,77 @@ def test_slide_off_walls_equals_the_elementwise_numpy_form():
         slow = numpy_form(position, direction, ARENA, 0.1, 0.3)
         if slow is not None:  # the normal branch (the others are unchanged code)
             assert fast.tobytes() == slow.tobytes()
+
+
+def numpy_plan(kind, p, e, elapsed, settings, box, previous):
+    """The vectorised formation plan (the pre-scalar bodies): slots, clipping, assignment."""
+    from scipy.optimize import linear_sum_assignment
+
+    from gutopt.pursuit.formations import _geometry, travel_matrix
+
+    same = previous is not None and previous.kind == kind
+    wall = previous.geometry.wall if same else None
+    g = _geometry(kind, e.copy(), p.shape[1], elapsed, settings, box, wall)
+    cost = travel_matrix(p, g.slots)
+    _, best = linear_sum_assignment(cost)
+    rows = np.arange(best.size)
+    best_total = float(cost[rows, best].sum())
+    chosen = best
+    if same:
+        prev = previous.assignment.assignment
+        prev_total = float(cost[rows, prev].sum())
+        gain = max(settings.reassign_threshold, settings.reassign_fraction * prev_total)
+        if prev_total - best_total <= gain:
+            chosen = prev
+    travel = cost[rows, chosen]
+    return g, chosen, travel, float(travel.sum()), best_total
+
+
+def numpy_target_velocities(slots, v):
+    g = slots.geometry
+    spokes = g.slots - g.center[:, None]
+    norms = np.hypot(spokes[0], spokes[1])
+    units = np.divide(spokes, norms, out=np.zeros_like(spokes), where=norms > 0.0)
+    vel = v[:, None] + g.radius_rate * units
+    vel[g.clipped] = 0.0
+    return vel[:, slots.assignment.assignment]
+
+
+@pytest.mark.parametrize("n", [1, 3, 5, 7, 8, 19])
+def test_formation_plans_equal_the_vectorised_numpy_form_bit_for_bit(n):
+    from gutopt.pursuit.formations import DEFAULT_FORMATION_SETTINGS, FormationPlanner
+
+    settings = DEFAULT_FORMATION_SETTINGS
+    planner = FormationPlanner(n, settings, ARENA)
+    rng = np.random.default_rng(20 + n)
+    clipped = kept = 0
+    for kind in ("circle", "semicircle"):
+        previous = None
+        e = np.array([0.3, -0.2])
+        p = rng.uniform([-1.5, -0.9], [1.5, 0.9], (n, 2)).T.copy()
+        for step in range(150):
+            e = np.clip(e + rng.normal(0.0, 0.06, 2), [-1.55, -0.95], [1.55, 0.95])
+            p = np.clip(p + rng.normal(0.0, 0.02, (2, n)), -1.5, 1.5)
+            elapsed = 0.1 * step
+            fast = planner.plan(kind, p, e, elapsed, previous)
+            g, chosen, travel, total, best_total = numpy_plan(
+                kind, p, e, elapsed, settings, ARENA, previous
+            )
+            fg, fa = fast.geometry, fast.assignment
+            assert fg.slots.tobytes() == g.slots.tobytes()
+            assert fg.clipped.tobytes() == g.clipped.tobytes()
+            assert fg.center.tobytes() == g.center.tobytes() and fg.wall == g.wall
+            assert fa.assignment.tobytes() == chosen.astype(np.intp).tobytes()
+            assert fa.travel.tobytes() == travel.tobytes()
+            assert (fa.total_travel, fa.optimal_travel) == (total, best_total)
+            v = rng.normal(0.0, 0.1, 2)
+            assert (
+                fast.trusted_target_velocities(v).tobytes()
+                == numpy_target_velocities(fast, v).tobytes()
+            )
+            clipped += int(g.clipped.any())
+            kept += fa.kept_previous
+            previous = fast
+    assert clipped  # the clipping branch was exercised
+    if n > 2:
+        assert kept  # and the hysteresis
