@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from gutopt import constants
 
-__all__ = ["EnergyMeter", "RobotEnergy", "pairwise_min_distance"]
+__all__ = ["EnergyMeter", "RobotEnergy", "pair_distances", "pairwise_min_distance"]
 
 
 @dataclass(frozen=True)
@@ -78,13 +78,28 @@ def pairwise_min_distance(xy: NDArray[np.float64]) -> float:
     xy : numpy.ndarray, shape (2, N)
         Positions [m] (finite).
     """
-    n = xy.shape[1]
-    if n < 2:
+    if xy.shape[1] < 2:
         return float("inf")
-    i, j = _pairs(n)
-    x, y = xy[0], xy[1]
     # min of finite floats in Python: numpy's value, without a reduction's overhead
-    return min(np.hypot(x[i] - x[j], y[i] - y[j]).tolist())
+    return min(pair_distances(xy).tolist())
+
+
+def pair_distances(xy: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Distance [m] of every pair ``i < j`` of the points, in ``numpy.triu_indices`` order.
+
+    Parameters
+    ----------
+    xy : numpy.ndarray, shape (2, N)
+        Positions [m] (finite).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N (N - 1) / 2,)
+        ``hypot(x[i] - x[j], y[i] - y[j])`` for ``i, j = numpy.triu_indices(N, 1)``.
+    """
+    i, j = _pairs(xy.shape[1])
+    x, y = xy[0], xy[1]
+    return np.hypot(x[i] - x[j], y[i] - y[j])
 
 
 @functools.lru_cache(maxsize=16)

@@ -23,7 +23,7 @@ from gutopt.episode.config import EpisodeConfig
 from gutopt.episode.factory import make_barrier, make_controller, make_evader, make_tracker
 from gutopt.episode.result import EpisodeResult
 from gutopt.episode.timing import StageClock
-from gutopt.metrics import EnergyMeter, pairwise_min_distance
+from gutopt.metrics import EnergyMeter, pair_distances, pairwise_min_distance
 from gutopt.pursuit import EvaderMode, EvaderPolicy, PursuitState
 from gutopt.scenarios import Scenario, default_scenario, random_scenario
 from safety import UnicycleBarrier
@@ -128,6 +128,8 @@ class PursuitEpisode:
         self._estimator.update(self._poses[:2, n])
         self._meter = EnergyMeter(self._poses, self.arena.dt)
         self._min_distance = pairwise_min_distance(self._poses[:2])
+        # Where each pursuer-evader pair sits in pair_distances' order: (k, n) for k < n.
+        self._evader_pairs = np.flatnonzero(np.triu_indices(n + 1, 1)[1] == n)
         self._trajectory: list[NDArray[np.float64]] | None = (
             [self._poses.copy()] if config.record_trajectory else None
         )
@@ -144,8 +146,9 @@ class PursuitEpisode:
         n = self.config.n_pursuers
         return np.hypot(*(self._poses[:2, :n] - self._poses[:2, n : n + 1]))
 
-    def _check_capture(self) -> bool:
-        if is_captured(self.config, self.distances):
+    def _check_capture(self, distances: NDArray[np.float64] | None = None) -> bool:
+        """Test capture on ``distances`` (:attr:`distances` if None); return whether done."""
+        if is_captured(self.config, self.distances if distances is None else distances):
             self._capture_time = self.arena.time
             return True
         return self.arena.iterations >= self.config.max_steps
@@ -268,10 +271,13 @@ class PursuitEpisode:
         self._meter.update(poses, self.arena.applied_velocities)
         n = self.config.n_pursuers
         self._estimator.trusted_update(float(poses[0, n]), float(poses[1, n]))
-        self._min_distance = min(self._min_distance, pairwise_min_distance(poses[:2]))
+        # One hypot over every pair: the minimum pair distance and, among them, the
+        # pursuer-evader distances (the values of `distances`: the same differences)
+        pairs = pair_distances(poses[:2])
+        self._min_distance = min(self._min_distance, min(pairs.tolist()))
         if self._trajectory is not None:
             self._trajectory.append(poses.copy())
-        return self._check_capture()
+        return self._check_capture(pairs[self._evader_pairs])
 
     def run(self) -> EpisodeResult:
         """Step until capture or the step limit and return the result."""
