@@ -239,7 +239,13 @@ def _validate(
     test (:func:`_wheel_map`'s flag) if the caller has made it.
     """
     x, y = poses[0], poses[1]
-    outside = ~((x >= box.xmin) & (x <= box.xmax) & (y >= box.ymin) & (y <= box.ymax))
+    xmin, xmax, ymin, ymax = box.xmin, box.xmax, box.ymin, box.ymax
+    # finite poses: Python's comparisons are numpy's
+    n_outside = sum(
+        1
+        for a, b in zip(x.tolist(), y.tolist(), strict=True)
+        if not (xmin <= a <= xmax and ymin <= b <= ymax)
+    )
     n = poses.shape[1]
     own_pairs = rps_pairs = 0
     if n > 1:
@@ -249,10 +255,14 @@ def _validate(
         cy = y + constants.COLLISION_OFFSET * sin
         dx = cx[i] - cx[j]
         dy = cy[i] - cy[j]
-        own_pairs = int(np.count_nonzero(np.hypot(dx, dy) <= constants.COLLISION_DISTANCE))
-        rps_pairs = int(
-            np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
-        )
+        distance = np.hypot(dx, dy)
+        # rps's sqrt(dx^2 + dy^2) is within a few ulps of hypot: with every pair farther
+        # than the collision distance by far more than that, neither rule counts a pair
+        if min(distance.tolist()) <= constants.COLLISION_DISTANCE + _ROUNDING_MARGIN:
+            own_pairs = int(np.count_nonzero(distance <= constants.COLLISION_DISTANCE))
+            rps_pairs = int(
+                np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
+            )
     if excess is None:
         r, base = constants.WHEEL_RADIUS, constants.BASE_LENGTH
         half = 1 / (2 * r)
@@ -263,7 +273,6 @@ def _validate(
             True in (np.abs(half * (two_v - turn)) > limit).tolist()
             or True in (np.abs(half * (two_v + turn)) > limit).tolist()
         )
-    n_outside = int(np.count_nonzero(outside))
     n_exceeded = int(np.count_nonzero(exceeded))
     own = (
         _NO_VIOLATION
@@ -274,6 +283,10 @@ def _validate(
 
 
 _NO_VIOLATION = StepViolations.none()
+
+#: Far more than the difference of ``hypot`` and ``sqrt(dx^2 + dy^2)`` near the collision
+#: distance [m] (a few 1e-17 m).
+_ROUNDING_MARGIN = 1e-9
 
 
 class Arena:

@@ -221,3 +221,38 @@ def test_fused_wheel_map_equals_threshold_unicycle_and_the_rps_test_bit_for_bit(
     v = constants.MAX_LINEAR_SPEED
     _, exceeded, excess = _wheel_map(np.array([[v], [0.0]]))
     assert not exceeded[0] and not excess
+
+
+def test_validate_counts_equal_the_elementwise_rules_near_the_collision_distance():
+    from gutopt.arena import _validate
+
+    rng = np.random.default_rng(12)
+    box = Box()
+    counted = 0
+    for _ in range(400):
+        n = int(rng.integers(2, 8))
+        poses = np.vstack(
+            (rng.uniform(-1.7, 1.7, n), rng.uniform(-1.1, 1.1, n), rng.uniform(-4, 4, n))
+        )
+        if rng.random() < 0.5:  # a pair exactly around the collision distance
+            poses[:, 1] = poses[:, 0] + [
+                constants.COLLISION_DISTANCE * rng.uniform(0.99, 1.01),
+                0,
+                0,
+            ]
+            poses[2, 1] = poses[2, 0]
+        own, rps = _validate(poses, np.zeros((2, n)), np.zeros(n, dtype=bool), box)
+        x, y = poses[0], poses[1]
+        outside = ~((x >= box.xmin) & (x <= box.xmax) & (y >= box.ymin) & (y <= box.ymax))
+        cx = x + constants.COLLISION_OFFSET * np.cos(poses[2])
+        cy = y + constants.COLLISION_OFFSET * np.sin(poses[2])
+        i, j = np.triu_indices(n, 1)
+        dx, dy = cx[i] - cx[j], cy[i] - cy[j]
+        own_pairs = int(np.count_nonzero(np.hypot(dx, dy) <= constants.COLLISION_DISTANCE))
+        rps_pairs = int(
+            np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
+        )
+        assert (own.boundary, own.collisions) == (int(outside.sum()), own_pairs)
+        assert rps[:2] == (rps_pairs, int(outside.any()))
+        counted += own_pairs > 0
+    assert counted
