@@ -309,12 +309,24 @@ def angular_gaps(
         bearing, ascending) over ``widths[k]`` [rad]; the widths sum to ``2 pi``. Empty when
         no pursuer is within range.
     """
+    starts, widths = _gaps(evader_position, pursuer_positions, sensing_range)
+    return np.array(starts, dtype=float), np.array(widths, dtype=float)
+
+
+def _gaps(
+    evader_position: ArrayLike, pursuer_positions: ArrayLike, sensing_range: float
+) -> tuple[list[float], list[float]]:
+    """:func:`angular_gaps` as lists: numpy's bearings, sorted and differenced in Python."""
     e = np.asarray(evader_position, dtype=float)
     p = np.asarray(pursuer_positions, dtype=float).reshape(2, -1)
     rel = p - e[:, None]
     near = np.hypot(rel[0], rel[1]) < sensing_range
-    b = np.sort(np.arctan2(rel[1, near], rel[0, near]))
-    return b, np.diff(np.append(b, b[:1] + 2.0 * np.pi))
+    b = sorted(np.arctan2(rel[1, near], rel[0, near]).tolist())
+    if not b:
+        return b, []
+    # np.diff(np.append(b, b[0] + 2 pi)): the same subtractions
+    ends = [*b[1:], b[0] + 2.0 * np.pi]
+    return b, [end - start for start, end in zip(b, ends, strict=True)]
 
 
 def widest_gap_direction(
@@ -359,17 +371,20 @@ def infiltrate_direction(
     e = np.asarray(evader_position, dtype=float)
     g = np.asarray(goal, dtype=float) - e
     goal_bearing = math.atan2(g[1], g[0])
-    starts, widths = angular_gaps(e, pursuer_positions, settings.sensing_range)
-    if starts.size == 0:
+    starts, widths = _gaps(e, pursuer_positions, settings.sensing_range)
+    if not starts:
         return _unit(goal_bearing)
-    offsets = np.mod(goal_bearing - starts, 2.0 * np.pi)
-    inside = np.flatnonzero(offsets < widths)
-    j = int(inside[0]) if inside.size else int(np.argmax(widths))
+    # Python floats: ``%`` is np.mod's, the clamps np.clip's, the first maximum argmax's
+    two_pi = 2.0 * np.pi
+    offsets = [(goal_bearing - start) % two_pi for start in starts]
+    widest = widths.index(max(widths))
+    j = next((i for i, (o, w) in enumerate(zip(offsets, widths, strict=True)) if o < w), widest)
     if widths[j] >= settings.min_gap:
         c = min(settings.gap_clearance, widths[j] / 2.0)
-        return _unit(float(starts[j] + np.clip(offsets[j], c, widths[j] - c)))
-    k = int(np.argmax(widths))
-    return _unit(float(starts[k] + widths[k] / 2.0))
+        offset = offsets[j] if offsets[j] > c else c
+        offset = offset if offset < widths[j] - c else widths[j] - c
+        return _unit(starts[j] + offset)
+    return _unit(starts[widest] + widths[widest] / 2.0)
 
 
 @functools.lru_cache(maxsize=8)
@@ -385,6 +400,16 @@ def heading_units(n_headings: int) -> NDArray[np.float64]:
     units = np.vstack((np.cos(angles), np.sin(angles)))
     units.setflags(write=False)
     return units
+
+
+@functools.lru_cache(maxsize=16)
+def _corners(box: Box) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``[[xmin], [ymin]]`` and ``[[xmax], [ymax]]`` of ``box`` (read-only; boxes are frozen)."""
+    low = np.array([[box.xmin], [box.ymin]])
+    high = np.array([[box.xmax], [box.ymax]])
+    low.setflags(write=False)
+    high.setflags(write=False)
+    return low, high
 
 
 def escape_direction(
@@ -427,11 +452,10 @@ def escape_direction(
         clear = np.hypot(diff[0], diff[1]).min(axis=1)
     else:
         clear = np.zeros(units.shape[1])
-    inner = shrunk(box, wall_margin)
-    wall = np.minimum(
-        np.minimum(pts[0] - inner.xmin, inner.xmax - pts[0]),
-        np.minimum(pts[1] - inner.ymin, inner.ymax - pts[1]),
-    )
+    low, high = _corners(shrunk(box, wall_margin))
+    # min(min(x - xmin, xmax - x), min(y - ymin, ymax - y)), both coordinates at once
+    sides = np.minimum(pts - low, high - pts)
+    wall = np.minimum(sides[0], sides[1])
     w = settings.wall_weight
     score = clear + w * np.minimum(wall, wall_influence) + 10.0 * w * np.minimum(wall, 0.0)
     return units[:, int(np.argmax(score))].copy()

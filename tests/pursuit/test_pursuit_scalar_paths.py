@@ -184,3 +184,71 @@ def test_formation_plans_equal_the_vectorised_numpy_form_bit_for_bit(n):
     assert clipped  # the clipping branch was exercised
     if n > 2:
         assert kept  # and the hysteresis
+
+
+def numpy_gaps(e, p, sensing_range):
+    rel = p - e[:, None]
+    near = np.hypot(rel[0], rel[1]) < sensing_range
+    b = np.sort(np.arctan2(rel[1, near], rel[0, near]))
+    return b, np.diff(np.append(b, b[:1] + 2.0 * np.pi))
+
+
+def numpy_infiltrate(e, p, goal, settings):
+    from gutopt.pursuit.evaders import _unit
+
+    g = goal - e
+    goal_bearing = math.atan2(g[1], g[0])
+    starts, widths = numpy_gaps(e, p, settings.sensing_range)
+    if starts.size == 0:
+        return _unit(goal_bearing)
+    offsets = np.mod(goal_bearing - starts, 2.0 * np.pi)
+    inside = np.flatnonzero(offsets < widths)
+    j = int(inside[0]) if inside.size else int(np.argmax(widths))
+    if widths[j] >= settings.min_gap:
+        c = min(settings.gap_clearance, widths[j] / 2.0)
+        return _unit(float(starts[j] + np.clip(offsets[j], c, widths[j] - c)))
+    k = int(np.argmax(widths))
+    return _unit(float(starts[k] + widths[k] / 2.0))
+
+
+@pytest.mark.parametrize("n", [0, 1, 3, 5, 19])
+def test_gaps_and_infiltrate_direction_equal_the_numpy_form_bit_for_bit(n):
+    from gutopt.pursuit.evaders import InfiltrateSettings, angular_gaps, infiltrate_direction
+
+    settings = InfiltrateSettings()
+    rng = np.random.default_rng(40 + n)
+    for _ in range(1500):
+        e = rng.uniform([-1.5, -0.9], [1.5, 0.9])
+        p = e[:, None] + rng.normal(0.0, 0.6, (2, n))
+        goal = rng.uniform([-1.5, -0.9], [1.5, 0.9])
+        for fast, slow in zip(angular_gaps(e, p, 1.0), numpy_gaps(e, p, 1.0), strict=True):
+            assert fast.dtype == slow.dtype and fast.tobytes() == slow.tobytes()
+        fast = infiltrate_direction(e, p, goal, settings)
+        assert fast.tobytes() == numpy_infiltrate(e, p, goal, settings).tobytes()
+
+
+def test_escape_direction_equals_the_numpy_form_bit_for_bit():
+    from gutopt.geometry import shrunk
+    from gutopt.pursuit.evaders import EscapeSettings, escape_direction, heading_units
+
+    def numpy_escape(e, p, box, speed, settings):
+        units = heading_units(settings.n_headings)
+        pts = e[:, None] + speed * settings.lookahead * units
+        diff = pts[:, :, None] - p[:, None, :]
+        clear = np.hypot(diff[0], diff[1]).min(axis=1)
+        inner = shrunk(box, 0.1)
+        wall = np.minimum(
+            np.minimum(pts[0] - inner.xmin, inner.xmax - pts[0]),
+            np.minimum(pts[1] - inner.ymin, inner.ymax - pts[1]),
+        )
+        w = settings.wall_weight
+        score = clear + w * np.minimum(wall, 0.3) + 10.0 * w * np.minimum(wall, 0.0)
+        return units[:, int(np.argmax(score))].copy()
+
+    rng = np.random.default_rng(50)
+    settings = EscapeSettings()
+    for _ in range(1000):
+        e = rng.uniform([-1.6, -1.0], [1.6, 1.0])
+        p = e[:, None] + rng.normal(0.0, 0.5, (2, 5))
+        fast = escape_direction(e, p, ARENA, 0.12, settings, 0.1, 0.3)
+        assert fast.tobytes() == numpy_escape(e, p, ARENA, 0.12, settings).tobytes()
