@@ -225,7 +225,7 @@ def _validate(
     velocities: NDArray[np.float64],
     exceeded: NDArray[np.bool_],
     box: Box,
-    heading: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+    heading: NDArray[np.float64] | None = None,
     excess: bool | None = None,
 ) -> tuple[StepViolations, tuple[int, int, int]]:
     """Count this step's violations: Arena's own, and what rps V2's ``_validate`` adds.
@@ -235,7 +235,7 @@ def _validate(
     collision diameter; ``(1 / (2 r)) (2 v -+ L omega)`` against ``v_max / r``), so that
     boundary cases count alike.  Arena's pair count uses ``hypot`` (as before), its
     actuator count the wheel map of :func:`threshold_unicycle`.  ``heading`` is
-    ``(cos theta, sin theta)`` of the poses if the caller has it, ``excess`` rps's actuator
+    ``(cos theta, sin theta)`` (2, N) of the poses if the caller has it, ``excess`` rps's actuator
     test (:func:`_wheel_map`'s flag) if the caller has made it.
     """
     x, y = poses[0], poses[1]
@@ -250,11 +250,11 @@ def _validate(
     own_pairs = rps_pairs = 0
     if n > 1:
         i, j = _pairs(n)
-        cos, sin = heading if heading is not None else (np.cos(poses[2]), np.sin(poses[2]))
-        cx = x + constants.COLLISION_OFFSET * cos
-        cy = y + constants.COLLISION_OFFSET * sin
-        dx = cx[i] - cx[j]
-        dy = cy[i] - cy[j]
+        if heading is None:
+            heading = np.vstack((np.cos(poses[2]), np.sin(poses[2])))
+        # the offset centres (x + offset cos, y + offset sin) and their differences
+        centres = poses[:2] + constants.COLLISION_OFFSET * heading
+        dx, dy = centres[:, i] - centres[:, j]
         distance = np.hypot(dx, dy)
         # rps's sqrt(dx^2 + dy^2) is within a few ulps of hypot: with every pair farther
         # than the collision distance by far more than that, neither rule counts a pair
@@ -485,12 +485,14 @@ class Arena:
         poses = self._poses
         applied, exceeded, excess = _wheel_map(self._velocities)
         theta = poses[2].copy()
-        cos, sin = np.cos(theta), np.sin(theta)
+        heading = np.empty((2, theta.shape[0]))
+        np.cos(theta, out=heading[0])
+        np.sin(theta, out=heading[1])
         if self.initializing:
             violations = StepViolations.none()
         else:
             violations, rps_counts = _validate(
-                poses, self._velocities, exceeded, self.box, (cos, sin), excess
+                poses, self._velocities, exceeded, self.box, heading, excess
             )
             if violations is not _NO_VIOLATION:
                 self._boundary += violations.boundary
@@ -501,9 +503,7 @@ class Arena:
                     if count:
                         self._errors[key] = self._errors.get(key, 0) + count
         self.last_violations = violations
-        step = self.dt * applied[0]
-        poses[0] += step * cos
-        poses[1] += step * sin
+        poses[:2] += (self.dt * applied[0]) * heading  # x += dt v cos, y += dt v sin
         poses[2] = wrap_angle(theta + self.dt * applied[1])
         self._applied = applied
         self.iterations += 1

@@ -448,8 +448,8 @@ def escape_direction(
     units = heading_units(settings.n_headings)
     pts = e[:, None] + speed * settings.lookahead * units
     if p.shape[1]:
-        diff = pts[:, :, None] - p[:, None, :]
-        clear = np.hypot(diff[0], diff[1]).min(axis=1)
+        diff = pts[:, None, :] - p[:, :, None]  # (2, N, headings): a reduction over rows
+        clear = np.minimum.reduce(np.hypot(diff[0], diff[1]), axis=0)
     else:
         clear = np.zeros(units.shape[1])
     low, high = _corners(shrunk(box, wall_margin))
