@@ -54,13 +54,18 @@ class EnergyMeter:
         self._energy = np.zeros(self._last_xy.shape[1])
         self._dt = dt
         self._half_base = base_length / 2.0
+        self._weights = np.array([[1.0], [self._half_base]])
 
     def update(self, poses: NDArray[np.float64], applied: NDArray[np.float64]) -> None:
         """Add one step: the new poses (3 x N) and the applied (v, omega) that produced them."""
         xy = poses[:2]
-        self._path += np.hypot(*(xy - self._last_xy))
+        step = xy - self._last_xy
+        self._path += np.hypot(step[0], step[1])
         self._last_xy = np.array(xy, dtype=float)
-        self._energy += self._dt * (applied[0] ** 2 + (self._half_base * applied[1]) ** 2)
+        # dt (v^2 + (L omega / 2)^2), both rows at once: (v, L omega / 2) squared
+        effort = applied * self._weights
+        effort *= effort
+        self._energy += self._dt * (effort[0] + effort[1])
 
     def results(self) -> tuple[RobotEnergy, ...]:
         """One :class:`RobotEnergy` per robot."""

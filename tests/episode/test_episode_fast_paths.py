@@ -22,3 +22,24 @@ def test_the_pursuer_evader_pairs_are_the_distances_and_the_minimum_is_the_pairw
     assert checked > 10
     result = episode.result()
     assert result.final_distances == tuple(episode.distances.tolist())
+
+
+def test_energy_meter_equals_the_elementwise_formula_bit_for_bit():
+    from gutopt import constants
+    from gutopt.metrics import EnergyMeter
+
+    rng = np.random.default_rng(8)
+    poses = rng.uniform(-1.0, 1.0, (3, 6))
+    meter = EnergyMeter(poses, constants.DT)
+    path, energy, last = np.zeros(6), np.zeros(6), poses[:2].copy()
+    half = constants.BASE_LENGTH / 2.0
+    for _ in range(300):
+        poses = poses + rng.normal(0.0, 0.003, (3, 6))
+        applied = np.vstack((rng.uniform(-0.2, 0.2, 6), rng.uniform(-3.6, 3.6, 6)))
+        meter.update(poses, applied)
+        path += np.hypot(*(poses[:2] - last))
+        last = poses[:2].copy()
+        energy += constants.DT * (applied[0] ** 2 + (half * applied[1]) ** 2)
+    results = meter.results()
+    assert [r.path_length for r in results] == path.tolist()
+    assert [r.actuation_energy for r in results] == energy.tolist()
