@@ -160,6 +160,8 @@ def _wheel_map(
     exceeds ``v_max / r`` for some robot (``_validate``'s rps arithmetic); the same operations
     on the same numbers, on both wheels at once (tested bit for bit).
     """
+    if dxu.shape[1] <= _SCALAR_ROBOTS:
+        return _wheel_map_scalar(dxu)
     r, base, top = constants.WHEEL_RADIUS, constants.BASE_LENGTH, constants.MAX_WHEEL_SPEED
     two_v = 2.0 * dxu[0]
     turn = base * dxu[1]
@@ -177,6 +179,39 @@ def _wheel_map(
     np.divide(r * (phi[0] + phi[1]), 2.0, out=applied[0])
     np.divide(r * (phi[1] - phi[0]), base, out=applied[1])
     return applied, exceeded, excess
+
+
+#: Up to this many robots :func:`_wheel_map` runs in Python floats (fewer array calls).
+_SCALAR_ROBOTS = 24
+
+
+def _wheel_map_scalar(
+    dxu: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], bool]:
+    """:func:`_wheel_map` robot by robot in Python floats (fewer array calls).
+
+    The same operations, so the same numbers (np.maximum / np.minimum give their second
+    argument on ties, as the conditionals here; tested).
+    """
+    r, base, top = constants.WHEEL_RADIUS, constants.BASE_LENGTH, constants.MAX_WHEEL_SPEED
+    half, limit, diameter = 1 / (2 * r), constants.MAX_LINEAR_SPEED / r, 2.0 * r
+    excess = False
+    exceeded, linear, angular = [], [], []
+    for v, w in zip(dxu[0].tolist(), dxu[1].tolist(), strict=True):
+        two_v, turn = 2.0 * v, base * w
+        left, right = two_v - turn, two_v + turn
+        excess = excess or abs(half * left) > limit or abs(half * right) > limit
+        left, right = left / diameter, right / diameter
+        exceeded.append(abs(left) > top or abs(right) > top)
+        left = left if left > -top else -top
+        left = left if left < top else top
+        right = right if right > -top else -top
+        right = right if right < top else top
+        linear.append(r * (left + right) / 2.0)
+        angular.append(r * (right - left) / base)
+    n = len(linear)
+    applied = np.array((linear, angular), dtype=float).reshape(2, n)
+    return applied, np.array(exceeded, dtype=bool).reshape(n), excess
 
 
 def _check_poses(poses: NDArray[np.float64], box: Box, name: str) -> None:

@@ -200,11 +200,14 @@ def test_fused_wheel_map_equals_threshold_unicycle_and_the_rps_test_bit_for_bit(
 
     rng = np.random.default_rng(11)
     flagged = clean = 0
-    for n in (1, 6, 20):
-        for _ in range(200):
+    for n in (1, 6, 20, 24, 25, 30):  # the scalar form up to 24 robots, the array form beyond
+        for k in range(200):
             dxu = np.vstack((rng.uniform(-0.25, 0.25, n), rng.uniform(-5.0, 5.0, n)))
             if rng.random() < 0.5:
                 dxu *= 0.3  # mostly within the limits
+            if k % 10 == 0:  # signed zeros and commands exactly at the wheel limit
+                dxu[:, 0] = (-0.0, 0.0)
+                dxu[:, -1] = (constants.MAX_LINEAR_SPEED, 0.0)
             applied, exceeded, excess = _wheel_map(dxu)
             slow_applied, slow_exceeded = threshold_unicycle(dxu)
             assert applied.tobytes() == slow_applied.tobytes()
