@@ -403,10 +403,22 @@ def heading_units(n_headings: int) -> NDArray[np.float64]:
 
 
 @functools.lru_cache(maxsize=16)
-def _corners(box: Box) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``[[xmin], [ymin]]`` and ``[[xmax], [ymax]]`` of ``box`` (read-only; boxes are frozen)."""
-    low = np.array([[box.xmin], [box.ymin]])
-    high = np.array([[box.xmax], [box.ymax]])
+def _reach(n_headings: int, distance: float) -> NDArray[np.float64]:
+    """``distance * heading_units(n_headings)`` [m] (read-only, cached: the same numbers)."""
+    reach = distance * heading_units(n_headings)
+    reach.setflags(write=False)
+    return reach
+
+
+@functools.lru_cache(maxsize=16)
+def _corners(box: Box, margin: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``[[xmin], [ymin]]`` and ``[[xmax], [ymax]]`` [m] of ``box`` shrunk by ``margin``.
+
+    Read-only and cached (boxes are frozen).
+    """
+    inner = shrunk(box, margin)
+    low = np.array([[inner.xmin], [inner.ymin]])
+    high = np.array([[inner.xmax], [inner.ymax]])
     low.setflags(write=False)
     high.setflags(write=False)
     return low, high
@@ -446,19 +458,19 @@ def escape_direction(
     e = np.asarray(evader_position, dtype=float)
     p = np.asarray(pursuer_positions, dtype=float).reshape(2, -1)
     units = heading_units(settings.n_headings)
-    pts = e[:, None] + speed * settings.lookahead * units
+    pts = e[:, None] + _reach(settings.n_headings, speed * settings.lookahead)
     if p.shape[1]:
         diff = pts[:, None, :] - p[:, :, None]  # (2, N, headings): a reduction over rows
         clear = np.minimum.reduce(np.hypot(diff[0], diff[1]), axis=0)
     else:
         clear = np.zeros(units.shape[1])
-    low, high = _corners(shrunk(box, wall_margin))
+    low, high = _corners(box, wall_margin)
     # min(min(x - xmin, xmax - x), min(y - ymin, ymax - y)), both coordinates at once
     sides = np.minimum(pts - low, high - pts)
     wall = np.minimum(sides[0], sides[1])
     w = settings.wall_weight
     score = clear + w * np.minimum(wall, wall_influence) + 10.0 * w * np.minimum(wall, 0.0)
-    return units[:, int(np.argmax(score))].copy()
+    return units[:, int(score.argmax())].copy()
 
 
 # ------------------------------------------------------------------------------ policies

@@ -183,7 +183,11 @@ class GUTPursuit:
             velocities = np.repeat(state.evader_velocity[:, None], n, axis=1)
             return BASELINE_TACTIC, p, targets, velocities, None
         planner = self._planner
-        if planner is None or planner.n_pursuers != p.shape[1] or planner.box != state.box:
+        if (
+            planner is None
+            or planner.n_pursuers != p.shape[1]
+            or (planner.box is not state.box and planner.box != state.box)
+        ):
             planner = self._planner = FormationPlanner(
                 p.shape[1], self.formation_settings, state.box
             )
