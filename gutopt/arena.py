@@ -289,11 +289,13 @@ def _validate(
             heading = np.vstack((np.cos(poses[2]), np.sin(poses[2])))
         # the offset centres (x + offset cos, y + offset sin) and their differences
         centres = poses[:2] + constants.COLLISION_OFFSET * heading
-        dx, dy = centres[:, i] - centres[:, j]
+        cx, cy = centres[0], centres[1]
+        dx = cx[i] - cx[j]
+        dy = cy[i] - cy[j]
         distance = np.hypot(dx, dy)
         # rps's sqrt(dx^2 + dy^2) is within a few ulps of hypot: with every pair farther
         # than the collision distance by far more than that, neither rule counts a pair
-        if min(distance.tolist()) <= constants.COLLISION_DISTANCE + _ROUNDING_MARGIN:
+        if float(distance.min()) <= constants.COLLISION_DISTANCE + _ROUNDING_MARGIN:
             own_pairs = int(np.count_nonzero(distance <= constants.COLLISION_DISTANCE))
             rps_pairs = int(
                 np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)

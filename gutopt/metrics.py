@@ -85,8 +85,10 @@ def pairwise_min_distance(xy: NDArray[np.float64]) -> float:
     """
     if xy.shape[1] < 2:
         return float("inf")
-    # min of finite floats in Python: numpy's value, without a reduction's overhead
-    return min(pair_distances(xy).tolist())
+    distances = pair_distances(xy)
+    # min of finite floats in Python: numpy's value, without a reduction's overhead (on a
+    # few numbers; numpy's reduction beyond)
+    return min(distances.tolist()) if distances.size <= 32 else float(distances.min())
 
 
 def pair_distances(xy: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -274,7 +274,9 @@ class PursuitEpisode:
         # One hypot over every pair: the minimum pair distance and, among them, the
         # pursuer-evader distances (the values of `distances`: the same differences)
         pairs = pair_distances(poses[:2])
-        self._min_distance = min(self._min_distance, min(pairs.tolist()))
+        # (the same minimum either way; Python's is cheaper on a few numbers)
+        low = min(pairs.tolist()) if pairs.size <= 32 else float(pairs.min())
+        self._min_distance = min(self._min_distance, low)
         if self._trajectory is not None:
             self._trajectory.append(poses.copy())
         return self._check_capture(pairs[self._evader_pairs])
