@@ -43,3 +43,19 @@ def test_energy_meter_equals_the_elementwise_formula_bit_for_bit():
     results = meter.results()
     assert [r.path_length for r in results] == path.tolist()
     assert [r.actuation_energy for r in results] == energy.tolist()
+
+
+def test_pairwise_minimum_of_many_points_is_pythons_minimum():
+    rng = np.random.default_rng(9)
+    for n in (2, 8, 9, 20, 40):  # 1 to 780 pairs: both sides of the reduction's threshold
+        xy = rng.uniform(-1.0, 1.0, (2, n))
+        assert pairwise_min_distance(xy) == min(pair_distances(xy).tolist())
+
+
+def test_a_19v1_episode_keeps_the_pairwise_minimum_over_every_step():
+    config = EpisodeConfig(n_pursuers=19, max_steps=40, seed=2, initial_poses="random")
+    episode = PursuitEpisode(config)
+    low = pairwise_min_distance(episode._poses[:2])
+    while not episode.step():
+        low = min(low, min(pair_distances(episode._poses[:2]).tolist()))
+    assert episode.result().min_pair_distance == low
