@@ -56,6 +56,8 @@ def test_a_19v1_episode_keeps_the_pairwise_minimum_over_every_step():
     config = EpisodeConfig(n_pursuers=19, max_steps=40, seed=2, initial_poses="random")
     episode = PursuitEpisode(config)
     low = pairwise_min_distance(episode._poses[:2])
-    while not episode.step():
+    done = False
+    while not done:
+        done = episode.step()
         low = min(low, min(pair_distances(episode._poses[:2]).tolist()))
     assert episode.result().min_pair_distance == low
