@@ -150,6 +150,70 @@ def threshold_unicycle(
     return applied, exceeded
 
 
+def _wheel_map(
+    dxu: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], bool]:
+    """:func:`threshold_unicycle` at the default constants, and rps V2's actuator test.
+
+    One pass over the wheel speeds for :meth:`Arena.step`: ``applied`` and ``exceeded`` are
+    ``threshold_unicycle(dxu)``'s, the flag is whether rps's ``(1 / (2 r)) (2 v -+ L omega)``
+    exceeds ``v_max / r`` for some robot (``_validate``'s rps arithmetic); the same operations
+    on the same numbers, on both wheels at once (tested bit for bit).
+    """
+    if dxu.shape[1] <= _SCALAR_ROBOTS:
+        return _wheel_map_scalar(dxu)
+    r, base, top = constants.WHEEL_RADIUS, constants.BASE_LENGTH, constants.MAX_WHEEL_SPEED
+    two_v = 2.0 * dxu[0]
+    turn = base * dxu[1]
+    sides = np.empty((2, two_v.shape[0]))  # 2 v - L omega (left), 2 v + L omega (right)
+    np.subtract(two_v, turn, out=sides[0])
+    np.add(two_v, turn, out=sides[1])
+    # rps: (1 / (2 r)) * (2 v -+ L omega) against MAX_LINEAR_SPEED / r
+    rps_wheels = np.abs((1 / (2 * r)) * sides)
+    excess = True in (rps_wheels > constants.MAX_LINEAR_SPEED / r).ravel().tolist()
+    phi = sides / (2.0 * r)
+    over = np.abs(phi) > top
+    exceeded = over[0] | over[1]
+    np.minimum(np.maximum(phi, -top, out=phi), top, out=phi)
+    applied = np.empty((2, two_v.shape[0]))
+    np.divide(r * (phi[0] + phi[1]), 2.0, out=applied[0])
+    np.divide(r * (phi[1] - phi[0]), base, out=applied[1])
+    return applied, exceeded, excess
+
+
+#: Up to this many robots :func:`_wheel_map` runs in Python floats (fewer array calls).
+_SCALAR_ROBOTS = 24
+
+
+def _wheel_map_scalar(
+    dxu: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], bool]:
+    """:func:`_wheel_map` robot by robot in Python floats (fewer array calls).
+
+    The same operations, so the same numbers (np.maximum / np.minimum give their second
+    argument on ties, as the conditionals here; tested).
+    """
+    r, base, top = constants.WHEEL_RADIUS, constants.BASE_LENGTH, constants.MAX_WHEEL_SPEED
+    half, limit, diameter = 1 / (2 * r), constants.MAX_LINEAR_SPEED / r, 2.0 * r
+    excess = False
+    exceeded, linear, angular = [], [], []
+    for v, w in zip(dxu[0].tolist(), dxu[1].tolist(), strict=True):
+        two_v, turn = 2.0 * v, base * w
+        left, right = two_v - turn, two_v + turn
+        excess = excess or abs(half * left) > limit or abs(half * right) > limit
+        left, right = left / diameter, right / diameter
+        exceeded.append(abs(left) > top or abs(right) > top)
+        left = left if left > -top else -top
+        left = left if left < top else top
+        right = right if right > -top else -top
+        right = right if right < top else top
+        linear.append(r * (left + right) / 2.0)
+        angular.append(r * (right - left) / base)
+    n = len(linear)
+    applied = np.array((linear, angular), dtype=float).reshape(2, n)
+    return applied, np.array(exceeded, dtype=bool).reshape(n), excess
+
+
 def _check_poses(poses: NDArray[np.float64], box: Box, name: str) -> None:
     """Raise ValueError unless ``poses`` are finite, inside ``box`` and not overlapping."""
     if poses.ndim != 2 or poses.shape[0] != 3 or poses.shape[1] < 1:
@@ -196,7 +260,8 @@ def _validate(
     velocities: NDArray[np.float64],
     exceeded: NDArray[np.bool_],
     box: Box,
-    heading: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+    heading: NDArray[np.float64] | None = None,
+    excess: bool | None = None,
 ) -> tuple[StepViolations, tuple[int, int, int]]:
     """Count this step's violations: Arena's own, and what rps V2's ``_validate`` adds.
 
@@ -205,33 +270,46 @@ def _validate(
     collision diameter; ``(1 / (2 r)) (2 v -+ L omega)`` against ``v_max / r``), so that
     boundary cases count alike.  Arena's pair count uses ``hypot`` (as before), its
     actuator count the wheel map of :func:`threshold_unicycle`.  ``heading`` is
-    ``(cos theta, sin theta)`` of the poses if the caller has it.
+    ``(cos theta, sin theta)`` (2, N) of the poses if the caller has it, ``excess`` rps's actuator
+    test (:func:`_wheel_map`'s flag) if the caller has made it.
     """
     x, y = poses[0], poses[1]
-    outside = ~((x >= box.xmin) & (x <= box.xmax) & (y >= box.ymin) & (y <= box.ymax))
+    xmin, xmax, ymin, ymax = box.xmin, box.xmax, box.ymin, box.ymax
+    # finite poses: Python's comparisons are numpy's
+    n_outside = sum(
+        1
+        for a, b in zip(x.tolist(), y.tolist(), strict=True)
+        if not (xmin <= a <= xmax and ymin <= b <= ymax)
+    )
     n = poses.shape[1]
     own_pairs = rps_pairs = 0
     if n > 1:
         i, j = _pairs(n)
-        cos, sin = heading if heading is not None else (np.cos(poses[2]), np.sin(poses[2]))
-        cx = x + constants.COLLISION_OFFSET * cos
-        cy = y + constants.COLLISION_OFFSET * sin
+        if heading is None:
+            heading = np.vstack((np.cos(poses[2]), np.sin(poses[2])))
+        # the offset centres (x + offset cos, y + offset sin) and their differences
+        centres = poses[:2] + constants.COLLISION_OFFSET * heading
+        cx, cy = centres[0], centres[1]
         dx = cx[i] - cx[j]
         dy = cy[i] - cy[j]
-        own_pairs = int(np.count_nonzero(np.hypot(dx, dy) <= constants.COLLISION_DISTANCE))
-        rps_pairs = int(
-            np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
+        distance = np.hypot(dx, dy)
+        # rps's sqrt(dx^2 + dy^2) is within a few ulps of hypot: with every pair farther
+        # than the collision distance by far more than that, neither rule counts a pair
+        if float(distance.min()) <= constants.COLLISION_DISTANCE + _ROUNDING_MARGIN:
+            own_pairs = int(np.count_nonzero(distance <= constants.COLLISION_DISTANCE))
+            rps_pairs = int(
+                np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
+            )
+    if excess is None:
+        r, base = constants.WHEEL_RADIUS, constants.BASE_LENGTH
+        half = 1 / (2 * r)
+        limit = constants.MAX_LINEAR_SPEED / r
+        two_v, turn = 2 * velocities[0], base * velocities[1]
+        # (``True in ... .tolist()``: ``.any()`` without a reduction's overhead)
+        excess = (
+            True in (np.abs(half * (two_v - turn)) > limit).tolist()
+            or True in (np.abs(half * (two_v + turn)) > limit).tolist()
         )
-    r, base = constants.WHEEL_RADIUS, constants.BASE_LENGTH
-    half = 1 / (2 * r)
-    limit = constants.MAX_LINEAR_SPEED / r
-    two_v, turn = 2 * velocities[0], base * velocities[1]
-    # (``True in ... .tolist()``: ``.any()`` without a reduction's overhead)
-    excess = (
-        True in (np.abs(half * (two_v - turn)) > limit).tolist()
-        or True in (np.abs(half * (two_v + turn)) > limit).tolist()
-    )
-    n_outside = int(np.count_nonzero(outside))
     n_exceeded = int(np.count_nonzero(exceeded))
     own = (
         _NO_VIOLATION
@@ -242,6 +320,10 @@ def _validate(
 
 
 _NO_VIOLATION = StepViolations.none()
+
+#: Far more than the difference of ``hypot`` and ``sqrt(dx^2 + dy^2)`` near the collision
+#: distance [m] (a few 1e-17 m).
+_ROUNDING_MARGIN = 1e-9
 
 
 class Arena:
@@ -438,14 +520,16 @@ class Arena:
             raise RuntimeError("call get_poses() before each step(), as on the Robotarium")
         self._checked_poses = False
         poses = self._poses
-        applied, exceeded = threshold_unicycle(self._velocities)
+        applied, exceeded, excess = _wheel_map(self._velocities)
         theta = poses[2].copy()
-        cos, sin = np.cos(theta), np.sin(theta)
+        heading = np.empty((2, theta.shape[0]))
+        np.cos(theta, out=heading[0])
+        np.sin(theta, out=heading[1])
         if self.initializing:
             violations = StepViolations.none()
         else:
             violations, rps_counts = _validate(
-                poses, self._velocities, exceeded, self.box, (cos, sin)
+                poses, self._velocities, exceeded, self.box, heading, excess
             )
             if violations is not _NO_VIOLATION:
                 self._boundary += violations.boundary
@@ -456,8 +540,7 @@ class Arena:
                     if count:
                         self._errors[key] = self._errors.get(key, 0) + count
         self.last_violations = violations
-        poses[0] += self.dt * applied[0] * cos
-        poses[1] += self.dt * applied[0] * sin
+        poses[:2] += (self.dt * applied[0]) * heading  # x += dt v cos, y += dt v sin
         poses[2] = wrap_angle(theta + self.dt * applied[1])
         self._applied = applied
         self.iterations += 1

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from gutopt import constants
 
-__all__ = ["EnergyMeter", "RobotEnergy", "pairwise_min_distance"]
+__all__ = ["EnergyMeter", "RobotEnergy", "pair_distances", "pairwise_min_distance"]
 
 
 @dataclass(frozen=True)
@@ -54,13 +54,18 @@ class EnergyMeter:
         self._energy = np.zeros(self._last_xy.shape[1])
         self._dt = dt
         self._half_base = base_length / 2.0
+        self._weights = np.array([[1.0], [self._half_base]])
 
     def update(self, poses: NDArray[np.float64], applied: NDArray[np.float64]) -> None:
         """Add one step: the new poses (3 x N) and the applied (v, omega) that produced them."""
         xy = poses[:2]
-        self._path += np.hypot(*(xy - self._last_xy))
+        step = xy - self._last_xy
+        self._path += np.hypot(step[0], step[1])
         self._last_xy = np.array(xy, dtype=float)
-        self._energy += self._dt * (applied[0] ** 2 + (self._half_base * applied[1]) ** 2)
+        # dt (v^2 + (L omega / 2)^2), both rows at once: (v, L omega / 2) squared
+        effort = applied * self._weights
+        effort *= effort
+        self._energy += self._dt * (effort[0] + effort[1])
 
     def results(self) -> tuple[RobotEnergy, ...]:
         """One :class:`RobotEnergy` per robot."""
@@ -78,13 +83,30 @@ def pairwise_min_distance(xy: NDArray[np.float64]) -> float:
     xy : numpy.ndarray, shape (2, N)
         Positions [m] (finite).
     """
-    n = xy.shape[1]
-    if n < 2:
+    if xy.shape[1] < 2:
         return float("inf")
-    i, j = _pairs(n)
+    distances = pair_distances(xy)
+    # min of finite floats in Python: numpy's value, without a reduction's overhead (on a
+    # few numbers; numpy's reduction beyond)
+    return min(distances.tolist()) if distances.size <= 32 else float(distances.min())
+
+
+def pair_distances(xy: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Distance [m] of every pair ``i < j`` of the points, in ``numpy.triu_indices`` order.
+
+    Parameters
+    ----------
+    xy : numpy.ndarray, shape (2, N)
+        Positions [m] (finite).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N (N - 1) / 2,)
+        ``hypot(x[i] - x[j], y[i] - y[j])`` for ``i, j = numpy.triu_indices(N, 1)``.
+    """
+    i, j = _pairs(xy.shape[1])
     x, y = xy[0], xy[1]
-    # min of finite floats in Python: numpy's value, without a reduction's overhead
-    return min(np.hypot(x[i] - x[j], y[i] - y[j]).tolist())
+    return np.hypot(x[i] - x[j], y[i] - y[j])
 
 
 @functools.lru_cache(maxsize=16)

@@ -233,6 +233,12 @@ def _unit(angle: float) -> NDArray[np.float64]:
     return np.array([math.cos(angle), math.sin(angle)])
 
 
+def _clamp01(value: float) -> float:
+    """``np.minimum(np.maximum(value, 0.0), 1.0)`` of one finite float (-0.0 gives 0.0 too)."""
+    value = value if value > 0.0 else 0.0
+    return value if value < 1.0 else 1.0
+
+
 def slide_off_walls(
     position: NDArray[np.float64],
     direction: NDArray[np.float64],
@@ -260,20 +266,20 @@ def slide_off_walls(
         on which the evader already sits.
     """
     inner = shrunk(box, margin)
-    d = inner.wall_distances(position)  # [xmin, xmax, ymin, ymax], negative outside
-    scale = np.minimum(np.maximum(d / influence, 0.0), 1.0)
-    out = direction.astype(float).copy()
-    if out[0] < 0.0:
-        out[0] *= scale[0]
-    elif out[0] > 0.0:
-        out[0] *= scale[1]
-    if out[1] < 0.0:
-        out[1] *= scale[2]
-    elif out[1] > 0.0:
-        out[1] *= scale[3]
-    norm = math.hypot(out[0], out[1])
+    # Python floats: the numbers of the elementwise numpy form (clamp, scale, normalise)
+    x, y = float(position[0]), float(position[1])
+    ox, oy = float(direction[0]), float(direction[1])
+    if ox < 0.0:
+        ox *= _clamp01((x - inner.xmin) / influence)
+    elif ox > 0.0:
+        ox *= _clamp01((inner.xmax - x) / influence)
+    if oy < 0.0:
+        oy *= _clamp01((y - inner.ymin) / influence)
+    elif oy > 0.0:
+        oy *= _clamp01((inner.ymax - y) / influence)
+    norm = math.hypot(ox, oy)
     if norm > 1e-9:
-        return out / norm
+        return np.array((ox / norm, oy / norm))
     inward = inner.clip(position) - position
     if math.hypot(*inward) > 1e-12:
         return inward / math.hypot(*inward)
@@ -303,12 +309,24 @@ def angular_gaps(
         bearing, ascending) over ``widths[k]`` [rad]; the widths sum to ``2 pi``. Empty when
         no pursuer is within range.
     """
+    starts, widths = _gaps(evader_position, pursuer_positions, sensing_range)
+    return np.array(starts, dtype=float), np.array(widths, dtype=float)
+
+
+def _gaps(
+    evader_position: ArrayLike, pursuer_positions: ArrayLike, sensing_range: float
+) -> tuple[list[float], list[float]]:
+    """:func:`angular_gaps` as lists: numpy's bearings, sorted and differenced in Python."""
     e = np.asarray(evader_position, dtype=float)
     p = np.asarray(pursuer_positions, dtype=float).reshape(2, -1)
     rel = p - e[:, None]
     near = np.hypot(rel[0], rel[1]) < sensing_range
-    b = np.sort(np.arctan2(rel[1, near], rel[0, near]))
-    return b, np.diff(np.append(b, b[:1] + 2.0 * np.pi))
+    b = sorted(np.arctan2(rel[1, near], rel[0, near]).tolist())
+    if not b:
+        return b, []
+    # np.diff(np.append(b, b[0] + 2 pi)): the same subtractions
+    ends = [*b[1:], b[0] + 2.0 * np.pi]
+    return b, [end - start for start, end in zip(b, ends, strict=True)]
 
 
 def widest_gap_direction(
@@ -353,17 +371,20 @@ def infiltrate_direction(
     e = np.asarray(evader_position, dtype=float)
     g = np.asarray(goal, dtype=float) - e
     goal_bearing = math.atan2(g[1], g[0])
-    starts, widths = angular_gaps(e, pursuer_positions, settings.sensing_range)
-    if starts.size == 0:
+    starts, widths = _gaps(e, pursuer_positions, settings.sensing_range)
+    if not starts:
         return _unit(goal_bearing)
-    offsets = np.mod(goal_bearing - starts, 2.0 * np.pi)
-    inside = np.flatnonzero(offsets < widths)
-    j = int(inside[0]) if inside.size else int(np.argmax(widths))
+    # Python floats: ``%`` is np.mod's, the clamps np.clip's, the first maximum argmax's
+    two_pi = 2.0 * np.pi
+    offsets = [(goal_bearing - start) % two_pi for start in starts]
+    widest = widths.index(max(widths))
+    j = next((i for i, (o, w) in enumerate(zip(offsets, widths, strict=True)) if o < w), widest)
     if widths[j] >= settings.min_gap:
         c = min(settings.gap_clearance, widths[j] / 2.0)
-        return _unit(float(starts[j] + np.clip(offsets[j], c, widths[j] - c)))
-    k = int(np.argmax(widths))
-    return _unit(float(starts[k] + widths[k] / 2.0))
+        offset = offsets[j] if offsets[j] > c else c
+        offset = offset if offset < widths[j] - c else widths[j] - c
+        return _unit(starts[j] + offset)
+    return _unit(starts[widest] + widths[widest] / 2.0)
 
 
 @functools.lru_cache(maxsize=8)
@@ -379,6 +400,28 @@ def heading_units(n_headings: int) -> NDArray[np.float64]:
     units = np.vstack((np.cos(angles), np.sin(angles)))
     units.setflags(write=False)
     return units
+
+
+@functools.lru_cache(maxsize=16)
+def _reach(n_headings: int, distance: float) -> NDArray[np.float64]:
+    """``distance * heading_units(n_headings)`` [m] (read-only, cached: the same numbers)."""
+    reach = distance * heading_units(n_headings)
+    reach.setflags(write=False)
+    return reach
+
+
+@functools.lru_cache(maxsize=16)
+def _corners(box: Box, margin: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``[[xmin], [ymin]]`` and ``[[xmax], [ymax]]`` [m] of ``box`` shrunk by ``margin``.
+
+    Read-only and cached (boxes are frozen).
+    """
+    inner = shrunk(box, margin)
+    low = np.array([[inner.xmin], [inner.ymin]])
+    high = np.array([[inner.xmax], [inner.ymax]])
+    low.setflags(write=False)
+    high.setflags(write=False)
+    return low, high
 
 
 def escape_direction(
@@ -415,20 +458,19 @@ def escape_direction(
     e = np.asarray(evader_position, dtype=float)
     p = np.asarray(pursuer_positions, dtype=float).reshape(2, -1)
     units = heading_units(settings.n_headings)
-    pts = e[:, None] + speed * settings.lookahead * units
+    pts = e[:, None] + _reach(settings.n_headings, speed * settings.lookahead)
     if p.shape[1]:
-        diff = pts[:, :, None] - p[:, None, :]
-        clear = np.hypot(diff[0], diff[1]).min(axis=1)
+        diff = pts[:, None, :] - p[:, :, None]  # (2, N, headings): a reduction over rows
+        clear = np.minimum.reduce(np.hypot(diff[0], diff[1]), axis=0)
     else:
         clear = np.zeros(units.shape[1])
-    inner = shrunk(box, wall_margin)
-    wall = np.minimum(
-        np.minimum(pts[0] - inner.xmin, inner.xmax - pts[0]),
-        np.minimum(pts[1] - inner.ymin, inner.ymax - pts[1]),
-    )
+    low, high = _corners(box, wall_margin)
+    # min(min(x - xmin, xmax - x), min(y - ymin, ymax - y)), both coordinates at once
+    sides = np.minimum(pts - low, high - pts)
+    wall = np.minimum(sides[0], sides[1])
     w = settings.wall_weight
     score = clear + w * np.minimum(wall, wall_influence) + 10.0 * w * np.minimum(wall, 0.0)
-    return units[:, int(np.argmax(score))].copy()
+    return units[:, int(score.argmax())].copy()
 
 
 # ------------------------------------------------------------------------------ policies

@@ -6,6 +6,7 @@ import pytest
 
 from gutopt import constants
 from gutopt.arena import Arena, random_initial_poses, threshold_unicycle
+from gutopt.geometry import Box
 
 DT = constants.DT
 
@@ -192,3 +193,69 @@ def test_live_view_draws_the_poses():
     # heading ticks: from each centre to the rim along theta
     np.testing.assert_allclose(xs[1], poses[0, 0] + 0.055 * np.cos(poses[2, 0]))
     np.testing.assert_allclose(ys[4], poses[1, 1] + 0.055 * np.sin(poses[2, 1]))
+
+
+def test_fused_wheel_map_equals_threshold_unicycle_and_the_rps_test_bit_for_bit():
+    from gutopt.arena import _validate, _wheel_map
+
+    rng = np.random.default_rng(11)
+    flagged = clean = 0
+    for n in (1, 6, 20, 24, 25, 30):  # the scalar form up to 24 robots, the array form beyond
+        for k in range(200):
+            dxu = np.vstack((rng.uniform(-0.25, 0.25, n), rng.uniform(-5.0, 5.0, n)))
+            if rng.random() < 0.5:
+                dxu *= 0.3  # mostly within the limits
+            if k % 10 == 0:  # signed zeros and commands exactly at the wheel limit
+                dxu[:, 0] = (-0.0, 0.0)
+                dxu[:, -1] = (constants.MAX_LINEAR_SPEED, 0.0)
+            applied, exceeded, excess = _wheel_map(dxu)
+            slow_applied, slow_exceeded = threshold_unicycle(dxu)
+            assert applied.tobytes() == slow_applied.tobytes()
+            assert exceeded.tobytes() == slow_exceeded.tobytes()
+            poses = np.zeros((3, n))
+            poses[0] = np.linspace(-1.2, 1.2, n)
+            _, rps = _validate(poses, dxu, slow_exceeded, Box())
+            _, rps_fused = _validate(poses, dxu, slow_exceeded, Box(), None, excess)
+            assert rps == rps_fused
+            flagged += excess
+            clean += not excess
+    assert flagged and clean
+    # the boundary itself: exactly at the wheel limit is not an excess, in both tallies
+    v = constants.MAX_LINEAR_SPEED
+    _, exceeded, excess = _wheel_map(np.array([[v], [0.0]]))
+    assert not exceeded[0] and not excess
+
+
+def test_validate_counts_equal_the_elementwise_rules_near_the_collision_distance():
+    from gutopt.arena import _validate
+
+    rng = np.random.default_rng(12)
+    box = Box()
+    counted = 0
+    for _ in range(400):
+        n = int(rng.integers(2, 8))
+        poses = np.vstack(
+            (rng.uniform(-1.7, 1.7, n), rng.uniform(-1.1, 1.1, n), rng.uniform(-4, 4, n))
+        )
+        if rng.random() < 0.5:  # a pair exactly around the collision distance
+            poses[:, 1] = poses[:, 0] + [
+                constants.COLLISION_DISTANCE * rng.uniform(0.99, 1.01),
+                0,
+                0,
+            ]
+            poses[2, 1] = poses[2, 0]
+        own, rps = _validate(poses, np.zeros((2, n)), np.zeros(n, dtype=bool), box)
+        x, y = poses[0], poses[1]
+        outside = ~((x >= box.xmin) & (x <= box.xmax) & (y >= box.ymin) & (y <= box.ymax))
+        cx = x + constants.COLLISION_OFFSET * np.cos(poses[2])
+        cy = y + constants.COLLISION_OFFSET * np.sin(poses[2])
+        i, j = np.triu_indices(n, 1)
+        dx, dy = cx[i] - cx[j], cy[i] - cy[j]
+        own_pairs = int(np.count_nonzero(np.hypot(dx, dy) <= constants.COLLISION_DISTANCE))
+        rps_pairs = int(
+            np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
+        )
+        assert (own.boundary, own.collisions) == (int(outside.sum()), own_pairs)
+        assert rps[:2] == (rps_pairs, int(outside.any()))
+        counted += own_pairs > 0
+    assert counted
