@@ -104,6 +104,9 @@ _PAIRED = """
 import json, statistics, sys, time
 from gutopt.episode import EpisodeConfig, run_episode
 steps, seeds = int(sys.argv[1]), int(sys.argv[2])
+import os, gutopt
+root = os.path.realpath(sys.argv[3]) + os.sep
+assert os.path.realpath(gutopt.__file__).startswith(root), (gutopt.__file__, root)  # the right one
 out = {}
 for n in (5, 19):
     base = dict(n_pursuers=n, speed_ratio=1.05, max_steps=steps, capture_rule="sum",
@@ -125,7 +128,8 @@ print(json.dumps(out))
 
 def paired(against: str, rounds: int, steps: int, seeds: int) -> None:
     """Alternate subprocesses of the package in ``against`` and of this checkout."""
-    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    here = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
+    against = os.path.realpath(against)
     print(f"python {platform.python_version()}, load {os.getloadavg()}")
     print(f"baseline {against} vs this checkout {here}: {rounds} rounds, {seeds} x {steps} steps")
     ratios: dict[str, list[float]] = {}
@@ -133,8 +137,12 @@ def paired(against: str, rounds: int, steps: int, seeds: int) -> None:
         rates = {}
         for label, path in (("baseline", against), ("this", here)):
             env = dict(os.environ, PYTHONPATH=path)
-            command = [sys.executable, "-c", _PAIRED, str(steps), str(seeds)]
-            text = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
+            command = [sys.executable, "-c", _PAIRED, str(steps), str(seeds), path]
+            # cwd=path: ``python -c`` puts its working directory first on sys.path, ahead of
+            # PYTHONPATH, so run from the repository root both would import this checkout
+            text = subprocess.run(
+                command, env=env, cwd=path, capture_output=True, text=True, check=True
+            )
             rates[label] = json.loads(text.stdout.strip().splitlines()[-1])
         for n in ("5", "19"):
             (bw, bc, bs), (tw, tc, ts) = rates["baseline"][n], rates["this"][n]
