@@ -39,10 +39,8 @@ import sys
 import time
 from dataclasses import replace
 
-from gutopt.constants import DT
 from gutopt.control import MPCTracker
 from gutopt.episode import EpisodeBatch, EpisodeConfig, run_episode
-from mpc import MPCSettings
 
 ORIGINAL_SCRIPTS_STEPS_PER_SECOND = 44.0  # docs/robotarium.md, "The authors' scripts"
 STAGES = ("decision", "tracking", "safety", "arena", "other")
@@ -78,7 +76,7 @@ def measure(steps: int, repeats: int, **kwargs: object) -> tuple[float, dict[str
     if interpreted:
         tracker = MPCTracker(horizon=10, compiled=False)
     elif threads > 1:  # one compiled library instance per thread (mpc.threads)
-        tracker = MPCTracker(settings=MPCSettings(horizon=10, dt=DT, threads=threads))
+        tracker = MPCTracker(horizon=10, threads=threads)
     for seed in range(repeats):
         cfg = EpisodeConfig(seed=seed, **base)  # type: ignore[arg-type]
         if batch:

@@ -50,5 +50,18 @@ def test_without_a_compiler_the_solver_is_interpreted_and_threads_compile(monkey
     # threads: one loaded copy of the compiled library per thread (mpc.threads)
     threaded = MPCTracker(settings=MPCSettings(horizon=10, dt=0.033, threads=2))
     assert threaded.compiled and threaded.settings.threads == 2
+    assert MPCTracker(threads=2).settings.threads == 2  # the shorthand
+    for bad in (0, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="threads"):
+            MPCTracker(threads=bad)
+
+
+def test_a_threaded_tracker_gives_the_serial_episode():
+    # The whole closed loop with the MPC over two threads: every pose bit for bit.
+    config = EpisodeConfig(n_pursuers=5, seed=2, max_steps=120, record_trajectory=True)
+    serial = run_episode(config, tracker=MPCTracker())
+    threaded = run_episode(config, tracker=MPCTracker(threads=2))
+    assert threaded.trajectory.tobytes() == serial.trajectory.tobytes()
+    assert threaded.tracking_failures == serial.tracking_failures
     with pytest.raises(ValueError, match="compiled"):
         MPCTracker(compiled="yes")
