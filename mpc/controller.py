@@ -652,7 +652,12 @@ class TrackingMPC:
         start = time.perf_counter()
         done = work()
         elapsed = time.perf_counter() - start
-        accepted = self._steady.accept(work, rows) if done else None
+        accepted = None
+        if done:
+            try:
+                accepted = self._steady.accept(work, rows)
+            except Exception:  # never on the command path: the general checks decide
+                accepted = None
         if accepted is None:
             guess = work.inputs[0].reshape(m, n, nu).T.copy()
             evaluated = work if done else None

@@ -138,3 +138,18 @@ def test_row_projection_equals_the_models_projection(kind):
         clipped = np.minimum(np.maximum(plans, bounds[0][:, None, :]), bounds[1][:, None, :])
         scaled += not np.array_equal(expected, clipped)
     assert scaled > 0  # the rows rescaled some plans
+
+
+def test_an_error_in_the_steady_checks_leaves_the_answer_to_the_general_path(monkeypatch):
+    fast, slow = UnicycleMPC(MPCSettings(horizon=6)), _general(UnicycleMPC(MPCSettings(horizon=6)))
+    x = np.array([[0.0, 0.5], [0.0, -0.5], [0.0, 1.0]])
+    targets = np.array([[0.8, -0.6], [0.3, 0.4]])
+    _assert_same(fast.solve_batch(x, targets), slow.solve_batch(x, targets), "cold")
+
+    def broken(self, work, bounds):
+        raise MemoryError("simulated")
+
+    monkeypatch.setattr(SteadyBatch, "accept", broken)
+    a, b = fast.solve_batch(x, targets), slow.solve_batch(x, targets)
+    _assert_same(a, b, "broken checks")
+    assert SolveStatus.OPTIMAL in a.statuses
