@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Hashable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -132,6 +133,7 @@ class TrackingMPC:
         self.codegen_report: BuildReport | None = None
         # With codegen and threads > 1: one loaded instance of the library per thread.
         self._instances: list[ca.Function] = []
+        self._pool: ThreadPoolExecutor | None = None  # their worker threads, made on first use
         if self.settings.codegen:
             self._fused, self.codegen_report = load_compiled(
                 self._fused, self.settings, type(self).__name__
@@ -169,6 +171,8 @@ class TrackingMPC:
         # Workspaces unpickle with fresh (zero) arrays: their bounds must be written again.
         state = self.__dict__.copy()
         state["_written_bounds"] = {}
+        state["_pool"] = None  # threads do not pickle; the copy starts its own
+        state["_workspaces"] = {}  # (rebuilt on first use, bound to the copy's pool)
         return state
 
     # ------------------------------------------------------------------ public API
@@ -454,7 +458,11 @@ class TrackingMPC:
         work = self._workspaces.get(m)
         if work is None:
             if self._instances and m > 1:
-                work = ThreadedWorkspace(self._instances, m)
+                if self._pool is None:  # one set of worker threads for every batch size
+                    self._pool = ThreadPoolExecutor(
+                        max_workers=len(self._instances) - 1, thread_name_prefix="mpc-block"
+                    )
+                work = ThreadedWorkspace(self._instances, m, self._pool)
             else:
                 work = Workspace(self._fused if m == 1 else self._fused_map(m))
             self._workspaces[m] = work

@@ -57,6 +57,9 @@ class ThreadedWorkspace:
         The one-robot function, once per thread, each from its own loaded library.
     m : int
         Robots in the batch (M >= 2); ``min(len(instances), m)`` threads are used.
+    pool : concurrent.futures.ThreadPoolExecutor, optional
+        The worker threads to use (shared, e.g. by one MPC's workspaces of every batch size;
+        the caller shuts it down); None: the workspace starts and owns its own.
 
     Attributes
     ----------
@@ -66,7 +69,9 @@ class ThreadedWorkspace:
         The row blocks, one per thread.
     """
 
-    def __init__(self, instances: Sequence[ca.Function], m: int) -> None:
+    def __init__(
+        self, instances: Sequence[ca.Function], m: int, pool: ThreadPoolExecutor | None = None
+    ) -> None:
         if len(instances) < 1:
             raise ValueError("instances must hold at least one casadi.Function")
         self.instances = list(instances)
@@ -91,7 +96,8 @@ class ThreadedWorkspace:
             )
             for function, (start, stop) in zip(self.instances, self.blocks, strict=False)
         ]
-        self._pool = ThreadPoolExecutor(
+        self._owns_pool = pool is None
+        self._pool = pool or ThreadPoolExecutor(
             max_workers=max(1, len(self._parts) - 1), thread_name_prefix="mpc-block"
         )
 
@@ -106,11 +112,13 @@ class ThreadedWorkspace:
         whole call False, as one failed serial evaluation would; the blocks that were
         started are always waited for, so no thread writes the arrays after the return.
         """
-        try:
-            futures = [self._pool.submit(part) for part in self._parts[1:]]
-        except RuntimeError:  # the pool is shut down: evaluate serially
-            return all([part() for part in self._parts])
-        ok = self._parts[0]()
+        futures, here = [], [self._parts[0]]
+        for part in self._parts[1:]:
+            try:
+                futures.append(self._pool.submit(part))
+            except RuntimeError:  # the pool is shut down: this thread evaluates the block
+                here.append(part)
+        ok = all([part() for part in here])  # (every block is evaluated: no short circuit)
         for future in futures:
             ok = bool(future.result()) and ok  # Workspace.__call__ returns, never raises
         return ok
@@ -120,13 +128,13 @@ class ThreadedWorkspace:
         return {}
 
     def close(self) -> None:
-        """Stop the worker threads (also done when the workspace is garbage-collected)."""
-        self._pool.shutdown(wait=True)
+        """Stop the worker threads it owns (also done when it is garbage-collected)."""
+        if self._owns_pool:
+            self._pool.shutdown(wait=True)
 
     def __del__(self) -> None:
-        pool = getattr(self, "_pool", None)
-        if pool is not None:
-            pool.shutdown(wait=False)
+        if getattr(self, "_owns_pool", False):
+            self._pool.shutdown(wait=False)
 
 
 AnyWorkspace = Workspace | ThreadedWorkspace

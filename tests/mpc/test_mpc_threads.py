@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pickle
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -101,3 +102,29 @@ def test_threaded_mpc_pickles(compiled):
         copy.solve_batch(x, [[0.5, 0.0], [0.0, 0.5]]),
     )
     assert a.u0.tobytes() == b.u0.tobytes()
+
+
+def test_batch_sizes_share_one_set_of_worker_threads(compiled):
+    _, threaded = compiled
+    rng = np.random.default_rng(6)
+    for m in (6, 4, 6, 3):  # a batch shrinking and growing, as episodes end and start
+        x = np.vstack([rng.uniform(-1.0, 1.0, (2, m)), rng.uniform(-np.pi, np.pi, (1, m))])
+        threaded.solve_batch(x, rng.uniform(-1.0, 1.0, (2, m)))
+    works = [threaded._workspaces[m] for m in (6, 4, 3)]
+    assert all(w._pool is threaded._pool for w in works)
+    assert threaded._pool._max_workers == 2  # three instances: two worker threads
+
+
+def test_a_shut_down_pool_evaluates_every_block_here(compiled):
+    serial, threaded = compiled
+    reference = Workspace(serial._fused.map(5))
+    pool = ThreadPoolExecutor(max_workers=2)
+    work = ThreadedWorkspace(threaded._instances, 5, pool)
+    pool.shutdown()
+    rng = np.random.default_rng(8)
+    state = rng.bit_generator.state
+    _fill(reference, rng)
+    rng.bit_generator.state = state
+    _fill(work, rng)
+    assert reference() and work()
+    assert work.output_buffer.tobytes() == reference.output_buffer.tobytes()
