@@ -21,7 +21,7 @@ from mpc.settings import MPCSettings
 from mpc.solution import STATUS_ORDER, BatchSolution, MPCSolution, SolveStatus
 from mpc.steady import RowBounds, SteadyBatch
 from mpc.terminal import single_integrator_terminal_cost, unicycle_terminal_cost
-from mpc.threads import AnyWorkspace, ThreadedWorkspace
+from mpc.threads import AnyWorkspace, ThreadedWorkspace, worker_pool
 from mpc.transcription import Transcription, transcribe
 from mpc.warm import WarmStarts
 from mpc.workspace import Workspace
@@ -459,9 +459,7 @@ class TrackingMPC:
         if work is None:
             if self._instances and m > 1:
                 if self._pool is None:  # one set of worker threads for every batch size
-                    self._pool = ThreadPoolExecutor(
-                        max_workers=len(self._instances) - 1, thread_name_prefix="mpc-block"
-                    )
+                    self._pool = worker_pool(len(self._instances))
                 work = ThreadedWorkspace(self._instances, m, self._pool)
             else:
                 work = Workspace(self._fused if m == 1 else self._fused_map(m))

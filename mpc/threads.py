@@ -28,7 +28,7 @@ import casadi as ca
 
 from mpc.workspace import Workspace, _column_arrays
 
-__all__ = ["AnyWorkspace", "ThreadedWorkspace", "split"]
+__all__ = ["AnyWorkspace", "ThreadedWorkspace", "split", "worker_pool"]
 
 
 def split(m: int, parts: int) -> list[tuple[int, int]]:
@@ -46,6 +46,11 @@ def split(m: int, parts: int) -> list[tuple[int, int]]:
         blocks.append((start, stop))
         start = stop
     return blocks
+
+
+def worker_pool(blocks: int) -> ThreadPoolExecutor:
+    """Return the worker threads for ``blocks`` row blocks (block 0 runs in the caller)."""
+    return ThreadPoolExecutor(max_workers=max(1, blocks - 1), thread_name_prefix="mpc-block")
 
 
 class ThreadedWorkspace:
@@ -97,9 +102,7 @@ class ThreadedWorkspace:
             for function, (start, stop) in zip(self.instances, self.blocks, strict=False)
         ]
         self._owns_pool = pool is None
-        self._pool = pool or ThreadPoolExecutor(
-            max_workers=max(1, len(self._parts) - 1), thread_name_prefix="mpc-block"
-        )
+        self._pool = pool or worker_pool(len(self._parts))
 
     def __reduce__(self) -> tuple[type[ThreadedWorkspace], tuple[list[ca.Function], int]]:
         """Pickle as the instances and M; unpickling binds fresh arrays and threads."""
