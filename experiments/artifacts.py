@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -19,6 +18,12 @@ from experiments.figures import (
 from experiments.stats import summarize
 from experiments.store import DISPLAY_ORDER, load_results
 from experiments.sweep import config_from_row
+from experiments.trajectories import (
+    figure_episodes,
+    figure_ratio,
+    load_trajectory,
+    save_trajectory,
+)
 from experiments.worker import RecordedEpisode, run_recorded
 from gutopt.episode import EpisodeConfig
 
@@ -49,15 +54,11 @@ def trajectory_configs(
     rows: Sequence[dict[str, str]], n_pursuers: int, speed_ratio: float
 ) -> list[tuple[dict[str, str], EpisodeConfig]]:
     """Per method, the saved row and config of the lowest trial at this team size and ratio."""
-    chosen: dict[str, dict[str, str]] = {}
-    for row in rows:
-        if int(row["n_pursuers"]) != n_pursuers or not math.isclose(
-            float(row["speed_ratio"]), speed_ratio
-        ):
-            continue
-        best = chosen.get(row["method"])
-        if best is None or int(row["trial"]) < int(best["trial"]):
-            chosen[row["method"]] = row
+    entries = [
+        (int(r["n_pursuers"]), float(r["speed_ratio"]), r["method"], int(r["trial"]), r)
+        for r in rows
+    ]
+    chosen = figure_episodes(entries, n_pursuers, speed_ratio)
     order = [m for m in DISPLAY_ORDER if m in chosen] + sorted(set(chosen) - set(DISPLAY_ORDER))
     return [(chosen[m], config_from_row(chosen[m])) for m in order]
 
@@ -88,12 +89,14 @@ def write_figures(
     directory : str or path-like
         Results directory; figures go to ``DIR/figures/``.
     trajectories : bool
-        Also re-run one episode per team size and method (its lowest trial) with the
-        trajectory recorded and plot the paths.
+        Also plot the paths of one episode per team size and method (its lowest trial):
+        its trajectory as the sweep stored it in ``DIR/trajectories/``
+        (:mod:`experiments.trajectories`), else re-run with the trajectory recorded (and
+        then stored there, when it ends as its row says).
     trajectory_ratio : float, optional
         Speed ratio of those episodes; default 1.05 if present, else the smallest ratio.
     backend : Backend, optional
-        Where to re-run them (default: the calling process).
+        Where to re-run those not stored (default: the calling process).
     formats : sequence of str
         File formats (matplotlib names).
 
@@ -112,21 +115,28 @@ def write_figures(
     mismatches: list[str] = []
     if trajectories and rows:
         ratios = summary.speed_ratios
-        ratio = (
-            trajectory_ratio
-            if trajectory_ratio is not None
-            else (1.05 if 1.05 in ratios else ratios[0])
-        )
+        ratio = figure_ratio(ratios, trajectory_ratio)
         jobs = [
             (n, pair) for n in summary.team_sizes for pair in trajectory_configs(rows, n, ratio)
         ]
         if not jobs:
             raise ValueError(f"no saved episode at speed ratio {ratio:g}; have {list(ratios)}")
-        runner = backend if backend is not None else LocalBackend(1)
         results: dict[str, RecordedEpisode] = {}
-        configs = [config for _, (_, config) in jobs]
-        for config, result in runner.map_unordered(run_recorded, configs):
-            results[config.method + str(config.n_pursuers)] = result
+        missing: dict[str, dict[str, str]] = {}  # config -> row, of those to re-run
+        for n, (row, config) in jobs:
+            stored = load_trajectory(out, row)
+            if stored is None:
+                missing[repr(config)] = row
+            else:
+                results[config.method + str(n)] = stored
+        if missing:  # not recorded by the sweep (or damaged): run again, then keep them
+            runner = backend if backend is not None else LocalBackend(1)
+            configs = [config for _, (_, config) in jobs if repr(config) in missing]
+            for config, result in runner.map_unordered(run_recorded, configs):
+                results[config.method + str(config.n_pursuers)] = result
+                row = missing[repr(config)]
+                if _mismatch(row, result) is None:
+                    save_trajectory(out, row["episode_key"], result)
         for n in summary.team_sizes:
             group = [(row, cfg) for size, (row, cfg) in jobs if size == n]
             recorded = [results[cfg.method + str(n)] for _, cfg in group]

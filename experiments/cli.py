@@ -375,7 +375,10 @@ def _run_episodes(
     """Run the sweep's pending episodes into ``out``; say what a resume repaired."""
     from experiments.runner import ResultsExistError, run_sweep
     from experiments.store import RESULTS_FILE
+    from experiments.trajectories import figure_trajectory_keys
 
+    # The trajectory figures' episodes are recorded as they run (not run again afterwards).
+    record = frozenset() if args.no_figures else figure_trajectory_keys(sweep.specs())
     try:
         run = run_sweep(
             sweep,
@@ -385,6 +388,7 @@ def _run_episodes(
             progress=not args.no_progress,
             verbose=args.verbose,
             log=say,
+            record=record,
         )
     except ResultsExistError as exc:
         raise UsageError(str(exc)) from None

@@ -16,7 +16,7 @@ import os
 import sys
 import time
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,7 +33,8 @@ from experiments.sweep import (
     shared_settings,
     trial_seed,
 )
-from experiments.worker import BATCH_SIZE, batches, run_specs
+from experiments.trajectories import save_trajectory
+from experiments.worker import BATCH_SIZE, SweepTask, batches, run_task
 
 __all__ = ["SWEEP_FILE", "ResultsExistError", "RunSummary", "pending_specs", "run_sweep"]
 
@@ -149,6 +150,7 @@ def run_sweep(
     progress: bool = True,
     verbose: bool = False,
     log: Callable[[str], None] | None = None,
+    record: Collection[str] = (),
 ) -> RunSummary:
     """Run every episode of ``sweep`` not yet in ``out_dir`` and append its row.
 
@@ -170,6 +172,11 @@ def run_sweep(
         Log a one-line summary of each (team size, ratio, method) cell when it completes.
     log : callable, optional
         Where to send lines (default: ``tqdm.write`` to stderr).
+    record : collection of str
+        Episode keys whose trajectories to record while running them, stored in
+        ``out_dir/trajectories/`` (:mod:`experiments.trajectories`) before their rows are
+        appended; the CLI passes the episodes its trajectory figures plot
+        (:func:`experiments.trajectories.figure_trajectory_keys`).
 
     Returns
     -------
@@ -190,7 +197,7 @@ def run_sweep(
         When an episode raises; every row finished before is saved, so ``resume`` continues.
     """
     with results_lock(out_dir) as out:
-        return _run_locked(sweep, out, backend, resume, progress, verbose, log)
+        return _run_locked(sweep, out, backend, resume, progress, verbose, log, frozenset(record))
 
 
 def _run_locked(
@@ -201,6 +208,7 @@ def _run_locked(
     progress: bool,
     verbose: bool,
     log: Callable[[str], None] | None,
+    record: frozenset[str],
 ) -> RunSummary:
     from tqdm import tqdm
 
@@ -237,9 +245,14 @@ def _run_locked(
             # least two tasks per worker; the largest teams (the longest tasks) go first, so
             # that no long task is left to run alone at the end.
             size = max(1, min(BATCH_SIZE, len(todo) // (2 * max(1, backend.workers))))
-            tasks = sorted(batches(todo, size), key=lambda task: -task[0].config.n_pursuers)
-            for task, rows in backend.map_unordered(run_specs, tasks):
-                for spec, row in zip(task, rows, strict=True):
+            tasks = [
+                SweepTask(specs=specs, record=record.intersection(s.key for s in specs))
+                for specs in sorted(batches(todo, size), key=lambda t: -t[0].config.n_pursuers)
+            ]
+            for task, result in backend.map_unordered(run_task, tasks):
+                for key, recorded in result.recorded.items():
+                    save_trajectory(out, key, recorded)
+                for spec, row in zip(task.specs, result.rows, strict=True):
                     store.append(row)
                     episode_time += float(row["wall_time"])
                     steps += int(row["steps"])

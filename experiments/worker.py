@@ -29,12 +29,15 @@ __all__ = [
     "TIMING_COLUMNS",
     "RecordedEpisode",
     "Row",
+    "SweepTask",
+    "TaskResult",
     "batches",
     "cached_tracker",
     "result_row",
     "run_recorded",
     "run_spec",
     "run_specs",
+    "run_task",
 ]
 
 #: A result row: column name -> scalar.
@@ -168,10 +171,55 @@ def run_specs(specs: Sequence[EpisodeSpec]) -> list[Row]:
     equals ``run_spec(spec)``'s except the wall-time columns (:data:`TIMING_COLUMNS`), which
     hold the episode's share of the batch's time.
     """
-    specs = tuple(specs)
+    return run_task(SweepTask(specs=tuple(specs))).rows
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepTask:
+    """A sweep's unit of work: episodes stepped together, some with trajectories recorded.
+
+    Attributes
+    ----------
+    specs : tuple of EpisodeSpec
+        The episodes (see :func:`run_specs`).
+    record : frozenset of str
+        Episode keys (of ``specs``) whose trajectories to record and return.
+    """
+
+    specs: tuple[EpisodeSpec, ...]
+    record: frozenset[str] = frozenset()
+
+
+@dataclass(frozen=True, kw_only=True)
+class TaskResult:
+    """What :func:`run_task` returns.
+
+    Attributes
+    ----------
+    rows : list of Row
+        One row per spec, in ``specs`` order.
+    recorded : dict of str to RecordedEpisode
+        The recorded episodes, by episode key.
+    """
+
+    rows: list[Row]
+    recorded: dict[str, RecordedEpisode]
+
+
+def run_task(task: SweepTask) -> TaskResult:
+    """Run a :class:`SweepTask`: the rows of :func:`run_specs`, and the recorded episodes.
+
+    Recording a trajectory changes no number of its episode: every row equals the row of
+    the same episode run unrecorded (its ``record_trajectory`` column included), but for the
+    wall-time columns (tested).
+    """
+    specs = task.specs
     if not specs:
-        return []
-    configs = [spec.config for spec in specs]
+        return TaskResult(rows=[], recorded={})
+    configs = [
+        replace(spec.config, record_trajectory=True) if spec.key in task.record else spec.config
+        for spec in specs
+    ]
     horizons = {c.mpc_horizon for c in configs if c.tracking == "mpc"}
     tracker = None
     if len(horizons) == 1:
@@ -184,7 +232,14 @@ def run_specs(specs: Sequence[EpisodeSpec]) -> list[Row]:
     finally:
         if tracker is not None:
             tracker.reset()  # the finished episodes' warm starts go
-    return [result_row(spec, result) for spec, result in zip(specs, results, strict=True)]
+    rows, recorded = [], {}
+    for spec, result in zip(specs, results, strict=True):
+        row = result_row(spec, result)
+        if spec.key in task.record:
+            recorded[spec.key] = RecordedEpisode.from_result(result)
+            row["record_trajectory"] = spec.config.record_trajectory  # as the sweep asked
+        rows.append(row)
+    return TaskResult(rows=rows, recorded=recorded)
 
 
 @dataclass(frozen=True)

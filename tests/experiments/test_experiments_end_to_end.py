@@ -105,7 +105,7 @@ def test_failed_episode_keeps_finished_rows_and_resume_completes(
 ):
     import experiments.runner as runner
 
-    real, calls = runner.run_specs, []
+    real, calls = runner.run_task, []
 
     def flaky(task):  # the second task (a batch of episodes) fails
         calls.append(task)
@@ -113,15 +113,15 @@ def test_failed_episode_keeps_finished_rows_and_resume_completes(
             raise RuntimeError("solver exploded")
         return real(task)
 
-    monkeypatch.setattr(runner, "run_specs", flaky)
+    monkeypatch.setattr(runner, "run_task", flaky)
     with LocalBackend(1) as backend, pytest.raises(TaskFailed, match="solver exploded"):
         run_sweep(TINY, tmp_path, backend=backend, progress=False)
-    first = len(calls[0])
+    first = len(calls[0].specs)
     assert 0 < first < TINY.n_episodes
     assert len(ResultStore(tmp_path / "results.csv")) == first
     with pytest.raises(ResultsExistError, match="--resume"):
         run_sweep(TINY, tmp_path, backend=LocalBackend(1), progress=False)
-    monkeypatch.setattr(runner, "run_specs", real)
+    monkeypatch.setattr(runner, "run_task", real)
     summary = run_sweep(TINY, tmp_path, backend=LocalBackend(1), progress=False, resume=True)
     assert (summary.skipped, summary.completed) == (first, TINY.n_episodes - first)
     assert deterministic(load_results(tmp_path)) == reference_rows
