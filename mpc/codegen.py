@@ -6,8 +6,16 @@ compiler (``$CC``, else ``gcc``/``cc``) and loaded with ``casadi.external``.  Th
 is cached under a key hashing the settings, the model and the CasADi version, in
 ``settings.codegen_dir``, ``$MPC_CODEGEN_DIR`` or ``~/.cache/mpc-codegen``; concurrent
 builds are safe (each compiles to a private file and renames it into place).  Each
-load is described by a :class:`BuildReport` (library path, first-use compile time [s]),
-also logged at INFO level on the ``mpc.codegen`` logger.
+load is described by a :class:`BuildReport` (library path, first-use compile time [s],
+the source patches applied), also logged at INFO level on the ``mpc.codegen`` logger.
+
+Before compiling, the generated source is patched (:mod:`mpc._csource`, each patch
+version-checked against the text CasADi writes): ``gram`` always (the Gauss-Newton
+product J^T J on half the work, same bits), ``warm_qp`` with
+``MPCSettings.qp_warm_start`` (DAQP starts from the incoming multipliers' active set).
+A patch whose expected text is not found is skipped and logged at WARNING; the library
+is then built without it.  The patches applied are stored beside the library
+(``<library>.patches``) so that a cached load reports them too.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ from pathlib import Path
 
 import casadi as ca
 
+from mpc._csource import apply_patches
 from mpc.settings import MPCSettings
 
 __all__ = [
@@ -33,14 +42,17 @@ __all__ = [
     "find_compiler",
     "load_compiled",
     "load_instances",
+    "wanted_patches",
 ]
 
 _LOG = logging.getLogger("mpc.codegen")
 
 # Libraries the generated code of a conic plugin calls into (shipped with casadi).
 _QP_LIBRARIES = {"daqp": ["daqp"], "qrqp": [], "osqp": ["osqp"]}
-# Version of the generated problem (bump when mpc.transcription changes the code).
-_CODE_VERSION = 2
+# Version of the generated problem (bump when mpc.transcription, mpc._csource or the
+# compiler flags change the code).
+_CODE_VERSION = 3
+_CFLAGS = ("-O2", "-fPIC", "-shared")
 
 
 def cache_key(settings: MPCSettings, model_name: str) -> str:
@@ -97,11 +109,16 @@ class BuildReport:
         in the cache) [s].
     cached : bool
         True when the library was found in the cache (nothing was compiled).
+    patches : tuple of str
+        The source patches of :mod:`mpc._csource` the library was built with (``"gram"``,
+        ``"warm_qp"``); a wanted patch missing here was not applicable to this CasADi
+        version's source.
     """
 
     library: Path
     build_time: float
     cached: bool
+    patches: tuple[str, ...] = ()
 
 
 def compiled_function(function: ca.Function, settings: MPCSettings, model_name: str) -> ca.Function:
@@ -146,7 +163,8 @@ def load_compiled(
     directory = _cache_dir(settings)
     directory.mkdir(parents=True, exist_ok=True)
     library = directory / f"mpc_{model_name.lower()}_{cache_key(settings, model_name)}.so"
-    cached = library.exists()
+    record = _patch_record(library)
+    cached = library.exists() and record.exists()
     build_time = 0.0
     if not cached:
         start = time.perf_counter()
@@ -155,7 +173,8 @@ def load_compiled(
         _LOG.info("compiled %s in %.1f s into %s", function.name(), build_time, library)
     else:
         _LOG.info("loaded compiled %s from %s", function.name(), library)
-    report = BuildReport(library=library, build_time=build_time, cached=cached)
+    patches = tuple(record.read_text().split())
+    report = BuildReport(library=library, build_time=build_time, cached=cached, patches=patches)
     return ca.external(function.name(), str(library)), report
 
 
@@ -195,6 +214,16 @@ def load_instances(report: BuildReport, name: str, count: int) -> list[ca.Functi
     return instances
 
 
+def wanted_patches(settings: MPCSettings) -> tuple[str, ...]:
+    """The :mod:`mpc._csource` patches a build for ``settings`` applies where it can."""
+    warm = settings.qp_warm_start and settings.qp_solver == "daqp"
+    return ("gram", "warm_qp") if warm else ("gram",)
+
+
+def _patch_record(library: Path) -> Path:
+    return library.with_name(library.name + ".patches")
+
+
 def _build(function: ca.Function, settings: MPCSettings, library: Path) -> None:
     casadi_dir = Path(ca.__file__).parent
     with tempfile.TemporaryDirectory(dir=library.parent) as work:
@@ -202,13 +231,22 @@ def _build(function: ca.Function, settings: MPCSettings, library: Path) -> None:
         generator = ca.CodeGenerator(source.name, {"with_header": False})
         generator.add(function)
         generator.generate(work + os.sep)
+        wanted = wanted_patches(settings)
+        text, applied = apply_patches(source.read_text(), wanted)
+        for name in wanted:
+            if name not in applied:
+                _LOG.warning(
+                    "C source patch %r does not apply to the code of CasADi %s; "
+                    "building without it",
+                    name,
+                    ca.__version__,
+                )
+        source.write_text(text)
         target = Path(work) / library.name
         command = (
             [
                 _compiler(),
-                "-O2",
-                "-fPIC",
-                "-shared",
+                *_CFLAGS,
                 str(source),
                 "-o",
                 str(target),
@@ -225,3 +263,7 @@ def _build(function: ca.Function, settings: MPCSettings, library: Path) -> None:
                 f"compiling the MPC solver failed ({' '.join(command)}):\n{result.stderr[-4000:]}"
             )
         os.replace(target, library)
+        # written after the library: a record without its library is never left behind
+        record = Path(work) / "patches"
+        record.write_text(" ".join(applied) + "\n")
+        os.replace(record, _patch_record(library))

@@ -204,6 +204,14 @@ class MPCSettings:
         so plans differ from the default by rounding, which the solver tolerance can
         amplify in the weakly determined last inputs of the horizon; the default (False)
         sums exactly as earlier versions did.
+    qp_warm_start : bool
+        Compiled solver with DAQP only (``codegen=True``, ``qp_solver="daqp"``; ignored
+        otherwise): start each QP from the working set of the multipliers ``sqpmethod``
+        passes it (the previous iteration's, or the shifted warm start's), instead of
+        CasADi's empty working set (a patch of the generated C, :mod:`mpc._csource`).  The
+        QPs and their optima are the same, the active-set path is shorter, so plans differ
+        from the interpreted solver's by rounding (tested to 1e-9 on the inputs); see
+        ``docs/mpc.md`` for the measured speed.
     solver_options : Mapping
         Extra ``nlpsol`` options, merged over the defaults.
     threads : int
@@ -238,6 +246,7 @@ class MPCSettings:
     line_search: int = 0
     tolerance: float = 1e-3
     dense_hessian: bool = False
+    qp_warm_start: bool = False
     solver_options: Mapping[str, Any] = field(default_factory=dict)
     threads: int = 1
     codegen: bool = False
@@ -273,7 +282,7 @@ class MPCSettings:
                 f"(e.g. 'daqp', 'qpoases', 'osqp'), got {self.qp_solver!r}"
             )
         check_instance(self.solver_options, Mapping, f"{owner}.solver_options")
-        for name in ("codegen", "dense_hessian"):
+        for name in ("codegen", "dense_hessian", "qp_warm_start"):
             check_bool(getattr(self, name), f"{owner}.{name}")
         if self.codegen_dir is not None and not isinstance(self.codegen_dir, str):
             raise ValueError(f"{owner}.codegen_dir must be a str or None, got {self.codegen_dir!r}")

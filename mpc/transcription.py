@@ -52,7 +52,7 @@ class Transcription:
     ----------
     solver : casadi.Function
         ``nlpsol`` with inputs (x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) and outputs
-        (x, f, g, lam_x, lam_g, lam_p).
+        (x, f, g, lam_x, lam_g, lam_p); lam_p is not computed (``calc_lam_p=False``).
     post : casadi.Function
         (U, U_guess, P, lam_x, lam_g) -> (states (nx, N+1), f(U), f(U_guess),
         stationarity = |grad f + G^T lam_g + lam_x|_inf).
@@ -113,7 +113,9 @@ def _nlpsol_options(settings: MPCSettings, hessian: ca.Function | None) -> dict[
         }
     else:
         options = {}
-    options.update({"print_time": False, "error_on_fail": False})
+    # calc_lam_p: the parameters' multipliers (an extra gradient evaluation per solve) are
+    # never used
+    options.update({"print_time": False, "error_on_fail": False, "calc_lam_p": False})
     options.update(settings.solver_options)
     return options
 
