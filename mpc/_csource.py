@@ -96,7 +96,7 @@ _COLD_SENSE = """  for (i=0;i<p_qp->nx;++i) {
   }
 """
 # DAQP's sense bits: ACTIVE 1, LOWER 2, IMMUTABLE 4 (an equality: ACTIVE + IMMUTABLE).
-_WARM_SENSE = """  /* mpc: start from the working set of the incoming multipliers (lam < 0: lower) */
+_WARM_SENSE = """  /* mpc: the working set of the incoming multipliers (lam < 0: lower bound) */
   for (i=0;i<p_qp->nx;++i) {
     d->daqp.sense[i] = d_qp->lbx[i]==d_qp->ubx[i] ? 5 : !d_qp->lam_x0 ? 0 :
       d_qp->lam_x0[i]<0 ? ACTIVE+LOWER : d_qp->lam_x0[i]>0 ? ACTIVE : 0;

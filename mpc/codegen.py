@@ -215,7 +215,7 @@ def load_instances(report: BuildReport, name: str, count: int) -> list[ca.Functi
 
 
 def wanted_patches(settings: MPCSettings) -> tuple[str, ...]:
-    """The :mod:`mpc._csource` patches a build for ``settings`` applies where it can."""
+    """Return the :mod:`mpc._csource` patches a build for ``settings`` applies if it can."""
     warm = settings.qp_warm_start and settings.qp_solver == "daqp"
     return ("gram", "warm_qp") if warm else ("gram",)
 
