@@ -34,12 +34,15 @@ PATCHES = ("gram", "warm_qp")
 
 # --- gram: J^T J on the upper triangle ---------------------------------------------------
 
+# casadi_trans(J -> J^T), then (comments and copies into the product's start) the product
+# casadi_mtimes(J^T, J) into z.
 _GRAM_CALL = re.compile(
-    r"(  casadi_trans\((w\d+),(casadi_s\d+), (w\d+), (casadi_s\d+), iw\);\n"
-    r"  /\* #\d+: @\d+ = mac\(@\d+,@\d+,@\d+\) \*/\n)"
-    r"  casadi_mtimes\(\4, \5, \2, \3, (w\d+), (casadi_s\d+), w, 0\);"
+    r"(  casadi_trans\((\w+),(casadi_s\d+), (\w+), (casadi_s\d+), iw\);\n"
+    r"(?:  /\* [^\n]*\*/\n|  casadi_copy\([^\n]*\);\n)*)"
+    r"  casadi_mtimes\(\4, \5, \2, \3, (\w+), (casadi_s\d+), w, 0\);"
 )
-_GRAM_ANCHOR = "struct casadi_daqp_prob {"
+_COPY_INTO = re.compile(r"casadi_copy\([^,]+, [^,]+, (\w+)\);")
+_MTIMES = "\nvoid casadi_mtimes("  # the kernel goes right after its definition
 _GRAM_KERNEL = r"""/* mpc: z += x*y for y = x' (x = J' by columns, i.e. J by rows), z dense n-by-n.
    Each row of J multiplies itself on the upper triangle, which is then mirrored: the
    products and summation order of casadi_mtimes, half the work.  Falls back to it unless
@@ -75,15 +78,19 @@ static void mpc_gram(const casadi_real* x, const casadi_int* sp_x, const casadi_
 
 
 def _gram(text: str) -> str | None:
-    if len(_GRAM_CALL.findall(text)) != 1 or text.count(_GRAM_ANCHOR) != 1:
-        return None
-
     def call(match: re.Match[str]) -> str:
         jac, sp_jac, jac_t, sp_jac_t, z, sp_z = match.groups()[1:]
+        if jac_t in _COPY_INTO.findall(match.group(1)):  # J^T overwritten: leave it
+            return match.group(0)
         return f"{match.group(1)}  mpc_gram({jac_t}, {sp_jac_t}, {jac}, {sp_jac}, {z}, {sp_z}, w);"
 
-    text = _GRAM_CALL.sub(call, text)
-    return text.replace(_GRAM_ANCHOR, _GRAM_KERNEL + _GRAM_ANCHOR)
+    if text.count(_MTIMES) != 1:
+        return None
+    patched = _GRAM_CALL.sub(call, text)
+    if patched == text:
+        return None
+    end = patched.index("\n}\n", patched.index(_MTIMES)) + 3
+    return patched[:end] + "\n" + _GRAM_KERNEL + patched[end:]
 
 
 # --- warm_qp: DAQP's initial working set from the incoming multipliers -------------------

@@ -51,7 +51,7 @@ _LOG = logging.getLogger("mpc.codegen")
 _QP_LIBRARIES = {"daqp": ["daqp"], "qrqp": [], "osqp": ["osqp"]}
 # Version of the generated problem (bump when mpc.transcription, mpc._csource or the
 # compiler flags change the code).
-_CODE_VERSION = 3
+_CODE_VERSION = 4
 _CFLAGS = ("-O2", "-fPIC", "-shared")
 
 
