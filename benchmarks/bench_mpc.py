@@ -179,6 +179,7 @@ CLOSED_LOOP_VARIANTS = {  # name -> MPCSettings keywords beyond the horizon
     "rti": RTI,
     "compiled": {"codegen": True},
     "compiled + rti": {"codegen": True, **RTI},
+    "compiled + qp warm start": {"codegen": True, "qp_warm_start": True},
     # an older package has no line_search field: the same sqpmethod options spelled out
     "baseline default": {},
     "baseline rti": {"max_iter": 1, "solver_options": {"max_iter_ls": 8, "beta": 0.5}},

@@ -79,9 +79,10 @@ def test_compiled_solver_gives_the_interpreted_answers(tmp_path):
     assert interpreted.codegen_report is None
     report = compiled.codegen_report
     assert report is not None and not report.cached and report.build_time > 0
+    assert report.patches == ("gram",)  # J^T J on the upper triangle: the same bits
     again = UnicycleMPC(settings).codegen_report
     assert again is not None and again.cached and again.build_time == 0.0
-    assert again.library == report.library
+    assert again.library == report.library and again.patches == ("gram",)
     states = np.array([[0.0, 0.5, -0.3], [0.0, -0.2, 0.4], [0.0, 2.0, -1.0]])
     refs = [
         Reference.point([1, 0]),
@@ -91,12 +92,14 @@ def test_compiled_solver_gives_the_interpreted_answers(tmp_path):
     for a, b in zip(
         compiled.solve_many(states, refs), interpreted.solve_many(states, refs), strict=True
     ):
-        np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-9)
+        np.testing.assert_array_equal(a.inputs, b.inputs)  # to the last bit
         assert a.status is b.status
     for _ in range(10):  # a short closed loop: warm starts from each one's own plans
         a = compiled.solve_many(states, refs)
         b = interpreted.solve_many(states, refs)
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x.inputs, y.inputs)
+            np.testing.assert_array_equal(x.predicted_states, y.predicted_states)
         u = np.column_stack([plan.u0 for plan in b])
-        np.testing.assert_allclose(np.column_stack([plan.u0 for plan in a]), u, atol=1e-9)
         states = interpreted.model.rollout(states, u[:, None, :])[:, 1, :]
     assert len(list(tmp_path.glob("*.so"))) == 1
