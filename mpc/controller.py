@@ -156,6 +156,7 @@ class TrackingMPC:
         self._steps = np.arange(n + 1) * self.settings.dt
         self._zero_steps = np.zeros((1, n + 1, 1))  # 0 * t_k of a fixed reference point
         self._checked_ids: tuple[Hashable, ...] = ()  # the last ids found valid (see _ids)
+        self._full_limits: dict[tuple[float, int], FloatArray] = {}  # (see _limits)
         # The last call's limits and the bounds computed from them (see _bounds).
         self._bounds_key: bytes | None = None
         self._bounds_value: tuple[_Bounds, tuple[FloatArray, FloatArray]] | None = None
@@ -429,8 +430,12 @@ class TrackingMPC:
         )
 
     def _limits(self, value: float | ArrayLike | None, cap: float, m: int, name: str) -> FloatArray:
-        if value is None:
-            return np.full(m, cap)
+        if value is None:  # the cap for every robot: one read-only array per (cap, M)
+            full = self._full_limits.get((cap, m))
+            if full is None:
+                full = self._full_limits[(cap, m)] = np.full(m, cap)
+                full.flags.writeable = False
+            return full
         array = as_numeric_array(value, name)
         if array.ndim == 0:
             array = np.full(m, float(array))

@@ -39,6 +39,7 @@ _all = np.logical_and.reduce
 _any = np.logical_or.reduce
 _sum = np.add.reduce
 _Bounds = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+_SCALAR_COSTS = 32  # up to this many robots the cost check runs in Python floats
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -57,6 +58,15 @@ class RowBounds:
     box_hi: FloatArray
     row_lo: FloatArray
     row_hi: FloatArray
+    #: ``box_lo <= lbu`` and ``ubu <= box_hi`` everywhere: a plan the model's box holds is
+    #: inside the solver's box (set by :meth:`of`).
+    box_implied: bool = False
+    #: ``row_lo <= -ubg`` and ``ubg <= row_hi`` everywhere: rows with ``|G u| <= ubg``
+    #: (those no projection rescales) are inside the row bounds.
+    rows_implied: bool = False
+    #: No box bound is zero: clipping a plan inside the box returns it bit for bit (a
+    #: clip at a zero bound could swap the sign of a zero).
+    exact_clip: bool = False
 
     @classmethod
     def of(
@@ -77,14 +87,20 @@ class RowBounds:
                 np.broadcast_to(column_bounds.T[:, None, :], (m, horizon, k))
             )
 
+        box_lo, box_hi = rows(solver_box[0] - slack), rows(solver_box[1] + slack)
+        row_lo, row_hi = rows(bounds[2] - slack), rows(ubg + slack)
+        lbu_rows, ubu_rows, ubg_rows = rows(lbu), rows(ubu), rows(ubg)
         return cls(
-            lbu=rows(lbu),
-            ubu=rows(ubu),
-            ubg=rows(ubg),
-            box_lo=rows(solver_box[0] - slack),
-            box_hi=rows(solver_box[1] + slack),
-            row_lo=rows(bounds[2] - slack),
-            row_hi=rows(ubg + slack),
+            lbu=lbu_rows,
+            ubu=ubu_rows,
+            ubg=ubg_rows,
+            box_lo=box_lo,
+            box_hi=box_hi,
+            row_lo=row_lo,
+            row_hi=row_hi,
+            box_implied=bool(np.all(box_lo <= lbu_rows) and np.all(ubu_rows <= box_hi)),
+            rows_implied=bool(np.all(row_lo <= -ubg_rows) and np.all(ubg_rows <= row_hi)),
+            exact_clip=bool(np.all(lbu_rows != 0.0) and np.all(ubu_rows != 0.0)),
         )
 
 
@@ -113,13 +129,43 @@ class SteadyBatch:
         self._g0 = np.ascontiguousarray(g_rows[:, 0])
         self._g1 = np.ascontiguousarray(g_rows[:, 1])
         self._ng = g_rows.shape[0]
+        # (A, B) of the two-row product, per plan shape (see rows)
+        self._factors: dict[tuple[int, ...], tuple[FloatArray, FloatArray]] = {}
         self._dims = dims
         self._limit = 10.0 * tolerance
         self._codes = np.array(codes, dtype=np.int8)
+        # codes (0, 1): a comparison's booleans, as int8, are the codes themselves
+        self._bool_codes = tuple(codes) == (0, 1)
+        # (store, bounds) of the last accepted rows known inside those bounds (write_guess)
+        self._inside: tuple[FloatArray, RowBounds] | None = None
 
     def rows(self, plans: FloatArray) -> FloatArray:
-        """``G u_k`` ``(M, N, ng)`` of plans ``(M, N, nu)`` (the model's ``rows``, as rows)."""
-        return plans[:, :, 0:1] * self._g0 + plans[:, :, 1:2] * self._g1
+        """``G u_k`` ``(M, N, ng)`` of plans ``(M, N, nu)`` (the model's ``rows``, as rows).
+
+        Row ``i`` is ``u_0 G[i, 0] + u_1 G[i, 1]``.  With two rows (the unicycle's wheel
+        rows) it is computed as ``u * A + swap(u) * B`` on same-shape arrays
+        (``A = (G00, G11)``, ``B = (G10, G01)``, ``swap`` exchanging ``u_0`` and ``u_1``):
+        row 1 is then ``u_1 G11 + u_0 G01``, the same sum (floating-point addition
+        commutes), without numpy's slow broadcasting of a length-2 axis (tested).
+        """
+        if self._ng != 2 or plans.shape[2] != 2:
+            return plans[:, :, 0:1] * self._g0 + plans[:, :, 1:2] * self._g1
+        shape = plans.shape
+        factors = self._factors.get(shape)
+        if factors is None:
+            a = np.array((self._g0[0], self._g1[1]))
+            b = np.array((self._g1[0], self._g0[1]))
+            factors = self._factors[shape] = (
+                np.ascontiguousarray(np.broadcast_to(a, shape)),
+                np.ascontiguousarray(np.broadcast_to(b, shape)),
+            )
+        swapped = np.empty(shape)
+        swapped[:, :, 0] = plans[:, :, 1]
+        swapped[:, :, 1] = plans[:, :, 0]
+        out = plans * factors[0]
+        swapped *= factors[1]
+        out += swapped
+        return out
 
     def project(
         self, plans: FloatArray, bounds: RowBounds, out: FloatArray | None = None
@@ -139,9 +185,10 @@ class SteadyBatch:
         over = magnitude > bounds.ubg
         if not _any(over, axis=None):
             return u
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            ratio = np.where(over, bounds.ubg / magnitude, 1.0)
-        return u * np.min(ratio, axis=2, initial=1.0)[:, :, None]
+        # ubg / magnitude where over (there magnitude > ubg >= 0: no zero division), 1
+        # elsewhere: np.where(over, ubg / magnitude, 1.0)'s values, dividing only where used
+        ratio = np.divide(bounds.ubg, magnitude, out=np.ones(magnitude.shape), where=over)
+        return u * np.minimum.reduce(ratio, axis=2, initial=1.0)[:, :, None]
 
     def write_guess(
         self, work: AnyWorkspace, previous: FloatArray, bounds: RowBounds
@@ -150,6 +197,11 @@ class SteadyBatch:
 
         ``previous`` holds the M warm-start rows.  Returns the previous inputs ``(M, nu)``
         of the rate cost (the stored plans' first inputs).
+
+        Rows this batch's :meth:`accept` stored as plans inside ``bounds`` (clipped into the
+        box, no row over its cap) are not projected again: every step of the shifted plan is
+        a step of such a plan, and projecting a plan inside the bounds returns it bit for
+        bit (with no zero box bound, :attr:`RowBounds.exact_clip`; tested).
         """
         n, nu, _ = self._dims
         m, size, ng = previous.shape[0], n * nu, self._ng
@@ -158,7 +210,14 @@ class SteadyBatch:
         guess = u_init.reshape(m, n, nu)
         guess[:, :-1] = stored[:, 1:]
         guess[:, -1] = stored[:, -1]
-        self.project(guess, bounds, out=guess)
+        inside = self._inside
+        if not (
+            inside is not None
+            and inside[0] is previous
+            and inside[1] is bounds
+            and bounds.exact_clip
+        ):
+            self.project(guess, bounds, out=guess)
         lam_x0[:, :-nu] = previous[:, size + nu : 2 * size]
         lam_x0[:, -nu:] = 0.0
         if ng:
@@ -175,7 +234,13 @@ class SteadyBatch:
         when every output is finite, every plan is inside its bounds and no costlier than
         its guess, and projecting it moves no plan by more than 1e-12 (then the solver's
         prediction stands); the predictions are read by the caller from ``work``.
+
+        The checks are the general path's; where one implies another (a plan the clip
+        leaves unchanged is inside the solver's box, rows no projection rescales are
+        inside the row bounds: :attr:`RowBounds.box_implied`, :attr:`RowBounds.rows_implied`)
+        the implied one is skipped.
         """
+        self._inside = None
         n, nu, _ = self._dims
         u, lam_x, lam_g, _, cost, cost_guess, stationarity = work.outputs
         # A sum is finite only if every term is (a finite sum that overflows is rejected
@@ -185,25 +250,51 @@ class SteadyBatch:
         m = u.shape[0]
         raw = u.reshape(m, n, nu)
         raw_rows = self.rows(raw)
-        inside = np.greater_equal(raw, bounds.box_lo)
-        inside &= np.less_equal(raw, bounds.box_hi)
-        rows_inside = np.greater_equal(raw_rows, bounds.row_lo)
-        rows_inside &= np.less_equal(raw_rows, bounds.row_hi)
-        if not (
-            _all(inside, axis=None)
-            and _all(rows_inside, axis=None)
-            and _all(cost <= cost_guess + 1e-9 * np.maximum(1.0, np.abs(cost_guess)), axis=None)
-        ):
-            return None
         clipped = np.minimum(np.maximum(raw, bounds.lbu), bounds.ubu)
         same = bool(_all(np.equal(clipped, raw), axis=None))  # then G clipped == G raw
-        plans = self._scale(clipped, np.abs(raw_rows if same else self.rows(clipped)), bounds)
+        if not (same and bounds.box_implied):
+            inside = np.greater_equal(raw, bounds.box_lo)
+            inside &= np.less_equal(raw, bounds.box_hi)
+            if not _all(inside, axis=None):
+                return None
+        magnitude = np.abs(raw_rows if same else self.rows(clipped))
+        rows_checked = False
+        if same and bounds.rows_implied:
+            # |G raw| <= ubg everywhere (nothing to rescale) puts every row inside
+            rows_checked = not _any(np.greater(magnitude, bounds.ubg), axis=None)
+        if not rows_checked:
+            rows_inside = np.greater_equal(raw_rows, bounds.row_lo)
+            rows_inside &= np.less_equal(raw_rows, bounds.row_hi)
+            if not _all(rows_inside, axis=None):
+                return None
+        cost_now = cost[:, 0].copy()
+        if not self._no_costlier(cost_now, cost_guess):
+            return None
+        plans = clipped if rows_checked else self._scale(clipped, magnitude, bounds)
         if not (same and plans is clipped) and np.abs(plans - raw).max() > 1e-12:
             return None  # a plan to be predicted again: the general path
-        size = n * nu
-        store = np.empty((m, 2 * size + lam_g.shape[1]))
-        store[:, :size] = plans.reshape(m, size)
-        store[:, size : 2 * size] = lam_x
-        store[:, 2 * size :] = lam_g
-        codes = self._codes[(stationarity[:, 0] > self._limit).astype(np.intp)]
-        return plans, store, codes, cost[:, 0].copy(), stationarity[:, 0].copy()
+        store = np.concatenate((plans.reshape(m, n * nu), lam_x, lam_g), axis=1)
+        if plans is clipped:  # inside the box and no row over its cap: see write_guess
+            self._inside = (store, bounds)
+        over_limit = np.greater(stationarity[:, 0], self._limit)
+        if self._bool_codes:
+            codes = over_limit.view(np.int8)
+        else:
+            codes = self._codes[over_limit.astype(np.intp)]
+        return plans, store, codes, cost_now, stationarity[:, 0].copy()
+
+    @staticmethod
+    def _no_costlier(cost: FloatArray, cost_guess: FloatArray) -> bool:
+        """``all(cost <= cost_guess + 1e-9 max(1, |cost_guess|))`` of finite (M,) and (M, 1)."""
+        if cost.shape[0] > _SCALAR_COSTS:
+            return bool(
+                _all(
+                    cost <= cost_guess[:, 0] + 1e-9 * np.maximum(1.0, np.abs(cost_guess[:, 0])),
+                    axis=None,
+                )
+            )
+        # Python floats on a few numbers: the same products, sums and comparisons
+        return all(
+            c <= g + 1e-9 * max(1.0, abs(g))
+            for c, g in zip(cost.tolist(), cost_guess[:, 0].tolist(), strict=True)
+        )

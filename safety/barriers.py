@@ -127,6 +127,14 @@ class _EngineFacade:
         return self._engine.last_report
 
     @property
+    def last_fallback_used(self) -> bool:
+        """Whether the most recent call's answer is a fallback (``last_report.fallback_used``).
+
+        Read without building the report (False before the first call).
+        """
+        return self._engine.last_fallback_used
+
+    @property
     def num_robots(self) -> int | None:
         """Robot count of the current workspace (None before the first call)."""
         return self._engine.num_robots

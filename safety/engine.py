@@ -214,6 +214,18 @@ class BarrierEngine:
             return self._shortcut.report(self.solver)
         return self._last_report
 
+    @property
+    def last_fallback_used(self) -> bool:
+        """``last_report.fallback_used`` without building the report (False before any call).
+
+        A shortcut answer is the exact QP's optimum (its report's fallback is always
+        ``Fallback.NONE``), so the closed loop's per-step question needs no report.
+        """
+        if self._from_shortcut:
+            return False
+        report = self._last_report
+        return report is not None and report.fallback_used
+
     def _reset(self, n: int) -> None:
         s = self.settings
         self._n = n

@@ -255,8 +255,13 @@ class PursuitEpisode:
 
     def _filter(self, dxu: NDArray[np.float64]) -> NDArray[np.float64]:
         """Filter every robot's command through the barrier certificate together."""
-        safe = self.barrier(dxu, self._poses)
-        self._fallbacks += int(self.barrier.last_report.fallback_used)
+        barrier = self.barrier
+        safe = barrier(dxu, self._poses)
+        # (``last_report.fallback_used``, without building the report where the barrier can)
+        used = getattr(barrier, "last_fallback_used", None)
+        if used is None:
+            used = barrier.last_report.fallback_used
+        self._fallbacks += int(used)
         return safe
 
     def _advance(self, dxu: NDArray[np.float64]) -> None:

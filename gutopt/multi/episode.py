@@ -184,7 +184,8 @@ class MultiEpisode:
             ids = self._ids[free.size] = np.concatenate((np.arange(p), p + free))
         barrier = self.barrier(free.size)
         safe = barrier(np.hstack((dxu_p, dxu_e)), self._poses[:, ids], self._obstacles(captured))
-        self._fallbacks += int(barrier.last_report.fallback_used)
+        used = getattr(barrier, "last_fallback_used", None)  # (without building the report)
+        self._fallbacks += int(barrier.last_report.fallback_used if used is None else used)
         clock.lap("safety")
         if ids.size == cfg.n_robots:  # every evader free: ids are 0..N-1
             dxu = safe
