@@ -38,6 +38,7 @@ FloatArray = NDArray[np.float64]
 _all = np.logical_and.reduce
 _any = np.logical_or.reduce
 _sum = np.add.reduce
+_max = np.maximum.reduce
 _Bounds = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
 _SCALAR_COSTS = 32  # up to this many robots the cost check runs in Python floats
 
@@ -271,7 +272,7 @@ class SteadyBatch:
         if not self._no_costlier(cost_now, cost_guess):
             return None
         plans = clipped if rows_checked else self._scale(clipped, magnitude, bounds)
-        if not (same and plans is clipped) and np.abs(plans - raw).max() > 1e-12:
+        if not (same and plans is clipped) and _max(np.abs(plans - raw), axis=None) > 1e-12:
             return None  # a plan to be predicted again: the general path
         store = np.concatenate((plans.reshape(m, n * nu), lam_x, lam_g), axis=1)
         if plans is clipped:  # inside the box and no row over its cap: see write_guess

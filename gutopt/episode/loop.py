@@ -31,7 +31,6 @@ from safety import UnicycleBarrier
 __all__ = ["PursuitEpisode", "run_episode"]
 
 
-
 #: What the loop uses of each component: the members of its protocol.
 _CONTROLLER = (
     "gutopt.control.PursuitController",
@@ -203,7 +202,8 @@ class PursuitEpisode:
         clock = self._clock
         dxu_evader = self._evader_command()
         clock.lap("other")
-        dxu = self._filter(np.hstack((pursuer_commands, dxu_evader)))
+        # (np.hstack's value on these (2, n) and (2, 1) arrays, without its wrapper)
+        dxu = self._filter(np.concatenate((pursuer_commands, dxu_evader), axis=1))
         clock.lap("safety")
         self._advance(dxu)
         clock.lap("arena")

@@ -153,3 +153,140 @@ def test_an_error_in_the_steady_checks_leaves_the_answer_to_the_general_path(mon
     a, b = fast.solve_batch(x, targets), slow.solve_batch(x, targets)
     _assert_same(a, b, "broken checks")
     assert SolveStatus.OPTIMAL in a.statuses
+
+
+_EDGE = np.array([0.0, -0.0, 1.0, -1.0, 1e-300, -1e-300, 1e300, -1e300, np.inf, -np.inf, np.nan])
+
+
+def _plans(rng, shape):
+    plans = rng.normal(size=shape) * rng.choice([1e-3, 1.0, 1e3], size=shape)
+    mask = rng.random(shape) < 0.3
+    plans[mask] = rng.choice(_EDGE, size=int(mask.sum()))
+    return plans
+
+
+@pytest.mark.parametrize(
+    "g_rows",
+    [
+        np.array([[2.0, 0.11], [2.0, -0.11]]),  # the unicycle's wheel rows
+        np.array([[0.3, -1.7], [np.pi, 1e-3]]),
+        np.array([[0.0, -0.0], [-2.0, 5.0]]),
+        np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]]),  # three rows: the broadcast form
+        np.zeros((0, 2)),
+    ],
+)
+def test_rows_equal_the_broadcast_products_bit_for_bit(g_rows):
+    # rows() of two-row G runs on same-shape arrays (u A + swap(u) B): the values of
+    # u_0 G[:, 0] + u_1 G[:, 1] to the last bit, signed zeros, infinities and NaN included.
+    steady = SteadyBatch(g_rows, (6, 2, 3), 1e-6, (0, 1))
+    rng = np.random.default_rng(11)
+    for shape in [(1, 6, 2), (5, 6, 2), (19, 6, 2)]:
+        for _ in range(20):
+            plans = _plans(rng, shape)
+            with np.errstate(invalid="ignore", over="ignore"):
+                expected = plans[:, :, 0:1] * g_rows[:, 0] + plans[:, :, 1:2] * g_rows[:, 1]
+                got = steady.rows(plans)
+            assert got.shape == expected.shape
+            assert got.tobytes() == expected.tobytes()
+
+
+def test_scale_equals_the_where_formula():
+    # _scale divides only where a row is over its cap: np.where(over, ubg / |Gu|, 1)'s
+    # ratios (zeros, infinities and NaN in the magnitudes included).
+    mpc = UnicycleMPC(MPCSettings(horizon=5))
+    model, n = mpc.model, 5
+    rng = np.random.default_rng(2)
+    m = 7
+    bounds = model.input_bounds(rng.uniform(0.05, 0.2, m), rng.uniform(0.5, 3.0, m))
+    rows = RowBounds.of(bounds, model.solver_box(bounds[0], bounds[1]), _BOUND_SLACK, n)
+    steady = SteadyBatch(model.constraint_matrix(), (n, 2, 3), 1e-6, (0, 1))
+    scaled = 0
+    for _ in range(40):
+        u = rng.normal(size=(m, n, 2))
+        magnitude = np.abs(rng.normal(size=(m, n, 2))) * 0.5
+        mask = rng.random(magnitude.shape) < 0.2
+        magnitude[mask] = rng.choice([0.0, np.inf, np.nan, 1e-300], size=int(mask.sum()))
+        over = magnitude > rows.ubg
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            ratio = np.where(over, rows.ubg / magnitude, 1.0)
+            expected = u * np.min(ratio, axis=2, initial=1.0)[:, :, None] if over.any() else u
+            got = steady._scale(u, magnitude, rows)
+        assert got.tobytes() == expected.tobytes()
+        scaled += got is not u
+    assert scaled > 0
+
+
+def test_cost_check_equals_the_array_formula():
+    # The cost check in Python floats (few robots) and in numpy (many): the general
+    # path's cost <= guess + 1e-9 max(1, |guess|), ties and |guess| = 1 included.
+    rng = np.random.default_rng(4)
+    special = np.array([0.0, -0.0, 1.0, -1.0, 1e-9, 1e300, -1e300, 0.5, 2.0])
+    outcomes = set()
+    for m in [1, 2, 5, 32, 33, 190]:
+        for _ in range(200):
+            guess = rng.choice(special, size=(m, 1)) * rng.choice([1.0, 1.0 + 1e-12], (m, 1))
+            cost = guess[:, 0] + rng.choice([0.0, -1e-9, 1e-9, 2e-9, 1e-10, -1.0], m) * (
+                rng.choice([1.0, np.abs(guess[:, 0]).max() + 1.0])
+            )
+            with np.errstate(over="ignore", invalid="ignore"):
+                expected = bool(
+                    np.all(cost[:, None] <= guess + 1e-9 * np.maximum(1.0, np.abs(guess)))
+                )
+            got = SteadyBatch._no_costlier(cost, guess)
+            assert got == expected, (m, cost, guess)
+            outcomes.add(got)
+    assert outcomes == {True, False}
+
+
+def test_row_bounds_flags():
+    # The implications the steady checks rely on hold for the closed loop's bounds; a zero
+    # speed limit turns the exact-clip premise off.
+    mpc = UnicycleMPC(MPCSettings(horizon=4))
+    model = mpc.model
+    for v_lim, exact in [(np.array([0.126, 0.2, 0.05]), True), (np.array([0.1, 0.0, 0.2]), False)]:
+        bounds = model.input_bounds(v_lim, np.full(3, 3.0))
+        rows = RowBounds.of(bounds, model.solver_box(bounds[0], bounds[1]), _BOUND_SLACK, 4)
+        assert rows.box_implied and rows.rows_implied
+        assert rows.exact_clip is exact
+        assert np.all(rows.box_lo <= rows.lbu) and np.all(rows.ubu <= rows.box_hi)
+        assert np.all(rows.row_lo <= -rows.ubg) and np.all(rows.ubg <= rows.row_hi)
+    unrelated = RowBounds.of(
+        bounds, (bounds[0] + 1.0, bounds[1] - 1.0), _BOUND_SLACK, 4
+    )  # a solver box tighter than the model's: the box check is not implied
+    assert not unrelated.box_implied
+
+
+@pytest.mark.parametrize("zero_limit", [False, True])
+def test_plans_known_inside_are_not_projected_again_and_the_numbers_stay(zero_limit, monkeypatch):
+    # write_guess skips the projection of rows accept stored inside their bounds (the same
+    # bits: tested against the general path over a closed loop); a zero speed limit (the
+    # clip could swap a zero's sign) makes it project again.
+    projected = []
+    project = SteadyBatch.project
+
+    def counted(self, plans, bounds, out=None):
+        projected.append(1)
+        return project(self, plans, bounds, out)
+
+    monkeypatch.setattr(SteadyBatch, "project", counted)
+    settings = MPCSettings(horizon=8)
+    fast, slow = UnicycleMPC(settings), _general(UnicycleMPC(settings))
+    rng = np.random.default_rng(8)
+    m = 4
+    x = np.vstack([rng.uniform(-1.0, 1.0, (2, m)), rng.uniform(-np.pi, np.pi, (1, m))])
+    # (limits the wheel rows do not cut, |2 v| + L |omega| < their cap: plans clip, no rescale)
+    limits = np.array([0.12, 0.0 if zero_limit else 0.09, 0.12, 0.1])
+    steps, skipped = 80, 0
+    for step in range(steps):
+        if step % 20 == 0:
+            targets = rng.uniform(-1.2, 1.2, (2, m))
+        before = len(projected)
+        a = fast.solve_batch(x, targets, max_speed=limits, max_angular_speed=1.0)
+        b = slow.solve_batch(x, targets, max_speed=limits, max_angular_speed=1.0)
+        _assert_same(a, b, step)
+        skipped += step > 0 and len(projected) == before
+        x = _plant(UnicycleMPC, x, a.u0)
+    if zero_limit:
+        assert skipped == 0
+    else:
+        assert skipped > steps // 2

@@ -270,3 +270,30 @@ def test_relaxed_fallback_works_without_the_exact_refiner():
     out = barrier(np.zeros((2, 2)), pts)
     assert barrier.last_report.fallback is Fallback.RELAXED
     assert out[0, 0] < -0.18 and np.linalg.norm(out[:, 0]) <= 0.2 + 1e-6
+
+
+@pytest.mark.parametrize("active_set", [True, False])
+def test_last_fallback_used_is_the_reports_flag_without_the_report(active_set):
+    # The closed loop reads last_fallback_used every step: it must be the report's
+    # fallback_used after every kind of answer (the shortcut's, the engine's, a fallback).
+    barrier = UnicycleBarrier(
+        wheel_limits=WheelLimits(), solver_settings=SolverSettings(active_set=active_set)
+    )
+    assert barrier.last_fallback_used is False and barrier.last_report is None
+    rng = np.random.default_rng(5)
+    seen, shortcut = set(), 0
+    for step in range(40):
+        poses = np.vstack([rng.uniform(-1.2, 1.2, (2, 4)), rng.uniform(-np.pi, np.pi, (1, 4))])
+        if step % 3 == 0:  # robot 0 beyond the wall: its rows cannot all hold (a fallback)
+            poses[:, 0] = (1.75, 0.0, 0.0)
+        if step % 5 == 1:  # two robots close together, driving at each other
+            poses[:, 1] = (0.0, 0.0, 0.0)
+            poses[:, 2] = (0.16, 0.0, np.pi)
+        dxu = np.vstack([rng.uniform(-0.2, 0.2, (1, 4)), rng.uniform(-2.0, 2.0, (1, 4))])
+        barrier(dxu, poses)
+        used = barrier.last_fallback_used
+        assert type(used) is bool and used == barrier.last_report.fallback_used, step
+        seen.add(used)
+        shortcut += barrier.last_report.shortcut in ("nominal", "active set")
+    assert seen == {True, False}
+    assert shortcut > 0 or not active_set  # the dense shortcut's answers and the engine's
