@@ -27,6 +27,7 @@ so a script written against it runs on the Robotarium by swapping one import.  U
 from __future__ import annotations
 
 import functools
+import math
 import time
 import warnings
 from dataclasses import dataclass
@@ -287,19 +288,20 @@ def _validate(
         i, j = _pairs(n)
         if heading is None:
             heading = np.vstack((np.cos(poses[2]), np.sin(poses[2])))
-        # the offset centres (x + offset cos, y + offset sin) and their differences
-        centres = poses[:2] + constants.COLLISION_OFFSET * heading
-        cx, cy = centres[0], centres[1]
-        dx = cx[i] - cx[j]
-        dy = cy[i] - cy[j]
-        distance = np.hypot(dx, dy)
-        # rps's sqrt(dx^2 + dy^2) is within a few ulps of hypot: with every pair farther
-        # than the collision distance by far more than that, neither rule counts a pair
-        if float(distance.min()) <= constants.COLLISION_DISTANCE + _ROUNDING_MARGIN:
-            own_pairs = int(np.count_nonzero(distance <= constants.COLLISION_DISTANCE))
-            rps_pairs = int(
-                np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
-            )
+        if n > _SCALAR_PAIRS or _closest_scalar(x, y, heading) <= _PRECHECK_DISTANCE:
+            # the offset centres (x + offset cos, y + offset sin) and their differences
+            centres = poses[:2] + constants.COLLISION_OFFSET * heading
+            cx, cy = centres[0], centres[1]
+            dx = cx[i] - cx[j]
+            dy = cy[i] - cy[j]
+            distance = np.hypot(dx, dy)
+            # rps's sqrt(dx^2 + dy^2) is within a few ulps of hypot: with every pair farther
+            # than the collision distance by far more than that, neither rule counts a pair
+            if float(distance.min()) <= constants.COLLISION_DISTANCE + _ROUNDING_MARGIN:
+                own_pairs = int(np.count_nonzero(distance <= constants.COLLISION_DISTANCE))
+                rps_pairs = int(
+                    np.count_nonzero(np.sqrt(dx * dx + dy * dy) <= constants.COLLISION_DISTANCE)
+                )
     if excess is None:
         r, base = constants.WHEEL_RADIUS, constants.BASE_LENGTH
         half = 1 / (2 * r)
@@ -321,9 +323,41 @@ def _validate(
 
 _NO_VIOLATION = StepViolations.none()
 
+#: Up to this many robots :func:`_validate` first finds the closest pair in Python floats.
+_SCALAR_PAIRS = 10
+
+
+def _closest_scalar(
+    x: NDArray[np.float64], y: NDArray[np.float64], heading: NDArray[np.float64]
+) -> float:
+    """Return the smallest distance between the offset centres [m], in Python floats.
+
+    The centres are the array path's (``p + offset * (cos, sin)``: the same products and
+    sums); the distances are ``math.hypot``'s, within a few ulps of ``numpy.hypot``'s.
+    """
+    offset = constants.COLLISION_OFFSET
+    cx = [a + offset * c for a, c in zip(x.tolist(), heading[0].tolist(), strict=True)]
+    cy = [b + offset * s for b, s in zip(y.tolist(), heading[1].tolist(), strict=True)]
+    hypot = math.hypot
+    closest = math.inf
+    for k in range(1, len(cx)):
+        xk, yk = cx[k], cy[k]
+        for m in range(k):
+            d = hypot(cx[m] - xk, cy[m] - yk)
+            if d < closest:
+                closest = d
+    return closest
+
+
 #: Far more than the difference of ``hypot`` and ``sqrt(dx^2 + dy^2)`` near the collision
 #: distance [m] (a few 1e-17 m).
 _ROUNDING_MARGIN = 1e-9
+
+#: Where the Python pre-check hands over to the exact pair counts [m]: above the array
+#: path's own test (``COLLISION_DISTANCE + _ROUNDING_MARGIN``) by another margin, far more
+#: than ``math.hypot`` and ``numpy.hypot`` can differ (a few 1e-17 m), so every pair the
+#: array path would look at is handed over.
+_PRECHECK_DISTANCE = constants.COLLISION_DISTANCE + 2.0 * _ROUNDING_MARGIN
 
 
 class Arena:

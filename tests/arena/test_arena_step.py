@@ -232,17 +232,23 @@ def test_validate_counts_equal_the_elementwise_rules_near_the_collision_distance
     rng = np.random.default_rng(12)
     box = Box()
     counted = 0
-    for _ in range(400):
-        n = int(rng.integers(2, 8))
+    # (n up to 13: both sides of the Python pre-check's team size; gaps within a few ulps
+    # and a few 1e-9 m of the collision distance, where the pre-check hands over)
+    gaps = constants.COLLISION_DISTANCE + np.array(
+        [-2e-9, -1e-9, -1e-16, 0.0, 1e-16, 1e-9, 2e-9, 3e-9]
+    )
+    for _ in range(800):
+        n = int(rng.integers(2, 14))
         poses = np.vstack(
             (rng.uniform(-1.7, 1.7, n), rng.uniform(-1.1, 1.1, n), rng.uniform(-4, 4, n))
         )
         if rng.random() < 0.5:  # a pair exactly around the collision distance
-            poses[:, 1] = poses[:, 0] + [
-                constants.COLLISION_DISTANCE * rng.uniform(0.99, 1.01),
-                0,
-                0,
-            ]
+            gap = (
+                constants.COLLISION_DISTANCE * rng.uniform(0.99, 1.01)
+                if rng.random() < 0.5
+                else rng.choice(gaps)
+            )
+            poses[:, 1] = poses[:, 0] + [gap, 0, 0]
             poses[2, 1] = poses[2, 0]
         own, rps = _validate(poses, np.zeros((2, n)), np.zeros(n, dtype=bool), box)
         x, y = poses[0], poses[1]
