@@ -677,14 +677,14 @@ class TrackingMPC:
             return batch, evaluated
         plans, store, codes, cost, stationarity = accepted
         self._warm.store(ids, store)
-        batch = BatchSolution(
-            u0=plans[:, 0, :].T.copy(),
-            inputs=plans.T,
-            predicted_states=work.outputs[3].reshape(m, n + 1, nx).T.copy(),
-            codes=codes,
-            cost=cost,
-            stationarity=stationarity,
-            solve_time=elapsed,
+        batch = BatchSolution._of(
+            plans[:, 0, :].T.copy(),  # u0
+            plans.T,  # inputs
+            work.outputs[3].reshape(m, n + 1, nx).T.copy(),  # predicted_states
+            codes,
+            cost,
+            stationarity,
+            elapsed,  # solve_time
         )
         return batch, work
 

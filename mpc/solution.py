@@ -124,6 +124,34 @@ class BatchSolution:
     stationarity: NDArray[np.float64]
     solve_time: float
 
+    @classmethod
+    def _of(
+        cls,
+        u0: NDArray[np.float64],
+        inputs: NDArray[np.float64],
+        predicted_states: NDArray[np.float64],
+        codes: NDArray[np.int8],
+        cost: NDArray[np.float64],
+        stationarity: NDArray[np.float64],
+        solve_time: float,
+    ) -> BatchSolution:
+        """Return the keyword constructor's object, without its per-field frozen assignments.
+
+        For the MPC's steady path (one batch per control step); the arguments are the
+        fields, in order.
+        """
+        batch = object.__new__(cls)
+        batch.__dict__.update(
+            u0=u0,
+            inputs=inputs,
+            predicted_states=predicted_states,
+            codes=codes,
+            cost=cost,
+            stationarity=stationarity,
+            solve_time=solve_time,
+        )
+        return batch
+
     @property
     def statuses(self) -> tuple[SolveStatus, ...]:
         """Each robot's :class:`SolveStatus`."""

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -387,6 +388,20 @@ class SlotAssignment:
     kept_previous: bool
 
 
+_D = TypeVar("_D")
+
+
+def _built(cls: type[_D], **values: object) -> _D:
+    """``cls(**values)`` of a frozen dataclass, every field given, without its ``__init__``.
+
+    The same object (the fields in the instance ``__dict__``) without the per-field frozen
+    assignments: the closed loop builds a few of these every control step.
+    """
+    built = object.__new__(cls)
+    built.__dict__.update(values)
+    return built
+
+
 def travel_matrix(
     pursuer_positions: NDArray[np.float64], slots: NDArray[np.float64]
 ) -> NDArray[np.float64]:
@@ -468,7 +483,8 @@ def _assign(
         if prev_total - best_total <= gain_needed:
             chosen, chosen_list, kept = prev, prev_list, prev_list != best_list
     travel = [row[j] for row, j in zip(rows, chosen_list, strict=True)]
-    return SlotAssignment(
+    return _built(
+        SlotAssignment,
         assignment=chosen,
         travel=np.array(travel, dtype=float),
         total_travel=_total(rows, chosen_list),
@@ -773,9 +789,7 @@ class FormationPlanner:
         """
         s, n = self.settings, self.n_pursuers
         same = (
-            previous is not None
-            and previous.kind == kind
-            and previous.geometry.slots.shape[1] == n
+            previous is not None and previous.kind == kind and previous.geometry.slots.shape[1] == n
         )
         floor = self._floor[kind]
         t = float(elapsed)
@@ -805,7 +819,8 @@ class FormationPlanner:
             hold_y.append(y != raw_y)
         slots = np.array((xs, ys), dtype=float).reshape(2, n)
         clipped = np.array((hold_x, hold_y), dtype=bool).reshape(2, n)
-        geometry = FormationGeometry(
+        geometry = _built(
+            FormationGeometry,
             kind=kind,
             center=center,
             radius=radius,
@@ -817,4 +832,5 @@ class FormationPlanner:
         )
         prev = previous.assignment.assignment if same else None  # type: ignore[union-attr]
         cost = travel_matrix(pursuer_positions, slots)
-        return FormationSlots(geometry=geometry, assignment=_assign(cost, prev, s, checked=True))
+        assignment = _assign(cost, prev, s, checked=True)
+        return _built(FormationSlots, geometry=geometry, assignment=assignment)

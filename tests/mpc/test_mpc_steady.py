@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mpc import MPCSettings, SingleIntegratorMPC, SolveStatus, UnicycleMPC
+from mpc import BatchSolution, MPCSettings, SingleIntegratorMPC, SolveStatus, UnicycleMPC
 from mpc.controller import _BOUND_SLACK
 from mpc.steady import RowBounds, SteadyBatch
 from mpc.workspace import Workspace
@@ -290,3 +290,19 @@ def test_plans_known_inside_are_not_projected_again_and_the_numbers_stay(zero_li
         assert skipped == 0
     else:
         assert skipped > steps // 2
+
+
+def test_batch_solution_of_is_the_keyword_constructors_object():
+    fields = dict(
+        u0=np.zeros((2, 3)),
+        inputs=np.ones((2, 4, 3)),
+        predicted_states=np.full((3, 5, 3), 2.0),
+        codes=np.array([0, 1, 2], dtype=np.int8),
+        cost=np.array([1.0, 2.0, np.nan]),
+        stationarity=np.array([0.0, 1e-3, np.nan]),
+        solve_time=0.25,
+    )
+    fast, slow = BatchSolution._of(*fields.values()), BatchSolution(**fields)
+    assert type(fast) is BatchSolution and vars(fast).keys() == vars(slow).keys()
+    assert all(getattr(fast, k) is v for k, v in fields.items())
+    assert fast.failures == slow.failures == 1 and fast.statuses == slow.statuses

@@ -16,6 +16,11 @@ from gutopt.pursuit.tactics import (
 
 
 def same_slots(a, b):
+    # the same kind of objects with the same fields (the fast path builds them without
+    # their __init__), then the same values
+    for x, y in ((a, b), (a.geometry, b.geometry), (a.assignment, b.assignment)):
+        assert type(x) is type(y) and vars(x).keys() == vars(y).keys()
+        assert vars(type(x)(**vars(x))).keys() == vars(x).keys()  # every field, none more
     ga, gb = a.geometry, b.geometry
     assert (ga.kind, ga.radius, ga.open_direction, ga.wall, ga.radius_rate) == (
         gb.kind,
