@@ -622,7 +622,8 @@ class TrackingMPC:
         m = x0.shape[1]
         _, params, lbx, ubx, lbg, ubg, _, _ = work.inputs
         params[:, :nx] = x0.T
-        params[:, nx : nx + 2 * (n + 1)] = refs.T.reshape(m, 2 * (n + 1))
+        # (a view: the column block of each row split into (N + 1, 2); one strided copy)
+        params[:, nx : nx + 2 * (n + 1)].reshape(m, n + 1, 2)[...] = refs.T
         params[:, nx + 2 * (n + 1) :] = u_prev
         if self._written_bounds.get(m) != key:
             self._written_bounds.pop(m, None)

@@ -207,10 +207,9 @@ class SteadyBatch:
         n, nu, _ = self._dims
         m, size, ng = previous.shape[0], n * nu, self._ng
         u_init, _, _, _, _, _, lam_x0, lam_g0 = work.inputs
-        stored = previous[:, :size].reshape(m, n, nu)
-        guess = u_init.reshape(m, n, nu)
-        guess[:, :-1] = stored[:, 1:]
-        guess[:, -1] = stored[:, -1]
+        # plans (N, nu) row-major: u_1 .. u_(N-1), then u_(N-1) again
+        u_init[:, : size - nu] = previous[:, nu:size]
+        u_init[:, size - nu :] = previous[:, size - nu : size]
         inside = self._inside
         if not (
             inside is not None
@@ -218,13 +217,14 @@ class SteadyBatch:
             and inside[1] is bounds
             and bounds.exact_clip
         ):
+            guess = u_init.reshape(m, n, nu)
             self.project(guess, bounds, out=guess)
         lam_x0[:, :-nu] = previous[:, size + nu : 2 * size]
         lam_x0[:, -nu:] = 0.0
         if ng:
             lam_g0[:, :-ng] = previous[:, 2 * size + ng :]
             lam_g0[:, -ng:] = 0.0
-        return stored[:, 0]
+        return previous[:, :nu]
 
     def accept(
         self, work: AnyWorkspace, bounds: RowBounds
