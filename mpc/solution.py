@@ -165,7 +165,11 @@ class BatchSolution:
     @property
     def failures(self) -> int:
         """Robots whose plan is a fallback (``FALLBACK_SHIFTED`` or ``FALLBACK_BRAKE``)."""
-        return int(np.count_nonzero(self.codes >= _FIRST_FALLBACK))
+        codes = self.codes
+        if codes.size <= _SCALAR_COUNT:  # (a closed loop asks every step: Python ints)
+            return sum(code >= _FIRST_FALLBACK for code in codes.tolist())
+        return int(np.count_nonzero(codes >= _FIRST_FALLBACK))
 
 
 _FIRST_FALLBACK = STATUS_ORDER.index(SolveStatus.FALLBACK_SHIFTED)
+_SCALAR_COUNT = 32  # up to this many robots ``failures`` counts in Python

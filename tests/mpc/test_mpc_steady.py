@@ -306,3 +306,15 @@ def test_batch_solution_of_is_the_keyword_constructors_object():
     assert type(fast) is BatchSolution and vars(fast).keys() == vars(slow).keys()
     assert all(getattr(fast, k) is v for k, v in fields.items())
     assert fast.failures == slow.failures == 1 and fast.statuses == slow.statuses
+
+
+def test_failures_counts_the_fallback_codes():
+    # counted in Python for a few robots, by numpy for many: the same count
+    rng = np.random.default_rng(6)
+    for m in [1, 3, 32, 33, 200]:
+        for _ in range(20):
+            codes = rng.integers(0, 4, m).astype(np.int8)
+            batch = BatchSolution._of(codes, codes, codes, codes, codes, codes, 0.0)
+            expected = int(np.count_nonzero(codes >= 2))
+            assert type(batch.failures) is int and batch.failures == expected
+            assert batch.failures == sum(s.solved is False for s in batch.statuses)
