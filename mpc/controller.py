@@ -156,6 +156,7 @@ class TrackingMPC:
         self._steps = np.arange(n + 1) * self.settings.dt
         self._zero_steps = np.zeros((1, n + 1, 1))  # 0 * t_k of a fixed reference point
         self._checked_ids: tuple[Hashable, ...] = ()  # the last ids found valid (see _ids)
+        self._full_limits: dict[tuple[float, int], FloatArray] = {}  # (see _limits)
         # The last call's limits and the bounds computed from them (see _bounds).
         self._bounds_key: bytes | None = None
         self._bounds_value: tuple[_Bounds, tuple[FloatArray, FloatArray]] | None = None
@@ -429,8 +430,12 @@ class TrackingMPC:
         )
 
     def _limits(self, value: float | ArrayLike | None, cap: float, m: int, name: str) -> FloatArray:
-        if value is None:
-            return np.full(m, cap)
+        if value is None:  # the cap for every robot: one read-only array per (cap, M)
+            full = self._full_limits.get((cap, m))
+            if full is None:
+                full = self._full_limits[(cap, m)] = np.full(m, cap)
+                full.flags.writeable = False
+            return full
         array = as_numeric_array(value, name)
         if array.ndim == 0:
             array = np.full(m, float(array))
@@ -617,7 +622,8 @@ class TrackingMPC:
         m = x0.shape[1]
         _, params, lbx, ubx, lbg, ubg, _, _ = work.inputs
         params[:, :nx] = x0.T
-        params[:, nx : nx + 2 * (n + 1)] = refs.T.reshape(m, 2 * (n + 1))
+        # (a view: the column block of each row split into (N + 1, 2); one strided copy)
+        params[:, nx : nx + 2 * (n + 1)].reshape(m, n + 1, 2)[...] = refs.T
         params[:, nx + 2 * (n + 1) :] = u_prev
         if self._written_bounds.get(m) != key:
             self._written_bounds.pop(m, None)
@@ -672,14 +678,14 @@ class TrackingMPC:
             return batch, evaluated
         plans, store, codes, cost, stationarity = accepted
         self._warm.store(ids, store)
-        batch = BatchSolution(
-            u0=plans[:, 0, :].T.copy(),
-            inputs=plans.T,
-            predicted_states=work.outputs[3].reshape(m, n + 1, nx).T.copy(),
-            codes=codes,
-            cost=cost,
-            stationarity=stationarity,
-            solve_time=elapsed,
+        batch = BatchSolution._of(
+            plans[:, 0, :].T.copy(),  # u0
+            plans.T,  # inputs
+            work.outputs[3].reshape(m, n + 1, nx).T.copy(),  # predicted_states
+            codes,
+            cost,
+            stationarity,
+            elapsed,  # solve_time
         )
         return batch, work
 

@@ -124,6 +124,34 @@ class BatchSolution:
     stationarity: NDArray[np.float64]
     solve_time: float
 
+    @classmethod
+    def _of(
+        cls,
+        u0: NDArray[np.float64],
+        inputs: NDArray[np.float64],
+        predicted_states: NDArray[np.float64],
+        codes: NDArray[np.int8],
+        cost: NDArray[np.float64],
+        stationarity: NDArray[np.float64],
+        solve_time: float,
+    ) -> BatchSolution:
+        """Return the keyword constructor's object, without its per-field frozen assignments.
+
+        For the MPC's steady path (one batch per control step); the arguments are the
+        fields, in order.
+        """
+        batch = object.__new__(cls)
+        batch.__dict__.update(
+            u0=u0,
+            inputs=inputs,
+            predicted_states=predicted_states,
+            codes=codes,
+            cost=cost,
+            stationarity=stationarity,
+            solve_time=solve_time,
+        )
+        return batch
+
     @property
     def statuses(self) -> tuple[SolveStatus, ...]:
         """Each robot's :class:`SolveStatus`."""
@@ -137,7 +165,11 @@ class BatchSolution:
     @property
     def failures(self) -> int:
         """Robots whose plan is a fallback (``FALLBACK_SHIFTED`` or ``FALLBACK_BRAKE``)."""
-        return int(np.count_nonzero(self.codes >= _FIRST_FALLBACK))
+        codes = self.codes
+        if codes.size <= _SCALAR_COUNT:  # (a closed loop asks every step: Python ints)
+            return sum(code >= _FIRST_FALLBACK for code in codes.tolist())
+        return int(np.count_nonzero(codes >= _FIRST_FALLBACK))
 
 
 _FIRST_FALLBACK = STATUS_ORDER.index(SolveStatus.FALLBACK_SHIFTED)
+_SCALAR_COUNT = 32  # up to this many robots ``failures`` counts in Python

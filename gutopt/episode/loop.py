@@ -31,7 +31,6 @@ from safety import UnicycleBarrier
 __all__ = ["PursuitEpisode", "run_episode"]
 
 
-
 #: What the loop uses of each component: the members of its protocol.
 _CONTROLLER = (
     "gutopt.control.PursuitController",
@@ -203,7 +202,8 @@ class PursuitEpisode:
         clock = self._clock
         dxu_evader = self._evader_command()
         clock.lap("other")
-        dxu = self._filter(np.hstack((pursuer_commands, dxu_evader)))
+        # (np.hstack's value on these (2, n) and (2, 1) arrays, without its wrapper)
+        dxu = self._filter(np.concatenate((pursuer_commands, dxu_evader), axis=1))
         clock.lap("safety")
         self._advance(dxu)
         clock.lap("arena")
@@ -255,8 +255,13 @@ class PursuitEpisode:
 
     def _filter(self, dxu: NDArray[np.float64]) -> NDArray[np.float64]:
         """Filter every robot's command through the barrier certificate together."""
-        safe = self.barrier(dxu, self._poses)
-        self._fallbacks += int(self.barrier.last_report.fallback_used)
+        barrier = self.barrier
+        safe = barrier(dxu, self._poses)
+        # (``last_report.fallback_used``, without building the report where the barrier can)
+        used = getattr(barrier, "last_fallback_used", None)
+        if used is None:
+            used = barrier.last_report.fallback_used
+        self._fallbacks += int(used)
         return safe
 
     def _advance(self, dxu: NDArray[np.float64]) -> None:
