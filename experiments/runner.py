@@ -25,7 +25,13 @@ from experiments.backends import Backend, LocalBackend
 from experiments.cells import cell_of
 from experiments.rows import check_rows
 from experiments.stats import cell_line
-from experiments.store import RESULTS_FILE, ResultStore, results_lock, write_atomic
+from experiments.store import (
+    RESULTS_FILE,
+    ResultsError,
+    ResultStore,
+    results_lock,
+    write_atomic,
+)
 from experiments.sweep import (
     EpisodeSpec,
     SweepConfig,
@@ -34,7 +40,7 @@ from experiments.sweep import (
     trial_seed,
 )
 from experiments.trajectories import save_trajectory
-from experiments.worker import BATCH_SIZE, SweepTask, batches, run_task
+from experiments.worker import BATCH_SIZE, RecordedEpisode, SweepTask, batches, run_task
 
 __all__ = ["SWEEP_FILE", "ResultsExistError", "RunSummary", "pending_specs", "run_sweep"]
 
@@ -174,9 +180,11 @@ def run_sweep(
         Where to send lines (default: ``tqdm.write`` to stderr).
     record : collection of str
         Episode keys whose trajectories to record while running them, stored in
-        ``out_dir/trajectories/`` (:mod:`experiments.trajectories`) before their rows are
-        appended; the CLI passes the episodes its trajectory figures plot
-        (:func:`experiments.trajectories.figure_trajectory_keys`).
+        ``out_dir/trajectories/`` (:mod:`experiments.trajectories`); the CLI passes the
+        episodes its trajectory figures plot
+        (:func:`experiments.trajectories.figure_trajectory_keys`). A trajectory that cannot
+        be written is reported through ``log`` and skipped (the figures run it again); its
+        episode's row is kept.
 
     Returns
     -------
@@ -198,6 +206,17 @@ def run_sweep(
     """
     with results_lock(out_dir) as out:
         return _run_locked(sweep, out, backend, resume, progress, verbose, log, frozenset(record))
+
+
+def _save_trajectories(
+    out: Path, recorded: dict[str, RecordedEpisode], emit: Callable[[str], None]
+) -> None:
+    """Store a task's recorded trajectories; one that cannot be written is reported."""
+    for key, episode in recorded.items():
+        try:
+            save_trajectory(out, key, episode)
+        except ResultsError as exc:
+            emit(f"warning: trajectory of episode {key} not kept ({exc}); the figures re-run it")
 
 
 def _run_locked(
@@ -250,8 +269,7 @@ def _run_locked(
                 for specs in sorted(batches(todo, size), key=lambda t: -t[0].config.n_pursuers)
             ]
             for task, result in backend.map_unordered(run_task, tasks):
-                for key, recorded in result.recorded.items():
-                    save_trajectory(out, key, recorded)
+                _save_trajectories(out, result.recorded, emit)
                 for spec, row in zip(task.specs, result.rows, strict=True):
                     store.append(row)
                     episode_time += float(row["wall_time"])

@@ -141,3 +141,27 @@ def test_write_atomic_writes_text_and_bytes(tmp_path, data):
     path = tmp_path / "sub" / "file"
     write_atomic(path, data)
     assert path.read_bytes() == (data.encode() if isinstance(data, str) else data)
+
+
+def test_a_trajectory_that_cannot_be_written_is_reported_and_its_rows_kept(
+    tmp_path, monkeypatch, reference_rows
+):
+    import experiments.runner as runner
+    from experiments.backends import LocalBackend
+    from experiments.store import ResultsError
+    from tests.experiments._grid import deterministic
+
+    def refuse(directory, key, recorded):
+        raise ResultsError(f"cannot write {key}: disk full")
+
+    monkeypatch.setattr(runner, "save_trajectory", refuse)
+    lines = []
+    keys = figure_trajectory_keys(TINY.specs())
+    with LocalBackend(1) as backend:
+        runner.run_sweep(
+            TINY, tmp_path, backend=backend, progress=False, log=lines.append, record=keys
+        )
+    assert deterministic(load_results(tmp_path)) == reference_rows  # every row kept
+    assert sorted(line.split()[4] for line in lines) == sorted(keys)
+    assert all("disk full" in line and "re-run" in line for line in lines)
+    assert not (tmp_path / TRAJECTORIES_DIR).exists()
