@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -16,7 +17,7 @@ from experiments.figures import (
     trajectory_figure,
 )
 from experiments.stats import summarize
-from experiments.store import DISPLAY_ORDER, load_results
+from experiments.store import DISPLAY_ORDER, ResultsError, load_results
 from experiments.sweep import config_from_row
 from experiments.trajectories import (
     figure_episodes,
@@ -121,22 +122,23 @@ def write_figures(
         ]
         if not jobs:
             raise ValueError(f"no saved episode at speed ratio {ratio:g}; have {list(ratios)}")
-        results: dict[str, RecordedEpisode] = {}
-        missing: dict[str, dict[str, str]] = {}  # config -> row, of those to re-run
+        results: dict[str, RecordedEpisode] = {}  # by method + team size
+        rerun: dict[str, dict[str, str]] = {}  # the rows of those not stored, by the same
         for n, (row, config) in jobs:
             stored = load_trajectory(out, row)
             if stored is None:
-                missing[repr(config)] = row
+                rerun[config.method + str(n)] = row
             else:
                 results[config.method + str(n)] = stored
-        if missing:  # not recorded by the sweep (or damaged): run again, then keep them
+        if rerun:  # not recorded by the sweep (or damaged): run again, then keep them
             runner = backend if backend is not None else LocalBackend(1)
-            configs = [config for _, (_, config) in jobs if repr(config) in missing]
+            configs = [c for _, (_, c) in jobs if c.method + str(c.n_pursuers) in rerun]
             for config, result in runner.map_unordered(run_recorded, configs):
+                row = rerun[config.method + str(config.n_pursuers)]
                 results[config.method + str(config.n_pursuers)] = result
-                row = missing[repr(config)]
                 if _mismatch(row, result) is None:
-                    save_trajectory(out, row["episode_key"], result)
+                    with contextlib.suppress(ResultsError):  # a cache: the figures go on
+                        save_trajectory(out, row["episode_key"], result)
         for n in summary.team_sizes:
             group = [(row, cfg) for size, (row, cfg) in jobs if size == n]
             recorded = [results[cfg.method + str(n)] for _, cfg in group]
