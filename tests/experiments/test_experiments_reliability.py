@@ -24,7 +24,7 @@ from tests.experiments._grid import TINY_ARGS, deterministic
 REPO = Path(__file__).resolve().parents[2]
 ENV = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
 
-#: Episodes that run for many seconds: PP at Vp:Ve = 0.8 never captures, 20,000 steps.
+#: Episodes that run for many seconds: no capture (1 um capture distance), 20,000 steps each.
 LONG_ARGS = [
     "paper",
     "--pursuers",
@@ -39,6 +39,8 @@ LONG_ARGS = [
     "20000",
     "--tracking",
     "proportional",
+    "--capture-distance",
+    "1e-6",  # no capture (the barrier keeps the pursuers apart): every episode runs 20000 steps
     "--no-progress",
     "--no-figures",
 ]
