@@ -29,6 +29,16 @@ def _fill(work, rng: np.random.Generator) -> None:
         work.inputs[i][:] = bound
 
 
+def _assert_same_answers(reference, work, rng: np.random.Generator) -> None:
+    """Fill both with the same random draws, evaluate both, compare the outputs' bytes."""
+    state = rng.bit_generator.state
+    _fill(reference, rng)
+    rng.bit_generator.state = state
+    _fill(work, rng)
+    assert reference() and work()
+    assert work.output_buffer.tobytes() == reference.output_buffer.tobytes()
+
+
 def test_split_covers_the_rows_in_near_equal_blocks():
     assert split(5, 2) == [(0, 3), (3, 5)]
     assert split(7, 3) == [(0, 3), (3, 5), (5, 7)]
@@ -53,12 +63,7 @@ def test_threaded_workspace_equals_the_serial_map_bit_for_bit(compiled, m):
     work = ThreadedWorkspace(threaded._instances, m)
     rng = np.random.default_rng(m)
     for _ in range(30):  # the threads run at once: any shared memory would show here
-        state = rng.bit_generator.state
-        _fill(reference, rng)
-        rng.bit_generator.state = state
-        _fill(work, rng)
-        assert reference() and work()
-        assert work.output_buffer.tobytes() == reference.output_buffer.tobytes()
+        _assert_same_answers(reference, work, rng)
     work.close()
 
 
@@ -121,10 +126,4 @@ def test_a_shut_down_pool_evaluates_every_block_here(compiled):
     pool = ThreadPoolExecutor(max_workers=2)
     work = ThreadedWorkspace(threaded._instances, 5, pool)
     pool.shutdown()
-    rng = np.random.default_rng(8)
-    state = rng.bit_generator.state
-    _fill(reference, rng)
-    rng.bit_generator.state = state
-    _fill(work, rng)
-    assert reference() and work()
-    assert work.output_buffer.tobytes() == reference.output_buffer.tobytes()
+    _assert_same_answers(reference, work, np.random.default_rng(8))
