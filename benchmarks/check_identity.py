@@ -11,6 +11,10 @@ columns (``experiments.TIMING_COLUMNS``), a SHA-256 of the whole pose trajectory
 every step, as float64 bytes) and the ``repr`` of every GUT decision's probability and path.
 ``compare`` prints the episodes that differ and exits 1 if any does.
 
+``record --converged`` runs the MPC to its tolerance (``mpc_real_time=False``, the closed
+loop's solver before the real-time iteration became the default) and leaves the field out of
+the rows, so a recording of this checkout compares with one of a commit that predates it.
+
 A baseline is the package at another commit, e.g.
 ``git archive main gutopt mpc safety experiments | tar -x -C /tmp/base``, put first on
 ``PYTHONPATH``.
@@ -23,23 +27,32 @@ import hashlib
 import json
 import sys
 import time
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 
 from experiments import PAPER_SWEEP, TIMING_COLUMNS
 from experiments.worker import cached_tracker, result_row
-from gutopt.episode import run_episode
+from gutopt.episode import EpisodeConfig, run_episode
 
 
-def record(out: Path, trials: int) -> None:
+def converged_override() -> tuple[tuple[str, object], ...]:
+    """``EpisodeConfig`` overrides of the converged MPC (none where the field predates it)."""
+    known = {f.name for f in fields(EpisodeConfig)}
+    return (("mpc_real_time", False),) if "mpc_real_time" in known else ()
+
+
+def record(out: Path, trials: int, converged: bool = False) -> None:
     entries = {}
     start = time.perf_counter()
     steps = 0
-    for spec in PAPER_SWEEP.with_changes(trials=trials).specs():
+    overrides = converged_override() if converged else ()
+    for spec in PAPER_SWEEP.with_changes(trials=trials, overrides=overrides).specs():
         config = replace(spec.config, record_trajectory=True)
         result = run_episode(config, tracker=cached_tracker(spec.config))
         row = {k: v for k, v in result_row(spec, result).items() if k not in TIMING_COLUMNS}
         row.pop("record_trajectory", None)
+        if converged:
+            row.pop("mpc_real_time", None)
         assert result.trajectory is not None
         entries[spec.key] = {
             "row": row,
@@ -87,12 +100,15 @@ def command_line(
     rec = sub.add_parser("record")
     rec.add_argument("out", type=Path)
     rec.add_argument(f"--{size}", type=int, default=default)
+    rec.add_argument(
+        "--converged", action="store_true", help="the MPC to its tolerance (mpc_real_time=False)"
+    )
     cmp_ = sub.add_parser("compare")
     cmp_.add_argument("first", type=Path)
     cmp_.add_argument("second", type=Path)
     args = parser.parse_args()
     if args.command == "record":
-        record(args.out, getattr(args, size))
+        record(args.out, getattr(args, size), converged=args.converged)
     else:
         sys.exit(compare(args.first, args.second, parts))
 

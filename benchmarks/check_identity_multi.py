@@ -11,6 +11,7 @@ GUT also with the proportional law, speed ratios 1.05 and 1.5, seeds 0 and 1, at
 the result row without its timing columns, a SHA-256 of the whole pose trajectory (every
 robot, every step, float64 bytes), the ``repr`` of every grouping decision and every group
 decision. ``compare`` prints the episodes that differ and exits 1 if any does.
+``record --converged``: the MPC to its tolerance, as in ``check_identity.py``.
 
 A baseline is the package at another commit, e.g.
 ``git archive main gutopt mpc safety experiments | tar -x -C /tmp/base``, put first on
@@ -24,7 +25,8 @@ import json
 import time
 from pathlib import Path
 
-from check_identity import command_line  # this folder's script, first on sys.path
+# this folder's script, first on sys.path
+from check_identity import command_line, converged_override
 
 from gutopt.multi import MULTI_METHODS, MultiConfig
 from gutopt.multi.episode import MultiEpisode
@@ -33,8 +35,9 @@ TEAMS = ((3, 1), (4, 2), (8, 2), (12, 3), (16, 4), (14, 6))
 TIMING = ("time_decision", "time_tracking", "time_safety", "time_arena", "time_other", "wall_time")
 
 
-def configs(steps: int) -> dict[str, MultiConfig]:
+def configs(steps: int, converged: bool = False) -> dict[str, MultiConfig]:
     out = {}
+    extra = dict(converged_override()) if converged else {}
     for p, e in TEAMS:
         for method in MULTI_METHODS:
             trackings = ("mpc", "proportional") if method == "gut" else ("mpc",)
@@ -51,18 +54,21 @@ def configs(steps: int) -> dict[str, MultiConfig]:
                             max_steps=steps,
                             seed=seed,
                             record_trajectory=True,
+                            **extra,
                         )
     return out
 
 
-def record(out: Path, steps: int) -> None:
+def record(out: Path, steps: int, converged: bool = False) -> None:
     entries = {}
     start = time.perf_counter()
     total = 0
-    for key, config in configs(steps).items():
+    for key, config in configs(steps, converged).items():
         episode = MultiEpisode(config)
         result = episode.run()
         row = {k: v for k, v in result.summary().items() if k not in TIMING}
+        if converged:
+            row.pop("mpc_real_time", None)
         assert result.trajectory is not None
         group_records = getattr(episode.controller, "group_records", lambda: [])()
         entries[key] = {

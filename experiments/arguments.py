@@ -23,9 +23,11 @@ __all__ = [
     "EXIT_OK",
     "EXIT_TERMINATED",
     "EXIT_USAGE",
+    "MPC_SCHEMES",
     "UsageError",
     "add_execution_options",
     "add_run_settings",
+    "mpc_real_time",
     "non_negative_int",
     "open_backend",
     "positive_float",
@@ -103,7 +105,7 @@ def add_execution_options(group: Any, *, figures: bool) -> None:
 
 
 def add_run_settings(group: Any, max_steps_help: str) -> None:
-    """Add what every episode of a run shares: ``--seed``, ``--tracking``, ``--max-steps``."""
+    """Add what every episode of a run shares: seed, tracking, step limit, MPC scheme."""
     group.add_argument(
         "--seed",
         type=non_negative_int,
@@ -117,6 +119,23 @@ def add_run_settings(group: Any, max_steps_help: str) -> None:
     group.add_argument(
         "--max-steps", type=positive_int, default=None, metavar="N", help=max_steps_help
     )
+    group.add_argument(
+        "--mpc-scheme",
+        choices=MPC_SCHEMES,
+        default=None,
+        help="MPC solve per control step: one real-time SQP iteration (default rti) or "
+        "SQP to the tolerance (converged, the solver before issue 13)",
+    )
+
+
+#: ``--mpc-scheme`` values, as ``EpisodeConfig.mpc_real_time``.
+MPC_SCHEMES: dict[str, bool] = {"rti": True, "converged": False}
+
+
+def mpc_real_time(args: argparse.Namespace) -> bool | None:
+    """Return ``EpisodeConfig.mpc_real_time`` for ``--mpc-scheme`` (None: not given)."""
+    scheme = getattr(args, "mpc_scheme", None)
+    return None if scheme is None else MPC_SCHEMES[scheme]
 
 
 @contextlib.contextmanager

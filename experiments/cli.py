@@ -40,6 +40,7 @@ from experiments.arguments import (
     UsageError,
     add_execution_options,
     add_run_settings,
+    mpc_real_time,
     open_backend,
     positive_float,
     positive_int,
@@ -270,6 +271,7 @@ def _overrides(args: argparse.Namespace) -> tuple[tuple[str, object], ...]:
         initial_poses=args.initial_poses,
         capture_rule=args.capture_rule,
         capture_distance=args.capture_distance,
+        mpc_real_time=mpc_real_time(args),
     )
 
 

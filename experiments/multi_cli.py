@@ -19,6 +19,7 @@ from experiments.arguments import (
     UsageError,
     add_execution_options,
     add_run_settings,
+    mpc_real_time,
     open_backend,
     positive_float,
     positive_int,
@@ -152,6 +153,8 @@ def sweep_from_args(args: argparse.Namespace) -> MultiSweep:
         overrides["evader"] = args.evader
     if args.capture_distance is not None:
         overrides["capture_distance"] = args.capture_distance
+    if mpc_real_time(args) is not None:
+        overrides["mpc_real_time"] = mpc_real_time(args)
     if getattr(args, "capture_pursuers", None) is not None:
         overrides["capture_pursuers"] = args.capture_pursuers
     changes = {

@@ -10,7 +10,6 @@ as the ``paper`` grid (:class:`experiments.store.ResultStore`, :func:`results_lo
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import sys
@@ -25,7 +24,7 @@ import gutopt
 from experiments.backends import Backend, LocalBackend
 from experiments.runner import ResultsExistError, RunSummary, pending_specs, settings_diff
 from experiments.store import RESULTS_FILE, ResultsError, ResultStore, results_lock, write_atomic
-from experiments.sweep import RATIO_RESOLUTION
+from experiments.sweep import LEGACY_FIELDS, RATIO_RESOLUTION, config_hash
 from experiments.worker import Row, cached_tracker
 from gutopt._validation import (
     check_choice,
@@ -74,11 +73,12 @@ def multi_seed(
 
 
 def multi_key(config: MultiConfig) -> str:
-    """Identity of an episode: a hash of every field but ``record_trajectory`` (16 hex)."""
-    data = config.as_dict()
-    data.pop("record_trajectory", None)
-    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    """Identity of an episode: a hash of every field but ``record_trajectory`` (16 hex).
+
+    A field at its legacy value (:data:`experiments.sweep.LEGACY_FIELDS`) is left out, so
+    converged-MPC episodes keep the keys they had before ``mpc_real_time`` existed.
+    """
+    return config_hash(config.as_dict())
 
 
 @dataclass(frozen=True)
@@ -250,7 +250,10 @@ def multi_config_from_row(row: dict[str, str]) -> MultiConfig:
         if f.name == "record_trajectory":
             continue
         if f.name not in row:
-            raise ValueError(f"result row has no {f.name!r} column")
+            if f.name not in LEGACY_FIELDS:
+                raise ValueError(f"result row has no {f.name!r} column")
+            values[f.name] = LEGACY_FIELDS[f.name]
+            continue
         try:
             values[f.name] = _PARSERS[str(f.type)](row[f.name])
         except (KeyError, ValueError) as exc:

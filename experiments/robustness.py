@@ -25,6 +25,7 @@ from experiments.sweep import SweepConfig
 from gutopt._validation import (
     check_choice,
     check_distinct,
+    check_flag,
     check_integer,
     check_positive,
     check_probability,
@@ -114,6 +115,10 @@ class RobustnessConfig:
         Trials per (team size, ratio, method) cell of every variant (>= 1).
     base_seed, max_steps, tracking :
         As for :class:`~experiments.SweepConfig`.
+    mpc_real_time : bool
+        The MPC's solve scheme in every episode
+        (:attr:`gutopt.episode.EpisodeConfig.mpc_real_time`; True: one real-time SQP
+        iteration per step, False: converged).
     capture_rules, evaders, capture_distances : tuple
         Factor levels; the first of each is the centre. Capture distances in m, in
         (0, the arena's diagonal].
@@ -142,6 +147,7 @@ class RobustnessConfig:
     base_seed: int = 0
     max_steps: int = 5000
     tracking: str = "mpc"
+    mpc_real_time: bool = True
     capture_rules: tuple[str, ...] = ("all", "mean")
     evaders: tuple[str, ...] = ("switching", "escape+change_direction", "authors-waypoint")
     capture_distances: tuple[float, ...] = (0.3, 0.2)
@@ -180,10 +186,15 @@ class RobustnessConfig:
                 base_seed=self.base_seed,
                 max_steps=self.max_steps,
                 tracking=self.tracking,
-                overrides=variant.overrides,
+                overrides=variant.overrides + self._scheme(),
             )  # validates every cell (capture distance, speeds, poses)
             sweeps.append((variant, sweep))
         object.__setattr__(self, "_sweeps", tuple(sweeps))
+
+    def _scheme(self) -> tuple[tuple[str, object], ...]:
+        # Only the non-default scheme is an override, so default runs keep their keys.
+        check_flag(self.mpc_real_time, "mpc_real_time")
+        return () if self.mpc_real_time else (("mpc_real_time", False),)
 
     def _levels(self) -> dict[str, tuple[object, ...]]:
         return {
@@ -261,6 +272,7 @@ class RobustnessConfig:
             "base_seed": self.base_seed,
             "max_steps": self.max_steps,
             "tracking": self.tracking,
+            "mpc_real_time": self.mpc_real_time,
             "capture_rules": list(self.capture_rules),
             "evaders": list(self.evaders),
             "capture_distances": list(self.capture_distances),

@@ -17,6 +17,7 @@ from experiments.arguments import (
     UsageError,
     add_execution_options,
     add_run_settings,
+    mpc_real_time,
     non_negative_int,
     open_backend,
     positive_float,
@@ -138,6 +139,7 @@ def config_from_args(args: argparse.Namespace) -> Any:
         "base_seed": args.seed,
         "tracking": args.tracking,
         "max_steps": args.max_steps,
+        "mpc_real_time": mpc_real_time(args),
     }
     changes = {k: v for k, v in given.items() if v is not None}
     changes.update(

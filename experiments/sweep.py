@@ -34,12 +34,14 @@ from gutopt.episode import METHODS, TRACKERS, EpisodeConfig
 
 __all__ = [
     "GRID_FIELDS",
+    "LEGACY_FIELDS",
     "PAPER_SWEEP",
     "QUICK_SWEEP",
     "RATIO_RESOLUTION",
     "EpisodeSpec",
     "SweepConfig",
     "config_from_row",
+    "config_hash",
     "episode_key",
     "shared_settings",
     "trial_seed",
@@ -87,15 +89,29 @@ def episode_key(config: EpisodeConfig) -> str:
     """Identity of an episode: a hash of every config field except ``record_trajectory``.
 
     Two configurations with the same key run the same episode (the seed is a field), so
-    ``--resume`` skips an episode whose key is already in the results.
+    ``--resume`` skips an episode whose key is already in the results. A field added later
+    is left out of the hash while it has the value of :data:`LEGACY_FIELDS` (what earlier
+    versions ran), so such an episode keeps the key it had before the field existed.
 
     Returns
     -------
     str
         16 hexadecimal digits (the head of a SHA-256).
     """
-    data = config.as_dict()
+    return config_hash(config.as_dict())
+
+
+def config_hash(data: dict[str, object]) -> str:
+    """Return 16 hex digits of a SHA-256 of a config's fields (an episode's identity).
+
+    ``record_trajectory`` is left out, and so is each field of :data:`LEGACY_FIELDS` while it
+    has its legacy value. Shared by :func:`episode_key` and the multi-evader sweep's key.
+    """
+    data = dict(data)
     data.pop("record_trajectory", None)
+    for name, legacy in LEGACY_FIELDS.items():
+        if data.get(name) == legacy:
+            del data[name]
     text = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -269,6 +285,10 @@ def _parse_bool(text: str) -> bool:
     raise ValueError(f"expected True or False, got {text!r}")
 
 
+#: Config fields added after results were first written, with the value that reproduces what
+#: a row without the column ran: before ``mpc_real_time`` the MPC always converged.
+LEGACY_FIELDS: dict[str, object] = {"mpc_real_time": False}
+
 _PARSERS = {"int": int, "float": float, "str": str, "bool": _parse_bool}
 
 
@@ -279,13 +299,21 @@ def config_from_row(row: dict[str, str]) -> EpisodeConfig:
     ------
     ValueError
         If a config field is missing from the row or does not parse.
+
+    Notes
+    -----
+    Rows written before a field existed are read with that field's behaviour of the time
+    (:data:`LEGACY_FIELDS`): a row without ``mpc_real_time`` came from the converged MPC.
     """
     values: dict[str, object] = {}
     for f in fields(EpisodeConfig):
         if f.name not in row:
             if f.name == "record_trajectory":
                 continue
-            raise ValueError(f"result row has no {f.name!r} column")
+            if f.name not in LEGACY_FIELDS:
+                raise ValueError(f"result row has no {f.name!r} column")
+            values[f.name] = LEGACY_FIELDS[f.name]
+            continue
         parse = _PARSERS[str(f.type)]
         try:
             values[f.name] = parse(row[f.name])

@@ -126,13 +126,13 @@ def run_spec(spec: EpisodeSpec) -> Row:
 #: progress bar and ``--resume``, and a longer tail when the last tasks run.
 BATCH_SIZE = 10
 
-#: The shared MPC trackers of this process's batches, by horizon.
-_SHARED: dict[int, MPCTracker] = {}
+#: The shared MPC trackers of this process's batches, by (horizon, real-time iteration).
+_SHARED: dict[tuple[int, bool], MPCTracker] = {}
 
 
-def _batch_key(config: EpisodeConfig) -> tuple[str, int]:
+def _batch_key(config: EpisodeConfig) -> tuple[str, int, bool]:
     """Episodes of one key can share a batch's MPC solve."""
-    return (config.tracking, config.mpc_horizon)
+    return (config.tracking, config.mpc_horizon, config.mpc_real_time)
 
 
 def batches(
@@ -167,9 +167,9 @@ def run_specs(specs: Sequence[EpisodeSpec]) -> list[Row]:
     """Run episodes stepped together; return their rows in ``specs`` order.
 
     One :class:`~gutopt.episode.EpisodeBatch` steps them in lockstep, the MPC episodes
-    sharing this process's tracker of their horizon (one solve per step for all). Each row
-    equals ``run_spec(spec)``'s except the wall-time columns (:data:`TIMING_COLUMNS`), which
-    hold the episode's share of the batch's time.
+    sharing this process's tracker of their horizon and scheme (one solve per step for all).
+    Each row equals ``run_spec(spec)``'s except the wall-time columns
+    (:data:`TIMING_COLUMNS`), which hold the episode's share of the batch's time.
     """
     return run_task(SweepTask(specs=tuple(specs))).rows
 
@@ -220,13 +220,13 @@ def run_task(task: SweepTask) -> TaskResult:
         replace(spec.config, record_trajectory=True) if spec.key in task.record else spec.config
         for spec in specs
     ]
-    horizons = {c.mpc_horizon for c in configs if c.tracking == "mpc"}
+    schemes = {(c.mpc_horizon, c.mpc_real_time) for c in configs if c.tracking == "mpc"}
     tracker = None
-    if len(horizons) == 1:
-        horizon = horizons.pop()
-        tracker = _SHARED.get(horizon)
+    if len(schemes) == 1:
+        scheme = schemes.pop()
+        tracker = _SHARED.get(scheme)
         if tracker is None:
-            tracker = _SHARED[horizon] = MPCTracker(horizon=horizon)
+            tracker = _SHARED[scheme] = MPCTracker(horizon=scheme[0], real_time=scheme[1])
     try:
         results = EpisodeBatch(configs, tracker=tracker).run()
     finally:

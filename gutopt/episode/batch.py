@@ -47,9 +47,11 @@ class EpisodeBatch:
     ----------
     configs : sequence of EpisodeConfig
         One configuration per episode (K >= 1). Episodes with ``tracking="mpc"`` share one
-        solver and must then have the same ``mpc_horizon``; the others track on their own.
+        solver and must then have the same ``mpc_horizon`` and ``mpc_real_time``; the others
+        track on their own.
     tracker : MPCTracker, optional
-        The shared tracker (built for the configurations' horizon when omitted, compiled
+        The shared tracker (built for the configurations' horizon and scheme when omitted,
+        compiled
         where a C compiler is found, as :class:`~gutopt.control.MPCTracker` does).
 
     Attributes
@@ -83,14 +85,15 @@ class EpisodeBatch:
     # ------------------------------------------------------------------ building
     @staticmethod
     def _make_tracker(configs: list[EpisodeConfig]) -> MPCTracker | None:
-        horizons = {c.mpc_horizon for c in configs if c.tracking == "mpc"}
-        if not horizons:
+        schemes = {(c.mpc_horizon, c.mpc_real_time) for c in configs if c.tracking == "mpc"}
+        if not schemes:
             return None
-        if len(horizons) > 1:
-            fail("configs", "MPC episodes of one mpc_horizon", sorted(horizons))
+        if len(schemes) > 1:
+            fail("configs", "MPC episodes of one mpc_horizon and mpc_real_time", sorted(schemes))
         from gutopt.control.tracking.mpc_tracker import MPCTracker
 
-        return MPCTracker(horizon=horizons.pop())
+        horizon, real_time = schemes.pop()
+        return MPCTracker(horizon=horizon, real_time=real_time)
 
     def _episode(self, config: EpisodeConfig) -> PursuitEpisode:
         shared = self._shared
@@ -102,6 +105,13 @@ class EpisodeBatch:
                 "configs",
                 f"MPC episodes of the shared tracker's horizon {horizon}",
                 config.mpc_horizon,
+            )
+        real_time = getattr(shared, "real_time", None)
+        if real_time != config.mpc_real_time:
+            fail(
+                "configs",
+                f"MPC episodes of the shared tracker's scheme (mpc_real_time={real_time})",
+                config.mpc_real_time,
             )
         return PursuitEpisode(config, tracker=shared.slot(next(_KEYS)))  # type: ignore[attr-defined]
 

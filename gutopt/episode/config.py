@@ -93,6 +93,13 @@ class EpisodeConfig:
         MPC prediction horizon [steps], >= 2; the default is
         :data:`gutopt.control.tracking.DEFAULT_HORIZON` (10 steps, 0.33 s; why: its notes),
         the same as :class:`~gutopt.control.MPCTracker`'s.
+    mpc_real_time : bool
+        Solve scheme of the MPC tracker: True (default) takes one real-time iteration per
+        control step (one line-searched SQP step from the shifted previous plan, the
+        compiled QP started warm; about 1.5x the 5v1 episode's steps/s), False iterates to
+        the solver's tolerance (the closed loop's solver before issue 13; its rows carry
+        ``mpc_real_time = False``). The paper's capture outcomes are the same within their
+        intervals under both (``docs/performance.md``). Ignored by the proportional tracker.
     decision_period : float
         Time between GUT decisions [s].
     velocity_time_constant : float
@@ -115,6 +122,7 @@ class EpisodeConfig:
     evader: str = "switching"
     tracking: str = "mpc"
     mpc_horizon: int = DEFAULT_HORIZON
+    mpc_real_time: bool = True
     decision_period: float = 1.0
     velocity_time_constant: float = 0.25
     initial_poses: str = "paper"
@@ -139,9 +147,8 @@ class EpisodeConfig:
             value = check_positive(getattr(self, name), name, unit, allow_zero=zero)
             object.__setattr__(self, name, value)
         object.__setattr__(self, "decision_period", check_decision_period(self.decision_period))
-        object.__setattr__(
-            self, "record_trajectory", check_flag(self.record_trajectory, "record_trajectory")
-        )
+        for name in ("mpc_real_time", "record_trajectory"):
+            object.__setattr__(self, name, check_flag(getattr(self, name), name))
         if self.capture_distance > MAX_CAPTURE_DISTANCE:
             fail(
                 "capture_distance",

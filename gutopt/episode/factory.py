@@ -20,7 +20,7 @@ def make_tracker(config: EpisodeConfig) -> Tracker:
     """Build the tracking layer named by ``config.tracking``."""
     if config.tracking == "proportional":
         return ProportionalTracker()
-    return MPCTracker(horizon=config.mpc_horizon)
+    return MPCTracker(horizon=config.mpc_horizon, real_time=config.mpc_real_time)
 
 
 def make_barrier(config: EpisodeConfig) -> UnicycleBarrier:

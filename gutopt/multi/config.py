@@ -68,6 +68,9 @@ class MultiConfig:
         ``"mpc"`` or ``"proportional"``.
     mpc_horizon : int
         MPC horizon [steps], >= 2.
+    mpc_real_time : bool
+        One real-time SQP iteration per control step (True, default) or the converged
+        solve (False); :attr:`gutopt.episode.EpisodeConfig.mpc_real_time`.
     decision_period : float
         Time between decisions of the GUT (grouping and per-group levels) [s].
     velocity_time_constant : float
@@ -98,6 +101,7 @@ class MultiConfig:
     evader: str = "switching"
     tracking: str = "mpc"
     mpc_horizon: int = 10
+    mpc_real_time: bool = True
     decision_period: float = 1.0
     velocity_time_constant: float = 0.25
     max_group: int = MAX_GROUP
@@ -129,9 +133,8 @@ class MultiConfig:
         for name, unit in (("regroup_threshold", "m"), ("regroup_fraction", "1")):
             value = check_positive(getattr(self, name), name, unit, allow_zero=True)
             object.__setattr__(self, name, value)
-        object.__setattr__(
-            self, "record_trajectory", check_flag(self.record_trajectory, "record_trajectory")
-        )
+        for name in ("mpc_real_time", "record_trajectory"):
+            object.__setattr__(self, name, check_flag(getattr(self, name), name))
         check_choice(self.method, "method", MULTI_METHODS)
         check_choice(self.capture_rule, "capture_rule", CAPTURE_RULES)
         check_choice(self.evader, "evader", EVADERS)
@@ -167,6 +170,7 @@ class MultiConfig:
             evader=self.evader,
             tracking=self.tracking,
             mpc_horizon=self.mpc_horizon,
+            mpc_real_time=self.mpc_real_time,
             decision_period=self.decision_period,
             velocity_time_constant=self.velocity_time_constant,
             initial_poses="random",

@@ -1,0 +1,120 @@
+"""The MPC's solve scheme (``mpc_real_time``) from the command line to the rows and back."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import replace
+
+import pytest
+
+from experiments import SweepConfig
+from experiments.cli import build_parser, sweep_from_args
+from experiments.multi_cli import sweep_from_args as multi_from_args
+from experiments.multi_sweep import multi_config_from_row, multi_key
+from experiments.robustness import RobustnessConfig
+from experiments.robustness_cli import config_from_args
+from experiments.sweep import LEGACY_FIELDS, config_from_row, episode_key
+from experiments.worker import _SHARED, batches, run_specs
+from gutopt.control import MPCTracker
+from gutopt.episode import EpisodeBatch, EpisodeConfig
+from gutopt.episode.factory import make_tracker
+from gutopt.multi import MultiConfig
+
+
+def old_key(data: dict[str, object]) -> str:
+    """The key formula of the versions before ``mpc_real_time`` existed."""
+    data = {k: v for k, v in data.items() if k not in ("record_trajectory", "mpc_real_time")}
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def test_converged_episodes_keep_their_old_keys_and_rti_episodes_get_new_ones():
+    assert LEGACY_FIELDS == {"mpc_real_time": False}
+    rti = EpisodeConfig(n_pursuers=5, seed=7)
+    converged = replace(rti, mpc_real_time=False)
+    assert rti.mpc_real_time is True  # the default
+    assert episode_key(converged) == old_key(converged.as_dict())
+    assert episode_key(rti) != episode_key(converged)
+    multi = MultiConfig(n_pursuers=6, n_evaders=2, seed=3)
+    assert multi_key(replace(multi, mpc_real_time=False)) == old_key(multi.as_dict())
+    assert multi_key(multi) != old_key(multi.as_dict())
+
+
+def test_rows_without_the_column_were_run_converged():
+    config = EpisodeConfig(n_pursuers=3, seed=4, max_steps=50)
+    row = {k: str(v) for k, v in config.as_dict().items()}
+    assert config_from_row(row) == config
+    del row["mpc_real_time"]
+    assert config_from_row(row) == replace(config, mpc_real_time=False)
+    row["mpc_real_time"] = "maybe"
+    with pytest.raises(ValueError, match="mpc_real_time"):
+        config_from_row(row)
+    multi = MultiConfig(n_pursuers=4, n_evaders=2, seed=1)
+    multi_row = {k: str(v) for k, v in multi.as_dict().items() if k != "mpc_real_time"}
+    assert multi_config_from_row(multi_row) == replace(multi, mpc_real_time=False)
+
+
+def test_bad_scheme_values_name_the_field():
+    for bad in ("yes", 1, None):
+        with pytest.raises(ValueError, match="mpc_real_time"):
+            EpisodeConfig(mpc_real_time=bad)
+        with pytest.raises(ValueError, match="mpc_real_time"):
+            MultiConfig(n_pursuers=3, n_evaders=1, mpc_real_time=bad)
+    with pytest.raises(ValueError, match="mpc_real_time"):
+        RobustnessConfig(trials=1, mpc_real_time="no")
+
+
+def test_every_command_reads_mpc_scheme():
+    parser = build_parser()
+    default = sweep_from_args(parser.parse_args(["paper", "--quick"]))
+    assert all(s.config.mpc_real_time for s in default.specs())
+    assert "mpc_real_time" not in dict(default.overrides)  # default runs keep their keys
+    for command in (["paper", "--quick"], ["run", "--pursuers", "3"]):
+        sweep = sweep_from_args(parser.parse_args([*command, "--mpc-scheme", "converged"]))
+        assert not any(s.config.mpc_real_time for s in sweep.specs())
+        explicit = sweep_from_args(parser.parse_args([*command, "--mpc-scheme", "rti"]))
+        assert all(s.config.mpc_real_time for s in explicit.specs())
+    multi = multi_from_args(parser.parse_args(["multi", "--quick", "--mpc-scheme", "converged"]))
+    assert not any(s.config.mpc_real_time for s in multi.specs())
+    multi_default = multi_from_args(parser.parse_args(["multi"]))
+    assert all(s.config.mpc_real_time for s in multi_default.specs())
+    study = config_from_args(parser.parse_args(["robustness", "--mpc-scheme", "converged"]))
+    assert not study.mpc_real_time and study.as_dict()["mpc_real_time"] is False
+    for _, sweep in study.sweeps:
+        assert not any(s.config.mpc_real_time for s in sweep.specs())
+    centre = config_from_args(parser.parse_args(["robustness"]))
+    assert centre.mpc_real_time and all(
+        "mpc_real_time" not in dict(sweep.overrides) for _, sweep in centre.sweeps
+    )
+    with pytest.raises(SystemExit):
+        parser.parse_args(["paper", "--mpc-scheme", "fast"])
+
+
+def test_episodes_of_two_schemes_never_share_a_solver():
+    configs = [
+        EpisodeConfig(n_pursuers=3, seed=1, max_steps=20),
+        EpisodeConfig(n_pursuers=3, seed=1, max_steps=20, mpc_real_time=False),
+    ]
+    assert make_tracker(configs[0]).real_time and not make_tracker(configs[1]).real_time
+    with pytest.raises(ValueError, match="mpc_real_time"):
+        EpisodeBatch(configs)
+    with pytest.raises(ValueError, match="mpc_real_time"):
+        EpisodeBatch(configs[1:], tracker=MPCTracker(horizon=10))
+    # A sweep of both schemes: one batch (and one shared tracker) per scheme, the rows as
+    # each scheme's episodes give them alone.
+    sweep = SweepConfig(team_sizes=(3,), speed_ratios=(1.05,), methods=("gut",), trials=2)
+    specs = [
+        *replace(sweep, max_steps=30).specs(),
+        *replace(sweep, max_steps=30, overrides=(("mpc_real_time", False),)).specs(),
+    ]
+    groups = batches(specs)
+    assert [[s.config.mpc_real_time for s in g] for g in groups] == [[True, True], [False, False]]
+    rows = [row for group in groups for row in run_specs(list(group))]
+    assert [row["mpc_real_time"] for row in rows] == [True, True, False, False]
+    assert {key[1] for key in _SHARED} >= {True, False}
+    assert all(tracker.real_time == key[1] for key, tracker in _SHARED.items())
+    for spec, row in zip(specs, rows, strict=True):
+        alone = EpisodeBatch([spec.config]).run()[0]
+        assert row["steps"] == alone.steps
+        assert row["final_max_distance"] == max(alone.final_distances)
