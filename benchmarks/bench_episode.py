@@ -10,9 +10,11 @@ number of steps (the sum rule with a 1 um threshold keeps capture from ending th
 wall time per stage (decision = controller: GUT, formation, tactic; tracking = MPC or
 proportional law; safety = barrier certificate; arena = simulator step; other = evader,
 estimation, metrics) and the same per step in microseconds; the ratio against the baseline
-measured in the same run: the default episode with the MPC interpreted by CasADi (what the
-closed loop ran before it compiled its solver; the answers are the same to the last bit),
-and the Robotarium-style PP with the proportional law. "batched" steps 10 episodes
+measured in the same run: the GUT episode with the converged MPC interpreted by CasADi (what
+the closed loop ran before it compiled its solver and took one real-time iteration per step;
+compiled, the converged solve gives the same answers to the last bit: the "converged" row),
+and the Robotarium-style PP with the proportional law. Every other MPC row takes the default
+real-time iteration (``EpisodeConfig.mpc_real_time``). "batched" steps 10 episodes
 together (:class:`gutopt.episode.EpisodeBatch`, as the sweeps do) and counts every
 episode's steps. "2 threads" splits each step's MPC batch over two threads, each with its
 own loaded copy of the compiled solver (``MPCSettings(threads=2)``, :mod:`mpc.threads`; same
@@ -48,6 +50,7 @@ STAGES = ("decision", "tracking", "safety", "arena", "other")
 VARIANTS = {
     "PP + proportional (Robotarium style)": dict(method="pp", tracking="proportional"),
     "GUT + MPC h=10 interpreted (baseline)": dict(method="gut", interpreted=True),
+    "GUT + MPC h=10 converged": dict(method="gut", mpc_real_time=False),
     "PP + MPC h=10": dict(method="pp"),
     "CB + MPC h=10": dict(method="cb"),
     "GUT + proportional": dict(method="gut", tracking="proportional"),
@@ -73,8 +76,8 @@ def measure(steps: int, repeats: int, **kwargs: object) -> tuple[float, dict[str
     base.update(kwargs)
     rates, shares = [], []
     tracker = None
-    if interpreted:
-        tracker = MPCTracker(horizon=10, compiled=False)
+    if interpreted:  # the converged solve, as before the MPC was compiled
+        tracker = MPCTracker(horizon=10, compiled=False, real_time=False)
     elif threads > 1:  # one compiled library instance per thread (mpc.threads)
         tracker = MPCTracker(horizon=10, threads=threads)
     for seed in range(repeats):

@@ -24,7 +24,7 @@ import gutopt
 from experiments.backends import Backend, LocalBackend
 from experiments.runner import ResultsExistError, RunSummary, pending_specs, settings_diff
 from experiments.store import RESULTS_FILE, ResultsError, ResultStore, results_lock, write_atomic
-from experiments.sweep import LEGACY_FIELDS, RATIO_RESOLUTION, config_hash
+from experiments.sweep import LEGACY_FIELDS, RATIO_RESOLUTION, config_hash, in_layout
 from experiments.worker import Row, cached_tracker
 from gutopt._validation import (
     check_choice,
@@ -367,7 +367,7 @@ def run_multi_sweep(
         try:
             with store:
                 for _, row in backend.map_unordered(run_multi_spec, todo):
-                    store.append(row)
+                    store.append(in_layout(row, store.columns))
                     episode_time += float(row["wall_time"])
                     steps += int(row["steps"])
                     bar.update(1)

@@ -36,6 +36,7 @@ from experiments.sweep import (
     EpisodeSpec,
     SweepConfig,
     config_from_row,
+    in_layout,
     shared_settings,
     trial_seed,
 )
@@ -271,7 +272,7 @@ def _run_locked(
             for task, result in backend.map_unordered(run_task, tasks):
                 _save_trajectories(out, result.recorded, emit)
                 for spec, row in zip(task.specs, result.rows, strict=True):
-                    store.append(row)
+                    store.append(in_layout(row, store.columns))
                     episode_time += float(row["wall_time"])
                     steps += int(row["steps"])
                     bar.update(1)

@@ -43,6 +43,7 @@ __all__ = [
     "config_from_row",
     "config_hash",
     "episode_key",
+    "in_layout",
     "shared_settings",
     "trial_seed",
 ]
@@ -288,6 +289,27 @@ def _parse_bool(text: str) -> bool:
 #: Config fields added after results were first written, with the value that reproduces what
 #: a row without the column ran: before ``mpc_real_time`` the MPC always converged.
 LEGACY_FIELDS: dict[str, object] = {"mpc_real_time": False}
+
+def in_layout(row: dict[str, object], columns: list[str] | None) -> dict[str, object]:
+    """Return ``row`` in the layout of a results file written before some fields existed.
+
+    A column of :data:`LEGACY_FIELDS` that the file's header lacks is dropped where the row
+    holds the legacy value (reading the row back restores that value, :func:`config_from_row`),
+    so a converged episode resumed into an older directory is written as its rows were. Any
+    other row is returned unchanged (the store then refuses a mismatch).
+
+    Parameters
+    ----------
+    row : dict
+        A result row.
+    columns : list of str or None
+        The file's header (None: a new file, any layout).
+    """
+    if columns is None or list(row) == columns:
+        return row
+    drop = {k for k, v in LEGACY_FIELDS.items() if k in row and k not in columns and row[k] == v}
+    return {k: v for k, v in row.items() if k not in drop} if drop else row
+
 
 _PARSERS = {"int": int, "float": float, "str": str, "bool": _parse_bool}
 

@@ -118,3 +118,61 @@ def test_episodes_of_two_schemes_never_share_a_solver():
         alone = EpisodeBatch([spec.config]).run()[0]
         assert row["steps"] == alone.steps
         assert row["final_max_distance"] == max(alone.final_distances)
+
+
+def test_a_converged_resume_into_a_directory_without_the_column_keeps_its_layout(tmp_path):
+    from experiments import LocalBackend, load_results, run_sweep
+    from experiments.runner import ResultsExistError
+    from experiments.store import RESULTS_FILE
+
+    converged = SweepConfig(
+        team_sizes=(3,),
+        speed_ratios=(1.05,),
+        methods=("pp",),
+        trials=1,
+        max_steps=40,
+        overrides=(("mpc_real_time", False),),
+    )
+    with LocalBackend(1) as backend:
+        run_sweep(converged, tmp_path / "fresh", backend=backend, progress=False)
+        run_sweep(
+            replace(converged, trials=2),
+            tmp_path / "fresh",
+            backend=backend,
+            progress=False,
+            resume=True,
+        )
+        # An older version's file: the same rows without the column (and the same keys).
+        path = tmp_path / "old" / RESULTS_FILE
+        path.parent.mkdir()
+        lines = (tmp_path / "fresh" / RESULTS_FILE).read_text().splitlines(keepends=True)
+        header = lines[0].rstrip("\n").split(",")
+        index = header.index("mpc_real_time")
+        strip = [
+            ",".join(x for i, x in enumerate(line.rstrip("\n").split(",")) if i != index)
+            for line in lines[:2]
+        ]  # the first row only; its values hold no commas
+        path.write_text("\n".join(strip) + "\n")
+        with pytest.raises(ResultsExistError, match="mpc_real_time"):
+            run_sweep(
+                replace(converged, trials=2, overrides=()),
+                tmp_path / "old",
+                backend=backend,
+                progress=False,
+                resume=True,
+            )
+        summary = run_sweep(
+            replace(converged, trials=2),
+            tmp_path / "old",
+            backend=backend,
+            progress=False,
+            resume=True,
+        )
+    assert (summary.skipped, summary.completed) == (1, 1)
+    assert "mpc_real_time" not in path.read_text().splitlines()[0].split(",")
+    old, fresh = load_results(tmp_path / "old"), load_results(tmp_path / "fresh")
+    for a, b in zip(old, fresh, strict=True):
+        assert a["episode_key"] == b["episode_key"] and a["steps"] == b["steps"]
+        assert a["final_distances"] == b["final_distances"]
+        assert config_from_row(a) == config_from_row(b)
+        assert config_from_row(a).mpc_real_time is False
