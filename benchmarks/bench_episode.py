@@ -18,7 +18,9 @@ real-time iteration (``EpisodeConfig.mpc_real_time``). "batched" steps 10 episod
 together (:class:`gutopt.episode.EpisodeBatch`, as the sweeps do) and counts every
 episode's steps. "2 threads" splits each step's MPC batch over two threads, each with its
 own loaded copy of the compiled solver (``MPCSettings(threads=2)``, :mod:`mpc.threads`; same
-numbers), which pays only where the second core is idle.
+numbers), which pays only where the second core is idle. The variants take turns seed by seed
+(every variant's seed 0, then every variant's seed 1, ...), so a drift of the machine's speed
+during the run weighs on all of them alike.
 
 ``--against DIR`` compares this checkout with another one (e.g. ``git archive main gutopt
 mpc safety experiments | tar -x -C DIR``) on the default 5v1 and the 19v1 episode: rounds
@@ -65,38 +67,60 @@ VARIANTS = {
 }
 
 
-def measure(steps: int, repeats: int, **kwargs: object) -> tuple[float, dict[str, float], float]:
-    """Median steps/s, median stage shares and median microseconds per step."""
-    interpreted = bool(kwargs.pop("interpreted", False))
-    threads = int(kwargs.pop("threads", 1))  # type: ignore[call-overload]
+def make_tracker(kwargs: dict[str, object]) -> MPCTracker | None:
+    """The variant's own tracker (None: the episode builds its default one)."""
+    if kwargs.get("interpreted"):  # the converged solve, as before the MPC was compiled
+        return MPCTracker(horizon=10, compiled=False, real_time=False)
+    threads = int(kwargs.get("threads", 1))  # type: ignore[call-overload]
+    if threads > 1:  # one compiled library instance per thread (mpc.threads)
+        return MPCTracker(horizon=10, threads=threads)
+    return None
+
+
+def measure_once(
+    steps: int, seed: int, tracker: MPCTracker | None, **kwargs: object
+) -> tuple[float, dict[str, float]]:
+    """Steps/s and time per stage [s] of one seed of a variant."""
+    kwargs = {k: v for k, v in kwargs.items() if k not in ("interpreted", "threads")}
     batch = int(kwargs.pop("batch", 0))  # type: ignore[call-overload]
     base = dict(
         n_pursuers=5, speed_ratio=1.05, max_steps=steps, capture_rule="sum", capture_distance=1e-6
     )
     base.update(kwargs)
-    rates, shares = [], []
-    tracker = None
-    if interpreted:  # the converged solve, as before the MPC was compiled
-        tracker = MPCTracker(horizon=10, compiled=False, real_time=False)
-    elif threads > 1:  # one compiled library instance per thread (mpc.threads)
-        tracker = MPCTracker(horizon=10, threads=threads)
+    cfg = EpisodeConfig(seed=seed, **base)  # type: ignore[arg-type]
+    if batch:
+        configs = [replace(cfg, seed=100 * seed + k) for k in range(batch)]
+        start = time.perf_counter()
+        results = EpisodeBatch(configs).run()
+        rate = sum(r.steps for r in results) / (time.perf_counter() - start)
+        return rate, {k: sum(getattr(r.timings, k) for r in results) for k in STAGES}
+    result = run_episode(cfg, tracker=tracker) if tracker else run_episode(cfg)
+    return result.steps_per_second, {k: getattr(result.timings, k) for k in STAGES}
+
+
+def measure(
+    steps: int, repeats: int, variants: dict[str, dict[str, object]]
+) -> dict[str, tuple[float, dict[str, float], float]]:
+    """Per variant: median steps/s, median stage shares and median microseconds per step.
+
+    The variants take turns seed by seed (seed 0 of every variant, then seed 1, ...), so a
+    drift of the machine's speed during the run weighs on every variant alike.
+    """
+    trackers = {name: make_tracker(kwargs) for name, kwargs in variants.items()}
+    rates: dict[str, list[float]] = {name: [] for name in variants}
+    shares: dict[str, list[dict[str, float]]] = {name: [] for name in variants}
     for seed in range(repeats):
-        cfg = EpisodeConfig(seed=seed, **base)  # type: ignore[arg-type]
-        if batch:
-            configs = [replace(cfg, seed=100 * seed + k) for k in range(batch)]
-            start = time.perf_counter()
-            results = EpisodeBatch(configs).run()
-            rates.append(sum(r.steps for r in results) / (time.perf_counter() - start))
-            totals = {k: sum(getattr(r.timings, k) for r in results) for k in STAGES}
-        else:
-            result = run_episode(cfg, tracker=tracker) if tracker else run_episode(cfg)
-            rates.append(result.steps_per_second)
-            totals = {k: getattr(result.timings, k) for k in STAGES}
-        whole = sum(totals.values())
-        shares.append({k: v / whole for k, v in totals.items()})
-    median_share = {k: statistics.median(s[k] for s in shares) for k in STAGES}
-    rate = statistics.median(rates)
-    return rate, median_share, 1e6 / rate
+        for name, kwargs in variants.items():
+            rate, totals = measure_once(steps, seed, trackers[name], **kwargs)
+            whole = sum(totals.values())
+            rates[name].append(rate)
+            shares[name].append({k: v / whole for k, v in totals.items()})
+    out = {}
+    for name in variants:
+        median_share = {k: statistics.median(s[k] for s in shares[name]) for k in STAGES}
+        rate = statistics.median(rates[name])
+        out[name] = (rate, median_share, 1e6 / rate)
+    return out
 
 
 # Run in a subprocess with the checkout under test first on sys.path: per team size, the
@@ -171,15 +195,14 @@ def main() -> None:
         paired(args.against, args.rounds, steps, 3 if args.quick else repeats)
         return
     print(f"python {platform.python_version()}, {os.cpu_count()} cores, load {os.getloadavg()}")
-    print(f"{steps} steps x {repeats} seeds per variant (median)\n")
+    print(f"{steps} steps x {repeats} seeds per variant (median; variants take turns per seed)\n")
     header = f"{'variant':38s} {'steps/s':>8s} {'x interp':>8s} {'x 44/s':>7s}  " + " ".join(
         f"{k:>15s}" for k in STAGES
     )
     print(header)
     print("-" * len(header))
     base = None
-    for name, kwargs in VARIANTS.items():
-        rate, share, us = measure(steps, repeats, **kwargs)
+    for name, (rate, share, us) in measure(steps, repeats, VARIANTS).items():
         if "baseline" in name:
             base = rate
         ratio = f"{rate / base:8.2f}" if base else f"{'':8s}"

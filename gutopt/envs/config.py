@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
 
-from gutopt import constants
 from gutopt._validation import (
     check_choice,
     check_flag,
@@ -92,12 +91,14 @@ class PursuitEnvConfig:
         MPC horizon [steps] of the waypoint tracker, >= 2.
     mpc_real_time : bool
         Plan waypoints with the real-time iteration (``mpc.MPCSettings.real_time``: one
-        line-searched SQP step per control step from the shifted previous plan) instead of
-        the converged solve (default False). With random waypoint actions, which make the
-        converged solve iterate, it measured 1.2-1.7x the environment steps/s at 5 pursuers
-        (``benchmarks/bench_envs.py``, loaded machine); a plan not yet stationary is still a
-        feasible, improving one (``MPCSolution.status`` ``ITERATION_LIMIT``, not counted as
-        a tracking failure).
+        line-searched SQP step per control step from the shifted previous plan, the
+        compiled QP started warm, as :attr:`gutopt.episode.EpisodeConfig.mpc_real_time`)
+        instead of the converged solve (default False here: random waypoint actions jump,
+        and the environments' published numbers are the converged solve's). With random
+        waypoint actions, which make the converged solve iterate, it measured 1.2-1.7x the
+        environment steps/s at 5 pursuers (``benchmarks/bench_envs.py``, loaded machine; before
+        the QP's warm start); a plan not yet stationary is still a feasible, improving one
+        (``MPCSolution.status`` ``ITERATION_LIMIT``, not counted as a tracking failure).
 
     Notes
     -----
@@ -180,12 +181,14 @@ class PursuitEnvConfig:
         )
 
     def mpc_settings(self) -> MPCSettings:
-        """Return the waypoint tracker's ``mpc.MPCSettings`` (horizon, dt, real-time iteration)."""
-        from mpc import MPCSettings
+        """Return the waypoint tracker's ``mpc.MPCSettings`` (horizon, dt, real-time iteration).
 
-        if self.mpc_real_time:
-            return MPCSettings.real_time(horizon=self.mpc_horizon, dt=constants.DT)
-        return MPCSettings(horizon=self.mpc_horizon, dt=constants.DT)
+        The same settings as the episodes' tracker for these fields
+        (:func:`gutopt.control.tracking.mpc_tracker.tracker_settings`).
+        """
+        from gutopt.control.tracking.mpc_tracker import tracker_settings
+
+        return tracker_settings(self.mpc_horizon, self.mpc_real_time)
 
     def as_dict(self) -> dict[str, object]:
         """Return the fields as a plain dict."""
