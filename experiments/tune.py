@@ -52,7 +52,7 @@ import numpy as np
 
 from experiments.sweep import EpisodeSpec, SweepConfig
 from experiments.worker import Row, cached_tracker, result_row
-from gutopt._validation import check_distinct, check_integer, check_positive, fail
+from gutopt._validation import check_distinct, check_flag, check_integer, check_positive, fail
 from gutopt.constants import DT
 from gutopt.control import GUTPursuit
 from gutopt.episode import EpisodeConfig, run_episode
@@ -221,6 +221,9 @@ class TuneConfig:
         Seed of the TPE sampler.
     startup_trials : int
         Random trials before TPE models the results (the defaults' trial included), >= 1.
+    mpc_real_time : bool
+        The MPC's solve scheme in every episode
+        (:attr:`gutopt.episode.EpisodeConfig.mpc_real_time`).
     """
 
     trials: int = 25
@@ -233,6 +236,7 @@ class TuneConfig:
     base_seed: int = 0
     sampler_seed: int = 0
     startup_trials: int = 10
+    mpc_real_time: bool = True
 
     def __post_init__(self) -> None:
         for name, low in (
@@ -246,6 +250,7 @@ class TuneConfig:
         ):
             object.__setattr__(self, name, check_integer(getattr(self, name), name, low))
         check_positive(self.path_weight, "path_weight", "s/m", allow_zero=True)
+        object.__setattr__(self, "mpc_real_time", check_flag(self.mpc_real_time, "mpc_real_time"))
         sizes = tuple(
             check_integer(n, "team_sizes", 1) for n in check_distinct(self.team_sizes, "team_sizes")
         )
@@ -266,6 +271,7 @@ class TuneConfig:
             trials=trials,
             base_seed=self.base_seed,
             max_steps=self.max_steps,
+            overrides=() if self.mpc_real_time else (("mpc_real_time", False),),
         )
 
     @property
@@ -283,6 +289,8 @@ class TuneConfig:
             "path_weight": self.path_weight,
             "base_seed": self.base_seed,
             "search_space": {k: list(v) for k, v in SEARCH_SPACE.items()},
+            # absent for the converged MPC, so studies from before the field still resume
+            **({"mpc_real_time": True} if self.mpc_real_time else {}),
         }
 
     def as_dict(self) -> dict[str, Any]:

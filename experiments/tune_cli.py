@@ -22,8 +22,10 @@ from typing import Any
 
 from experiments.arguments import (
     EXIT_OK,
+    MPC_SCHEMES,
     UsageError,
     add_execution_options,
+    mpc_real_time,
     non_negative_int,
     open_backend,
     positive_float,
@@ -136,6 +138,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help=f"random trials before TPE (default {d.startup_trials})",
     )
     g.add_argument(
+        "--mpc-scheme",
+        choices=MPC_SCHEMES,
+        default=None,
+        help="MPC solve per control step: rti (default) or converged",
+    )
+    g.add_argument(
         "--storage",
         default=None,
         metavar="PATH_OR_URL",
@@ -161,6 +169,7 @@ def config_from_args(args: argparse.Namespace) -> TuneConfig:
         "base_seed": args.seed,
         "sampler_seed": args.sampler_seed,
         "startup_trials": args.startup_trials,
+        "mpc_real_time": mpc_real_time(args),
     }
     try:
         return TUNE.with_changes(**{k: v for k, v in given.items() if v is not None})

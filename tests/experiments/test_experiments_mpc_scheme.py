@@ -176,3 +176,22 @@ def test_a_converged_resume_into_a_directory_without_the_column_keeps_its_layout
         assert a["final_distances"] == b["final_distances"]
         assert config_from_row(a) == config_from_row(b)
         assert config_from_row(a).mpc_real_time is False
+
+
+def test_tuning_reads_the_scheme_and_old_studies_resume_converged():
+    from experiments.tune import TuneConfig
+    from experiments.tune_cli import config_from_args as tune_from_args
+
+    rti, converged = TuneConfig(), TuneConfig(mpc_real_time=False)
+    assert all(s.config.mpc_real_time for s in rti.sweep(1).specs())
+    assert not any(s.config.mpc_real_time for s in converged.sweep(1).specs())
+    # A study written before the field held these settings: it resumes converged only.
+    before = {k: v for k, v in rti.objective_settings().items() if k != "mpc_real_time"}
+    assert converged.objective_settings() == before != rti.objective_settings()
+    parser = build_parser()
+    assert not tune_from_args(
+        parser.parse_args(["tune", "--mpc-scheme", "converged"])
+    ).mpc_real_time
+    assert tune_from_args(parser.parse_args(["tune"])).mpc_real_time
+    with pytest.raises(ValueError, match="mpc_real_time"):
+        TuneConfig(mpc_real_time="no")
