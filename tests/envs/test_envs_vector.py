@@ -163,17 +163,22 @@ def test_the_real_time_mpc_is_one_line_searched_sqp_step_and_a_flag():
     from dataclasses import replace
 
     from gutopt import constants
+    from gutopt.control import MPCTracker
     from gutopt.envs import PursuitEnvConfig
     from mpc import MPCSettings
 
     settings = PursuitEnvConfig(mpc_real_time=True, mpc_horizon=12).mpc_settings()
     assert (settings.max_iter, settings.line_search, settings.horizon) == (1, 8, 12)
-    # the default is what the episodes' MPCTracker(horizon=10) builds: results unchanged
+    assert settings.qp_warm_start  # as the episodes' real-time tracker
+    # the default is the converged solve, MPCTracker(horizon=10, real_time=False)'s settings
     assert PursuitEnvConfig().mpc_settings() == MPCSettings(horizon=10, dt=constants.DT)
+    converged = MPCTracker(horizon=10, compiled=False, real_time=False).settings
+    assert PursuitEnvConfig().mpc_settings() == converged
     env = pursuit_v0.parallel_env(action_mode="waypoint", mpc_real_time=True)
-    # the tracker compiles its solver where a C compiler is found (same plans to the bit)
+    # the tracker compiles its solver where a C compiler is found; what MPCTracker() builds
     tracked = replace(env.tracker.settings, codegen=False)
-    assert tracked == MPCSettings.real_time(horizon=10, dt=constants.DT)
+    expected = MPCSettings.real_time(horizon=10, dt=constants.DT, qp_warm_start=True)
+    assert tracked == expected == replace(MPCTracker(compiled=False).settings, codegen=False)
     with pytest.raises(ValueError, match="mpc_real_time"):
         PursuitEnvConfig(mpc_real_time="yes")
 
