@@ -86,8 +86,10 @@ class MPCTracker:
         Threads per batched solve when ``settings`` is not given (``MPCSettings.threads``:
         compiled, each thread solves a block of robots with its own copy of the library,
         :mod:`mpc.threads`; the same numbers). 1 (default) suits sweeps, whose processes
-        already use every core; 2 pays for one episode of 10 or more pursuers with a core
-        to spare (about 1.2-1.3x on the tracking stage, measured).
+        already use every core. With the converged solve, 2 paid for one episode of 10 or
+        more pursuers with a core to spare (about 1.2-1.3x on the tracking stage); with
+        the real-time iteration the solve is too short to pay for the hand-off (19v1: the
+        same steps/s, ``benchmarks/bench_episode.py``).
     real_time : bool
         When ``settings`` is not given: the real-time iteration (True, default;
         ``MPCSettings.real_time(horizon, qp_warm_start=True)``) or the converged solve
