@@ -196,23 +196,24 @@ def _wheel_map_scalar(
     """
     r, base, top = constants.WHEEL_RADIUS, constants.BASE_LENGTH, constants.MAX_WHEEL_SPEED
     half, limit, diameter = 1 / (2 * r), constants.MAX_LINEAR_SPEED / r, 2.0 * r
+    bottom = -top
     excess = False
     exceeded, linear, angular = [], [], []
-    for v, w in zip(dxu[0].tolist(), dxu[1].tolist(), strict=True):
+    speeds, turns = dxu.tolist()
+    for v, w in zip(speeds, turns, strict=True):
         two_v, turn = 2.0 * v, base * w
         left, right = two_v - turn, two_v + turn
         excess = excess or abs(half * left) > limit or abs(half * right) > limit
         left, right = left / diameter, right / diameter
         exceeded.append(abs(left) > top or abs(right) > top)
-        left = left if left > -top else -top
+        left = left if left > bottom else bottom
         left = left if left < top else top
-        right = right if right > -top else -top
+        right = right if right > bottom else bottom
         right = right if right < top else top
         linear.append(r * (left + right) / 2.0)
         angular.append(r * (right - left) / base)
-    n = len(linear)
-    applied = np.array((linear, angular), dtype=float).reshape(2, n)
-    return applied, np.array(exceeded, dtype=bool).reshape(n), excess
+    # (two lists of floats of one length: a (2, N) float64 array, N = 0 included)
+    return np.array((linear, angular)), np.array(exceeded, dtype=bool), excess
 
 
 def _check_poses(poses: NDArray[np.float64], box: Box, name: str) -> None:
@@ -276,11 +277,10 @@ def _validate(
     """
     x, y = poses[0], poses[1]
     xmin, xmax, ymin, ymax = box.xmin, box.xmax, box.ymin, box.ymax
+    xs, ys = x.tolist(), y.tolist()
     # finite poses: Python's comparisons are numpy's
     n_outside = sum(
-        1
-        for a, b in zip(x.tolist(), y.tolist(), strict=True)
-        if not (xmin <= a <= xmax and ymin <= b <= ymax)
+        1 for a, b in zip(xs, ys, strict=True) if not (xmin <= a <= xmax and ymin <= b <= ymax)
     )
     n = poses.shape[1]
     own_pairs = rps_pairs = 0
@@ -288,7 +288,7 @@ def _validate(
         i, j = _pairs(n)
         if heading is None:
             heading = np.vstack((np.cos(poses[2]), np.sin(poses[2])))
-        if n > _SCALAR_PAIRS or _closest_scalar(x, y, heading) <= _PRECHECK_DISTANCE:
+        if n > _SCALAR_PAIRS or _closest_squared(xs, ys, heading) <= _PRECHECK_SQUARED:
             # the offset centres (x + offset cos, y + offset sin) and their differences
             centres = poses[:2] + constants.COLLISION_OFFSET * heading
             cx, cy = centres[0], centres[1]
@@ -327,23 +327,27 @@ _NO_VIOLATION = StepViolations.none()
 _SCALAR_PAIRS = 10
 
 
-def _closest_scalar(
-    x: NDArray[np.float64], y: NDArray[np.float64], heading: NDArray[np.float64]
-) -> float:
-    """Return the smallest distance between the offset centres [m], in Python floats.
+def _closest_squared(xs: list[float], ys: list[float], heading: NDArray[np.float64]) -> float:
+    """Return the smallest squared distance between the offset centres [m^2], in Python floats.
 
-    The centres are the array path's (``p + offset * (cos, sin)``: the same products and
-    sums); the distances are ``math.hypot``'s, within a few ulps of ``numpy.hypot``'s.
+    ``xs``, ``ys`` are the centres' coordinates as lists.  The offset centres are the array
+    path's (``p + offset * (cos, sin)``: the same products and sums), their squared
+    distances ``dx^2 + dy^2`` within a few ulps of ``hypot(dx, dy)^2``: compared with
+    :data:`_PRECHECK_SQUARED`, a pre-check that hands every pair the array path looks at
+    (``hypot <= COLLISION_DISTANCE + _ROUNDING_MARGIN``) over to it, with a margin of
+    1e-9 m (some 1e-8 relative) against a rounding of some 1e-16.
     """
     offset = constants.COLLISION_OFFSET
-    cx = [a + offset * c for a, c in zip(x.tolist(), heading[0].tolist(), strict=True)]
-    cy = [b + offset * s for b, s in zip(y.tolist(), heading[1].tolist(), strict=True)]
-    hypot = math.hypot
+    cos, sin = heading.tolist()
+    cx = [a + offset * c for a, c in zip(xs, cos, strict=True)]
+    cy = [b + offset * s for b, s in zip(ys, sin, strict=True)]
     closest = math.inf
     for k in range(1, len(cx)):
         xk, yk = cx[k], cy[k]
         for m in range(k):
-            d = hypot(cx[m] - xk, cy[m] - yk)
+            dx = cx[m] - xk
+            dy = cy[m] - yk
+            d = dx * dx + dy * dy
             if d < closest:
                 closest = d
     return closest
@@ -358,6 +362,8 @@ _ROUNDING_MARGIN = 1e-9
 #: than ``math.hypot`` and ``numpy.hypot`` can differ (a few 1e-17 m), so every pair the
 #: array path would look at is handed over.
 _PRECHECK_DISTANCE = constants.COLLISION_DISTANCE + 2.0 * _ROUNDING_MARGIN
+#: The pre-check on squared distances [m^2] (:func:`_closest_squared`).
+_PRECHECK_SQUARED = _PRECHECK_DISTANCE * _PRECHECK_DISTANCE
 
 
 class Arena:
@@ -555,7 +561,7 @@ class Arena:
         self._checked_poses = False
         poses = self._poses
         applied, exceeded, excess = _wheel_map(self._velocities)
-        theta = poses[2].copy()
+        theta = poses[2]  # read before row 2 is written (the new angles are a new array)
         heading = np.empty((2, theta.shape[0]))
         np.cos(theta, out=heading[0])
         np.sin(theta, out=heading[1])
@@ -575,7 +581,9 @@ class Arena:
                         self._errors[key] = self._errors.get(key, 0) + count
         self.last_violations = violations
         poses[:2] += (self.dt * applied[0]) * heading  # x += dt v cos, y += dt v sin
-        poses[2] = wrap_angle(theta + self.dt * applied[1])
+        # wrap_angle: atan2(sin, cos) of the new angles, written into row 2
+        turned = theta + self.dt * applied[1]
+        np.arctan2(np.sin(turned), np.cos(turned), out=poses[2])
         self._applied = applied
         self.iterations += 1
         if self._view is not None:

@@ -411,6 +411,31 @@ class UnicycleBarrier(_EngineFacade):
             np.clip(out[1], -self.max_angular_speed, self.max_angular_speed, out=out[1])
         return out
 
+    def trusted_call(
+        self, dxu: NDArray[np.float64], x: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """:meth:`__call__` without obstacles on a caller's own arrays, not re-validated.
+
+        A closed loop's fast path: ``dxu`` (2, N) and ``x`` (3, N) must be finite float64
+        arrays of one robot count (what :meth:`__call__` would accept as they are); the
+        answer is :meth:`__call__`'s to the last bit (the same operations after the checks).
+
+        Parameters
+        ----------
+        dxu : numpy.ndarray, shape (2, N)
+            Nominal commands ``(v [m/s], omega [rad/s])``.
+        x : numpy.ndarray, shape (3, N)
+            Poses ``(x [m], y [m], theta [rad])``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2, N)
+            Safe commands ``(v [m/s], omega [rad/s])``.
+        """
+        if not self._lean or type(self).__call__ is not UnicycleBarrier.__call__:
+            return self(dxu, x)  # (a subclass's own call is its to make)
+        return self._lean_arrays(dxu, x, time.perf_counter())
+
     def _lean_call(self, dxu: ArrayLike, x: ArrayLike, t0: float) -> NDArray[np.float64]:
         """:meth:`__call__` without obstacles, in fewer array operations.
 
@@ -420,6 +445,12 @@ class UnicycleBarrier(_EngineFacade):
         poses = as_finite_array(x, "x", 3)
         if u.shape[1] != poses.shape[1]:
             check_same_count(u, "dxu", poses, "x")  # raises, naming both
+        return self._lean_arrays(u, poses, t0)
+
+    def _lean_arrays(
+        self, u: NDArray[np.float64], poses: NDArray[np.float64], t0: float
+    ) -> NDArray[np.float64]:
+        """:meth:`_lean_call` after its checks: finite float64 arrays of one robot count."""
         d = self.projection_distance
         h = _heading(poses)
         nominal = h * u[0]  # (cos v, sin v) + (-sin d omega, cos d omega)

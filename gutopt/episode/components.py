@@ -66,8 +66,22 @@ def is_captured(config: EpisodeConfig, distances: NDArray[np.float64]) -> bool:
     """
     rule = config.capture_rule
     d = distances
+    limit = config.capture_distance
+    if d.ndim == 1 and 0 < d.size < _SMALL_SUM:
+        # Python floats: numpy sums fewer than 8 numbers in order, as Python does; "all"
+        # as every distance within (numpy's max is NaN where one is: not captured either)
+        values = d.tolist()
+        if rule == "all":
+            return all(v <= limit for v in values)
+        total = sum(values[1:], values[0])
+        return bool((total if rule == "sum" else total / len(values)) <= limit)
     value = d.max() if rule == "all" else d.sum() if rule == "sum" else d.mean()
-    return bool(value <= config.capture_distance)
+    return bool(value <= limit)
+
+
+#: Below this many distances :func:`is_captured` reduces in Python floats (numpy's pairwise
+#: summation is the plain sum in order below 8 numbers).
+_SMALL_SUM = 8
 
 
 def make_evader(config: EpisodeConfig) -> EvaderPolicy:

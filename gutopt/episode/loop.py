@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from gutopt._validation import check_instance, fail
+from gutopt._validation import all_finite, check_instance, fail
 from gutopt.arena import Arena
 from gutopt.control import PursuitCommand, PursuitController, Tracker, VelocityEstimator
 from gutopt.episode.components import (
@@ -256,7 +256,13 @@ class PursuitEpisode:
     def _filter(self, dxu: NDArray[np.float64]) -> NDArray[np.float64]:
         """Filter every robot's command through the barrier certificate together."""
         barrier = self.barrier
-        safe = barrier(dxu, self._poses)
+        # The loop's own arrays (poses finite, commands checked here): the barrier's fast
+        # path where it has one (the numbers of its call, tested), else the validating call.
+        trusted = getattr(barrier, "trusted_call", None)
+        if trusted is not None and all_finite(dxu):
+            safe = trusted(dxu, self._poses)
+        else:
+            safe = barrier(dxu, self._poses)
         # (``last_report.fallback_used``, without building the report where the barrier can)
         used = getattr(barrier, "last_fallback_used", None)
         if used is None:

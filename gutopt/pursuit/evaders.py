@@ -319,14 +319,60 @@ def _gaps(
     """:func:`angular_gaps` as lists: numpy's bearings, sorted and differenced in Python."""
     e = np.asarray(evader_position, dtype=float)
     p = np.asarray(pursuer_positions, dtype=float).reshape(2, -1)
-    rel = p - e[:, None]
-    near = np.hypot(rel[0], rel[1]) < sensing_range
-    b = sorted(np.arctan2(rel[1, near], rel[0, near]).tolist())
+    if p.shape[1] <= _SCALAR_GAPS and (
+        sensing_range == math.inf or _RANGE_LOW < sensing_range < _RANGE_HIGH
+    ):
+        b = sorted(_near_bearings(float(e[0]), float(e[1]), p, sensing_range))
+    else:
+        rel = p - e[:, None]
+        near = np.hypot(rel[0], rel[1]) < sensing_range
+        b = sorted(np.arctan2(rel[1, near], rel[0, near]).tolist())
     if not b:
         return b, []
     # np.diff(np.append(b, b[0] + 2 pi)): the same subtractions
     ends = [*b[1:], b[0] + 2.0 * np.pi]
     return b, [end - start for start, end in zip(b, ends, strict=True)]
+
+
+#: Up to this many pursuers :func:`_gaps` selects the near ones in Python floats.
+_SCALAR_GAPS = 24
+
+#: Relative margin of the squared-distance test of :func:`_near_bearings`: far more than
+#: ``dx^2 + dy^2`` and ``hypot(dx, dy)^2`` can differ (a few ulps), far less than anything
+#: else (squared distances this close to the range's square go to ``numpy.hypot``).
+_RANGE_MARGIN = 1e-9
+
+
+#: Ranges [m] whose square is a normal float with room: there the margin is relative.
+_RANGE_LOW, _RANGE_HIGH = 1e-140, 1e140
+
+
+def _near_bearings(
+    ex: float, ey: float, p: NDArray[np.float64], sensing_range: float
+) -> list[float]:
+    """``arctan2(dy, dx)`` of the pursuers with ``hypot(dx, dy) < sensing_range`` (in order).
+
+    ``dx = px - ex`` and ``dy = py - ey`` are numpy's differences (one subtraction each);
+    a pursuer is in range by ``dx^2 + dy^2`` where that is clearly inside or outside the
+    range's square (by a relative 1e-9), else by ``numpy.hypot`` itself, so the selection
+    is numpy's; the bearings are ``numpy.arctan2``'s.  ``sensing_range`` is ``inf`` or in
+    ``(_RANGE_LOW, _RANGE_HIGH)`` (its square a normal float).
+    """
+    xs, ys = p.tolist()
+    inner = outer = sensing_range * sensing_range
+    if math.isfinite(inner):
+        inner *= 1.0 - _RANGE_MARGIN
+        outer *= 1.0 + _RANGE_MARGIN
+    near_x, near_y = [], []
+    for px, py in zip(xs, ys, strict=True):
+        dx, dy = px - ex, py - ey
+        d = dx * dx + dy * dy
+        if d < inner or (d <= outer and bool(np.hypot(dx, dy) < sensing_range)):
+            near_x.append(dx)
+            near_y.append(dy)
+    if not near_x:
+        return []
+    return np.arctan2(near_y, near_x).tolist()
 
 
 def widest_gap_direction(
@@ -665,7 +711,8 @@ class ReactiveEvader:
         """
         if self._last_time is not None and time < self._last_time:
             _check_call(evader_pose, pursuer_poses, time, box, rng, self._last_time)
-        return self._velocity(np.array(evader_pose), np.array(pursuer_poses), time, box, rng)
+        # (no copies: the policy neither writes into nor keeps the arrays it is given)
+        return self._velocity(evader_pose, pursuer_poses, time, box, rng)
 
     def _velocity(
         self,

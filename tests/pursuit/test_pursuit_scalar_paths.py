@@ -252,3 +252,30 @@ def test_escape_direction_equals_the_numpy_form_bit_for_bit():
         p = e[:, None] + rng.normal(0.0, 0.5, (2, 5))
         fast = escape_direction(e, p, ARENA, 0.12, settings, 0.1, 0.3)
         assert fast.tobytes() == numpy_escape(e, p, ARENA, 0.12, settings).tobytes()
+
+
+@pytest.mark.parametrize("sensing_range", [1.0, 0.35, math.inf, 0.0, -1.0, math.nan, 1e-150])
+def test_gaps_select_the_pursuers_in_range_as_numpy_does_at_the_range_itself(sensing_range):
+    """Pursuers at the range to the last few ulps: the squared-distance test hands over."""
+    from gutopt.pursuit.evaders import angular_gaps
+
+    rng = np.random.default_rng(41)
+    r = sensing_range if math.isfinite(sensing_range) and sensing_range > 0 else 1.0
+    borderline = 0
+    for _ in range(600):
+        e = rng.uniform([-1.5, -0.9], [1.5, 0.9])
+        n = int(rng.integers(1, 8))
+        angles = rng.uniform(-np.pi, np.pi, n)
+        # radii at the range itself, a few ulps off it, 1e-10 off it, or anywhere
+        radii = r * rng.choice([1.0, 1.0 + 2e-16, 1.0 - 2e-16, 1.0 + 1e-10, 1.0 - 1e-10], n)
+        radii = np.where(rng.random(n) < 0.3, rng.uniform(0.0, 2.0 * r, n), radii)
+        p = e[:, None] + radii * np.vstack((np.cos(angles), np.sin(angles)))
+        if rng.random() < 0.1:
+            p[:, 0] = e  # a pursuer on the evader
+        rel = p - e[:, None]
+        borderline += int(np.any(np.abs(np.hypot(rel[0], rel[1]) - r) < 1e-15))
+        for fast, slow in zip(
+            angular_gaps(e, p, sensing_range), numpy_gaps(e, p, sensing_range), strict=True
+        ):
+            assert fast.dtype == slow.dtype and fast.tobytes() == slow.tobytes()
+    assert borderline  # distances within an ulp or two of the range were exercised
