@@ -411,9 +411,7 @@ class UnicycleBarrier(_EngineFacade):
             np.clip(out[1], -self.max_angular_speed, self.max_angular_speed, out=out[1])
         return out
 
-    def trusted_call(
-        self, dxu: NDArray[np.float64], x: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
+    def trusted_call(self, dxu: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
         """:meth:`__call__` without obstacles on a caller's own arrays, not re-validated.
 
         A closed loop's fast path: ``dxu`` (2, N) and ``x`` (3, N) must be finite float64

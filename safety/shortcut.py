@@ -205,6 +205,8 @@ class DenseShortcut:
         self._rhs_col = g[:p, n2]
         # Two nominal buffers [v_nom, 1], used in turn: the previous call's stays intact.
         self._bufs = [np.ones(width), np.ones(width)]
+        self._buf_views = [b[:-1].reshape(2, n) for b in self._bufs]  # v_nom as (2, N)
+        assert all(np.shares_memory(w, b) for w, b in zip(self._buf_views, self._bufs, strict=True))
         # The right sides written per call, z -> -h: pairs -gamma (|e|^2 - Ds^2)^3 and, with a
         # boundary, the wall rows max(c (p - hi)^3, -face) (upper side), max(c (lo - p)^3,
         # -face) (lower side), all from z by one offset, one cube, one gain and one max.
@@ -272,10 +274,11 @@ class DenseShortcut:
             self._reset(n, limits)
         if not self._g.shape[0]:  # no rows at all: the engine reports it as skipped
             return None
-        bufs = self._bufs
+        bufs, views = self._bufs, self._buf_views
         v = bufs[0]
+        views[0][...] = scaled  # v[:-1] as (2, N)
         bufs.reverse()  # v stays intact until the call after next
-        v[:-1].reshape(2, n)[...] = scaled
+        views.reverse()
         self._shift = None if scaled is nominal else (scaled - nominal).reshape(-1)
         z = self._z
         if z.size:

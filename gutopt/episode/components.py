@@ -33,6 +33,7 @@ from gutopt.pursuit.evaders import AUTHORS_WAYPOINT_SETTINGS
 __all__ = [
     "EVADER_PROJECTION_DISTANCE",
     "evader_unicycle_command",
+    "evader_unicycle_floats",
     "is_captured",
     "make_controller",
     "make_evader",
@@ -53,9 +54,17 @@ def evader_unicycle_command(
     ``projection_distance`` [m] ahead of a robot at heading ``theta`` [rad] with ``velocity``
     (2,) [m/s]; the same operations in scalar arithmetic, so the same numbers (tested).
     """
+    v, omega = evader_unicycle_floats(velocity, theta, projection_distance)
+    return np.array(((v,), (omega,)))
+
+
+def evader_unicycle_floats(
+    velocity: NDArray[np.float64], theta: float, projection_distance: float
+) -> tuple[float, float]:
+    """:func:`evader_unicycle_command`'s two numbers ``(v [m/s], omega [rad/s])`` as floats."""
     c, s = math.cos(theta), math.sin(theta)
     vx, vy = float(velocity[0]), float(velocity[1])
-    return np.array(((c * vx + s * vy,), ((c * vy - s * vx) / projection_distance,)))
+    return c * vx + s * vy, (c * vy - s * vx) / projection_distance
 
 
 def is_captured(config: EpisodeConfig, distances: NDArray[np.float64]) -> bool:

@@ -16,7 +16,7 @@ from gutopt.arena import Arena
 from gutopt.control import PursuitCommand, PursuitController, Tracker, VelocityEstimator
 from gutopt.episode.components import (
     EVADER_PROJECTION_DISTANCE,
-    evader_unicycle_command,
+    evader_unicycle_floats,
     is_captured,
 )
 from gutopt.episode.config import EpisodeConfig
@@ -200,10 +200,18 @@ class PursuitEpisode:
         if self.done:
             return True
         clock = self._clock
-        dxu_evader = self._evader_command()
+        v, omega = self._evader_command()
+        n = self.config.n_pursuers
+        if getattr(pursuer_commands, "shape", None) == (2, n):
+            # every robot's command, the evader's last: np.hstack's value, without its calls
+            dxu = np.empty((2, n + 1))
+            dxu[:, :n] = pursuer_commands
+            dxu[0, n] = v
+            dxu[1, n] = omega
+        else:  # (the validating path names a wrong shape)
+            dxu = np.concatenate((pursuer_commands, np.array(((v,), (omega,)))), axis=1)
         clock.lap("other")
-        # (np.hstack's value on these (2, n) and (2, 1) arrays, without its wrapper)
-        dxu = self._filter(np.concatenate((pursuer_commands, dxu_evader), axis=1))
+        dxu = self._filter(dxu)
         clock.lap("safety")
         self._advance(dxu)
         clock.lap("arena")
@@ -239,8 +247,8 @@ class PursuitEpisode:
         self._clock.resume()
         self._tracking_failures += failures
 
-    def _evader_command(self) -> NDArray[np.float64]:
-        """Return the evader policy's velocity as a unicycle command (2 x 1); log mode changes."""
+    def _evader_command(self) -> tuple[float, float]:
+        """Return the evader policy's velocity as a unicycle command ``(v, omega)``; log modes."""
         n, poses = self.config.n_pursuers, self._poses
         # The loop's own finite arrays: the policy's trusted fast path where it has one
         # (the numbers of ``velocity``, tested), else the validating call.
@@ -251,7 +259,7 @@ class PursuitEpisode:
         if not self._modes or self._modes[-1][1] != mode:
             self._modes.append((self.arena.time, mode))
         # si_to_uni(velocity.reshape(2, 1), poses[:, n : n + 1], EVADER_PROJECTION_DISTANCE)
-        return evader_unicycle_command(velocity, float(poses[2, n]), EVADER_PROJECTION_DISTANCE)
+        return evader_unicycle_floats(velocity, float(poses[2, n]), EVADER_PROJECTION_DISTANCE)
 
     def _filter(self, dxu: NDArray[np.float64]) -> NDArray[np.float64]:
         """Filter every robot's command through the barrier certificate together."""
