@@ -556,15 +556,24 @@ class Arena:
         RuntimeError
             If ``get_poses`` was not called since the previous step.
         """
+        return self._step(None)
+
+    def _step(self, heading: NDArray[np.float64] | None) -> StepViolations:
+        """:meth:`step`, with the poses' ``(cos theta, sin theta)`` (2, N) if the caller has them.
+
+        ``heading`` must be ``numpy.cos`` and ``numpy.sin`` of the current headings (e.g. of
+        the poses :meth:`get_poses` returned), as this method computes them when None.
+        """
         if not self._checked_poses:
             raise RuntimeError("call get_poses() before each step(), as on the Robotarium")
         self._checked_poses = False
         poses = self._poses
         applied, exceeded, excess = _wheel_map(self._velocities)
         theta = poses[2]  # read before row 2 is written (the new angles are a new array)
-        heading = np.empty((2, theta.shape[0]))
-        np.cos(theta, out=heading[0])
-        np.sin(theta, out=heading[1])
+        if heading is None:
+            heading = np.empty((2, theta.shape[0]))
+            np.cos(theta, out=heading[0])
+            np.sin(theta, out=heading[1])
         if self.initializing:
             violations = StepViolations.none()
         else:

@@ -411,7 +411,12 @@ class UnicycleBarrier(_EngineFacade):
             np.clip(out[1], -self.max_angular_speed, self.max_angular_speed, out=out[1])
         return out
 
-    def trusted_call(self, dxu: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+    def trusted_call(
+        self,
+        dxu: NDArray[np.float64],
+        x: NDArray[np.float64],
+        heading: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
         """:meth:`__call__` without obstacles on a caller's own arrays, not re-validated.
 
         A closed loop's fast path: ``dxu`` (2, N) and ``x`` (3, N) must be finite float64
@@ -424,6 +429,9 @@ class UnicycleBarrier(_EngineFacade):
             Nominal commands ``(v [m/s], omega [rad/s])``.
         x : numpy.ndarray, shape (3, N)
             Poses ``(x [m], y [m], theta [rad])``.
+        heading : numpy.ndarray, shape (2, N), or None
+            ``(numpy.cos(x[2]), numpy.sin(x[2]))`` if the caller has computed them (read,
+            not kept); None: computed here.
 
         Returns
         -------
@@ -432,7 +440,7 @@ class UnicycleBarrier(_EngineFacade):
         """
         if not self._lean or type(self).__call__ is not UnicycleBarrier.__call__:
             return self(dxu, x)  # (a subclass's own call is its to make)
-        return self._lean_arrays(dxu, x, time.perf_counter())
+        return self._lean_arrays(dxu, x, time.perf_counter(), heading)
 
     def _lean_call(self, dxu: ArrayLike, x: ArrayLike, t0: float) -> NDArray[np.float64]:
         """:meth:`__call__` without obstacles, in fewer array operations.
@@ -446,11 +454,15 @@ class UnicycleBarrier(_EngineFacade):
         return self._lean_arrays(u, poses, t0)
 
     def _lean_arrays(
-        self, u: NDArray[np.float64], poses: NDArray[np.float64], t0: float
+        self,
+        u: NDArray[np.float64],
+        poses: NDArray[np.float64],
+        t0: float,
+        heading: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """:meth:`_lean_call` after its checks: finite float64 arrays of one robot count."""
         d = self.projection_distance
-        h = _heading(poses)
+        h = _heading(poses) if heading is None else heading
         nominal = h * u[0]  # (cos v, sin v) + (-sin d omega, cos d omega)
         nominal += h[::-1] * (u[1] * self._rot)
         points = h * d

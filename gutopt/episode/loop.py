@@ -48,6 +48,14 @@ def _check_protocol(part: object, name: str, protocol: tuple[str, tuple[str, ...
         fail(name, f"a {kind} ({', '.join(members)})", part, shown=f"one without {missing}")
 
 
+def _headings(poses: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(numpy.cos(theta), numpy.sin(theta))`` (2, N) of the poses (3, N)."""
+    heading = np.empty((2, poses.shape[1]))
+    np.cos(poses[2], out=heading[0])
+    np.sin(poses[2], out=heading[1])
+    return heading
+
+
 def _scenario(config: EpisodeConfig, rng: np.random.Generator) -> Scenario:
     if config.initial_poses == "paper":
         return default_scenario(config.n_pursuers)
@@ -124,6 +132,7 @@ class PursuitEpisode:
         self._pursuer_limits = np.full(n, config.pursuer_speed)
         self._estimator = VelocityEstimator(config.velocity_time_constant, self.arena.dt)
         self._poses = self.arena.get_poses()
+        self._heading = _headings(self._poses)  # (the barrier's and the arena's, once a step)
         self._estimator.update(self._poses[:2, n])
         self._meter = EnergyMeter(self._poses, self.arena.dt)
         self._min_distance = pairwise_min_distance(self._poses[:2])
@@ -268,7 +277,7 @@ class PursuitEpisode:
         # path where it has one (the numbers of its call, tested), else the validating call.
         trusted = getattr(barrier, "trusted_call", None)
         if trusted is not None and all_finite(dxu):
-            safe = trusted(dxu, self._poses)
+            safe = trusted(dxu, self._poses, self._heading)
         else:
             safe = barrier(dxu, self._poses)
         # (``last_report.fallback_used``, without building the report where the barrier can)
@@ -279,10 +288,12 @@ class PursuitEpisode:
         return safe
 
     def _advance(self, dxu: NDArray[np.float64]) -> None:
-        """Command the arena, step it and read the new poses."""
-        self.arena.set_all_velocities(dxu)
-        self.arena.step()
-        self._poses = self.arena.get_poses()
+        """Command the arena, step it and read the new poses (and their headings)."""
+        arena = self.arena
+        arena.set_all_velocities(dxu)
+        arena._step(self._heading)  # the headings of the poses it steps from (computed once)
+        self._poses = poses = arena.get_poses()
+        self._heading = _headings(poses)
 
     def _measure(self) -> bool:
         """Update the metrics and the velocity estimate; return whether the episode is over."""

@@ -661,7 +661,8 @@ class ReactiveEvader:
         if s.goal is not None:
             self._goal = box.clip(np.array(s.goal))
             return self._goal
-        if self._goal is None or math.dist(e, self._goal) <= s.goal_radius:
+        # (math.dist of the floats: its value on the arrays, without numpy's scalars)
+        if self._goal is None or math.dist(e.tolist(), self._goal.tolist()) <= s.goal_radius:
             region = shrunk(box, min(s.goal_margin, 0.49 * min(box.width, box.height)))
             self._goal = np.array(
                 [rng.uniform(region.xmin, region.xmax), rng.uniform(region.ymin, region.ymax)]

@@ -265,3 +265,24 @@ def test_validate_counts_equal_the_elementwise_rules_near_the_collision_distance
         assert rps[:2] == (rps_pairs, int(outside.any()))
         counted += own_pairs > 0
     assert counted
+
+
+def test_a_step_from_the_callers_headings_equals_a_step():
+    """``Arena._step(heading)`` (the loop's headings, computed once) is ``step()`` bit for bit."""
+    rng = np.random.default_rng(13)
+    poses = random_initial_poses(6, rng)
+    slow = Arena(6, initial_conditions=poses, skip_initialization=True)
+    fast = Arena(6, initial_conditions=poses, skip_initialization=True)
+    for k in range(300):
+        a, b = slow.get_poses(), fast.get_poses()
+        assert a.tobytes() == b.tobytes()
+        heading = np.vstack((np.cos(b[2]), np.sin(b[2])))
+        dxu = np.vstack((rng.uniform(-0.25, 0.25, 6), rng.uniform(-6.0, 6.0, 6)))
+        if k % 40 == 0:  # robots driven into each other and out of the arena: counts too
+            dxu[0] = 0.2
+        slow.set_all_velocities(dxu)
+        fast.set_all_velocities(dxu)
+        assert slow.step() == fast._step(heading)
+        assert slow.applied_velocities.tobytes() == fast.applied_velocities.tobytes()
+    assert slow.report() == fast.report() and slow.errors == fast.errors
+    assert slow.report().actuator_violations  # the wheel limits were exceeded, and counted

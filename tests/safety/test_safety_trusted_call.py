@@ -65,3 +65,14 @@ def test_trusted_call_leaves_a_subclass_call_to_the_subclass():
     )
     dxu, poses = next(_walk(4))
     assert scaled.trusted_call(dxu, poses).tobytes() == (0.5 * plain(dxu, poses)).tobytes()
+
+
+def test_trusted_call_with_the_callers_headings_equals_the_call():
+    slow, fast = _barrier(True), _barrier(True)
+    for dxu, poses in _walk(5, steps=120):
+        heading = np.vstack((np.cos(poses[2]), np.sin(poses[2])))
+        before = heading.copy()
+        a = slow(dxu, poses)
+        b = fast.trusted_call(dxu, poses, heading)
+        assert a.tobytes() == b.tobytes()
+        assert heading.tobytes() == before.tobytes()  # read, not written
