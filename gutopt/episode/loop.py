@@ -211,13 +211,17 @@ class PursuitEpisode:
         clock = self._clock
         v, omega = self._evader_command()
         n = self.config.n_pursuers
-        if getattr(pursuer_commands, "shape", None) == (2, n):
+        if (
+            isinstance(pursuer_commands, np.ndarray)
+            and pursuer_commands.dtype == np.float64
+            and pursuer_commands.shape == (2, n)
+        ):
             # every robot's command, the evader's last: np.hstack's value, without its calls
             dxu = np.empty((2, n + 1))
             dxu[:, :n] = pursuer_commands
             dxu[0, n] = v
             dxu[1, n] = omega
-        else:  # (the validating path names a wrong shape)
+        else:  # (other input as before: np.hstack's promotion, the barrier's checks)
             dxu = np.concatenate((pursuer_commands, np.array(((v,), (omega,)))), axis=1)
         clock.lap("other")
         dxu = self._filter(dxu)
