@@ -269,8 +269,10 @@ class PursuitEpisode:
         call = self.evader.velocity if fast is None else fast
         velocity = call(poses[:, n], poses[:, :n], self.arena.time, self.arena.box, self._rng)
         mode = self.evader.mode
-        if not self._modes or self._modes[-1][1] != mode:
-            self._modes.append((self.arena.time, mode))
+        modes = self._modes
+        # (the policies hand out the same mode objects: identity first, equality decides)
+        if not modes or (modes[-1][1] is not mode and modes[-1][1] != mode):
+            modes.append((self.arena.time, mode))
         # si_to_uni(velocity.reshape(2, 1), poses[:, n : n + 1], EVADER_PROJECTION_DISTANCE)
         return evader_unicycle_floats(velocity, float(poses[2, n]), EVADER_PROJECTION_DISTANCE)
 
