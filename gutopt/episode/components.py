@@ -33,6 +33,7 @@ from gutopt.pursuit.evaders import AUTHORS_WAYPOINT_SETTINGS
 __all__ = [
     "EVADER_PROJECTION_DISTANCE",
     "evader_unicycle_command",
+    "evader_unicycle_floats",
     "is_captured",
     "make_controller",
     "make_evader",
@@ -53,9 +54,17 @@ def evader_unicycle_command(
     ``projection_distance`` [m] ahead of a robot at heading ``theta`` [rad] with ``velocity``
     (2,) [m/s]; the same operations in scalar arithmetic, so the same numbers (tested).
     """
+    v, omega = evader_unicycle_floats(velocity, theta, projection_distance)
+    return np.array(((v,), (omega,)))
+
+
+def evader_unicycle_floats(
+    velocity: NDArray[np.float64], theta: float, projection_distance: float
+) -> tuple[float, float]:
+    """:func:`evader_unicycle_command`'s two numbers ``(v [m/s], omega [rad/s])`` as floats."""
     c, s = math.cos(theta), math.sin(theta)
     vx, vy = float(velocity[0]), float(velocity[1])
-    return np.array(((c * vx + s * vy,), ((c * vy - s * vx) / projection_distance,)))
+    return c * vx + s * vy, (c * vy - s * vx) / projection_distance
 
 
 def is_captured(config: EpisodeConfig, distances: NDArray[np.float64]) -> bool:
@@ -66,8 +75,22 @@ def is_captured(config: EpisodeConfig, distances: NDArray[np.float64]) -> bool:
     """
     rule = config.capture_rule
     d = distances
+    limit = config.capture_distance
+    if d.ndim == 1 and 0 < d.size < _SMALL_SUM:
+        # Python floats: numpy sums fewer than 8 numbers in order, as Python does; "all"
+        # as every distance within (numpy's max is NaN where one is: not captured either)
+        values = d.tolist()
+        if rule == "all":
+            return all(v <= limit for v in values)
+        total = sum(values[1:], values[0])
+        return bool((total if rule == "sum" else total / len(values)) <= limit)
     value = d.max() if rule == "all" else d.sum() if rule == "sum" else d.mean()
-    return bool(value <= config.capture_distance)
+    return bool(value <= limit)
+
+
+#: Below this many distances :func:`is_captured` reduces in Python floats (numpy's pairwise
+#: summation is the plain sum in order below 8 numbers).
+_SMALL_SUM = 8
 
 
 def make_evader(config: EpisodeConfig) -> EvaderPolicy:

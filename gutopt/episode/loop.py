@@ -11,12 +11,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from gutopt._validation import check_instance, fail
+from gutopt._validation import all_finite, check_instance, fail
 from gutopt.arena import Arena
 from gutopt.control import PursuitCommand, PursuitController, Tracker, VelocityEstimator
 from gutopt.episode.components import (
     EVADER_PROJECTION_DISTANCE,
-    evader_unicycle_command,
+    evader_unicycle_floats,
     is_captured,
 )
 from gutopt.episode.config import EpisodeConfig
@@ -46,6 +46,14 @@ def _check_protocol(part: object, name: str, protocol: tuple[str, tuple[str, ...
     missing = [m for m in members if not hasattr(part, m)]
     if missing:
         fail(name, f"a {kind} ({', '.join(members)})", part, shown=f"one without {missing}")
+
+
+def _headings(poses: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(numpy.cos(theta), numpy.sin(theta))`` (2, N) of the poses (3, N)."""
+    heading = np.empty((2, poses.shape[1]))
+    np.cos(poses[2], out=heading[0])
+    np.sin(poses[2], out=heading[1])
+    return heading
 
 
 def _scenario(config: EpisodeConfig, rng: np.random.Generator) -> Scenario:
@@ -124,6 +132,7 @@ class PursuitEpisode:
         self._pursuer_limits = np.full(n, config.pursuer_speed)
         self._estimator = VelocityEstimator(config.velocity_time_constant, self.arena.dt)
         self._poses = self.arena.get_poses()
+        self._heading = _headings(self._poses)  # (the barrier's and the arena's, once a step)
         self._estimator.update(self._poses[:2, n])
         self._meter = EnergyMeter(self._poses, self.arena.dt)
         self._min_distance = pairwise_min_distance(self._poses[:2])
@@ -200,10 +209,22 @@ class PursuitEpisode:
         if self.done:
             return True
         clock = self._clock
-        dxu_evader = self._evader_command()
+        v, omega = self._evader_command()
+        n = self.config.n_pursuers
+        if (
+            isinstance(pursuer_commands, np.ndarray)
+            and pursuer_commands.dtype == np.float64
+            and pursuer_commands.shape == (2, n)
+        ):
+            # every robot's command, the evader's last: np.hstack's value, without its calls
+            dxu = np.empty((2, n + 1))
+            dxu[:, :n] = pursuer_commands
+            dxu[0, n] = v
+            dxu[1, n] = omega
+        else:  # (other input as before: np.hstack's promotion, the barrier's checks)
+            dxu = np.concatenate((pursuer_commands, np.array(((v,), (omega,)))), axis=1)
         clock.lap("other")
-        # (np.hstack's value on these (2, n) and (2, 1) arrays, without its wrapper)
-        dxu = self._filter(np.concatenate((pursuer_commands, dxu_evader), axis=1))
+        dxu = self._filter(dxu)
         clock.lap("safety")
         self._advance(dxu)
         clock.lap("arena")
@@ -239,8 +260,8 @@ class PursuitEpisode:
         self._clock.resume()
         self._tracking_failures += failures
 
-    def _evader_command(self) -> NDArray[np.float64]:
-        """Return the evader policy's velocity as a unicycle command (2 x 1); log mode changes."""
+    def _evader_command(self) -> tuple[float, float]:
+        """Return the evader policy's velocity as a unicycle command ``(v, omega)``; log modes."""
         n, poses = self.config.n_pursuers, self._poses
         # The loop's own finite arrays: the policy's trusted fast path where it has one
         # (the numbers of ``velocity``, tested), else the validating call.
@@ -248,15 +269,23 @@ class PursuitEpisode:
         call = self.evader.velocity if fast is None else fast
         velocity = call(poses[:, n], poses[:, :n], self.arena.time, self.arena.box, self._rng)
         mode = self.evader.mode
-        if not self._modes or self._modes[-1][1] != mode:
-            self._modes.append((self.arena.time, mode))
+        modes = self._modes
+        # (the policies hand out the same mode objects: identity first, equality decides)
+        if not modes or (modes[-1][1] is not mode and modes[-1][1] != mode):
+            modes.append((self.arena.time, mode))
         # si_to_uni(velocity.reshape(2, 1), poses[:, n : n + 1], EVADER_PROJECTION_DISTANCE)
-        return evader_unicycle_command(velocity, float(poses[2, n]), EVADER_PROJECTION_DISTANCE)
+        return evader_unicycle_floats(velocity, float(poses[2, n]), EVADER_PROJECTION_DISTANCE)
 
     def _filter(self, dxu: NDArray[np.float64]) -> NDArray[np.float64]:
         """Filter every robot's command through the barrier certificate together."""
         barrier = self.barrier
-        safe = barrier(dxu, self._poses)
+        # The loop's own arrays (poses finite, commands checked here): the barrier's fast
+        # path where it has one (the numbers of its call, tested), else the validating call.
+        trusted = getattr(barrier, "trusted_call", None)
+        if trusted is not None and all_finite(dxu):
+            safe = trusted(dxu, self._poses, self._heading)
+        else:
+            safe = barrier(dxu, self._poses)
         # (``last_report.fallback_used``, without building the report where the barrier can)
         used = getattr(barrier, "last_fallback_used", None)
         if used is None:
@@ -265,10 +294,12 @@ class PursuitEpisode:
         return safe
 
     def _advance(self, dxu: NDArray[np.float64]) -> None:
-        """Command the arena, step it and read the new poses."""
-        self.arena.set_all_velocities(dxu)
-        self.arena.step()
-        self._poses = self.arena.get_poses()
+        """Command the arena, step it and read the new poses (and their headings)."""
+        arena = self.arena
+        arena.set_all_velocities(dxu)
+        arena._step(self._heading)  # the headings of the poses it steps from (computed once)
+        self._poses = poses = arena.get_poses()
+        self._heading = _headings(poses)
 
     def _measure(self) -> bool:
         """Update the metrics and the velocity estimate; return whether the episode is over."""
