@@ -5,8 +5,9 @@ from __future__ import annotations
 import contextlib
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from experiments.backends import Backend, LocalBackend
 from experiments.figures import (
@@ -28,7 +29,14 @@ from experiments.trajectories import (
 from experiments.worker import RecordedEpisode, run_recorded
 from gutopt.episode import EpisodeConfig
 
-__all__ = ["FIGURES_DIR", "FigureReport", "trajectory_configs", "write_figures"]
+__all__ = [
+    "FIGURES_DIR",
+    "FigureJob",
+    "FigureReport",
+    "draw_figure",
+    "trajectory_configs",
+    "write_figures",
+]
 
 #: Sub-directory of a results directory holding the figures.
 FIGURES_DIR = "figures"
@@ -75,6 +83,43 @@ def _mismatch(row: dict[str, str], result: RecordedEpisode) -> str | None:
     )
 
 
+@dataclass(frozen=True, eq=False)
+class FigureJob:
+    """One figure to draw and save (a task of :func:`draw_figure`, picklable).
+
+    Attributes
+    ----------
+    kind : str
+        ``"performance"`` (``data``: the summary, ``n``: the team size), ``"capture_rate"``
+        (``data``: the summary) or ``"trajectories"`` (``data``: the recorded episodes).
+    stem : pathlib.Path
+        Path without the extension.
+    formats : tuple of str
+        File formats (matplotlib names).
+    data : object
+        What the figure is drawn from.
+    n : int
+        Team size of a performance figure.
+    """
+
+    kind: str
+    stem: Path
+    formats: tuple[str, ...]
+    data: Any = field(repr=False)
+    n: int = 0
+
+
+def draw_figure(job: FigureJob) -> list[Path]:
+    """Draw ``job``'s figure and save it in every format; return the paths."""
+    if job.kind == "performance":
+        figure = performance_figure(job.data, job.n)
+    elif job.kind == "capture_rate":
+        figure = capture_rate_figure(job.data)
+    else:
+        figure = trajectory_figure(job.data)
+    return save_figure(figure, job.stem, job.formats)
+
+
 def write_figures(
     directory: str | os.PathLike[str],
     *,
@@ -97,7 +142,8 @@ def write_figures(
     trajectory_ratio : float, optional
         Speed ratio of those episodes; default 1.05 if present, else the smallest ratio.
     backend : Backend, optional
-        Where to re-run those not stored (default: the calling process).
+        Where to re-run those not stored and to draw the figures, one figure per task
+        (default: the calling process). The files are the same either way.
     formats : sequence of str
         File formats (matplotlib names).
 
@@ -109,10 +155,12 @@ def write_figures(
     rows = load_results(out)
     summary = summarize(rows)
     target = out / FIGURES_DIR
-    paths: list[Path] = []
-    for n in summary.team_sizes:
-        paths += save_figure(performance_figure(summary, n), target / f"performance_{n}v1", formats)
-    paths += save_figure(capture_rate_figure(summary), target / "capture_rate", formats)
+    formats = tuple(formats)
+    figures = [
+        FigureJob("performance", target / f"performance_{n}v1", formats, summary, n)
+        for n in summary.team_sizes
+    ]
+    figures.append(FigureJob("capture_rate", target / "capture_rate", formats, summary))
     mismatches: list[str] = []
     if trajectories and rows:
         ratios = summary.speed_ratios
@@ -145,7 +193,11 @@ def write_figures(
             mismatches += [
                 m for (row, _), r in zip(group, recorded, strict=True) if (m := _mismatch(row, r))
             ]
-            paths += save_figure(
-                trajectory_figure(recorded), target / f"trajectories_{n}v1", formats
+            figures.append(
+                FigureJob("trajectories", target / f"trajectories_{n}v1", formats, recorded)
             )
+    # one figure per task: drawing is most of the time, and the sweep's workers are idle now
+    drawer = backend if backend is not None else LocalBackend(1)
+    drawn = {id(job): written for job, written in drawer.map_unordered(draw_figure, figures)}
+    paths = [path for job in figures for path in drawn[id(job)]]
     return FigureReport(paths=tuple(paths), mismatches=tuple(mismatches))

@@ -222,3 +222,23 @@ def test_resume_with_other_settings_is_refused(tmp_path, reference_dir, capsys):
     assert (target / "results.csv").read_bytes() == before
     assert main(["report", str(target)]) == 0
     assert "Settings: max_steps = 150" in capsys.readouterr().out
+
+
+def test_figures_drawn_by_worker_processes_are_the_in_process_ones(tmp_path, reference_dir):
+    from experiments.artifacts import write_figures
+
+    alone, pooled = tmp_path / "alone", tmp_path / "pooled"
+    shutil.copytree(reference_dir, alone)
+    shutil.copytree(reference_dir, pooled)
+    first = write_figures(alone)
+    with LocalBackend(2) as backend:  # one figure per task, in two worker processes
+        second = write_figures(pooled, backend=backend)
+    assert [p.relative_to(alone) for p in first.paths] == [
+        p.relative_to(pooled) for p in second.paths
+    ]
+    assert len(first.paths) == 10 and first.mismatches == second.mismatches == ()
+    for a, b in zip(first.paths, second.paths, strict=True):
+        if a.suffix == ".png":  # PNGs are byte for byte (PDFs carry a creation date)
+            assert a.read_bytes() == b.read_bytes(), a.name
+        else:
+            assert b.read_bytes().startswith(b"%PDF")
