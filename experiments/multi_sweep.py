@@ -22,7 +22,13 @@ import numpy as np
 
 import gutopt
 from experiments.backends import Backend, LocalBackend
-from experiments.runner import ResultsExistError, RunSummary, pending_specs, settings_diff
+from experiments.runner import (
+    ResultsExistError,
+    RunSummary,
+    check_layout,
+    pending_specs,
+    settings_diff,
+)
 from experiments.store import RESULTS_FILE, ResultsError, ResultStore, results_lock, write_atomic
 from experiments.sweep import LEGACY_FIELDS, RATIO_RESOLUTION, config_hash, in_layout
 from experiments.worker import Row, cached_tracker
@@ -276,6 +282,14 @@ def run_multi_spec(spec: MultiSpec) -> Row:
     return result_row(spec, run_multi_episode(spec.config, tracker=tracker))
 
 
+def _probe_row(spec: MultiSpec) -> Row:
+    """Return the row of a one-step, proportional-tracker run of ``spec`` (its columns)."""
+    from gutopt.multi.episode import run_multi_episode
+
+    probe = replace(spec.config, max_steps=1, tracking="proportional", record_trajectory=False)
+    return result_row(replace(spec, config=probe), run_multi_episode(probe))
+
+
 def run_multi_recorded(config: MultiConfig) -> MultiResult:
     """Run one episode with its trajectory recorded (figures, animations)."""
     from gutopt.multi.episode import run_multi_episode
@@ -353,6 +367,8 @@ def run_multi_sweep(
         _check_store(store, sweep)
         specs = sweep.specs()
         todo = pending_specs(specs, store)  # type: ignore[arg-type]
+        if len(store) and todo:  # refuse another build's header before any episode runs
+            check_layout(store, _probe_row(todo[0]))
         meta = {"gutopt_version": gutopt.__version__, "multi": sweep.as_dict()}
         write_atomic(out / SWEEP_FILE, json.dumps(meta, indent=2) + "\n")
         own = backend is None

@@ -17,7 +17,7 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Collection, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import gutopt
@@ -41,7 +41,15 @@ from experiments.sweep import (
     trial_seed,
 )
 from experiments.trajectories import save_trajectory
-from experiments.worker import BATCH_SIZE, RecordedEpisode, SweepTask, batches, run_task
+from experiments.worker import (
+    BATCH_SIZE,
+    RecordedEpisode,
+    SweepTask,
+    batches,
+    result_row,
+    run_task,
+)
+from gutopt.episode import run_episode
 
 __all__ = ["SWEEP_FILE", "ResultsExistError", "RunSummary", "pending_specs", "run_sweep"]
 
@@ -136,6 +144,32 @@ def _check_seeds(store: ResultStore, sweep: SweepConfig) -> None:
                 "gives it another); resume with the --seed of the first run or use another "
                 "--out directory"
             )
+
+
+def _check_layout(store: ResultStore, spec: EpisodeSpec) -> None:
+    """Refuse a file whose header this build's rows would not fit, before any episode runs.
+
+    The columns of this build's row for ``spec`` come from a one-step probe of its
+    configuration with the proportional tracker (the same columns, no solver to build).
+    """
+    probe = replace(spec.config, max_steps=1, tracking="proportional", record_trajectory=False)
+    check_layout(store, result_row(replace(spec, config=probe), run_episode(probe)))
+
+
+def check_layout(store: ResultStore, row: dict[str, object]) -> None:
+    """Raise :class:`ResultsExistError` unless ``row`` fits ``store``'s header.
+
+    :func:`~experiments.sweep.in_layout` fits a legacy column first, as the appends do.
+    """
+    row = in_layout(row, store.columns)
+    if list(row) != store.columns:
+        columns = store.columns or []
+        missing = sorted(set(columns) - set(row))
+        extra = sorted(set(row) - set(columns))
+        raise ResultsExistError(
+            f"{store.path} has the columns of another gutopt build (this one's rows would "
+            f"miss {missing} and add {extra}); resume into a new --out directory instead"
+        )
 
 
 def _check_versions(store: ResultStore) -> None:
@@ -246,6 +280,8 @@ def _run_locked(
         _check_seeds(store, sweep)
     specs = sweep.specs()
     todo = pending_specs(specs, store)
+    if len(store) and todo:
+        _check_layout(store, todo[0])
     meta = {"gutopt_version": gutopt.__version__, "sweep": sweep.as_dict()}
     write_atomic(out / SWEEP_FILE, json.dumps(meta, indent=2) + "\n")
     emit = log if log is not None else (lambda line: tqdm.write(line, file=sys.stderr))

@@ -224,6 +224,34 @@ def test_resume_with_other_settings_is_refused(tmp_path, reference_dir, capsys):
     assert "Settings: max_steps = 150" in capsys.readouterr().out
 
 
+def test_resume_onto_another_builds_columns_is_refused_before_any_episode(
+    tmp_path, reference_dir, capsys, monkeypatch
+):
+    import experiments.runner as runner
+
+    target = tmp_path / "copy"
+    shutil.copytree(reference_dir, target)
+    path = target / "results.csv"
+    with path.open(newline="") as handle:  # a build whose rows lacked one metric column
+        rows = list(csv.reader(handle))
+    drop = rows[0].index("evader_mode_changes")
+    with path.open("w", newline="") as handle:
+        csv.writer(handle, lineterminator="\n").writerows(
+            [r[:drop] + r[drop + 1 :] for r in rows[:2]]  # its first episode only
+        )
+    before = path.read_bytes()
+
+    def never(task):
+        raise AssertionError("an episode ran before the layout was checked")
+
+    monkeypatch.setattr(runner, "run_task", never)
+    argv = [*TINY_ARGS, "--out", str(target), "--resume", "--no-figures", "--jobs", "1"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "columns of another gutopt build" in err and "'evader_mode_changes'" in err
+    assert "Traceback" not in err and path.read_bytes() == before
+
+
 def test_figures_drawn_by_worker_processes_are_the_in_process_ones(tmp_path, reference_dir):
     from experiments.artifacts import write_figures
 

@@ -168,3 +168,29 @@ def test_paired_comparisons_pair_by_team_ratio_and_trial():
     assert c.mean_difference == pytest.approx(-1.4)
     diffs = [a - b for a, b in zip(gut, pp, strict=True)]
     assert c.p_value == pytest.approx(stats.wilcoxon(diffs).pvalue)
+
+
+def test_resume_onto_another_builds_columns_is_refused_before_any_episode(tmp_path, monkeypatch):
+    import csv
+
+    import experiments.multi_sweep as multi_sweep
+
+    with LocalBackend(1) as backend:
+        run_multi_sweep(TINY, tmp_path, backend=backend, progress=False)
+        path = tmp_path / RESULTS_FILE
+        with path.open(newline="") as handle:  # a build whose rows lacked one column
+            rows = list(csv.reader(handle))
+        drop = rows[0].index("tracking_failures")
+        with path.open("w", newline="") as handle:
+            csv.writer(handle, lineterminator="\n").writerows(
+                [r[:drop] + r[drop + 1 :] for r in rows[:2]]
+            )
+        before = path.read_bytes()
+
+        def never(spec):
+            raise AssertionError("an episode ran before the layout was checked")
+
+        monkeypatch.setattr(multi_sweep, "run_multi_spec", never)
+        with pytest.raises(ResultsExistError, match="columns of another gutopt build"):
+            run_multi_sweep(TINY, tmp_path, backend=backend, resume=True, progress=False)
+    assert path.read_bytes() == before
