@@ -30,7 +30,7 @@ from experiments.runner import (
     settings_diff,
 )
 from experiments.store import RESULTS_FILE, ResultsError, ResultStore, results_lock, write_atomic
-from experiments.sweep import LEGACY_FIELDS, RATIO_RESOLUTION, config_hash, in_layout
+from experiments.sweep import RATIO_RESOLUTION, config_hash, in_layout, missing_column
 from experiments.worker import Row, cached_tracker
 from gutopt._validation import (
     check_choice,
@@ -256,9 +256,7 @@ def multi_config_from_row(row: dict[str, str]) -> MultiConfig:
         if f.name == "record_trajectory":
             continue
         if f.name not in row:
-            if f.name not in LEGACY_FIELDS:
-                raise ValueError(f"result row has no {f.name!r} column")
-            values[f.name] = LEGACY_FIELDS[f.name]
+            values[f.name] = missing_column(f.name)
             continue
         try:
             values[f.name] = _PARSERS[str(f.type)](row[f.name])

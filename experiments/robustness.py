@@ -21,7 +21,7 @@ import itertools
 from dataclasses import dataclass, field, fields, replace
 
 from experiments.scenarios import SCENARIOS
-from experiments.sweep import SweepConfig
+from experiments.sweep import SweepConfig, scheme_overrides
 from gutopt._validation import (
     check_choice,
     check_distinct,
@@ -192,9 +192,8 @@ class RobustnessConfig:
         object.__setattr__(self, "_sweeps", tuple(sweeps))
 
     def _scheme(self) -> tuple[tuple[str, object], ...]:
-        # Only the non-default scheme is an override, so default runs keep their keys.
         check_flag(self.mpc_real_time, "mpc_real_time")
-        return () if self.mpc_real_time else (("mpc_real_time", False),)
+        return scheme_overrides(self.mpc_real_time)
 
     def _levels(self) -> dict[str, tuple[object, ...]]:
         return {

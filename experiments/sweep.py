@@ -44,6 +44,8 @@ __all__ = [
     "config_hash",
     "episode_key",
     "in_layout",
+    "missing_column",
+    "scheme_overrides",
     "shared_settings",
     "trial_seed",
 ]
@@ -290,6 +292,29 @@ def _parse_bool(text: str) -> bool:
 #: a row without the column ran: before ``mpc_real_time`` the MPC always converged.
 LEGACY_FIELDS: dict[str, object] = {"mpc_real_time": False}
 
+
+def scheme_overrides(mpc_real_time: bool) -> tuple[tuple[str, object], ...]:
+    """Return the :attr:`SweepConfig.overrides` of an MPC scheme.
+
+    None for the default real-time iteration, so default runs keep their sweep description;
+    ``mpc_real_time=False`` for the converged solve.
+    """
+    return () if mpc_real_time else (("mpc_real_time", False),)
+
+
+def missing_column(name: str) -> object:
+    """Return the value a row without column ``name`` ran with (:data:`LEGACY_FIELDS`).
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not a legacy field (the row is not a results row of any version).
+    """
+    if name not in LEGACY_FIELDS:
+        raise ValueError(f"result row has no {name!r} column")
+    return LEGACY_FIELDS[name]
+
+
 def in_layout(row: dict[str, object], columns: list[str] | None) -> dict[str, object]:
     """Return ``row`` in the layout of a results file written before some fields existed.
 
@@ -332,9 +357,7 @@ def config_from_row(row: dict[str, str]) -> EpisodeConfig:
         if f.name not in row:
             if f.name == "record_trajectory":
                 continue
-            if f.name not in LEGACY_FIELDS:
-                raise ValueError(f"result row has no {f.name!r} column")
-            values[f.name] = LEGACY_FIELDS[f.name]
+            values[f.name] = missing_column(f.name)
             continue
         parse = _PARSERS[str(f.type)]
         try:

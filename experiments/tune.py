@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from experiments.sweep import EpisodeSpec, SweepConfig
+from experiments.sweep import EpisodeSpec, SweepConfig, scheme_overrides
 from experiments.worker import Row, cached_tracker, result_row
 from gutopt._validation import check_distinct, check_flag, check_integer, check_positive, fail
 from gutopt.constants import DT
@@ -271,7 +271,7 @@ class TuneConfig:
             trials=trials,
             base_seed=self.base_seed,
             max_steps=self.max_steps,
-            overrides=() if self.mpc_real_time else (("mpc_real_time", False),),
+            overrides=scheme_overrides(self.mpc_real_time),
         )
 
     @property
