@@ -28,13 +28,40 @@ def _compare(got: dict[str, np.ndarray], recorded: dict[str, np.ndarray], name: 
     np.testing.assert_array_equal(got["status"], recorded[f"{name}_status"])
 
 
-@pytest.mark.parametrize("name", sorted(recording.SETTINGS))
-def test_recorded_closed_loop_is_reproduced(recorded, name):
+def test_recorded_closed_loop_is_reproduced_when_solved_tightly(recorded):
     # Plans, predictions, costs, stationarity and statuses of the version before the
-    # zero-copy solver calls, warm starts and a mid-run reset included, to 1e-9.
-    mpc = UnicycleMPC(MPCSettings(**recording.SETTINGS[name]))
-    got = recording.run(mpc, states=recorded[f"{name}_states"])
-    _compare(got, recorded, name, atol=1e-9)
+    # zero-copy solver calls, warm starts and a mid-run reset included, to 1e-9 (measured:
+    # 0 on the recording's machine, 8e-14 on another processor's rounding).
+    mpc = UnicycleMPC(MPCSettings(**recording.SETTINGS["tight"]))
+    got = recording.run(mpc, states=recorded["tight_states"])
+    _compare(got, recorded, "tight", atol=1e-9)
+
+
+def test_recorded_closed_loop_is_reproduced_at_the_default_tolerance(recorded):
+    # At the default tolerance the solver stops at the first iterate whose stationarity is
+    # below it, so a last-bit difference of another processor can stop one solve an
+    # iterate earlier or later (seen: one robot at one step, 2.4e-4 in its inputs, both
+    # iterates within the tolerance), and the warm start carries that for a few steps.
+    # Every other plan agrees to 1e-9; where one differs, both are converged iterates of
+    # the same problem, and the run ends on the recorded numbers again.
+    settings = MPCSettings(**recording.SETTINGS["default"])
+    got = recording.run(UnicycleMPC(settings), states=recorded["default_states"])
+    np.testing.assert_array_equal(got["status"], recorded["default_status"])
+    inputs, expected = got["inputs"], recorded["default_inputs"]
+    off = np.abs(inputs - expected).max(axis=(2, 3)) > 1e-9  # (step, robot)
+    assert off.mean() < 0.05, f"{off.sum()} of {off.size} plans differ"
+    assert not off[-5:].any()  # back on the recorded numbers by the end
+    optimal = recording.STATUS_CODES.index("optimal")
+    assert np.all(got["status"][off] == optimal)  # (equal to the recorded statuses, above)
+    for stationarity in (got["stationarity"][off], recorded["default_stationarity"][off]):
+        assert np.all(stationarity <= settings.tolerance)
+    np.testing.assert_allclose(inputs[off], expected[off], rtol=0, atol=settings.tolerance)
+    np.testing.assert_allclose(got["cost"], recorded["default_cost"], rtol=1e-6, atol=0)
+    same = ~off
+    for key in ("inputs", "predicted"):
+        np.testing.assert_allclose(
+            got[key][same], recorded[f"default_{key}"][same], rtol=0, atol=1e-9, err_msg=key
+        )
 
 
 def test_dense_hessian_gives_the_recorded_plans_when_solved_tightly(recorded):
