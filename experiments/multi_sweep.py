@@ -22,6 +22,7 @@ import numpy as np
 
 import gutopt
 from experiments.backends import Backend, LocalBackend
+from experiments.platform_info import platforms_of
 from experiments.runner import (
     ResultsExistError,
     RunSummary,
@@ -367,7 +368,11 @@ def run_multi_sweep(
         todo = pending_specs(specs, store)  # type: ignore[arg-type]
         if len(store) and todo:  # refuse another build's header before any episode runs
             check_layout(store, _probe_row(todo[0]))
-        meta = {"gutopt_version": gutopt.__version__, "multi": sweep.as_dict()}
+        meta = {
+            "gutopt_version": gutopt.__version__,
+            "multi": sweep.as_dict(),
+            "platforms": platforms_of(out / SWEEP_FILE),
+        }
         write_atomic(out / SWEEP_FILE, json.dumps(meta, indent=2) + "\n")
         own = backend is None
         backend = backend if backend is not None else LocalBackend()

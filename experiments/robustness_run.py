@@ -28,6 +28,7 @@ from experiments.game_stats import (
     games_markdown,
     summarize_games,
 )
+from experiments.platform_info import platforms_of
 from experiments.report import write_report
 from experiments.robustness import RobustnessConfig
 from experiments.runner import ResultsExistError, pending_specs, run_sweep
@@ -183,7 +184,11 @@ def _run_locked(
     if not resume:
         _check_fresh(config, out)
     say = log if log is not None else (lambda line: None)
-    meta = {"gutopt_version": gutopt.__version__, "robustness": config.as_dict()}
+    meta = {
+        "gutopt_version": gutopt.__version__,
+        "robustness": config.as_dict(),
+        "platforms": platforms_of(out / PLAN_FILE),
+    }
     write_atomic(out / PLAN_FILE, json.dumps(meta, indent=2) + "\n")
     own = backend is None
     backend = backend if backend is not None else LocalBackend()

@@ -23,6 +23,7 @@ from pathlib import Path
 import gutopt
 from experiments.backends import Backend, LocalBackend
 from experiments.cells import cell_of
+from experiments.platform_info import platforms_of
 from experiments.rows import check_rows
 from experiments.stats import cell_line
 from experiments.store import (
@@ -282,7 +283,11 @@ def _run_locked(
     todo = pending_specs(specs, store)
     if len(store) and todo:
         _check_layout(store, todo[0])
-    meta = {"gutopt_version": gutopt.__version__, "sweep": sweep.as_dict()}
+    meta = {
+        "gutopt_version": gutopt.__version__,
+        "sweep": sweep.as_dict(),
+        "platforms": platforms_of(out / SWEEP_FILE),
+    }
     write_atomic(out / SWEEP_FILE, json.dumps(meta, indent=2) + "\n")
     emit = log if log is not None else (lambda line: tqdm.write(line, file=sys.stderr))
     remaining = Counter(spec.cell for spec in todo)

@@ -10,6 +10,7 @@ import pytest
 
 from experiments import SweepConfig, load_results
 from experiments.cli import main
+from experiments.platform_info import platform_record
 from experiments.robustness import ROBUSTNESS, RobustnessConfig
 from experiments.robustness_run import GAME_EPISODES_FILE, PLAN_FILE, run_robustness
 from experiments.runner import ResultsExistError
@@ -132,6 +133,7 @@ def test_the_study_writes_every_table(study_dir):
         assert (study_dir / name).stat().st_size > 0
     plan = json.loads((study_dir / PLAN_FILE).read_text())
     assert set(plan["robustness"]["variants"]) == {"paper", "rule-mean"}
+    assert plan["platforms"] == [platform_record()]
     for variant, sweep in TINY_STUDY.sweeps:
         rows = load_results(study_dir / variant.name)
         assert {r["episode_key"] for r in rows} == {s.key for s in sweep.specs()}

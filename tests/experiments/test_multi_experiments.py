@@ -1,6 +1,7 @@
 """The ``multi`` command: grid, seeds, store/resume, summary and the command line."""
 
 import argparse
+import json
 
 import pytest
 
@@ -15,6 +16,7 @@ from experiments.multi_sweep import (
     multi_key,
     run_multi_sweep,
 )
+from experiments.platform_info import platform_record
 from experiments.runner import ResultsExistError
 from experiments.store import RESULTS_FILE, ResultStore
 
@@ -66,6 +68,8 @@ def test_run_resume_and_report(tmp_path):
             run_multi_sweep(TINY, tmp_path, backend=backend, progress=False)
         again = run_multi_sweep(TINY, tmp_path, backend=backend, resume=True, progress=False)
         assert again.completed == 0 and again.skipped == 4
+        meta = json.loads((tmp_path / "sweep.json").read_text())
+        assert meta["platforms"] == [platform_record()]  # the machine, once
         bigger = TINY.with_changes(trials=2)
         more = run_multi_sweep(bigger, tmp_path, backend=backend, resume=True, progress=False)
         assert more.completed == 4
