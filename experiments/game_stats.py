@@ -26,6 +26,7 @@ __all__ = [
     "GAMES_CSV",
     "GAMES_MD",
     "GAME_COLUMNS",
+    "GAME_EPISODE_COLUMNS",
     "decision_statistics",
     "games_csv",
     "games_markdown",
@@ -47,6 +48,19 @@ GAME_COLUMNS: tuple[str, ...] = (
 
 #: A chosen path's probability counts as 1 above this.
 _SURE = 1.0 - 1e-9
+
+
+#: The columns of a game-statistics episode row (``robustness``'s ``game_episodes.csv``): the
+#: episode's key and version, then :func:`decision_statistics`' answer.
+GAME_EPISODE_COLUMNS: tuple[str, ...] = (
+    "episode_key",
+    "gutopt_version",
+    "n_pursuers",
+    "speed_ratio",
+    "seed",
+    "episodes",
+    *GAME_COLUMNS,
+)
 
 
 def decision_statistics(config: EpisodeConfig) -> dict[str, object]:

@@ -21,6 +21,7 @@ from experiments.claims_report import (
     verdicts_csv,
 )
 from experiments.game_stats import (
+    GAME_EPISODE_COLUMNS,
     GAMES_CSV,
     GAMES_MD,
     decision_statistics,
@@ -31,7 +32,7 @@ from experiments.game_stats import (
 from experiments.platform_info import platforms_of
 from experiments.report import write_report
 from experiments.robustness import RobustnessConfig
-from experiments.runner import ResultsExistError, pending_specs, run_sweep
+from experiments.runner import ResultsExistError, layout_error, pending_specs, run_sweep
 from experiments.store import (
     RESULTS_FILE,
     ResultStore,
@@ -107,23 +108,33 @@ def plan_lines(config: RobustnessConfig, out: Path) -> list[str]:
     return lines
 
 
+def _check_game_store(out: Path) -> None:
+    """Refuse a game-statistics file of another version or layout, before anything runs."""
+    path = out / GAME_EPISODES_FILE
+    if not path.exists():
+        return
+    store = ResultStore(path, writable=False)
+    if not len(store):
+        return
+    versions = {r.get("gutopt_version") for r in store.rows()}
+    if versions - {gutopt.__version__}:
+        raise ResultsExistError(
+            f"{store.path} holds rows of gutopt {sorted(versions)}; use another --out"
+        )
+    if store.columns != list(GAME_EPISODE_COLUMNS):
+        raise layout_error(store, GAME_EPISODE_COLUMNS)
+
+
 def _game_statistics(
     config: RobustnessConfig, out: Path, backend: Backend
 ) -> tuple[int, list[dict[str, str]]]:
     configs = config.game_configs()
     store = ResultStore(out / GAME_EPISODES_FILE)
-    if len(store):
-        versions = {r.get("gutopt_version") for r in store.rows()}
-        if versions - {gutopt.__version__}:
-            raise ResultsExistError(
-                f"{store.path} holds rows of gutopt {sorted(versions)}; use another --out"
-            )
     todo = [c for c in configs if episode_key(c) not in store]
     with store:
         for cfg, counts in backend.map_unordered(decision_statistics, todo):
-            store.append(
-                {"episode_key": episode_key(cfg), "gutopt_version": gutopt.__version__, **counts}
-            )
+            row = {"episode_key": episode_key(cfg), "gutopt_version": gutopt.__version__, **counts}
+            store.append({key: row[key] for key in GAME_EPISODE_COLUMNS})
     wanted = {episode_key(c) for c in configs}
     rows = [r for r in store.rows() if r["episode_key"] in wanted]
     return len(todo), rows
@@ -183,6 +194,7 @@ def _run_locked(
     start = time.perf_counter()
     if not resume:
         _check_fresh(config, out)
+    _check_game_store(out)  # (the variants' files are checked as each variant starts)
     say = log if log is not None else (lambda line: None)
     meta = {
         "gutopt_version": gutopt.__version__,

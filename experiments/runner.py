@@ -164,13 +164,18 @@ def check_layout(store: ResultStore, row: dict[str, object]) -> None:
     """
     row = in_layout(row, store.columns)
     if list(row) != store.columns:
-        columns = store.columns or []
-        missing = sorted(set(columns) - set(row))
-        extra = sorted(set(row) - set(columns))
-        raise ResultsExistError(
-            f"{store.path} has the columns of another gutopt build (this one's rows would "
-            f"miss {missing} and add {extra}); resume into a new --out directory instead"
-        )
+        raise layout_error(store, list(row))
+
+
+def layout_error(store: ResultStore, columns: Sequence[str]) -> ResultsExistError:
+    """Return the error for a file whose header is not this build's ``columns``."""
+    header = store.columns or []
+    missing = sorted(set(header) - set(columns))
+    extra = sorted(set(columns) - set(header))
+    return ResultsExistError(
+        f"{store.path} has the columns of another gutopt build (this one's rows would "
+        f"miss {missing} and add {extra}); resume into a new --out directory instead"
+    )
 
 
 def _check_versions(store: ResultStore) -> None:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+import gutopt
 from experiments import SweepConfig, load_results
 from experiments.cli import main
 from experiments.platform_info import platform_record
@@ -222,3 +223,22 @@ def test_a_second_writer_is_refused_while_a_study_runs(tmp_path, capsys):
     finally:
         holder.kill()
         holder.wait()
+
+
+def test_a_game_statistics_file_of_another_layout_is_refused_before_anything_runs(
+    tmp_path, capsys
+):
+    # An older build's game_episodes.csv (one count fewer): the study refuses to resume into
+    # it before any variant's episode runs, rather than failing at its first game row.
+    from experiments.game_stats import GAME_EPISODE_COLUMNS
+
+    old = [c for c in GAME_EPISODE_COLUMNS if c != "maximin_differs"]
+    row = ["k", gutopt.__version__, "3", "0.8", "1", "1"] + ["0"] * (len(old) - 6)
+    text = ",".join(old) + "\n" + ",".join(row) + "\n"
+    (tmp_path / GAME_EPISODES_FILE).write_text(text)
+    assert main([*TINY_STUDY_ARGS, "--out", str(tmp_path), "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "columns of another gutopt build" in err and "'maximin_differs'" in err
+    assert "miss []" in err  # this build's rows would add the column, not miss one
+    assert (tmp_path / GAME_EPISODES_FILE).read_text() == text  # untouched
+    assert not any(p.is_dir() for p in tmp_path.iterdir())  # no variant ran
