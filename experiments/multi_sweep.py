@@ -27,6 +27,7 @@ from experiments.runner import (
     ResultsExistError,
     RunSummary,
     check_layout,
+    layout_probe,
     pending_specs,
     settings_diff,
 )
@@ -285,7 +286,7 @@ def _probe_row(spec: MultiSpec) -> Row:
     """Return the row of a one-step, proportional-tracker run of ``spec`` (its columns)."""
     from gutopt.multi.episode import run_multi_episode
 
-    probe = replace(spec.config, max_steps=1, tracking="proportional", record_trajectory=False)
+    probe = layout_probe(spec.config)
     return result_row(replace(spec, config=probe), run_multi_episode(probe))
 
 

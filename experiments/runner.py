@@ -19,6 +19,7 @@ from collections import Counter
 from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TypeVar
 
 import gutopt
 from experiments.backends import Backend, LocalBackend
@@ -53,6 +54,9 @@ from experiments.worker import (
 from gutopt.episode import run_episode
 
 __all__ = ["SWEEP_FILE", "ResultsExistError", "RunSummary", "pending_specs", "run_sweep"]
+
+#: An episode configuration of either kind (single- or multi-evader), for :func:`layout_probe`.
+_Config = TypeVar("_Config")
 
 #: File name of the sweep description inside a results directory.
 SWEEP_FILE = "sweep.json"
@@ -153,8 +157,13 @@ def _check_layout(store: ResultStore, spec: EpisodeSpec) -> None:
     The columns of this build's row for ``spec`` come from a one-step probe of its
     configuration with the proportional tracker (the same columns, no solver to build).
     """
-    probe = replace(spec.config, max_steps=1, tracking="proportional", record_trajectory=False)
+    probe = layout_probe(spec.config)
     check_layout(store, result_row(replace(spec, config=probe), run_episode(probe)))
+
+
+def layout_probe(config: _Config) -> _Config:
+    """Return ``config`` cut to a one-step, proportional-tracker run: its row's columns, fast."""
+    return replace(config, max_steps=1, tracking="proportional", record_trajectory=False)
 
 
 def check_layout(store: ResultStore, row: dict[str, object]) -> None:

@@ -220,10 +220,9 @@ def run_task(task: SweepTask) -> TaskResult:
         replace(spec.config, record_trajectory=True) if spec.key in task.record else spec.config
         for spec in specs
     ]
-    schemes = {(c.mpc_horizon, c.mpc_real_time) for c in configs if c.tracking == "mpc"}
+    scheme = EpisodeBatch.mpc_scheme(configs)
     tracker = None
-    if len(schemes) == 1:
-        scheme = schemes.pop()
+    if scheme is not None:
         tracker = _SHARED.get(scheme)
         if tracker is None:
             tracker = _SHARED[scheme] = MPCTracker(horizon=scheme[0], real_time=scheme[1])

@@ -84,15 +84,33 @@ class EpisodeBatch:
 
     # ------------------------------------------------------------------ building
     @staticmethod
-    def _make_tracker(configs: list[EpisodeConfig]) -> MPCTracker | None:
+    def mpc_scheme(configs: Sequence[EpisodeConfig]) -> tuple[int, bool] | None:
+        """Return the ``(mpc_horizon, mpc_real_time)`` the MPC episodes of ``configs`` share.
+
+        Returns
+        -------
+        tuple of (int, bool) or None
+            The shared tracker's horizon [steps] and scheme; None if no episode tracks with
+            the MPC.
+
+        Raises
+        ------
+        ValueError
+            If the MPC episodes differ in either (they cannot share one solver).
+        """
         schemes = {(c.mpc_horizon, c.mpc_real_time) for c in configs if c.tracking == "mpc"}
-        if not schemes:
-            return None
         if len(schemes) > 1:
             fail("configs", "MPC episodes of one mpc_horizon and mpc_real_time", sorted(schemes))
+        return schemes.pop() if schemes else None
+
+    @classmethod
+    def _make_tracker(cls, configs: list[EpisodeConfig]) -> MPCTracker | None:
+        scheme = cls.mpc_scheme(configs)
+        if scheme is None:
+            return None
         from gutopt.control.tracking.mpc_tracker import MPCTracker
 
-        horizon, real_time = schemes.pop()
+        horizon, real_time = scheme
         return MPCTracker(horizon=horizon, real_time=real_time)
 
     def _episode(self, config: EpisodeConfig) -> PursuitEpisode:

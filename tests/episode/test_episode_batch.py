@@ -102,6 +102,8 @@ def test_bad_batches_are_refused_with_the_argument_named():
         EpisodeBatch([CONFIGS[0], "not a config"])
     with pytest.raises(ValueError, match="tracker"):
         EpisodeBatch([CONFIGS[0]], tracker=ProportionalTracker())
+    with pytest.raises(ValueError, match="mpc_real_time"):
+        EpisodeBatch([CONFIGS[0], dataclasses.replace(CONFIGS[0], mpc_real_time=False)])
     batch = EpisodeBatch([CONFIGS[0]])
     with pytest.raises(ValueError, match="index"):
         batch.replace(1, CONFIGS[0])
@@ -118,3 +120,15 @@ def test_shared_tracker_slots_keep_their_own_warm_starts():
     batch.episodes[2].tracker.reset()
     assert shared.mpc.warm_ids == warm - {(batch.episodes[2].tracker.key, j) for j in range(5)}
     assert np.all([isinstance(k, tuple) for k in warm])
+
+
+def test_the_shared_scheme_is_the_mpc_episodes_horizon_and_iteration():
+    mpc = CONFIGS[0]
+    assert mpc.tracking == "mpc"
+    proportional = dataclasses.replace(mpc, tracking="proportional", mpc_horizon=12)
+    assert EpisodeBatch.mpc_scheme([mpc, proportional]) == (mpc.mpc_horizon, mpc.mpc_real_time)
+    assert EpisodeBatch.mpc_scheme([proportional]) is None  # no MPC episode, no solver
+    converged = dataclasses.replace(mpc, mpc_real_time=False)
+    assert EpisodeBatch.mpc_scheme([converged, proportional]) == (mpc.mpc_horizon, False)
+    with pytest.raises(ValueError, match="configs"):
+        EpisodeBatch.mpc_scheme([mpc, converged])
