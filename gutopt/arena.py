@@ -543,8 +543,16 @@ class Arena:
             raise ValueError("velocities contain NaN or inf")
         self._velocities[...] = vel
 
-    def step(self) -> StepViolations:
+    def step(self, *, heading: NDArray[np.float64] | None = None) -> StepViolations:
         """Advance the simulation by one control period ``dt``.
+
+        Parameters
+        ----------
+        heading : numpy.ndarray, shape (2, N), optional
+            ``(numpy.cos(theta), numpy.sin(theta))`` of the current poses, if the caller has
+            computed them already (a closed loop does, for its barrier): they are used as
+            given, unchecked, instead of being computed again. Without it, ``step()`` is
+            rps's call.
 
         Returns
         -------
@@ -555,14 +563,6 @@ class Arena:
         ------
         RuntimeError
             If ``get_poses`` was not called since the previous step.
-        """
-        return self._step(None)
-
-    def _step(self, heading: NDArray[np.float64] | None) -> StepViolations:
-        """:meth:`step`, with the poses' ``(cos theta, sin theta)`` (2, N) if the caller has them.
-
-        ``heading`` must be ``numpy.cos`` and ``numpy.sin`` of the current headings (e.g. of
-        the poses :meth:`get_poses` returned), as this method computes them when None.
         """
         if not self._checked_poses:
             raise RuntimeError("call get_poses() before each step(), as on the Robotarium")

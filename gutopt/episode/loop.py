@@ -297,7 +297,7 @@ class PursuitEpisode:
         """Command the arena, step it and read the new poses (and their headings)."""
         arena = self.arena
         arena.set_all_velocities(dxu)
-        arena._step(self._heading)  # the headings of the poses it steps from (computed once)
+        arena.step(heading=self._heading)  # (the poses' headings, computed once a step)
         self._poses = poses = arena.get_poses()
         self._heading = _headings(poses)
 

@@ -268,7 +268,7 @@ def test_validate_counts_equal_the_elementwise_rules_near_the_collision_distance
 
 
 def test_a_step_from_the_callers_headings_equals_a_step():
-    """``Arena._step(heading)`` (the loop's headings, computed once) is ``step()`` bit for bit."""
+    """``step(heading=...)`` (the loop's headings, computed once) is ``step()`` bit for bit."""
     rng = np.random.default_rng(13)
     poses = random_initial_poses(6, rng)
     slow = Arena(6, initial_conditions=poses, skip_initialization=True)
@@ -282,7 +282,7 @@ def test_a_step_from_the_callers_headings_equals_a_step():
             dxu[0] = 0.2
         slow.set_all_velocities(dxu)
         fast.set_all_velocities(dxu)
-        assert slow.step() == fast._step(heading)
+        assert slow.step() == fast.step(heading=heading)
         assert slow.applied_velocities.tobytes() == fast.applied_velocities.tobytes()
     assert slow.report() == fast.report() and slow.errors == fast.errors
     assert slow.report().actuator_violations  # the wheel limits were exceeded, and counted
