@@ -3,9 +3,14 @@
 Nothing here runs unless ``MPCSettings(codegen=True)``: the solver function is written
 out by ``casadi.CodeGenerator``, compiled into a shared library with the system C
 compiler (``$CC``, else ``gcc``/``cc``) and loaded with ``casadi.external``.  The library
-is cached under a key hashing the settings, the model and the CasADi version, in
-``settings.codegen_dir``, ``$MPC_CODEGEN_DIR`` or ``~/.cache/mpc-codegen``; concurrent
-builds are safe (each compiles to a private file and renames it into place).  Each
+is cached under a key hashing the generated source itself (with the compiler, its flags and
+the CasADi version), in ``settings.codegen_dir``, ``$MPC_CODEGEN_DIR`` or
+``~/.cache/mpc-codegen``: the source holds every constant of the problem, including those
+computed when the controller is built (the DARE terminal cost, whose last bits depend on the
+BLAS kernels and the scipy version), so a cached library always solves exactly the problem
+the interpreted solver of the same process solves.  Generating the source takes ~20 ms;
+compiling it, seconds, once.  Concurrent builds are safe (each compiles to a private file
+and renames it into place).  Each
 load is described by a :class:`BuildReport` (library path, first-use compile time [s],
 the source patches applied), also logged at INFO level on the ``mpc.codegen`` logger.
 
@@ -14,8 +19,7 @@ version-checked against the text CasADi writes): ``gram`` always (the Gauss-Newt
 product J^T J on half the work, same bits), ``warm_qp`` with
 ``MPCSettings.qp_warm_start`` (DAQP starts from the incoming multipliers' active set).
 A patch whose expected text is not found is skipped and logged at WARNING; the library
-is then built without it.  The patches applied are stored beside the library
-(``<library>.patches``) so that a cached load reports them too.
+is then built without it (the source, and so the cache key, says which were applied).
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ __all__ = [
     "cache_key",
     "compiled_function",
     "find_compiler",
+    "generate_source",
     "load_compiled",
     "load_instances",
     "wanted_patches",
@@ -53,23 +58,54 @@ _QP_LIBRARIES = {"daqp": ["daqp"], "qrqp": [], "osqp": ["osqp"]}
 # compiler flags change the code).
 _CODE_VERSION = 4
 _CFLAGS = ("-O2", "-fPIC", "-shared")
+_SOURCE_NAME = "mpc_generated.c"
 
 
-def cache_key(settings: MPCSettings, model_name: str) -> str:
-    """Hex digest identifying a compiled solver (settings, model, CasADi version)."""
-    fields = dataclasses.asdict(settings)
-    # These do not change the generated code (compiled code always has the sparse Hessian).
-    for name in ("codegen", "codegen_dir", "threads", "dense_hessian"):
-        fields.pop(name)
+def cache_key(source: str, settings: MPCSettings) -> str:
+    """Hex digest identifying a compiled solver: its source and how it is compiled.
+
+    Parameters
+    ----------
+    source : str
+        The (patched) C source the library is compiled from (:func:`generate_source`).
+    settings : MPCSettings
+        The settings (their QP solver names the libraries it links).
+    """
     text = repr(
         (
-            sorted(fields.items(), key=lambda item: item[0]),
-            model_name,
+            source,
+            find_compiler(),  # (None: nothing can be built, a cached library still loads)
+            _CFLAGS,
+            _QP_LIBRARIES[settings.qp_solver],
             ca.__version__,
             _CODE_VERSION,
         )
     )
     return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def generate_source(function: ca.Function, settings: MPCSettings) -> tuple[str, tuple[str, ...]]:
+    """Return the C source of ``function`` as it is compiled, and the patches applied.
+
+    The source of ``casadi.CodeGenerator`` with the :func:`wanted_patches` of ``settings``
+    that apply to it (each one that does not is logged at WARNING and left out).
+    """
+    with tempfile.TemporaryDirectory() as work:
+        source = Path(work) / _SOURCE_NAME
+        generator = ca.CodeGenerator(source.name, {"with_header": False})
+        generator.add(function)
+        generator.generate(work + os.sep)
+        text = source.read_text()
+    wanted = wanted_patches(settings)
+    text, applied = apply_patches(text, wanted)
+    for name in wanted:
+        if name not in applied:
+            _LOG.warning(
+                "C source patch %r does not apply to the code of CasADi %s; building without it",
+                name,
+                ca.__version__,
+            )
+    return text, applied
 
 
 def _cache_dir(settings: MPCSettings) -> Path:
@@ -162,18 +198,17 @@ def load_compiled(
         )
     directory = _cache_dir(settings)
     directory.mkdir(parents=True, exist_ok=True)
-    library = directory / f"mpc_{model_name.lower()}_{cache_key(settings, model_name)}.so"
-    record = _patch_record(library)
-    cached = library.exists() and record.exists()
+    start = time.perf_counter()
+    source, patches = generate_source(function, settings)
+    library = directory / f"mpc_{model_name.lower()}_{cache_key(source, settings)}.so"
+    cached = library.exists()  # (renamed into place whole: it exists complete or not at all)
     build_time = 0.0
     if not cached:
-        start = time.perf_counter()
-        _build(function, settings, library)
+        _build(source, settings, library)
         build_time = time.perf_counter() - start
         _LOG.info("compiled %s in %.1f s into %s", function.name(), build_time, library)
     else:
         _LOG.info("loaded compiled %s from %s", function.name(), library)
-    patches = tuple(record.read_text().split())
     report = BuildReport(library=library, build_time=build_time, cached=cached, patches=patches)
     return ca.external(function.name(), str(library)), report
 
@@ -220,27 +255,10 @@ def wanted_patches(settings: MPCSettings) -> tuple[str, ...]:
     return ("gram", "warm_qp") if warm else ("gram",)
 
 
-def _patch_record(library: Path) -> Path:
-    return library.with_name(library.name + ".patches")
-
-
-def _build(function: ca.Function, settings: MPCSettings, library: Path) -> None:
+def _build(text: str, settings: MPCSettings, library: Path) -> None:
     casadi_dir = Path(ca.__file__).parent
     with tempfile.TemporaryDirectory(dir=library.parent) as work:
-        source = Path(work) / "mpc_generated.c"
-        generator = ca.CodeGenerator(source.name, {"with_header": False})
-        generator.add(function)
-        generator.generate(work + os.sep)
-        wanted = wanted_patches(settings)
-        text, applied = apply_patches(source.read_text(), wanted)
-        for name in wanted:
-            if name not in applied:
-                _LOG.warning(
-                    "C source patch %r does not apply to the code of CasADi %s; "
-                    "building without it",
-                    name,
-                    ca.__version__,
-                )
+        source = Path(work) / _SOURCE_NAME
         source.write_text(text)
         target = Path(work) / library.name
         command = (
@@ -263,7 +281,3 @@ def _build(function: ca.Function, settings: MPCSettings, library: Path) -> None:
                 f"compiling the MPC solver failed ({' '.join(command)}):\n{result.stderr[-4000:]}"
             )
         os.replace(target, library)
-        # written after the library: a record without its library is never left behind
-        record = Path(work) / "patches"
-        record.write_text(" ".join(applied) + "\n")
-        os.replace(record, _patch_record(library))

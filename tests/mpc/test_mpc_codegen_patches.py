@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 
 import casadi as ca
@@ -10,7 +11,7 @@ import pytest
 
 from mpc import MPCSettings, Reference, UnicycleMPC
 from mpc._csource import PATCHES, apply_patches
-from mpc.codegen import cache_key, load_compiled, wanted_patches
+from mpc.codegen import cache_key, generate_source, load_compiled, wanted_patches
 
 
 def _gram_function() -> ca.Function:
@@ -81,8 +82,14 @@ def test_qp_warm_start_is_validated_and_part_of_the_cache_key():
     for bad in (1, "yes", None):
         with pytest.raises(ValueError, match="qp_warm_start"):
             MPCSettings(qp_warm_start=bad)
-    warm = MPCSettings(qp_warm_start=True)
-    assert cache_key(warm, "UnicycleMPC") != cache_key(MPCSettings(), "UnicycleMPC")
+    warm = MPCSettings(horizon=3, qp_warm_start=True)
+    cold = MPCSettings(horizon=3)
+    fused = UnicycleMPC(cold)._problem.fused
+    warm_source, warm_patches = generate_source(fused, warm)
+    cold_source, cold_patches = generate_source(fused, cold)
+    assert (warm_patches, cold_patches) == (("gram", "warm_qp"), ("gram",))
+    assert cache_key(warm_source, warm) != cache_key(cold_source, cold)
+    assert cache_key(cold_source, cold) == cache_key(generate_source(fused, cold)[0], cold)
     assert wanted_patches(MPCSettings()) == ("gram",)
     assert wanted_patches(warm) == ("gram", "warm_qp")
     assert wanted_patches(MPCSettings(qp_warm_start=True, qp_solver="osqp")) == ("gram",)
@@ -153,3 +160,31 @@ def test_a_linearly_dependent_warm_set_falls_back_to_the_cold_start(tmp_path):
         np.testing.assert_allclose(np.array(got[0]), np.array(expected[0]), rtol=0, atol=1e-9)
         # stationarity |grad L|_inf with the returned multipliers: the same solve's
         assert float(got[6]) == pytest.approx(float(expected[6]), rel=1e-6, abs=1e-12)
+
+
+class _OffByOneUlp(UnicycleMPC):
+    """The same settings, a terminal weight one ulp away (as another BLAS kernel gives)."""
+
+    def _terminal_cost(self) -> np.ndarray:
+        cost = super()._terminal_cost()
+        return np.nextafter(cost, np.inf) * (cost != 0) + cost * (cost == 0)
+
+
+def test_a_cached_library_is_only_reused_for_the_same_problem_to_the_last_bit(tmp_path):
+    # The DARE terminal cost is computed when the controller is built, and its last bits
+    # depend on the BLAS kernels (the processor) and the scipy version. A library compiled
+    # for other bits must not be loaded for these settings: the compiled solver would then
+    # solve another problem than the interpreted one. So the key hashes the source.
+    settings = MPCSettings(horizon=4, codegen=True, codegen_dir=str(tmp_path))
+    first = UnicycleMPC(settings)
+    shifted = _OffByOneUlp(settings)
+    assert np.any(shifted.terminal_cost != first.terminal_cost)
+    assert shifted.codegen_report.library != first.codegen_report.library
+    assert not shifted.codegen_report.cached
+    assert UnicycleMPC(settings).codegen_report.cached  # the same problem: the same library
+    interpreted = _OffByOneUlp(dataclasses.replace(settings, codegen=False))
+    x = np.array([[0.0, 0.3], [0.0, -0.2], [0.1, 2.0]])
+    refs = [Reference.point([0.5, 0.2]), Reference.moving([0.0, 0.4], [0.05, 0.0])]
+    got = [p.inputs for p in shifted.solve_many(x, refs)]
+    want = [p.inputs for p in interpreted.solve_many(x, refs)]
+    np.testing.assert_array_equal(np.stack(got), np.stack(want))  # bit for bit

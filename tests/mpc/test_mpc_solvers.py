@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from mpc import MPCSettings, Reference, SingleIntegratorMPC, SolveStatus, UnicycleMPC
-from mpc.codegen import cache_key
+from mpc.codegen import cache_key, generate_source
+from mpc.transcription import transcribe
 
 
 def _cases(seed: int, count: int):
@@ -53,17 +56,26 @@ def test_other_qp_backends_give_the_same_plan(qp_solver):
         assert a.cost == pytest.approx(b.cost, rel=1e-6)
 
 
+def _key(model_class: type, settings: MPCSettings) -> str:
+    """The cache key a compiled build of ``settings`` would have (nothing is compiled)."""
+    settings = replace(settings, codegen=True)
+    controller = model_class(replace(settings, codegen=False))
+    problem = transcribe(controller.model, settings, controller.terminal_cost)
+    return cache_key(generate_source(problem.fused, settings)[0], settings)
+
+
 def test_codegen_cache_key_tracks_what_changes_the_code():
-    base = MPCSettings()
-    assert cache_key(base, "UnicycleMPC") == cache_key(MPCSettings(), "UnicycleMPC")
-    assert cache_key(base, "UnicycleMPC") != cache_key(base, "SingleIntegratorMPC")
-    assert cache_key(base, "UnicycleMPC") != cache_key(MPCSettings(horizon=10), "UnicycleMPC")
+    base = MPCSettings(horizon=4)
+    assert _key(UnicycleMPC, base) == _key(UnicycleMPC, MPCSettings(horizon=4))
+    assert _key(UnicycleMPC, base) != _key(SingleIntegratorMPC, base)
+    assert _key(UnicycleMPC, base) != _key(UnicycleMPC, MPCSettings(horizon=5))
     # where the library goes, how batches are threaded and the interpreted-only dense
-    # Hessian do not change the code; the iteration limit does
-    assert cache_key(base, "UnicycleMPC") == cache_key(
-        MPCSettings(threads=2, codegen_dir="/x", dense_hessian=True), "UnicycleMPC"
+    # Hessian do not change the code; the iteration limit and the weights do
+    assert _key(UnicycleMPC, base) == _key(
+        UnicycleMPC, MPCSettings(horizon=4, threads=2, codegen_dir="/x", dense_hessian=True)
     )
-    assert cache_key(base, "UnicycleMPC") != cache_key(MPCSettings(max_iter=1), "UnicycleMPC")
+    assert _key(UnicycleMPC, base) != _key(UnicycleMPC, MPCSettings(horizon=4, max_iter=1))
+    assert _key(UnicycleMPC, base) != _key(UnicycleMPC, MPCSettings(horizon=4, tolerance=1e-4))
 
 
 def test_codegen_rejects_solvers_it_cannot_generate_before_compiling():
