@@ -223,8 +223,8 @@ class MPCSettings:
         not run in two threads, its memory is static).  Same answers to the last bit.
     codegen : bool
         Generate C code for the solver with CasADi, compile it with the system C
-        compiler and load it (cached on disk by a hash of these settings; the first build
-        takes seconds, see ``docs/mpc.md``).  Off by default: nothing is compiled unless
+        compiler and load it (cached on disk by a hash of the generated source; the first
+        build takes seconds, see ``docs/mpc.md``).  Off by default: nothing is compiled unless
         asked.
     codegen_dir : str or None
         Cache directory for compiled solvers; None means ``$MPC_CODEGEN_DIR`` or
