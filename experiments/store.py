@@ -371,9 +371,15 @@ def _lock_fd(fd: int) -> bool:
 
 
 def _holder(path: Path) -> str:
+    """Name the process holding the lock file ``path`` (its PID, once the holder wrote it).
+
+    The holder truncates the file and writes its PID after taking the lock, so a file read
+    in between is empty (or, never written, unreadable): "another process" then.
+    """
     with contextlib.suppress(OSError, ValueError):
-        pid = int(path.read_text(encoding="utf-8").split()[0])
-        return f"process {pid}"
+        words = path.read_text(encoding="utf-8").split()
+        if words:
+            return f"process {int(words[0])}"
     return "another process"
 
 

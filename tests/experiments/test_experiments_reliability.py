@@ -18,7 +18,7 @@ import pytest
 
 from experiments import ResultStore, load_results
 from experiments.cli import main
-from experiments.store import LOCK_FILE, ResultsError, results_lock
+from experiments.store import LOCK_FILE, ResultsError, ResultsLockedError, results_lock
 from tests.experiments._grid import TINY_ARGS, deterministic
 
 REPO = Path(__file__).resolve().parents[2]
@@ -133,6 +133,38 @@ def test_a_second_writer_is_refused_while_a_run_holds_the_directory(tmp_path):
     # the kill released the lock: the directory is usable again at once
     with results_lock(out):
         pass
+
+
+@pytest.mark.parametrize("content", ["", "not a pid\n"])
+def test_a_lock_taken_before_its_pid_is_written_names_another_process(tmp_path, content):
+    # The holder takes the OS lock, then writes its PID: a second run reading the file in
+    # between found it empty and failed with an IndexError traceback (seen when two fresh
+    # runs started together) instead of the "in use" refusal.
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / LOCK_FILE).write_text(content)
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import fcntl, os, sys, time\n"
+            f"fd = os.open({str(out / LOCK_FILE)!r}, os.O_RDWR)\n"
+            "fcntl.flock(fd, fcntl.LOCK_EX)\n"
+            "print('locked', flush=True)\n"
+            "time.sleep(60)\n",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(ResultsLockedError, match="is in use by another process"):
+            with results_lock(out):
+                pass
+    finally:
+        holder.kill()
+        holder.wait()
+        holder.stdout.close()
 
 
 def test_two_fresh_runs_into_one_directory_lose_no_row(tmp_path, reference_rows):
