@@ -75,8 +75,15 @@ def record(out: Path, steps: int, converged: bool = False) -> None:
             "row": row,
             "trajectory_sha256": hashlib.sha256(result.trajectory.tobytes()).hexdigest(),
             "decisions": [
-                [repr(d.time), d.split, repr(d.probability), d.assignment, d.reason,
-                 repr(d.predicted_cost), repr(d.current_cost)]
+                [
+                    repr(d.time),
+                    d.split,
+                    repr(d.probability),
+                    d.assignment,
+                    d.reason,
+                    repr(d.predicted_cost),
+                    repr(d.current_cost),
+                ]
                 for d in result.decisions
             ],
             "group_decisions": [

@@ -428,9 +428,7 @@ def metric_value(row: Mapping[str, str], metric: str) -> float:
     return float(row[metric])
 
 
-def _samples(
-    rows: Iterable[Mapping[str, str]], metric: str
-) -> dict[Cell, dict[int, float]]:
+def _samples(rows: Iterable[Mapping[str, str]], metric: str) -> dict[Cell, dict[int, float]]:
     out: dict[Cell, dict[int, float]] = {}
     for row in rows:
         out.setdefault(cell_of(row), {})[int(row["trial"])] = metric_value(row, metric)

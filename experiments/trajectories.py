@@ -104,8 +104,7 @@ def figure_trajectory_keys(
         return frozenset()
     ratio = figure_ratio(sorted({s.config.speed_ratio for s in specs}), speed_ratio)
     entries = [
-        (s.config.n_pursuers, s.config.speed_ratio, s.config.method, s.trial, s.key)
-        for s in specs
+        (s.config.n_pursuers, s.config.speed_ratio, s.config.method, s.trial, s.key) for s in specs
     ]
     sizes = sorted({s.config.n_pursuers for s in specs})
     return frozenset(k for n in sizes for k in figure_episodes(entries, n, ratio).values())

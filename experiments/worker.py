@@ -135,9 +135,7 @@ def _batch_key(config: EpisodeConfig) -> tuple[str, int, bool]:
     return (config.tracking, config.mpc_horizon, config.mpc_real_time)
 
 
-def batches(
-    specs: Sequence[EpisodeSpec], size: int = BATCH_SIZE
-) -> list[tuple[EpisodeSpec, ...]]:
+def batches(specs: Sequence[EpisodeSpec], size: int = BATCH_SIZE) -> list[tuple[EpisodeSpec, ...]]:
     """Cut ``specs`` (in order) into tasks for :func:`run_specs`.
 
     Each task holds at most ``size`` consecutive specs of one tracking layer and MPC

@@ -162,9 +162,7 @@ def check_positive(
 
 def check_probability(value: object, name: str) -> float:
     """Return ``value`` as a float if it lies strictly between 0 and 1 (a level, a confidence)."""
-    return check_number(
-        value, name, minimum=0.0, maximum=1.0, open_minimum=True, open_maximum=True
-    )
+    return check_number(value, name, minimum=0.0, maximum=1.0, open_minimum=True, open_maximum=True)
 
 
 def check_speed(value: object, name: str) -> float:

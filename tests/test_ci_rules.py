@@ -12,7 +12,7 @@ import pytest
 
 CONFTEST = Path(__file__).with_name("conftest.py")
 
-SAMPLE = '''
+SAMPLE = """
 import pytest
 
 def test_passes():
@@ -28,7 +28,7 @@ def test_marked():
 @pytest.mark.xfail(reason="known bug", strict=True)
 def test_expected_failure():
     assert False
-'''
+"""
 
 
 def _run(folder: Path, ci: str | None) -> subprocess.CompletedProcess[str]:

@@ -165,9 +165,7 @@ class EpisodeBatch:
         """Return the controllers' commands of the running episodes (None for finished ones)."""
         return [None if e.done else e.decide() for e in self.episodes]
 
-    def track(
-        self, commands: Sequence[PursuitCommand | None]
-    ) -> list[NDArray[np.float64] | None]:
+    def track(self, commands: Sequence[PursuitCommand | None]) -> list[NDArray[np.float64] | None]:
         """Track every command: one solve for all the shared-solver episodes.
 
         Parameters

@@ -128,7 +128,6 @@ class EpisodeResult(TeamSummary):
     trajectory: NDArray[np.float64] | None = None
     decision_failures: tuple[DecisionFailure, ...] = ()
 
-
     def decision_counts(self) -> dict[str, int]:
         """How many GUT decisions chose each ``formation/tactic`` path."""
         counts: dict[str, int] = {}

@@ -98,7 +98,6 @@ class MultiResult(TeamSummary):
             return None
         return max(t for t in self.capture_times if t is not None)
 
-
     def split_counts(self) -> dict[str, int]:
         """How many grouping decisions chose each split."""
         counts: dict[str, int] = {}

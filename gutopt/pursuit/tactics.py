@@ -318,9 +318,7 @@ def constant_bearing_solution(
     speed, sin_d, at_target, moving, feasible, t_cb, px, py, ok = _cb_course(
         rng, cross, along, q, v, pursuer_speed, box, static_speed
     )
-    codes = np.where(
-        ok, _INTERCEPT_CODE, np.where(feasible, _OUTSIDE_BOX_CODE, _NO_INTERCEPT_CODE)
-    )
+    codes = np.where(ok, _INTERCEPT_CODE, np.where(feasible, _OUTSIDE_BOX_CODE, _NO_INTERCEPT_CODE))
     codes = np.where(at_target, _AT_TARGET_CODE, np.where(moving, codes, _STATIC_TARGET_CODE))
     lead = np.where(ok, np.arcsin(np.minimum(np.maximum(sin_d, -1.0), 1.0)), 0.0)
     headings = np.where(at_target, np.arctan2(v[1], v[0]), lam + lead)

@@ -23,9 +23,7 @@ from experiments.claims_report import claims_csv, claims_markdown, verdicts_csv
 
 def test_holm_against_a_hand_computed_example():
     # sorted 0.005 (x4 = 0.02), 0.01 (x3 = 0.03), 0.03 (x2 = 0.06), 0.04 (x1, max -> 0.06)
-    assert holm([0.01, 0.04, None, 0.03, 0.005]) == pytest.approx(
-        [0.03, 0.06, None, 0.06, 0.02]
-    )
+    assert holm([0.01, 0.04, None, 0.03, 0.005]) == pytest.approx([0.03, 0.06, None, 0.06, 0.02])
     assert holm([0.5, 0.9]) == [1.0, 1.0]  # 2 x 0.5 capped at 1, then monotone
     assert holm([0.02, 0.9]) == pytest.approx([0.04, 0.9])
     assert holm([]) == [] and holm([None]) == [None]
@@ -120,9 +118,7 @@ def test_verdicts_on_data_built_to_hold_to_fail_and_to_be_noise():
         return trial + gap + 2.0 * noise[300 + k]
 
     tests, verdicts = evaluate_claims({"built": _rows(paper_like)})
-    by_claim = {
-        (v.metric, v.claim.key): v.verdict for v in verdicts if v.claim.family == "paper"
-    }
+    by_claim = {(v.metric, v.claim.key): v.verdict for v in verdicts if v.claim.family == "paper"}
     for metric in ("time_censored", "mean_path_length"):
         assert by_claim[(metric, "1v1-alike")] is Verdict.HELD
         assert by_claim[(metric, "1v1-beat-cb")] is Verdict.HELD

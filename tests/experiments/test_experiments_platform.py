@@ -15,7 +15,13 @@ from tests.experiments._grid import TINY
 def test_the_record_names_the_processor_packages_and_blas_kernels():
     record = platform_record()
     assert set(record) == {
-        "python", "system", "machine", "processor", "packages", "numpy_simd", "blas"
+        "python",
+        "system",
+        "machine",
+        "processor",
+        "packages",
+        "numpy_simd",
+        "blas",
     }
     assert record["packages"]["numpy"] == np.__version__
     assert record["packages"]["scipy"] == scipy.__version__
