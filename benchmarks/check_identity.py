@@ -31,6 +31,7 @@ from dataclasses import fields, replace
 from pathlib import Path
 
 from experiments import PAPER_SWEEP, TIMING_COLUMNS
+from experiments.sweep import LEGACY_COLUMNS
 from experiments.worker import cached_tracker, result_row
 from gutopt.episode import EpisodeConfig, run_episode
 
@@ -70,6 +71,19 @@ def record(out: Path, trials: int, converged: bool = False) -> None:
 PARTS = ("row", "trajectory_sha256", "decisions")
 
 
+def _same_row(ra: dict, rb: dict) -> bool:
+    """Equal rows, a column one build lacks counting as its legacy value (``LEGACY_COLUMNS``)."""
+    missing = object()
+    for k in ra.keys() | rb.keys():
+        va, vb = (
+            ra.get(k, LEGACY_COLUMNS.get(k, missing)),
+            rb.get(k, LEGACY_COLUMNS.get(k, missing)),
+        )
+        if va is missing or vb is missing or va != vb:
+            return False
+    return True
+
+
 def compare(first: Path, second: Path, parts: tuple[str, ...] = PARTS) -> int:
     """Print every episode whose recorded ``parts`` differ; return 1 if any did, else 0."""
     a, b = json.loads(first.read_text()), json.loads(second.read_text())
@@ -79,6 +93,8 @@ def compare(first: Path, second: Path, parts: tuple[str, ...] = PARTS) -> int:
     differ = 0
     for key in sorted(a):
         for part in parts:
+            if part == "row" and _same_row(a[key]["row"], b[key]["row"]):
+                continue
             if a[key][part] != b[key][part]:
                 differ += 1
                 detail = ""

@@ -259,9 +259,11 @@ class ResultStore:
 
         Raises
         ------
+        ResultsError
+            If the row's columns differ from the file's header (a ``ValueError``; the
+            commands report it as a usage error, exit 2).
         ValueError
-            If the row's columns differ from the file's header, its key is already present,
-            or a value contains a line break.
+            If its key is already present, or a value contains a line break.
         """
         if not self.writable:
             raise ValueError(f"{self.path} was opened read-only")
@@ -274,7 +276,7 @@ class ResultStore:
         if list(row) != self.columns:
             missing = sorted(set(self.columns) - set(row))
             extra = sorted(set(row) - set(self.columns))
-            raise ValueError(
+            raise ResultsError(
                 f"row columns differ from the header of {self.path} "
                 f"(missing {missing}, extra {extra}); write to a new results directory"
             )

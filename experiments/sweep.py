@@ -34,6 +34,7 @@ from gutopt.episode import METHODS, TRACKERS, EpisodeConfig
 
 __all__ = [
     "GRID_FIELDS",
+    "LEGACY_COLUMNS",
     "LEGACY_FIELDS",
     "PAPER_SWEEP",
     "QUICK_SWEEP",
@@ -292,6 +293,11 @@ def _parse_bool(text: str) -> bool:
 #: a row without the column ran: before ``mpc_real_time`` the MPC always converged.
 LEGACY_FIELDS: dict[str, object] = {"mpc_real_time": False}
 
+#: Every column added after results were first written, with the value a row can hold while
+#: its file's header lacks the column (:func:`in_layout`): the :data:`LEGACY_FIELDS`, and the
+#: ``decision_failures`` count, which an older file's rows can only say when it is 0.
+LEGACY_COLUMNS: dict[str, object] = {**LEGACY_FIELDS, "decision_failures": 0}
+
 
 def scheme_overrides(mpc_real_time: bool) -> tuple[tuple[str, object], ...]:
     """Return the :attr:`SweepConfig.overrides` of an MPC scheme.
@@ -318,10 +324,11 @@ def missing_column(name: str) -> object:
 def in_layout(row: dict[str, object], columns: list[str] | None) -> dict[str, object]:
     """Return ``row`` in the layout of a results file written before some fields existed.
 
-    A column of :data:`LEGACY_FIELDS` that the file's header lacks is dropped where the row
-    holds the legacy value (reading the row back restores that value, :func:`config_from_row`),
-    so a converged episode resumed into an older directory is written as its rows were. Any
-    other row is returned unchanged (the store then refuses a mismatch).
+    A column of :data:`LEGACY_COLUMNS` that the file's header lacks is dropped where the row
+    holds the legacy value (reading the row back restores a config field's value,
+    :func:`config_from_row`), so a converged episode without decision failures resumed into an
+    older directory is written as its rows were. Any other row is returned unchanged (the
+    store then refuses a mismatch, naming the columns).
 
     Parameters
     ----------
@@ -332,7 +339,7 @@ def in_layout(row: dict[str, object], columns: list[str] | None) -> dict[str, ob
     """
     if columns is None or list(row) == columns:
         return row
-    drop = {k for k, v in LEGACY_FIELDS.items() if k in row and k not in columns and row[k] == v}
+    drop = {k for k, v in LEGACY_COLUMNS.items() if k in row and k not in columns and row[k] == v}
     return {k: v for k, v in row.items() if k not in drop} if drop else row
 
 

@@ -104,8 +104,8 @@ class EpisodeResult(TeamSummary):
         Poses per step, shape (steps + 1, 3, n_pursuers + 1), evader last, if recorded.
     decision_failures : tuple of DecisionFailure
         GUT decisions whose games could not be solved, each with the fallback used (the
-        decision in force kept, or the CB baseline); empty for CB and PP.  Not a column of
-        :meth:`summary` (the results-file format is unchanged).
+        decision in force kept, or the CB baseline); empty for CB and PP.  Their count is
+        :meth:`summary`'s ``decision_failures`` (as in the multi-evader rows).
     """
 
     config: EpisodeConfig
@@ -158,6 +158,7 @@ class EpisodeResult(TeamSummary):
             actuator_violations=self.actuator_violations,
             safety_fallbacks=self.safety_fallbacks,
             tracking_failures=self.tracking_failures,
+            decision_failures=len(self.decision_failures),
             final_max_distance=max(self.final_distances),
             n_decisions=len(self.decisions),
             decision_paths=";".join(f"{k}:{v}" for k, v in sorted(self.decision_counts().items())),

@@ -72,6 +72,7 @@ def test_a_whole_episode_with_a_broken_decision_layer_still_runs(monkeypatch):
     assert result.steps == 120 and not result.decisions
     assert len(result.decision_failures) == 4  # at 0, 1, 2 and 3 s
     assert result.summary()["n_decisions"] == 0
+    assert result.summary()["decision_failures"] == 4  # a results.csv column, as in multi
 
 
 @pytest.mark.parametrize(

@@ -195,3 +195,64 @@ def test_tuning_reads_the_scheme_and_old_studies_resume_converged():
     assert tune_from_args(parser.parse_args(["tune"])).mpc_real_time
     with pytest.raises(ValueError, match="mpc_real_time"):
         TuneConfig(mpc_real_time="no")
+
+
+def test_a_row_without_decision_failures_fits_an_older_header_and_one_with_them_does_not():
+    from experiments.sweep import LEGACY_COLUMNS, in_layout
+
+    assert LEGACY_COLUMNS == {"mpc_real_time": False, "decision_failures": 0}
+    row = {"episode_key": "k", "mpc_real_time": False, "steps": 3, "decision_failures": 0}
+    older = ["episode_key", "steps"]  # written before both columns existed
+    assert in_layout(row, older) == {"episode_key": "k", "steps": 3}
+    assert in_layout(row, list(row)) == row  # this build's file: unchanged
+    failed = dict(row, decision_failures=2)  # the older layout cannot say this
+    assert in_layout(failed, older) == {"episode_key": "k", "steps": 3, "decision_failures": 2}
+
+
+def test_an_older_file_without_decision_failures_resumes_until_an_episode_has_one(
+    tmp_path, monkeypatch
+):
+    from experiments import LocalBackend, run_sweep
+    from experiments.store import RESULTS_FILE, ResultsError, ResultStore
+    from gutopt.control import GUTPursuit
+    from gutopt.games import SolverError
+
+    sweep = SweepConfig(
+        team_sizes=(3,),
+        speed_ratios=(1.05,),
+        methods=("gut",),
+        trials=1,
+        max_steps=40,
+        tracking="proportional",
+    )
+    decide = GUTPursuit._decide
+
+    def fails_after_the_first(self, state):  # (the one-step header probe still fits)
+        if state.time > 0.5:
+            raise SolverError("HiGHS status kError")
+        return decide(self, state)
+
+    with LocalBackend(1) as backend:  # (in this process: the patch below reaches it)
+        run_sweep(sweep, tmp_path / "fresh", backend=backend, progress=False)
+        lines = (tmp_path / "fresh" / RESULTS_FILE).read_text().splitlines()
+        index = lines[0].split(",").index("decision_failures")
+        assert lines[1].split(",")[index] == "0"
+        old = tmp_path / "old" / RESULTS_FILE  # an older build's file: no such column
+        old.parent.mkdir()
+        old.write_text(
+            "".join(
+                ",".join(x for i, x in enumerate(line.split(",")) if i != index) + "\n"
+                for line in lines
+            )
+        )
+        more = replace(sweep, trials=2)
+        with monkeypatch.context() as patch:
+            patch.setattr(GUTPursuit, "_decide", fails_after_the_first)
+            with pytest.raises(ResultsError, match="decision_failures") as caught:
+                run_sweep(more, tmp_path / "old", backend=backend, progress=False, resume=True)
+        assert "new results directory" in str(caught.value)
+        assert len(ResultStore(old, writable=False)) == 1  # the file as it was
+        summary = run_sweep(more, tmp_path / "old", backend=backend, progress=False, resume=True)
+    assert summary.completed == 1  # without failures the episode fits the older layout
+    header = old.read_text().splitlines()[0].split(",")
+    assert "decision_failures" not in header and len(ResultStore(old, writable=False)) == 2
