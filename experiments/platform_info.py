@@ -56,7 +56,11 @@ def _numpy_simd() -> list[str]:
 def _blas() -> list[dict[str, str | None]]:
     """Return the BLAS libraries loaded by numpy and scipy, with the kernels they picked."""
     import scipy.linalg  # noqa: F401  (loads scipy's own OpenBLAS, so it is listed too)
-    from threadpoolctl import threadpool_info
+
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:  # (a dependency; a record without it is still a record)
+        return []
 
     keys = ("internal_api", "version", "architecture", "prefix")
     return [
