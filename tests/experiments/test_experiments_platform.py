@@ -27,9 +27,13 @@ def test_the_record_names_the_processor_packages_and_blas_kernels():
     assert record["packages"]["scipy"] == scipy.__version__
     assert set(record["packages"]) == set(PACKAGES)
     assert all(v is not None for v in record["packages"].values())  # all installed here
-    # numpy's and scipy's wheels each bring an OpenBLAS that picked kernels for this processor
-    openblas = [b for b in record["blas"] if b["internal_api"] == "openblas"]
-    assert len(openblas) >= 2 and all(b["architecture"] for b in openblas)
+    # every loaded BLAS is named; an OpenBLAS (PyPI's numpy and scipy wheels each bring one)
+    # also says which kernels it picked for this processor
+    assert record["blas"] and all(b["internal_api"] and b["version"] for b in record["blas"])
+    numpy_blas = np.show_config(mode="dicts")["Build Dependencies"]["blas"]["name"]
+    if "openblas" in numpy_blas:
+        openblas = [b for b in record["blas"] if b["internal_api"] == "openblas"]
+        assert openblas and all(b["architecture"] for b in openblas)
     assert json.loads(json.dumps(record)) == record  # plain JSON
 
 
