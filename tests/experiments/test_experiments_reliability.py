@@ -20,6 +20,7 @@ from experiments import ResultStore, load_results
 from experiments.cli import main
 from experiments.store import LOCK_FILE, ResultsError, ResultsLockedError, results_lock
 from tests.experiments._grid import TINY_ARGS, deterministic
+from tests.experiments._lock import lock_held_elsewhere
 
 REPO = Path(__file__).resolve().parents[2]
 ENV = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -143,28 +144,10 @@ def test_a_lock_taken_before_its_pid_is_written_names_another_process(tmp_path, 
     out = tmp_path / "out"
     out.mkdir()
     (out / LOCK_FILE).write_text(content)
-    holder = subprocess.Popen(
-        [
-            sys.executable,
-            "-c",
-            "import fcntl, os, sys, time\n"
-            f"fd = os.open({str(out / LOCK_FILE)!r}, os.O_RDWR)\n"
-            "fcntl.flock(fd, fcntl.LOCK_EX)\n"
-            "print('locked', flush=True)\n"
-            "time.sleep(60)\n",
-        ],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        assert holder.stdout.readline().strip() == "locked"
+    with lock_held_elsewhere(out, pid_written=False):
         with pytest.raises(ResultsLockedError, match="is in use by another process"):
             with results_lock(out):
                 pass
-    finally:
-        holder.kill()
-        holder.wait()
-        holder.stdout.close()
 
 
 def test_two_fresh_runs_into_one_directory_lose_no_row(tmp_path, reference_rows):

@@ -16,6 +16,7 @@ from experiments.robustness import ROBUSTNESS, RobustnessConfig
 from experiments.robustness_run import GAME_EPISODES_FILE, PLAN_FILE, run_robustness
 from experiments.runner import ResultsExistError
 from tests.experiments._grid import deterministic
+from tests.experiments._lock import lock_held_elsewhere
 
 #: 2 variants (paper, rule-mean) x 2 team sizes x 2 ratios x 4 methods x 2 trials = 64.
 TINY_STUDY = RobustnessConfig(
@@ -199,30 +200,10 @@ def test_dask_backend_gives_the_same_study(study_dir, tmp_path):
 
 
 def test_a_second_writer_is_refused_while_a_study_runs(tmp_path, capsys):
-    import subprocess
-    import sys
-
-    holder = subprocess.Popen(
-        [
-            sys.executable,
-            "-c",
-            "import sys, time\n"
-            "from experiments.store import results_lock\n"
-            f"with results_lock({str(tmp_path)!r}):\n"
-            "    print('locked', flush=True)\n"
-            "    time.sleep(60)\n",
-        ],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        assert holder.stdout.readline().strip() == "locked"
+    with lock_held_elsewhere(tmp_path) as pid:
         assert main([*TINY_STUDY_ARGS, "--out", str(tmp_path)]) == 2
-        assert "is in use" in capsys.readouterr().err
+        assert f"is in use by process {pid}" in capsys.readouterr().err
         assert not (tmp_path / PLAN_FILE).exists()
-    finally:
-        holder.kill()
-        holder.wait()
 
 
 def test_a_game_statistics_file_of_another_layout_is_refused_before_anything_runs(tmp_path, capsys):

@@ -32,6 +32,7 @@ from experiments.worker import TIMING_COLUMNS, result_row
 from gutopt import EpisodeConfig, run_episode
 from gutopt.constants import DT
 from gutopt.episode.factory import make_controller
+from tests.experiments._lock import lock_held_elsewhere
 
 # A tiny study: one cell, one training episode per trial, two held-out ones per arm.
 SMALL = [
@@ -184,24 +185,9 @@ def test_tune_writes_its_study_best_and_comparison_and_resumes_only_when_asked(t
 
 def test_another_run_in_the_same_directory_is_refused(tmp_path, capsys):
     out = tmp_path / "busy"
-    holder = subprocess.Popen(
-        [
-            sys.executable,
-            "-c",
-            "import sys, time\nfrom experiments.store import results_lock\n"
-            f"with results_lock({str(out)!r}):\n"
-            "    print('locked', flush=True)\n    time.sleep(60)",
-        ],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        assert holder.stdout.readline().strip() == "locked"
+    with lock_held_elsewhere(out) as pid:
         assert main(["tune", *SMALL, "--trials", "1", "--out", str(out)]) == 2
-        assert "in use by process" in capsys.readouterr().err
-    finally:
-        holder.kill()
-        holder.wait(timeout=10)
+        assert f"in use by process {pid}" in capsys.readouterr().err
     with results_lock(out):  # released with the process
         pass
 
