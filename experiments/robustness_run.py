@@ -133,8 +133,9 @@ def _game_statistics(
     todo = [c for c in configs if episode_key(c) not in store]
     with store:
         for cfg, counts in backend.map_unordered(decision_statistics, todo):
-            row = {"episode_key": episode_key(cfg), "gutopt_version": gutopt.__version__, **counts}
-            store.append({key: row[key] for key in GAME_EPISODE_COLUMNS})
+            store.append(
+                {"episode_key": episode_key(cfg), "gutopt_version": gutopt.__version__, **counts}
+            )
     wanted = {episode_key(c) for c in configs}
     rows = [r for r in store.rows() if r["episode_key"] in wanted]
     return len(todo), rows

@@ -136,6 +136,11 @@ def test_the_study_writes_every_table(study_dir):
     plan = json.loads((study_dir / PLAN_FILE).read_text())
     assert set(plan["robustness"]["variants"]) == {"paper", "rule-mean"}
     assert plan["platforms"] == [platform_record()]
+    # the game rows have the columns a resume checks them against
+    from experiments.game_stats import GAME_EPISODE_COLUMNS
+
+    header = (study_dir / GAME_EPISODES_FILE).read_text().splitlines()[0].split(",")
+    assert header == list(GAME_EPISODE_COLUMNS)
     for variant, sweep in TINY_STUDY.sweeps:
         rows = load_results(study_dir / variant.name)
         assert {r["episode_key"] for r in rows} == {s.key for s in sweep.specs()}
