@@ -11,7 +11,10 @@ sequence of (nominal, positions):
   here from the Robotarium's rows (docs/safety.md, "Design notes");
 * ``osqp cold``: the same filter, but its OSQP workspace is set up from scratch at every
   call (same assembly, settings and polishing; no persistence, no warm start);
-* ``daqp full``: the full QP solved by daqp (dual active set), the reference optimum.
+* ``daqp full``: the full QP solved by daqp (dual active set), the reference optimum;
+* ``shortcut``: the same filter with ``SolverSettings(active_set=True)``, as the rps
+  drop-ins (``safety.robotarium``) and the closed loop's barrier run it (the previous
+  call's active set, KKT-certified, before the solver).
 
 A further table compares :class:`safety.UnicycleBarrier` (Robotarium v2 rows) without and
 with the exact wheel-speed rows (``wheel_limits=WheelLimits()``) on one recorded unicycle run.
@@ -136,8 +139,10 @@ def time_calls(fn, seq):
 def bench_one(n, mode, ds, steps, seed):
     octagon = mode != "prescale"
 
-    def make():
-        return SingleIntegratorBarrier(safety_radius=ds, speed_limit=mode)
+    def make(settings=None):
+        return SingleIntegratorBarrier(
+            safety_radius=ds, speed_limit=mode, solver_settings=settings or SolverSettings()
+        )
 
     def exact(dx, x):
         A, b = robotarium_rows(x, ds, octagon)
@@ -167,11 +172,13 @@ def bench_one(n, mode, ds, steps, seed):
         reports.append(ours.last_report)
         return out
 
+    shortcut = make(SolverSettings(active_set=True))
     seq = record(n, steps, np.random.default_rng(seed + n), make())
     t_exact, v_exact = time_calls(exact, seq)
     t_ours, v_ours = time_calls(ours_call, seq)
     t_cvx, v_cvx = time_calls(robotarium_cvxopt, seq)
     t_cold, v_cold = time_calls(osqp_cold, seq)
+    t_short, v_short = time_calls(shortcut, seq)
 
     def dev(vs):
         return max(np.abs(a - b).max() for a, b in zip(vs, v_exact, strict=True))
@@ -182,6 +189,8 @@ def bench_one(n, mode, ds, steps, seed):
         "cvxopt": t_cvx,
         "cold": t_cold,
         "exact": t_exact,
+        "short": t_short,
+        "dev_short": dev(v_short),
         "dev_ours": dev(v_ours),
         "dev_cvx": dev(v_cvx),
         "dev_cold": dev(v_cold),
@@ -191,14 +200,15 @@ def bench_one(n, mode, ds, steps, seed):
 
 
 def print_row(r):
-    med = {k: np.median(r[k]) * 1e6 for k in ("ours", "cvxopt", "cold", "exact")}
+    med = {k: np.median(r[k]) * 1e6 for k in ("ours", "cvxopt", "cold", "exact", "short")}
     n = r["n"]
     print(
         f"{n:>3} {med['ours']:>7.0f}us {med['cvxopt']:>7.0f}us "
         f"{med['cvxopt'] / med['ours']:>5.1f}x {med['cold']:>8.0f}us "
         f"{med['cold'] / med['ours']:>4.1f}x {med['exact']:>8.0f}us "
         f"{r['dev_ours']:>11.1e} {r['dev_cvx']:>11.1e} {r['dev_cold']:>9.1e} "
-        f"{r['kept']:>4.0f}/{n * (n - 1) // 2:<4} {r['fallbacks']:>6}"
+        f"{r['kept']:>4.0f}/{n * (n - 1) // 2:<4} {r['fallbacks']:>6} "
+        f"{med['short']:>7.0f}us {med['cvxopt'] / med['short']:>5.1f}x {r['dev_short']:>9.1e}"
     )
     t = r["ours"] * 1e6
     p90 = np.percentile(t, 90)
@@ -351,7 +361,7 @@ def main():
         header = (
             f"{'N':>3} {'safety':>9} {'cvxopt':>9} {'x':>6} {'osqp cold':>10} {'x':>5} "
             f"{'daqp full':>10} {'dev safety':>11} {'dev cvxopt':>11} {'dev cold':>9} "
-            f"{'kept':>9} {'fallbk':>6}"
+            f"{'kept':>9} {'fallbk':>6} {'shortcut':>9} {'x cvx':>6} {'dev short':>9}"
         )
         print(header)
         print("-" * len(header))
