@@ -50,7 +50,7 @@ GAME_COLUMNS: tuple[str, ...] = (
 _SURE = 1.0 - 1e-9
 
 
-#: The columns of a game-statistics episode row (``robustness``'s ``game_episodes.csv``): the
+#: The columns of a game-statistics episode row (``robustness``'s ``game-episodes.csv``): the
 #: episode's key and version, then :func:`decision_statistics`' answer.
 GAME_EPISODE_COLUMNS: tuple[str, ...] = (
     "episode_key",

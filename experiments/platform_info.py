@@ -6,7 +6,7 @@ what the numerics run on. numpy's and scipy's OpenBLAS pick their kernels by pro
 (``architecture`` below: a dot product summed in another order), numpy picks its SIMD loops
 by processor (``numpy_simd``), and CasADi, OSQP, HiGHS and the C compiler bring their own
 versions. So a run records them, and a results directory resumed on another machine lists
-each machine it ran on (docs/experiments.md, "Reproducibility").
+each machine it ran on (docs/experiments.md, "What is guaranteed").
 """
 
 from __future__ import annotations

@@ -212,7 +212,7 @@ def test_a_second_writer_is_refused_while_a_study_runs(tmp_path, capsys):
 
 
 def test_a_game_statistics_file_of_another_layout_is_refused_before_anything_runs(tmp_path, capsys):
-    # An older build's game_episodes.csv (one count fewer): the study refuses to resume into
+    # An older build's game-episodes.csv (one count fewer): the study refuses to resume into
     # it before any variant's episode runs, rather than failing at its first game row.
     from experiments.game_stats import GAME_EPISODE_COLUMNS
 
